@@ -1,0 +1,144 @@
+//! Parallel batch drivers: run a per-sample kernel over columns of inputs with rayon.
+//!
+//! Inputs are [`Col`]umns (one constant or one value per sample), outputs are
+//! structure-of-arrays `Vec<f64>` plus a `u8` status per sample. Samples are independent, so
+//! results are bit-identical for any thread count and chunking.
+
+use crate::status::Status;
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// Samples per parallel task: large enough to amortize scheduling, small enough to balance.
+pub const CHUNK: usize = 4096;
+
+/// One input column: broadcast constant or one value per sample.
+#[derive(Clone, Copy, Debug)]
+pub enum Col<'a> {
+    Const(f64),
+    Slice(&'a [f64]),
+}
+
+impl<'a> Col<'a> {
+    /// Column from a slice of length 1 (broadcast) or n.
+    pub fn new(values: &'a [f64]) -> Self {
+        if values.len() == 1 { Col::Const(values[0]) } else { Col::Slice(values) }
+    }
+
+    #[inline(always)]
+    pub fn at(&self, i: usize) -> f64 {
+        match *self {
+            Col::Const(v) => v,
+            Col::Slice(s) => s[i],
+        }
+    }
+
+    /// Number of samples this column holds (`None` for a broadcast constant).
+    pub fn len(&self) -> Option<usize> {
+        match self {
+            Col::Const(_) => None,
+            Col::Slice(s) => Some(s.len()),
+        }
+    }
+}
+
+/// Reads every column of a fixed-size set at sample `i`.
+#[inline(always)]
+pub fn row<const N: usize>(cols: &[Col; N], i: usize) -> [f64; N] {
+    core::array::from_fn(|k| cols[k].at(i))
+}
+
+/// A column of crush profiles: one profile for all samples, or one row of `width` points per
+/// sample in a row-major buffer.
+#[derive(Clone, Copy, Debug)]
+pub enum ProfileCol<'a> {
+    Const(&'a [f64]),
+    Rows { data: &'a [f64], width: usize },
+}
+
+impl<'a> ProfileCol<'a> {
+    /// From a row-major (rows, width) buffer; one row broadcasts.
+    pub fn new(data: &'a [f64], rows: usize, width: usize) -> Self {
+        if rows == 1 { ProfileCol::Const(data) } else { ProfileCol::Rows { data, width } }
+    }
+
+    #[inline(always)]
+    pub fn at(&self, i: usize) -> &'a [f64] {
+        match *self {
+            ProfileCol::Const(p) => p,
+            ProfileCol::Rows { data, width } => &data[i * width..(i + 1) * width],
+        }
+    }
+}
+
+/// Structure-of-arrays batch output.
+#[derive(Debug)]
+pub struct BatchOutput<const O: usize> {
+    pub columns: [Vec<f64>; O],
+    pub status: Vec<u8>,
+}
+
+/// Runs `kernel(i)` for every sample `i < n`, in parallel chunks of [`CHUNK`] on the current
+/// rayon pool (see [`install`]), and gathers the results column-wise.
+pub fn run<const O: usize, F>(n: usize, kernel: F) -> BatchOutput<O>
+where
+    F: Fn(usize) -> ([f64; O], Status) + Sync,
+{
+    let mut columns: [Vec<f64>; O] = core::array::from_fn(|_| vec![0.0; n]);
+    let mut status = vec![0u8; n];
+    let fill = |start: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]| {
+        for (j, s) in st.iter_mut().enumerate() {
+            let (vals, code) = kernel(start + j);
+            for k in 0..O {
+                cols[k][j] = vals[k];
+            }
+            *s = code as u8;
+        }
+    };
+    if n <= CHUNK {
+        let mut cols = columns.each_mut().map(|c| c.as_mut_slice());
+        fill(0, &mut cols, &mut status);
+    } else {
+        let mut col_chunks = columns.each_mut().map(|c| c.chunks_mut(CHUNK));
+        let tasks: Vec<([&mut [f64]; O], &mut [u8])> = status
+            .chunks_mut(CHUNK)
+            .map(|st| (col_chunks.each_mut().map(|it| it.next().unwrap_or_default()), st))
+            .collect();
+        tasks.into_par_iter().enumerate().for_each(|(c, (mut cols, st))| fill(c * CHUNK, &mut cols, st));
+    }
+    BatchOutput { columns, status }
+}
+
+/// Runs `f` on a rayon pool of `threads` threads (`None` or 0: the global pool, which has one
+/// thread per core unless RAYON_NUM_THREADS says otherwise). Pools are built once per size.
+pub fn install<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Send) -> Result<R, String> {
+    match threads {
+        None | Some(0) => Ok(f()),
+        Some(t) => Ok(pool(t)?.install(f)),
+    }
+}
+
+fn pool(threads: usize) -> Result<Arc<rayon::ThreadPool>, String> {
+    static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
+    let mut pools = POOLS.get_or_init(Default::default).lock().unwrap_or_else(|p| p.into_inner());
+    if let Some(p) = pools.get(&threads) {
+        return Ok(p.clone());
+    }
+    let p = Arc::new(
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("crashmc-{i}"))
+            .build()
+            .map_err(|e| format!("cannot start {threads} threads: {e}"))?,
+    );
+    pools.insert(threads, p.clone());
+    Ok(p)
+}
+
+/// Number of threads `install(threads, ..)` would use.
+pub fn current_threads(threads: Option<usize>) -> usize {
+    match threads {
+        None | Some(0) => rayon::current_num_threads(),
+        Some(t) => t,
+    }
+}

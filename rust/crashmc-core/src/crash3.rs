@@ -1,0 +1,127 @@
+//! The energy method driven from two measured crush profiles (MODEL.md §4 + §6): each
+//! vehicle's Campbell energy with its own force-angle correction, the crush centroids as the
+//! contact points, then [`crate::energy::solve`] on the total energy.
+
+use crate::crush::{self, Face};
+use crate::energy::{self, Contact, EnergyInput, EnergyOutput};
+use crate::status::{check, Invalid, Status};
+use core::f64::consts::PI;
+
+record! {
+    /// Scalar inputs of one crash3 sample (the profiles are passed as slices beside it).
+    pub struct Crash3Input {
+        m1, m2, k1, k2,
+        /// vehicle widths W_L, CG-to-front a and CG-to-rear b (m)
+        width1, a1, b1, width2, a2, b2,
+        /// Campbell stiffness of each vehicle: A (N/m), B (N/m²)
+        stiffness_a1, stiffness_b1, stiffness_a2, stiffness_b2,
+        /// force direction on vehicle 1 and vehicle 2's heading (rad)
+        theta_e, theta,
+        e, omega1, omega2,
+    }
+}
+
+record! {
+    /// Crush results of one crash3 sample; the energy-method results follow them.
+    pub struct Crash3Crush {
+        /// each vehicle's crush energy with its force-angle correction, and their sum (J)
+        energy1, energy2, energy,
+        /// contact points (crush centroids) in each body frame (m)
+        x1, y1, x2, y2,
+        /// force angle relative to each face's normal (rad)
+        alpha1, alpha2,
+    }
+}
+
+/// Number of crash3 output columns: the crush fields, then the energy-method fields.
+pub const OUTPUT_LEN: usize = Crash3Crush::LEN + EnergyOutput::LEN;
+
+/// Output column names of crash3, in order.
+pub fn output_names() -> impl Iterator<Item = &'static str> {
+    Crash3Crush::NAMES.into_iter().chain(EnergyOutput::NAMES)
+}
+
+/// The two crush profiles of a sample and the faces they lie on.
+#[derive(Clone, Copy, Debug)]
+pub struct Profiles<'a> {
+    pub depths1: &'a [f64],
+    pub positions1: &'a [f64],
+    pub face1: Face,
+    pub depths2: &'a [f64],
+    pub positions2: &'a [f64],
+    pub face2: Face,
+}
+
+/// Checks the crush-specific inputs (the energy method checks the rest).
+pub fn validate(inp: &Crash3Input, prof: &Profiles) -> Result<(), Invalid> {
+    for (arg, v) in [
+        ("width1", inp.width1), ("a1", inp.a1), ("b1", inp.b1),
+        ("width2", inp.width2), ("a2", inp.a2), ("b2", inp.b2),
+    ] {
+        check::positive(arg, v)?;
+    }
+    crush::validate_stiffness("stiffness_a1", "stiffness_b1", inp.stiffness_a1, inp.stiffness_b1)?;
+    crush::validate_stiffness("stiffness_a2", "stiffness_b2", inp.stiffness_a2, inp.stiffness_b2)?;
+    crush::validate_profile("depths1", "positions1", prof.depths1, prof.positions1)?;
+    crush::validate_profile("depths2", "positions2", prof.depths2, prof.positions2)?;
+    check::finite("theta_e", inp.theta_e)?;
+    check::finite("theta", inp.theta)?;
+    energy::validate(&energy_input(inp, 0.0, 0.0, 0.0, 0.0, 0.0), Contact::Pinned)
+}
+
+#[inline(always)]
+fn energy_input(inp: &Crash3Input, energy: f64, x1: f64, y1: f64, x2: f64, y2: f64) -> EnergyInput {
+    EnergyInput {
+        m1: inp.m1,
+        m2: inp.m2,
+        k1: inp.k1,
+        k2: inp.k2,
+        x1,
+        y1,
+        x2,
+        y2,
+        theta: inp.theta,
+        energy,
+        theta_e: inp.theta_e,
+        e: inp.e,
+        separation_vx: 0.0,
+        separation_vy: 0.0,
+        omega1: inp.omega1,
+        omega2: inp.omega2,
+    }
+}
+
+/// Solves one sample. Output columns: [`Crash3Crush`] then [`EnergyOutput`].
+#[inline]
+pub fn solve(inp: &Crash3Input, prof: &Profiles) -> ([f64; OUTPUT_LEN], Status) {
+    let mut out = [f64::NAN; OUTPUT_LEN];
+    if validate(inp, prof).is_err() {
+        return (out, Status::InvalidInput);
+    }
+    // Vehicle 2's force comes from theta_2 = theta_e + π - theta in its own frame (§4).
+    let theta_2 = inp.theta_e + PI - inp.theta;
+    let alpha1 = inp.theta_e - prof.face1.normal_angle();
+    let alpha2 = theta_2 - prof.face2.normal_angle();
+    let c1 = crush::centroid(prof.depths1, prof.positions1);
+    let c2 = crush::centroid(prof.depths2, prof.positions2);
+    let (x1, y1) = prof.face1.to_body(c1.w, c1.c, inp.width1, inp.a1, inp.b1);
+    let (x2, y2) = prof.face2.to_body(c2.w, c2.c, inp.width2, inp.a2, inp.b2);
+    let factors = (crush::direction_factor(alpha1), crush::direction_factor(alpha2));
+    let e0_1 = crush::campbell_energy(prof.depths1, prof.positions1, inp.stiffness_a1, inp.stiffness_b1);
+    let e0_2 = crush::campbell_energy(prof.depths2, prof.positions2, inp.stiffness_a2, inp.stiffness_b2);
+    let (energy1, energy2) = match factors {
+        (Some(f1), Some(f2)) => (e0_1 * f1, e0_2 * f2),
+        _ => (f64::NAN, f64::NAN),
+    };
+    let crush_out = Crash3Crush { energy1, energy2, energy: energy1 + energy2, x1, y1, x2, y2, alpha1, alpha2 };
+    out[..Crash3Crush::LEN].copy_from_slice(&crush_out.to_array());
+    if !(c1.area > 0.0 && c2.area > 0.0) {
+        return (out, Status::ZeroCrushArea);
+    }
+    if factors.0.is_none() || factors.1.is_none() {
+        return (out, Status::ForceParallelToFace);
+    }
+    let (eo, status) = energy::solve(&energy_input(inp, energy1 + energy2, x1, y1, x2, y2), Contact::Pinned);
+    out[Crash3Crush::LEN..].copy_from_slice(&eo.to_array());
+    (out, status)
+}

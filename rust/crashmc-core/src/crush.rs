@@ -1,0 +1,143 @@
+//! Crush energy and contact point from a measured crush profile (MODEL.md §6).
+//!
+//! A profile is `n ≥ 2` depths `C_j ≥ 0` at strictly increasing positions `w_j` along the damaged
+//! face, linear between points. All routines work on slices of any length.
+
+use crate::status::{check, Invalid};
+
+/// |cos α| below this makes the 1 + tan² α correction explode: flagged, not computed (§6).
+pub const COS_ALPHA_MIN: f64 = 1e-6;
+
+/// A damaged face; widths run clockwise around the vehicle seen from above (§6).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Face {
+    Front,
+    Right,
+    Rear,
+    Left,
+}
+
+impl Face {
+    /// Parses "front" / "right" / "rear" / "left".
+    pub fn parse(s: &str) -> Option<Face> {
+        match s {
+            "front" => Some(Face::Front),
+            "right" => Some(Face::Right),
+            "rear" => Some(Face::Rear),
+            "left" => Some(Face::Left),
+            _ => None,
+        }
+    }
+
+    /// Direction the face's normal force comes from, CCW from the vehicle's heading (rad).
+    pub const fn normal_angle(self) -> f64 {
+        use core::f64::consts::{FRAC_PI_2, PI};
+        match self {
+            Face::Front => 0.0,
+            Face::Right => -FRAC_PI_2,
+            Face::Rear => PI,
+            Face::Left => FRAC_PI_2,
+        }
+    }
+
+    /// Body-frame (x, y) of the face point at width coordinate `w` and depth `c` (§6), for a
+    /// vehicle of width `width`, CG-to-front `a` and CG-to-rear `b`.
+    #[inline]
+    pub fn to_body(self, w: f64, c: f64, width: f64, a: f64, b: f64) -> (f64, f64) {
+        let half = 0.5 * width;
+        match self {
+            Face::Front => (-half + w, a - c),
+            Face::Right => (half - c, a - w),
+            Face::Rear => (half - w, -b + c),
+            Face::Left => (-half + c, -b + w),
+        }
+    }
+}
+
+/// Checks a profile: same lengths, n ≥ 2, finite depths ≥ 0, strictly increasing positions.
+pub fn validate_profile(
+    depths_arg: &'static str,
+    positions_arg: &'static str,
+    depths: &[f64],
+    positions: &[f64],
+) -> Result<(), Invalid> {
+    if depths.len() != positions.len() {
+        return Err(Invalid { arg: depths_arg, rule: "must have as many points as the positions" });
+    }
+    if depths.len() < 2 {
+        return Err(Invalid { arg: depths_arg, rule: "must have at least 2 points" });
+    }
+    for &c in depths {
+        check::non_negative(depths_arg, c)?;
+    }
+    for &w in positions {
+        check::finite(positions_arg, w)?;
+    }
+    if positions.windows(2).any(|p| !(p[1] > p[0])) {
+        return Err(Invalid { arg: positions_arg, rule: "must be strictly increasing" });
+    }
+    Ok(())
+}
+
+/// Checks the stiffness pair of §6: A finite, B > 0.
+pub fn validate_stiffness(a_arg: &'static str, b_arg: &'static str, a: f64, b: f64) -> Result<(), Invalid> {
+    check::finite(a_arg, a)?;
+    check::positive(b_arg, b)
+}
+
+/// Campbell crush energy E_0 = ∫ (A c + B c²/2 + G) dw with G = A²/(2B), exact for the
+/// piecewise-linear profile (§6). Inputs must have passed [`validate_profile`].
+#[inline]
+pub fn campbell_energy(depths: &[f64], positions: &[f64], a: f64, b: f64) -> f64 {
+    let (mut area, mut second, mut width) = (0.0, 0.0, 0.0);
+    for j in 0..depths.len() - 1 {
+        let (c0, c1) = (depths[j], depths[j + 1]);
+        let dw = positions[j + 1] - positions[j];
+        area += 0.5 * (c0 + c1) * dw;
+        second += (c0 * c0 + c0 * c1 + c1 * c1) * dw;
+        width += dw;
+    }
+    a * area + b * second / 6.0 + a * a / (2.0 * b) * width
+}
+
+/// Force-direction factor 1 + tan² α = 1 / cos² α (§6), or `None` when |cos α| is below
+/// [`COS_ALPHA_MIN`] (force parallel to the face).
+#[inline]
+pub fn direction_factor(alpha: f64) -> Option<f64> {
+    let c = alpha.cos();
+    if c.abs() >= COS_ALPHA_MIN { Some(1.0 / (c * c)) } else { None }
+}
+
+/// Centroid of the crush area (§6).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Centroid {
+    /// width coordinate P_w (m)
+    pub w: f64,
+    /// depth coordinate P_c (m)
+    pub c: f64,
+    /// crush area Σ Δa_j (m²)
+    pub area: f64,
+}
+
+/// Centroid of the crush area; `w` and `c` are NaN when the area is zero (§6).
+#[inline]
+pub fn centroid(depths: &[f64], positions: &[f64]) -> Centroid {
+    let (mut area, mut moment_w, mut moment_c) = (0.0, 0.0, 0.0);
+    for j in 0..depths.len() - 1 {
+        let (c0, c1) = (depths[j], depths[j + 1]);
+        let sum = c0 + c1;
+        if sum == 0.0 {
+            continue; // zero-area strip contributes nothing (and would divide by zero)
+        }
+        let dw = positions[j + 1] - positions[j];
+        let da = 0.5 * sum * dw;
+        area += da;
+        moment_w += (positions[j] + dw * (c0 + 2.0 * c1) / (3.0 * sum)) * da;
+        moment_c += dw * (c0 * c0 + c0 * c1 + c1 * c1);
+    }
+    if area > 0.0 {
+        Centroid { w: moment_w / area, c: moment_c / 6.0 / area, area }
+    } else {
+        Centroid { w: f64::NAN, c: f64::NAN, area }
+    }
+}

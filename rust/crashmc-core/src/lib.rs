@@ -1,0 +1,29 @@
+//! crashmc-core: the impact phase of planar two-vehicle collisions.
+//!
+//! A pyo3-free physics core implementing the contract in `shared/MODEL.md`:
+//!
+//! * [`momentum`]: Brach's planar impulse-momentum method (§3);
+//! * [`energy`]: the generalized CRASH3 energy method (§4);
+//! * [`crush`]: Campbell crush energy and the crush centroid (§6);
+//! * [`stiffness`]: A, B, G from barrier or energy lines (§7);
+//! * [`crash3`]: the energy method driven from two crush profiles (§4 + §6);
+//! * [`nondim`]: the non-dimensional model and energy partition (§8);
+//! * [`batch`]: rayon drivers that run any kernel over columns of samples.
+//!
+//! Everything is SI (kg, m, s, rad, N, J). Every kernel validates its own sample and returns a
+//! [`Status`] rather than panicking, so a batch never aborts for one bad sample (§10).
+
+#[macro_use]
+mod record;
+
+pub mod batch;
+pub mod crash3;
+pub mod crush;
+pub mod energy;
+pub mod geometry;
+pub mod momentum;
+pub mod nondim;
+pub mod status;
+pub mod stiffness;
+
+pub use status::{Invalid, Status};

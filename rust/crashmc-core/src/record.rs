@@ -1,0 +1,32 @@
+//! `record!` declares a plain struct of `f64` fields together with its field names, so that the
+//! batch drivers and the Python binding address fields by the one list of names defined here.
+
+macro_rules! record {
+    ($(#[$meta:meta])* pub struct $name:ident { $($(#[$fmeta:meta])* $field:ident),* $(,)? }) => {
+        $(#[$meta])*
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct $name { $($(#[$fmeta])* pub $field: f64),* }
+
+        impl $name {
+            /// Field names, in declaration order (the column order of batch calls).
+            pub const NAMES: [&'static str; [$(stringify!($field)),*].len()] = [$(stringify!($field)),*];
+            /// Number of fields.
+            pub const LEN: usize = Self::NAMES.len();
+
+            /// The fields as an array, in [`Self::NAMES`] order.
+            #[inline(always)]
+            pub fn to_array(&self) -> [f64; Self::LEN] { [$(self.$field),*] }
+
+            /// Builds the record from an array in [`Self::NAMES`] order.
+            #[inline(always)]
+            pub fn from_array(a: &[f64; Self::LEN]) -> Self {
+                let [$($field),*] = *a;
+                Self { $($field),* }
+            }
+
+            /// Every field NaN: the output of an invalid sample (§10).
+            #[inline(always)]
+            pub fn nan() -> Self { Self { $($field: f64::NAN),* } }
+        }
+    };
+}

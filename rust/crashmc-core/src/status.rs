@@ -1,0 +1,106 @@
+//! Per-sample status codes and input-validation errors (MODEL.md §10).
+
+/// Outcome of one sample. Stored as `u8` in batch results.
+///
+/// `Ok` and `NegativeSpeed` carry a full result; `SingularHeading` keeps everything that does
+/// not depend on the undetermined speeds (ΔV, yaw rates, closing speeds) and NaNs the rest;
+/// every other status NaNs the physics outputs (a few inputs-only quantities such as the closing
+/// velocity of the momentum method stay, since they are well defined).
+#[repr(u8)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Status {
+    /// A valid, physical result.
+    Ok = 0,
+    /// An input is non-finite or out of range; every output is NaN.
+    InvalidInput = 1,
+    /// The contact points separate along n (u_n ≥ 0): there is no impact (§3).
+    SeparatingContact = 2,
+    /// Kinematic restitution with this impulse ratio gives a pulling normal impulse (J_n ≤ 0)
+    /// or creates energy (§3); outputs that depend on the impulse are NaN.
+    NonPhysicalImpulse = 3,
+    /// |sin theta| is tiny: pre-impact speeds are undetermined (§4); ΔV stays valid.
+    SingularHeading = 4,
+    /// A recovered pre-impact speed is negative (§10): flagged, values kept.
+    NegativeSpeed = 5,
+    /// A crush profile has zero area, so the contact point is undefined (§6).
+    ZeroCrushArea = 6,
+    /// The force is (nearly) parallel to a crushed face: the tan² α correction explodes (§6).
+    ForceParallelToFace = 7,
+}
+
+impl Status {
+    /// Every status, in code order.
+    pub const ALL: [Status; 8] = [
+        Status::Ok,
+        Status::InvalidInput,
+        Status::SeparatingContact,
+        Status::NonPhysicalImpulse,
+        Status::SingularHeading,
+        Status::NegativeSpeed,
+        Status::ZeroCrushArea,
+        Status::ForceParallelToFace,
+    ];
+
+    /// snake_case name, as exposed to Python.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::InvalidInput => "invalid_input",
+            Status::SeparatingContact => "separating_contact",
+            Status::NonPhysicalImpulse => "non_physical_impulse",
+            Status::SingularHeading => "singular_heading",
+            Status::NegativeSpeed => "negative_speed",
+            Status::ZeroCrushArea => "zero_crush_area",
+            Status::ForceParallelToFace => "force_parallel_to_face",
+        }
+    }
+}
+
+/// Why an input is invalid: the argument's name and the rule it breaks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Invalid {
+    pub arg: &'static str,
+    pub rule: &'static str,
+}
+
+/// Validation helpers: each returns `Err(Invalid)` naming the argument.
+pub(crate) mod check {
+    use super::Invalid;
+
+    #[inline(always)]
+    pub fn finite(arg: &'static str, v: f64) -> Result<(), Invalid> {
+        if v.is_finite() { Ok(()) } else { Err(Invalid { arg, rule: "must be finite" }) }
+    }
+
+    #[inline(always)]
+    pub fn positive(arg: &'static str, v: f64) -> Result<(), Invalid> {
+        // `v > 0` is false for NaN; +inf is caught separately for a precise message.
+        if !(v > 0.0) {
+            Err(Invalid { arg, rule: "must be finite and > 0" })
+        } else if v == f64::INFINITY {
+            Err(Invalid { arg, rule: "must be finite" })
+        } else {
+            Ok(())
+        }
+    }
+
+    #[inline(always)]
+    pub fn non_negative(arg: &'static str, v: f64) -> Result<(), Invalid> {
+        finite(arg, v)?;
+        if v >= 0.0 { Ok(()) } else { Err(Invalid { arg, rule: "must be >= 0" }) }
+    }
+
+    #[inline(always)]
+    pub fn unit_closed(arg: &'static str, v: f64) -> Result<(), Invalid> {
+        if (0.0..=1.0).contains(&v) { Ok(()) } else { Err(Invalid { arg, rule: "must be in [0, 1]" }) }
+    }
+
+    #[inline(always)]
+    pub fn unit_half_open(arg: &'static str, v: f64) -> Result<(), Invalid> {
+        if (0.0..1.0).contains(&v) {
+            Ok(())
+        } else {
+            Err(Invalid { arg, rule: "must be in [0, 1) (e = 1 leaves no energy to dissipate)" })
+        }
+    }
+}

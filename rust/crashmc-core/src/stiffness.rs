@@ -1,0 +1,27 @@
+//! Stiffness coefficients A, B, G (MODEL.md §7).
+
+use crate::status::{check, Invalid};
+
+record! {
+    /// Campbell stiffness coefficients: A (N/m), B (N/m²), G (N).
+    pub struct Stiffness { a, b, g }
+}
+
+/// From a rigid-barrier line "impact speed = b0 + b1 · crush" for a vehicle of `mass` (kg)
+/// and crush `width` (m): A = m b0 b1 / L, B = m b1² / L, G = m b0² / (2L) (§7).
+#[inline]
+pub fn from_barrier(mass: f64, b0: f64, b1: f64, width: f64) -> Result<Stiffness, Invalid> {
+    check::positive("mass", mass)?;
+    check::non_negative("b0", b0)?;
+    check::positive("b1", b1)?;
+    check::positive("width", width)?;
+    Ok(Stiffness { a: mass * b0 * b1 / width, b: mass * b1 * b1 / width, g: mass * b0 * b0 / (2.0 * width) })
+}
+
+/// From the crash-energy line "sqrt(2E/L) = d0 + d1 c": A = d0 d1, B = d1², G = d0²/2 (§7).
+#[inline]
+pub fn from_energy_line(d0: f64, d1: f64) -> Result<Stiffness, Invalid> {
+    check::non_negative("d0", d0)?;
+    check::positive("d1", d1)?;
+    Ok(Stiffness { a: d0 * d1, b: d1 * d1, g: 0.5 * d0 * d0 })
+}
