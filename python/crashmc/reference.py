@@ -393,7 +393,7 @@ def crash3(
 # ---------------------------------------------------------------------------
 
 
-def nondimensional(m2_over_m1, hbar1, hbar2, e, sigma1=-0.5) -> dict:
+def nondimensional(m2_over_m1, hbar1, hbar2, e, sigma1=0.0) -> dict:
     """Non-dimensional velocity changes and energy partition (MODEL.md §8)."""
     _positive("m2_over_m1", m2_over_m1)
     for name, val in (("hbar1", hbar1), ("hbar2", hbar2)):

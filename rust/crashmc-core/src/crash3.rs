@@ -2,6 +2,7 @@
 //! vehicle's Campbell energy with its own force-angle correction, the crush centroids as the
 //! contact points, then [`crate::energy::solve`] on the total energy.
 
+use crate::batch::{self, BatchOutput, Col, ProfileCol};
 use crate::crush::{self, Face};
 use crate::energy::{self, Contact, EnergyInput, EnergyOutput};
 use crate::status::{check, Invalid, Status};
@@ -14,7 +15,7 @@ record! {
         /// vehicle widths W_L, CG-to-front a and CG-to-rear b (m)
         width1, a1, b1, width2, a2, b2,
         /// Campbell stiffness of each vehicle: A (N/m), B (N/m²)
-        stiffness_a1, stiffness_b1, stiffness_a2, stiffness_b2,
+        A1, B1, A2, B2,
         /// force direction on vehicle 1 and vehicle 2's heading (rad)
         theta_e, theta,
         e, omega1, omega2,
@@ -60,8 +61,8 @@ pub fn validate(inp: &Crash3Input, prof: &Profiles) -> Result<(), Invalid> {
     ] {
         check::positive(arg, v)?;
     }
-    crush::validate_stiffness("stiffness_a1", "stiffness_b1", inp.stiffness_a1, inp.stiffness_b1)?;
-    crush::validate_stiffness("stiffness_a2", "stiffness_b2", inp.stiffness_a2, inp.stiffness_b2)?;
+    crush::validate_stiffness("A1", "B1", inp.A1, inp.B1)?;
+    crush::validate_stiffness("A2", "B2", inp.A2, inp.B2)?;
     crush::validate_profile("depths1", "positions1", prof.depths1, prof.positions1)?;
     crush::validate_profile("depths2", "positions2", prof.depths2, prof.positions2)?;
     check::finite("theta_e", inp.theta_e)?;
@@ -107,8 +108,8 @@ pub fn solve(inp: &Crash3Input, prof: &Profiles) -> ([f64; OUTPUT_LEN], Status) 
     let (x1, y1) = prof.face1.to_body(c1.w, c1.c, inp.width1, inp.a1, inp.b1);
     let (x2, y2) = prof.face2.to_body(c2.w, c2.c, inp.width2, inp.a2, inp.b2);
     let factors = (crush::direction_factor(alpha1), crush::direction_factor(alpha2));
-    let e0_1 = crush::campbell_energy(prof.depths1, prof.positions1, inp.stiffness_a1, inp.stiffness_b1);
-    let e0_2 = crush::campbell_energy(prof.depths2, prof.positions2, inp.stiffness_a2, inp.stiffness_b2);
+    let e0_1 = crush::campbell_energy(prof.depths1, prof.positions1, inp.A1, inp.B1);
+    let e0_2 = crush::campbell_energy(prof.depths2, prof.positions2, inp.A2, inp.B2);
     let (energy1, energy2) = match factors {
         (Some(f1), Some(f2)) => (e0_1 * f1, e0_2 * f2),
         _ => (f64::NAN, f64::NAN),
@@ -124,4 +125,34 @@ pub fn solve(inp: &Crash3Input, prof: &Profiles) -> ([f64; OUTPUT_LEN], Status) 
     let (eo, status) = energy::solve(&energy_input(inp, energy1 + energy2, x1, y1, x2, y2), Contact::Pinned);
     out[Crash3Crush::LEN..].copy_from_slice(&eo.to_array());
     (out, status)
+}
+
+/// Profile columns of a crash3 batch.
+#[derive(Clone, Copy, Debug)]
+pub struct ProfileCols<'a> {
+    pub depths1: ProfileCol<'a>,
+    pub positions1: ProfileCol<'a>,
+    pub face1: Face,
+    pub depths2: ProfileCol<'a>,
+    pub positions2: ProfileCol<'a>,
+    pub face2: Face,
+}
+
+impl<'a> ProfileCols<'a> {
+    #[inline(always)]
+    pub fn at(&self, i: usize) -> Profiles<'a> {
+        Profiles {
+            depths1: self.depths1.at(i),
+            positions1: self.positions1.at(i),
+            face1: self.face1,
+            depths2: self.depths2.at(i),
+            positions2: self.positions2.at(i),
+            face2: self.face2,
+        }
+    }
+}
+
+/// Runs [`solve`] over `n` samples.
+pub fn batch(cols: &[Col; Crash3Input::LEN], prof: &ProfileCols, n: usize) -> BatchOutput<OUTPUT_LEN> {
+    batch::run(n, |i| solve(&Crash3Input::from_array(&batch::row(cols, i)), &prof.at(i)))
 }

@@ -3,7 +3,8 @@
 //! A profile is `n ≥ 2` depths `C_j ≥ 0` at strictly increasing positions `w_j` along the damaged
 //! face, linear between points. All routines work on slices of any length.
 
-use crate::status::{check, Invalid};
+use crate::batch::{self, BatchOutput, Col, ProfileCol};
+use crate::status::{check, Invalid, Status};
 
 /// |cos α| below this makes the 1 + tan² α correction explode: flagged, not computed (§6).
 pub const COS_ALPHA_MIN: f64 = 1e-6;
@@ -140,4 +141,73 @@ pub fn centroid(depths: &[f64], positions: &[f64]) -> Centroid {
     } else {
         Centroid { w: f64::NAN, c: f64::NAN, area }
     }
+}
+
+/// Checks the inputs of a standalone [`energy_batch`] sample.
+pub fn validate_energy(depths: &[f64], positions: &[f64], a: f64, b: f64, alpha: f64) -> Result<(), Invalid> {
+    validate_profile("depths", "positions", depths, positions)?;
+    validate_stiffness("A", "B", a, b)?;
+    check::finite("alpha", alpha)
+}
+
+/// Crush energy E = E_0 (1 + tan² α) of one profile (§6). Columns: `[energy]`.
+#[inline]
+pub fn energy_sample(depths: &[f64], positions: &[f64], a: f64, b: f64, alpha: f64) -> ([f64; 1], Status) {
+    if validate_energy(depths, positions, a, b, alpha).is_err() {
+        return ([f64::NAN], Status::InvalidInput);
+    }
+    match direction_factor(alpha) {
+        Some(f) => ([campbell_energy(depths, positions, a, b) * f], Status::Ok),
+        None => ([f64::NAN], Status::ForceParallelToFace),
+    }
+}
+
+/// Centroid of one profile (§6). Columns: `[w, c, area]`.
+#[inline]
+pub fn centroid_sample(depths: &[f64], positions: &[f64]) -> ([f64; 3], Status) {
+    if validate_profile("depths", "positions", depths, positions).is_err() {
+        return ([f64::NAN; 3], Status::InvalidInput);
+    }
+    let c = centroid(depths, positions);
+    let status = if c.area > 0.0 { Status::Ok } else { Status::ZeroCrushArea };
+    ([c.w, c.c, c.area], status)
+}
+
+/// Checks the vehicle dimensions of a [`contact_point_sample`].
+pub fn validate_dimensions(width: f64, a: f64, b: f64) -> Result<(), Invalid> {
+    check::positive("width", width)?;
+    check::positive("a", a)?;
+    check::positive("b", b)
+}
+
+/// Body-frame contact point (crush centroid) of one profile on `face` (§6). Columns: `[x, y]`.
+#[inline]
+pub fn contact_point_sample(depths: &[f64], positions: &[f64], face: Face, width: f64, a: f64, b: f64) -> ([f64; 2], Status) {
+    if validate_dimensions(width, a, b).is_err() {
+        return ([f64::NAN; 2], Status::InvalidInput);
+    }
+    let ([w, c, _], status) = centroid_sample(depths, positions);
+    let (x, y) = face.to_body(w, c, width, a, b);
+    ([x, y], status)
+}
+
+/// [`energy_sample`] over `n` samples; `cols` = [A, B, alpha].
+pub fn energy_batch(depths: ProfileCol, positions: ProfileCol, cols: &[Col; 3], n: usize) -> BatchOutput<1> {
+    batch::run(n, |i| {
+        let [a, b, alpha] = batch::row(cols, i);
+        energy_sample(depths.at(i), positions.at(i), a, b, alpha)
+    })
+}
+
+/// [`centroid_sample`] over `n` samples.
+pub fn centroid_batch(depths: ProfileCol, positions: ProfileCol, n: usize) -> BatchOutput<3> {
+    batch::run(n, |i| centroid_sample(depths.at(i), positions.at(i)))
+}
+
+/// [`contact_point_sample`] over `n` samples; `cols` = [width, a, b].
+pub fn contact_point_batch(depths: ProfileCol, positions: ProfileCol, face: Face, cols: &[Col; 3], n: usize) -> BatchOutput<2> {
+    batch::run(n, |i| {
+        let [width, a, b] = batch::row(cols, i);
+        contact_point_sample(depths.at(i), positions.at(i), face, width, a, b)
+    })
 }

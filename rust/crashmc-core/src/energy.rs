@@ -2,6 +2,7 @@
 //! in; ΔV, impulse and (given the approach angle) pre- and post-impact speeds out.
 
 use crate::geometry::{collision_matrix, cross, from_direction, perp, rotate, Vec2};
+use crate::batch::{self, BatchOutput, Col};
 use crate::status::{check, Invalid, Status};
 
 /// |sin theta| below this leaves the pre-impact speeds undetermined (§4, §10).
@@ -162,4 +163,12 @@ pub fn solve(inp: &EnergyInput, contact: Contact) -> (EnergyOutput, Status) {
     out.v2y_after = v2a.y;
     let status = if v1 < 0.0 || v2 < 0.0 { Status::NegativeSpeed } else { Status::Ok };
     (out, status)
+}
+
+/// Runs [`solve`] over `n` samples of input columns in [`EnergyInput::NAMES`] order.
+pub fn batch(cols: &[Col; EnergyInput::LEN], n: usize, contact: Contact) -> BatchOutput<{ EnergyOutput::LEN }> {
+    batch::run(n, |i| {
+        let (o, s) = solve(&EnergyInput::from_array(&batch::row(cols, i)), contact);
+        (o.to_array(), s)
+    })
 }

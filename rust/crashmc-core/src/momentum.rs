@@ -2,6 +2,7 @@
 //! restitution and an impulse ratio in; post-impact motion, ΔV, energy loss and PDOF out.
 
 use crate::geometry::{collision_matrix, cross, from_direction, kinetic_energy, point_velocity, rotate, Vec2};
+use crate::batch::{self, BatchOutput, Col};
 use crate::status::{check, Invalid, Status};
 
 /// Energy loss below `-ENERGY_RTOL * T_before` counts as energy created (§3); the slack
@@ -184,4 +185,12 @@ pub fn solve(inp: &MomentumInput, mode: RatioMode) -> (MomentumOutput, Status) {
     out.impulse_n = jn;
     out.impulse_t = jn * mu;
     (out, Status::Ok)
+}
+
+/// Runs [`solve`] over `n` samples of input columns in [`MomentumInput::NAMES`] order.
+pub fn batch(cols: &[Col; MomentumInput::LEN], n: usize, mode: RatioMode) -> BatchOutput<{ MomentumOutput::LEN }> {
+    batch::run(n, |i| {
+        let (o, s) = solve(&MomentumInput::from_array(&batch::row(cols, i)), mode);
+        (o.to_array(), s)
+    })
 }

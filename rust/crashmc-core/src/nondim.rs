@@ -4,6 +4,7 @@
 //! non-dimensional velocity change, and sigma1 (vehicle 1's P velocity along f) places the
 //! branch energies.
 
+use crate::batch::{self, BatchOutput, Col};
 use crate::status::{check, Invalid, Status};
 
 record! {
@@ -91,4 +92,12 @@ pub fn solve(inp: &NondimInput) -> (NondimOutput, Status) {
         velocity2_omega: e2w / impulse,
     };
     (out, Status::Ok)
+}
+
+/// Runs [`solve`] over `n` samples of input columns in [`NondimInput::NAMES`] order.
+pub fn batch(cols: &[Col; NondimInput::LEN], n: usize) -> BatchOutput<{ NondimOutput::LEN }> {
+    batch::run(n, |i| {
+        let (o, s) = solve(&NondimInput::from_array(&batch::row(cols, i)));
+        (o.to_array(), s)
+    })
 }

@@ -5,6 +5,7 @@ macro_rules! record {
     ($(#[$meta:meta])* pub struct $name:ident { $($(#[$fmeta:meta])* $field:ident),* $(,)? }) => {
         $(#[$meta])*
         #[derive(Clone, Copy, Debug, PartialEq)]
+        #[allow(non_snake_case)]
         pub struct $name { $($(#[$fmeta])* pub $field: f64),* }
 
         impl $name {
@@ -19,6 +20,7 @@ macro_rules! record {
 
             /// Builds the record from an array in [`Self::NAMES`] order.
             #[inline(always)]
+            #[allow(non_snake_case)]
             pub fn from_array(a: &[f64; Self::LEN]) -> Self {
                 let [$($field),*] = *a;
                 Self { $($field),* }

@@ -1,6 +1,7 @@
 //! Stiffness coefficients A, B, G (MODEL.md §7).
 
-use crate::status::{check, Invalid};
+use crate::batch::{self, BatchOutput, Col};
+use crate::status::{check, Invalid, Status};
 
 record! {
     /// Campbell stiffness coefficients: A (N/m), B (N/m²), G (N).
@@ -24,4 +25,28 @@ pub fn from_energy_line(d0: f64, d1: f64) -> Result<Stiffness, Invalid> {
     check::non_negative("d0", d0)?;
     check::positive("d1", d1)?;
     Ok(Stiffness { a: d0 * d1, b: d1 * d1, g: 0.5 * d0 * d0 })
+}
+
+#[inline(always)]
+fn sample(r: Result<Stiffness, Invalid>) -> ([f64; 3], Status) {
+    match r {
+        Ok(s) => (s.to_array(), Status::Ok),
+        Err(_) => ([f64::NAN; 3], Status::InvalidInput),
+    }
+}
+
+/// [`from_barrier`] over `n` samples; `cols` = [mass, b0, b1, width]; outputs [A, B, G].
+pub fn barrier_batch(cols: &[Col; 4], n: usize) -> BatchOutput<3> {
+    batch::run(n, |i| {
+        let [m, b0, b1, w] = batch::row(cols, i);
+        sample(from_barrier(m, b0, b1, w))
+    })
+}
+
+/// [`from_energy_line`] over `n` samples; `cols` = [d0, d1]; outputs [A, B, G].
+pub fn energy_line_batch(cols: &[Col; 2], n: usize) -> BatchOutput<3> {
+    batch::run(n, |i| {
+        let [d0, d1] = batch::row(cols, i);
+        sample(from_energy_line(d0, d1))
+    })
 }

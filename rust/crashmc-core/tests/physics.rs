@@ -268,7 +268,7 @@ fn crush_energy_matches_closed_forms() {
 fn crash3_is_crush_then_energy() {
     let inp = Crash3Input {
         m1: 1800.0, m2: 1500.0, k1: 1.35, k2: 1.3, width1: 1.8, a1: 1.9, b1: 2.5, width2: 1.75, a2: 1.8, b2: 2.4,
-        stiffness_a1: 50_000.0, stiffness_b1: 1.0e6, stiffness_a2: 40_000.0, stiffness_b2: 9.0e5,
+        A1: 50_000.0, B1: 1.0e6, A2: 40_000.0, B2: 9.0e5,
         theta_e: 0.2, theta: 1.3, e: 0.1, omega1: 0.0, omega2: 0.0,
     };
     let d1 = [0.1, 0.3, 0.4, 0.35, 0.2, 0.05];

@@ -1,1 +1,273 @@
+//! `crashmc._core`: the thin pyo3 layer over `crashmc-core`.
+//!
+//! It only converts arguments (1-D float64 columns of length 1 or n, prepared and broadcast by
+//! the Python package), releases the GIL around the parallel batch work, maps errors, and turns
+//! structure-of-arrays results into numpy arrays without copying. All physics and all input
+//! rules live in the core.
 
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use crashmc_core::batch::{self, BatchOutput, Col, ProfileCol};
+use crashmc_core::crash3::{self, Crash3Input, ProfileCols};
+use crashmc_core::crush::{self, Face};
+use crashmc_core::energy::{self, Contact, EnergyInput, EnergyOutput};
+use crashmc_core::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
+use crashmc_core::nondim::{self, NondimInput, NondimOutput};
+use crashmc_core::stiffness;
+use crashmc_core::{Invalid, Status};
+use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+create_exception!(_core, InternalError, PyRuntimeError, "A failure inside crashmc's Rust core (a bug: please report it).");
+
+/// (dict of output columns, status array, reason) where reason names the broken rule of an
+/// invalid single-sample call, for the Python layer's scalar error messages.
+type BatchResult<'py> = (Bound<'py, PyDict>, Bound<'py, PyArray1<u8>>, Option<(&'static str, &'static str)>);
+
+fn columns<'a, const I: usize>(arrays: &'a [PyReadonlyArray1<'_, f64>], names: &[&str; I], n: usize) -> PyResult<[Col<'a>; I]> {
+    if arrays.len() != I {
+        return Err(PyValueError::new_err(format!("expected {I} input columns, got {}", arrays.len())));
+    }
+    let mut cols = [Col::Const(f64::NAN); I];
+    for (k, a) in arrays.iter().enumerate() {
+        let s = a.as_slice().map_err(|_| PyValueError::new_err(format!("{}: column must be contiguous", names[k])))?;
+        if s.len() != 1 && s.len() != n {
+            return Err(PyValueError::new_err(format!("{}: column has {} values, expected 1 or {n}", names[k], s.len())));
+        }
+        cols[k] = Col::new(s);
+    }
+    Ok(cols)
+}
+
+fn profile<'a>(arr: &'a PyReadonlyArray2<'_, f64>, name: &str, n: usize) -> PyResult<ProfileCol<'a>> {
+    let shape = arr.shape();
+    let (rows, width) = (shape[0], shape[1]);
+    if rows != 1 && rows != n {
+        return Err(PyValueError::new_err(format!("{name}: {rows} profiles, expected 1 or {n}")));
+    }
+    let data = arr.as_slice().map_err(|_| PyValueError::new_err(format!("{name}: profile array must be contiguous")))?;
+    Ok(ProfileCol::new(data, rows, width))
+}
+
+fn face(name: &str, s: &str) -> PyResult<Face> {
+    Face::parse(s).ok_or_else(|| PyValueError::new_err(format!("{name} must be one of 'front', 'right', 'rear', 'left', got {s:?}")))
+}
+
+/// Runs a batch with the GIL released, on `threads` threads, turning any panic into
+/// `InternalError` so that it never reaches Python as a PanicException.
+fn run_detached<T: Send>(py: Python<'_>, threads: Option<usize>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
+    py.detach(|| catch_unwind(AssertUnwindSafe(|| batch::install(threads, f))))
+        .map_err(|p| {
+            let msg = p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned());
+            InternalError::new_err(format!("crashmc core panicked: {}", msg.unwrap_or_default()))
+        })?
+        .map_err(InternalError::new_err)
+}
+
+fn to_python<'py, const O: usize>(
+    py: Python<'py>,
+    names: impl IntoIterator<Item = &'static str>,
+    out: BatchOutput<O>,
+    reason: Option<Invalid>,
+) -> PyResult<BatchResult<'py>> {
+    let dict = PyDict::new(py);
+    for (name, col) in names.into_iter().zip(out.columns) {
+        dict.set_item(name, PyArray1::from_vec(py, col))?;
+    }
+    Ok((dict, PyArray1::from_vec(py, out.status), reason.map(|r| (r.arg, r.rule))))
+}
+
+/// For a one-sample call whose status is invalid, the rule it breaks.
+fn reason(out_status: &[u8], check: impl FnOnce() -> Result<(), Invalid>) -> Option<Invalid> {
+    (out_status.len() == 1 && out_status[0] == Status::InvalidInput as u8).then(check).and_then(Result::err)
+}
+
+fn ratio_mode(s: &str) -> PyResult<RatioMode> {
+    match s {
+        "mu_frac" => Ok(RatioMode::FractionOfCritical),
+        "mu" => Ok(RatioMode::Absolute),
+        "mu_max" => Ok(RatioMode::FrictionLimit),
+        _ => Err(PyValueError::new_err(format!("ratio mode must be 'mu_frac', 'mu' or 'mu_max', got {s:?}"))),
+    }
+}
+
+/// Momentum method (MODEL.md §3) over columns in `MOMENTUM_INPUTS` order.
+#[pyfunction(name = "momentum")]
+#[pyo3(signature = (columns, n, ratio_mode, threads=None))]
+fn py_momentum<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, ratio_mode: &str, threads: Option<usize>) -> PyResult<BatchResult<'py>> {
+    let mode = self::ratio_mode(ratio_mode)?;
+    let cols = self::columns(&columns, &MomentumInput::NAMES, n)?;
+    let out = run_detached(py, threads, || momentum::batch(&cols, n, mode))?;
+    let why = reason(&out.status, || momentum::validate(&MomentumInput::from_array(&batch::row(&cols, 0)), mode));
+    to_python(py, MomentumOutput::NAMES, out, why)
+}
+
+/// Energy method (MODEL.md §4) over columns in `ENERGY_INPUTS` order.
+#[pyfunction(name = "energy")]
+#[pyo3(signature = (columns, n, sideswipe, threads=None))]
+fn py_energy<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, sideswipe: bool, threads: Option<usize>) -> PyResult<BatchResult<'py>> {
+    let contact = if sideswipe { Contact::Sideswipe } else { Contact::Pinned };
+    let cols = self::columns(&columns, &EnergyInput::NAMES, n)?;
+    let out = run_detached(py, threads, || energy::batch(&cols, n, contact))?;
+    let why = reason(&out.status, || energy::validate(&EnergyInput::from_array(&batch::row(&cols, 0)), contact));
+    to_python(py, EnergyOutput::NAMES, out, why)
+}
+
+/// Energy method from two crush profiles (MODEL.md §4 + §6); profiles are (1 or n, points).
+#[pyfunction(name = "crash3")]
+#[pyo3(signature = (columns, depths1, positions1, face1, depths2, positions2, face2, n, threads=None))]
+#[allow(clippy::too_many_arguments)]
+fn py_crash3<'py>(
+    py: Python<'py>,
+    columns: Vec<PyReadonlyArray1<'py, f64>>,
+    depths1: PyReadonlyArray2<'py, f64>,
+    positions1: PyReadonlyArray2<'py, f64>,
+    face1: &str,
+    depths2: PyReadonlyArray2<'py, f64>,
+    positions2: PyReadonlyArray2<'py, f64>,
+    face2: &str,
+    n: usize,
+    threads: Option<usize>,
+) -> PyResult<BatchResult<'py>> {
+    let cols = self::columns(&columns, &Crash3Input::NAMES, n)?;
+    let prof = ProfileCols {
+        depths1: profile(&depths1, "depths1", n)?,
+        positions1: profile(&positions1, "positions1", n)?,
+        face1: face("face1", face1)?,
+        depths2: profile(&depths2, "depths2", n)?,
+        positions2: profile(&positions2, "positions2", n)?,
+        face2: face("face2", face2)?,
+    };
+    let out = run_detached(py, threads, || crash3::batch(&cols, &prof, n))?;
+    let why = reason(&out.status, || crash3::validate(&Crash3Input::from_array(&batch::row(&cols, 0)), &prof.at(0)));
+    to_python(py, crash3::output_names(), out, why)
+}
+
+/// Non-dimensional model (MODEL.md §8) over columns in `NONDIM_INPUTS` order.
+#[pyfunction(name = "nondimensional")]
+#[pyo3(signature = (columns, n, threads=None))]
+fn py_nondimensional<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, threads: Option<usize>) -> PyResult<BatchResult<'py>> {
+    let cols = self::columns(&columns, &NondimInput::NAMES, n)?;
+    let out = run_detached(py, threads, || nondim::batch(&cols, n))?;
+    let why = reason(&out.status, || nondim::validate(&NondimInput::from_array(&batch::row(&cols, 0))));
+    to_python(py, NondimOutput::NAMES, out, why)
+}
+
+/// Crush energy (MODEL.md §6); `columns` = [A, B, alpha].
+#[pyfunction(name = "crush_energy")]
+#[pyo3(signature = (depths, positions, columns, n, threads=None))]
+fn py_crush_energy<'py>(
+    py: Python<'py>,
+    depths: PyReadonlyArray2<'py, f64>,
+    positions: PyReadonlyArray2<'py, f64>,
+    columns: Vec<PyReadonlyArray1<'py, f64>>,
+    n: usize,
+    threads: Option<usize>,
+) -> PyResult<BatchResult<'py>> {
+    let (d, p) = (profile(&depths, "depths", n)?, profile(&positions, "positions", n)?);
+    let cols = self::columns(&columns, &["A", "B", "alpha"], n)?;
+    let out = run_detached(py, threads, || crush::energy_batch(d, p, &cols, n))?;
+    let why = reason(&out.status, || {
+        let [a, b, alpha] = batch::row(&cols, 0);
+        crush::validate_energy(d.at(0), p.at(0), a, b, alpha)
+    });
+    to_python(py, ["energy"], out, why)
+}
+
+/// Crush centroid (MODEL.md §6): columns w, c, area.
+#[pyfunction(name = "crush_centroid")]
+#[pyo3(signature = (depths, positions, n, threads=None))]
+fn py_crush_centroid<'py>(py: Python<'py>, depths: PyReadonlyArray2<'py, f64>, positions: PyReadonlyArray2<'py, f64>, n: usize, threads: Option<usize>) -> PyResult<BatchResult<'py>> {
+    let (d, p) = (profile(&depths, "depths", n)?, profile(&positions, "positions", n)?);
+    let out = run_detached(py, threads, || crush::centroid_batch(d, p, n))?;
+    let why = reason(&out.status, || crush::validate_profile("depths", "positions", d.at(0), p.at(0)));
+    to_python(py, ["w", "c", "area"], out, why)
+}
+
+/// Contact point in the body frame (MODEL.md §6); `columns` = [width, a, b].
+#[pyfunction(name = "contact_point")]
+#[pyo3(signature = (depths, positions, face, columns, n, threads=None))]
+fn py_contact_point<'py>(
+    py: Python<'py>,
+    depths: PyReadonlyArray2<'py, f64>,
+    positions: PyReadonlyArray2<'py, f64>,
+    face: &str,
+    columns: Vec<PyReadonlyArray1<'py, f64>>,
+    n: usize,
+    threads: Option<usize>,
+) -> PyResult<BatchResult<'py>> {
+    let (d, p) = (profile(&depths, "depths", n)?, profile(&positions, "positions", n)?);
+    let face = self::face("face", face)?;
+    let cols = self::columns(&columns, &["width", "a", "b"], n)?;
+    let out = run_detached(py, threads, || crush::contact_point_batch(d, p, face, &cols, n))?;
+    let why = reason(&out.status, || {
+        let [w, a, b] = batch::row(&cols, 0);
+        crush::validate_dimensions(w, a, b).and_then(|_| crush::validate_profile("depths", "positions", d.at(0), p.at(0)))
+    });
+    to_python(py, ["x", "y"], out, why)
+}
+
+/// Stiffness from a barrier line (MODEL.md §7); `columns` = [mass, b0, b1, width].
+#[pyfunction(name = "stiffness_from_barrier")]
+#[pyo3(signature = (columns, n))]
+fn py_stiffness_from_barrier<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize) -> PyResult<BatchResult<'py>> {
+    let cols = self::columns(&columns, &["mass", "b0", "b1", "width"], n)?;
+    let out = run_detached(py, None, || stiffness::barrier_batch(&cols, n))?;
+    let why = reason(&out.status, || {
+        let [m, b0, b1, w] = batch::row(&cols, 0);
+        stiffness::from_barrier(m, b0, b1, w).map(|_| ())
+    });
+    to_python(py, ["A", "B", "G"], out, why)
+}
+
+/// Stiffness from a crash-energy line (MODEL.md §7); `columns` = [d0, d1].
+#[pyfunction(name = "stiffness_from_energy_line")]
+#[pyo3(signature = (columns, n))]
+fn py_stiffness_from_energy_line<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize) -> PyResult<BatchResult<'py>> {
+    let cols = self::columns(&columns, &["d0", "d1"], n)?;
+    let out = run_detached(py, None, || stiffness::energy_line_batch(&cols, n))?;
+    let why = reason(&out.status, || {
+        let [d0, d1] = batch::row(&cols, 0);
+        stiffness::from_energy_line(d0, d1).map(|_| ())
+    });
+    to_python(py, ["A", "B", "G"], out, why)
+}
+
+/// Threads a call with `threads` would use (None: the global pool).
+#[pyfunction(name = "thread_count")]
+#[pyo3(signature = (threads=None))]
+fn py_thread_count(threads: Option<usize>) -> usize {
+    batch::current_threads(threads)
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("InternalError", m.py().get_type::<InternalError>())?;
+    m.add("MOMENTUM_INPUTS", MomentumInput::NAMES.to_vec())?;
+    m.add("MOMENTUM_OUTPUTS", MomentumOutput::NAMES.to_vec())?;
+    m.add("ENERGY_INPUTS", EnergyInput::NAMES.to_vec())?;
+    m.add("ENERGY_OUTPUTS", EnergyOutput::NAMES.to_vec())?;
+    m.add("CRASH3_INPUTS", Crash3Input::NAMES.to_vec())?;
+    m.add("CRASH3_OUTPUTS", crash3::output_names().collect::<Vec<_>>())?;
+    m.add("NONDIM_INPUTS", NondimInput::NAMES.to_vec())?;
+    m.add("NONDIM_OUTPUTS", NondimOutput::NAMES.to_vec())?;
+    m.add("STATUS_NAMES", Status::ALL.iter().map(|s| s.name()).collect::<Vec<_>>())?;
+    m.add("SIN_THETA_MIN", energy::SIN_THETA_MIN)?;
+    m.add("ENERGY_RTOL", momentum::ENERGY_RTOL)?;
+    m.add("COS_ALPHA_MIN", crush::COS_ALPHA_MIN)?;
+    m.add("CHUNK", batch::CHUNK)?;
+    m.add_function(wrap_pyfunction!(py_momentum, m)?)?;
+    m.add_function(wrap_pyfunction!(py_energy, m)?)?;
+    m.add_function(wrap_pyfunction!(py_crash3, m)?)?;
+    m.add_function(wrap_pyfunction!(py_nondimensional, m)?)?;
+    m.add_function(wrap_pyfunction!(py_crush_energy, m)?)?;
+    m.add_function(wrap_pyfunction!(py_crush_centroid, m)?)?;
+    m.add_function(wrap_pyfunction!(py_contact_point, m)?)?;
+    m.add_function(wrap_pyfunction!(py_stiffness_from_barrier, m)?)?;
+    m.add_function(wrap_pyfunction!(py_stiffness_from_energy_line, m)?)?;
+    m.add_function(wrap_pyfunction!(py_thread_count, m)?)?;
+    Ok(())
+}

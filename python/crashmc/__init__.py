@@ -1,0 +1,46 @@
+"""crashmc: the impact phase of two-vehicle planar collisions, Rust-accelerated.
+
+Two methods from one physics (``MODEL.md``):
+
+* :func:`momentum` — Brach's planar impulse-momentum method (§3): speeds in, ΔV out;
+* :func:`energy` and :func:`crash3` — the generalized CRASH3 energy method (§4, §6):
+  crush energy and force direction in, ΔV and pre-impact speeds out.
+
+All functions take SI floats or numpy arrays that broadcast together, run in parallel in
+the Rust core with the GIL released, and return frozen result records. US customary units
+go through :mod:`crashmc.units`.
+"""
+
+from crashmc import units
+from crashmc.crush import (
+    FACES,
+    contact_point,
+    crash3,
+    crush_centroid,
+    crush_energy,
+    crush_energy_status,
+    stiffness_from_barrier,
+    stiffness_from_energy_line,
+)
+from crashmc.errors import InputError, InternalError
+from crashmc.impact import energy, momentum, nondimensional
+from crashmc.results import (
+    Centroid,
+    ContactPoint,
+    Crash3Result,
+    EnergyResult,
+    MomentumResult,
+    NondimResult,
+    Stiffness,
+)
+from crashmc.status import VALID_STATUSES, Status, is_valid
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Centroid", "ContactPoint", "Crash3Result", "EnergyResult", "FACES", "InputError",
+    "InternalError", "MomentumResult", "NondimResult", "Status", "Stiffness", "VALID_STATUSES",
+    "contact_point", "crash3", "crush_centroid", "crush_energy", "crush_energy_status", "energy",
+    "is_valid", "momentum", "nondimensional", "stiffness_from_barrier",
+    "stiffness_from_energy_line", "units",
+]

@@ -1,0 +1,134 @@
+"""Turning user arguments into the core's columns, and the core's columns into results.
+
+The Rust core takes each scalar input as a contiguous float64 column of length 1 (broadcast)
+or n, and each crush profile as a contiguous (1 or n, points) block. This module owns that
+conversion: dtype checks, broadcasting, reshaping results, and the scalar-call error rule
+(MODEL.md §10: a call whose every input is a scalar raises :class:`InputError` for invalid
+input; batch calls report a status per sample instead).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from crashmc.errors import InputError
+from crashmc.status import Status
+
+__all__ = ["ArrayLike", "Prepared", "Profile", "as_float_array", "as_profile", "finish", "prepare"]
+
+
+def as_float_array(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float64 array, or TypeError naming ``name``."""
+    if isinstance(value, (str, bytes)) or value is None:
+        raise TypeError(f"{name} must be a real number or an array of real numbers, got {type(value).__name__}")
+    arr = np.asarray(value)
+    kind = arr.dtype.kind
+    if kind in "iuf":
+        return arr.astype(np.float64, copy=False)
+    if kind == "O":
+        try:
+            return arr.astype(np.float64)
+        except (TypeError, ValueError):
+            pass
+    raise TypeError(f"{name} must be a real number or an array of real numbers, got dtype {arr.dtype}")
+
+
+def broadcast_shape(shapes: Mapping[str, tuple[int, ...]]) -> tuple[int, ...]:
+    try:
+        return np.broadcast_shapes(*shapes.values())
+    except ValueError:
+        listing = ", ".join(f"{k}{v}" for k, v in shapes.items() if v != ())
+        raise InputError("arguments", f"do not broadcast together: {listing}", show_value=False) from None
+
+
+def column(arr: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """A contiguous 1-D column: length 1 for a broadcast value, else prod(shape)."""
+    if arr.size == 1:
+        return np.ascontiguousarray(arr, dtype=np.float64).reshape(1)
+    if arr.shape != shape:
+        arr = np.broadcast_to(arr, shape)
+    return np.ascontiguousarray(arr, dtype=np.float64).reshape(-1)
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A crush profile argument: leading (batch) shape and point count."""
+
+    name: str
+    values: np.ndarray
+
+    @property
+    def lead(self) -> tuple[int, ...]:
+        return self.values.shape[:-1]
+
+    @property
+    def points(self) -> int:
+        return self.values.shape[-1]
+
+    def block(self, shape: tuple[int, ...]) -> np.ndarray:
+        """Contiguous (1 or prod(shape), points) block."""
+        v = self.values
+        if int(np.prod(v.shape[:-1], dtype=np.int64)) == 1:
+            return np.ascontiguousarray(v.reshape(1, self.points))
+        if v.shape[:-1] != shape:
+            v = np.broadcast_to(v, shape + (self.points,))
+        return np.ascontiguousarray(v).reshape(-1, self.points)
+
+
+def as_profile(name: str, value: Any) -> Profile:
+    arr = as_float_array(name, value)
+    if arr.ndim == 0:
+        raise InputError(name, "must be an array of profile points, shape (..., n) with n >= 2", value)
+    return Profile(name, arr)
+
+
+def pair_profiles(depths: Profile, positions: Profile) -> None:
+    if depths.points != positions.points:
+        raise InputError(
+            depths.name,
+            f"has {depths.points} points per profile but {positions.name} has {positions.points}",
+            show_value=False,
+        )
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """Arguments ready for a core call."""
+
+    shape: tuple[int, ...]
+    n: int
+    columns: list[np.ndarray]
+    values: dict[str, Any]
+
+    @property
+    def scalar(self) -> bool:
+        return self.shape == ()
+
+
+def prepare(args: Mapping[str, Any], profiles: tuple[Profile, ...] = ()) -> Prepared:
+    """Convert and broadcast scalar arguments (in order) together with profiles' leading shapes."""
+    arrays = {name: as_float_array(name, v) for name, v in args.items()}
+    shapes = {name: a.shape for name, a in arrays.items()}
+    shapes.update({p.name: p.lead for p in profiles})
+    shape = broadcast_shape(shapes)
+    n = int(np.prod(shape, dtype=np.int64))
+    cols = [column(a, shape) for a in arrays.values()]
+    values = dict(args)
+    values.update({p.name: p.values.tolist() if p.values.ndim == 1 else p.values for p in profiles})
+    return Prepared(shape, n, cols, values)
+
+
+def finish(prep: Prepared, raw: tuple[dict, np.ndarray, tuple[str, str] | None]) -> tuple[dict[str, Any], Any]:
+    """Reshape core output; for a scalar call, raise InputError on invalid input."""
+    cols, status, reason = raw
+    if prep.scalar:
+        if reason is not None:
+            arg, rule = reason
+            raise InputError(arg, rule, prep.values.get(arg))
+        return {k: float(v[0]) for k, v in cols.items()}, Status(int(status[0]))
+    return {k: v.reshape(prep.shape) for k, v in cols.items()}, status.reshape(prep.shape)

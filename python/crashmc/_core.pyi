@@ -1,0 +1,54 @@
+"""Type stubs for crashmc._core, the compiled Rust binding (see rust/crashmc-py).
+
+Each batch function takes input columns (contiguous float64, length 1 to broadcast or n) in
+the order of the matching ``*_INPUTS`` list, and returns ``(columns, status, reason)``:
+output arrays by name, a uint8 status per sample, and for a one-sample call with invalid
+input the ``(argument, rule)`` it breaks. The GIL is released while the batch runs.
+"""
+
+from typing import Optional
+
+import numpy as np
+import numpy.typing as npt
+
+_F64 = npt.NDArray[np.float64]
+_Result = tuple[dict[str, _F64], npt.NDArray[np.uint8], Optional[tuple[str, str]]]
+
+class InternalError(RuntimeError): ...
+
+MOMENTUM_INPUTS: list[str]
+MOMENTUM_OUTPUTS: list[str]
+ENERGY_INPUTS: list[str]
+ENERGY_OUTPUTS: list[str]
+CRASH3_INPUTS: list[str]
+CRASH3_OUTPUTS: list[str]
+NONDIM_INPUTS: list[str]
+NONDIM_OUTPUTS: list[str]
+STATUS_NAMES: list[str]
+SIN_THETA_MIN: float
+ENERGY_RTOL: float
+COS_ALPHA_MIN: float
+CHUNK: int
+
+def momentum(columns: list[_F64], n: int, ratio_mode: str, threads: Optional[int] = None) -> _Result: ...
+def energy(columns: list[_F64], n: int, sideswipe: bool, threads: Optional[int] = None) -> _Result: ...
+def crash3(
+    columns: list[_F64],
+    depths1: _F64,
+    positions1: _F64,
+    face1: str,
+    depths2: _F64,
+    positions2: _F64,
+    face2: str,
+    n: int,
+    threads: Optional[int] = None,
+) -> _Result: ...
+def nondimensional(columns: list[_F64], n: int, threads: Optional[int] = None) -> _Result: ...
+def crush_energy(depths: _F64, positions: _F64, columns: list[_F64], n: int, threads: Optional[int] = None) -> _Result: ...
+def crush_centroid(depths: _F64, positions: _F64, n: int, threads: Optional[int] = None) -> _Result: ...
+def contact_point(
+    depths: _F64, positions: _F64, face: str, columns: list[_F64], n: int, threads: Optional[int] = None
+) -> _Result: ...
+def stiffness_from_barrier(columns: list[_F64], n: int) -> _Result: ...
+def stiffness_from_energy_line(columns: list[_F64], n: int) -> _Result: ...
+def thread_count(threads: Optional[int] = None) -> int: ...

@@ -1,0 +1,143 @@
+"""Crush energy, contact point and stiffness (MODEL.md §6-§7), and the CRASH3 pipeline.
+
+A crush profile is an array of shape (..., n), n ≥ 2: depths C_j ≥ 0 (m) at strictly
+increasing positions w_j (m) along the damaged face, linear between points. Leading
+dimensions broadcast with each other and with the scalar arguments; any n works, and the two
+vehicles of :func:`crash3` may use different n.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import numpy as np
+
+from crashmc import _core
+from crashmc._arrays import ArrayLike, Prepared, as_float_array, as_profile, finish, pair_profiles, prepare
+from crashmc.errors import InputError
+from crashmc.results import Centroid, ContactPoint, Crash3Result, Stiffness
+
+__all__ = [
+    "FACES", "crush_energy", "crush_centroid", "contact_point",
+    "stiffness_from_barrier", "stiffness_from_energy_line", "crash3",
+]
+
+#: Damaged faces and the direction their normal force comes from (rad, CCW from heading, §6).
+FACES = {"front": 0.0, "right": -0.5 * math.pi, "rear": math.pi, "left": 0.5 * math.pi}
+
+
+def _profiles(depths_name: str, depths: ArrayLike, positions_name: str, positions: ArrayLike):
+    d, p = as_profile(depths_name, depths), as_profile(positions_name, positions)
+    pair_profiles(d, p)
+    return d, p
+
+
+def _face(name: str, face: str) -> str:
+    if face not in FACES:
+        raise InputError(name, f"must be one of {', '.join(map(repr, FACES))}", face)
+    return face
+
+
+def crush_energy(depths: ArrayLike, positions: ArrayLike, A: ArrayLike, B: ArrayLike, *,
+                 alpha: ArrayLike = 0.0, threads: Optional[int] = None):
+    """Campbell crush energy E = E_0 (1 + tan² α) (J, MODEL.md §6).
+
+    ``A`` (N/m) and ``B`` (N/m², > 0) are the stiffness coefficients, G = A²/(2B);
+    ``alpha`` (rad) is the force angle from the face's normal. Returns the energy as a float
+    (scalar call) or an array; batch calls put NaN where the sample is invalid or the force
+    is parallel to the face (use :func:`crush_energy_status` to see why).
+    """
+    return crush_energy_status(depths, positions, A, B, alpha=alpha, threads=threads)[0]
+
+
+def crush_energy_status(depths: ArrayLike, positions: ArrayLike, A: ArrayLike, B: ArrayLike, *,
+                        alpha: ArrayLike = 0.0, threads: Optional[int] = None):
+    """(energy, status) of :func:`crush_energy`."""
+    d, p = _profiles("depths", depths, "positions", positions)
+    prep = prepare(dict(A=A, B=B, alpha=alpha), (d, p))
+    raw = _core.crush_energy(d.block(prep.shape), p.block(prep.shape), prep.columns, prep.n, threads)
+    cols, status = finish(prep, raw)
+    return cols["energy"], status
+
+
+def crush_centroid(depths: ArrayLike, positions: ArrayLike, *, threads: Optional[int] = None) -> Centroid:
+    """Centroid of the crush area (MODEL.md §6): width coordinate ``w`` and depth ``c`` (m),
+    and the ``area`` (m²). A zero-area profile has status ZERO_CRUSH_AREA and NaN w, c."""
+    d, p = _profiles("depths", depths, "positions", positions)
+    prep = prepare({}, (d, p))
+    cols, status = finish(prep, _core.crush_centroid(d.block(prep.shape), p.block(prep.shape), prep.n, threads))
+    return Centroid(**cols, status=status)
+
+
+def contact_point(depths: ArrayLike, positions: ArrayLike, *, face: str, width: ArrayLike,
+                  a: ArrayLike, b: ArrayLike, threads: Optional[int] = None) -> ContactPoint:
+    """Contact point (x, y) in the body frame (m) from a crush profile on ``face``
+    ("front", "right", "rear" or "left"; widths run clockwise from a corner, §6), for a vehicle
+    of ``width`` W_L, CG-to-front ``a`` and CG-to-rear ``b`` (m)."""
+    d, p = _profiles("depths", depths, "positions", positions)
+    prep = prepare(dict(width=width, a=a, b=b), (d, p))
+    raw = _core.contact_point(d.block(prep.shape), p.block(prep.shape), _face("face", face), prep.columns, prep.n, threads)
+    cols, status = finish(prep, raw)
+    return ContactPoint(**cols, status=status)
+
+
+def _stiffness(core_fn, args: dict) -> Stiffness:
+    prep: Prepared = prepare(args)
+    cols, status = finish(prep, core_fn(prep.columns, prep.n))
+    return Stiffness(**cols, status=status)
+
+
+def stiffness_from_barrier(mass: ArrayLike, b0: ArrayLike, b1: ArrayLike, width: ArrayLike) -> Stiffness:
+    """(A, B, G) from a rigid-barrier line "impact speed = b0 + b1 · crush" (MODEL.md §7).
+
+    ``mass`` (kg), ``b0`` no-damage speed (m/s, ≥ 0), ``b1`` slope (1/s, > 0), crush ``width``
+    (m). Unpacks as ``A, B, G``.
+    """
+    return _stiffness(_core.stiffness_from_barrier, dict(mass=mass, b0=b0, b1=b1, width=width))
+
+
+def stiffness_from_energy_line(d0: ArrayLike, d1: ArrayLike) -> Stiffness:
+    """(A, B, G) from the crash-energy line "sqrt(2E/L) = d0 + d1 c" (MODEL.md §7);
+    ``d0`` in sqrt(N), ``d1`` in sqrt(N)/m."""
+    return _stiffness(_core.stiffness_from_energy_line, dict(d0=d0, d1=d1))
+
+
+def crash3(
+    depths1: ArrayLike, positions1: ArrayLike, depths2: ArrayLike, positions2: ArrayLike,
+    *,
+    face1: str = "front", face2: str = "front",
+    m1: ArrayLike, m2: ArrayLike, k1: ArrayLike, k2: ArrayLike,
+    width1: ArrayLike, a1: ArrayLike, b1: ArrayLike,
+    width2: ArrayLike, a2: ArrayLike, b2: ArrayLike,
+    A1: ArrayLike, B1: ArrayLike, A2: ArrayLike, B2: ArrayLike,
+    theta_e: ArrayLike, theta: Optional[ArrayLike] = None, theta_e2: Optional[ArrayLike] = None,
+    e: ArrayLike = 0.0, omega1: ArrayLike = 0.0, omega2: ArrayLike = 0.0,
+    threads: Optional[int] = None,
+) -> Crash3Result:
+    """The energy method driven from two crush profiles (MODEL.md §4 + §6).
+
+    Each vehicle's crush energy uses its own stiffness (``A_i`` N/m, ``B_i`` N/m²) and its
+    own force-angle correction: alpha1 = theta_e - normal(face1) for vehicle 1 and
+    alpha2 = theta_2 - normal(face2) with theta_2 = theta_e + π - theta for vehicle 2.
+    The crush centroids are the contact points; the total energy then drives
+    :func:`crashmc.energy` (pinned contact with restitution ``e``).
+
+    The approach angle is given either as ``theta`` (vehicle 2's heading, rad) or as vehicle
+    2's own force direction ``theta_e2`` (theta = theta_e + π - theta_e2). Vehicle sizes:
+    ``width_i`` W_L, CG-to-front ``a_i``, CG-to-rear ``b_i`` (m).
+    """
+    if (theta is None) == (theta_e2 is None):
+        raise InputError("theta/theta_e2", "give exactly one: vehicle 2's heading or its own force direction", show_value=False)
+    if theta is None:
+        theta = as_float_array("theta_e", theta_e) + math.pi - as_float_array("theta_e2", theta_e2)
+    d1, p1 = _profiles("depths1", depths1, "positions1", positions1)
+    d2, p2 = _profiles("depths2", depths2, "positions2", positions2)
+    args = dict(m1=m1, m2=m2, k1=k1, k2=k2, width1=width1, a1=a1, b1=b1, width2=width2, a2=a2, b2=b2,
+                A1=A1, B1=B1, A2=A2, B2=B2, theta_e=theta_e, theta=theta, e=e, omega1=omega1, omega2=omega2)
+    prep = prepare(args, (d1, p1, d2, p2))
+    s = prep.shape
+    raw = _core.crash3(prep.columns, d1.block(s), p1.block(s), _face("face1", face1),
+                       d2.block(s), p2.block(s), _face("face2", face2), prep.n, threads)
+    cols, status = finish(prep, raw)
+    return Crash3Result(**cols, status=status)

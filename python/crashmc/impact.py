@@ -1,0 +1,114 @@
+"""The two impact methods and the non-dimensional model, vectorized over numpy arrays.
+
+All inputs are SI floats or arrays that broadcast together; outputs have the broadcast shape.
+Angles are radians, counter-clockwise positive, in vehicle 1's impact frame (MODEL.md §1).
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from crashmc import _core
+from crashmc._arrays import ArrayLike, as_float_array, finish, prepare
+from crashmc.errors import InputError
+from crashmc.results import EnergyResult, MomentumResult, NondimResult
+
+__all__ = ["momentum", "energy", "nondimensional"]
+
+
+def momentum(
+    m1: ArrayLike, m2: ArrayLike, k1: ArrayLike, k2: ArrayLike,
+    x1: ArrayLike, y1: ArrayLike, x2: ArrayLike, y2: ArrayLike,
+    theta: ArrayLike, v1: ArrayLike, v2: ArrayLike,
+    *,
+    omega1: ArrayLike = 0.0, omega2: ArrayLike = 0.0,
+    theta_n: ArrayLike, e: ArrayLike = 0.0,
+    mu_frac: Optional[ArrayLike] = None, mu: Optional[ArrayLike] = None, mu_max: Optional[ArrayLike] = None,
+    threads: Optional[int] = None,
+) -> MomentumResult:
+    """Brach's planar impulse-momentum method (MODEL.md §2-§3).
+
+    Parameters (SI): masses ``m1, m2`` (kg); yaw radii of gyration ``k1, k2`` (m); the contact
+    point in each body frame ``(x1, y1)``, ``(x2, y2)`` (m); vehicle 2's heading ``theta``
+    (rad, CCW from vehicle 1's); pre-impact speeds ``v1, v2`` (m/s, signed along the
+    headings) and yaw rates ``omega1, omega2`` (rad/s); the n-t axes ``theta_n`` (rad,
+    n = (sin, -cos)); restitution ``e`` in [0, 1]; and at most one impulse-ratio form:
+    ``mu_frac`` in [0, 1] (fraction of the critical ratio mu0; default 1, no sliding),
+    ``mu`` (absolute, signed) or ``mu_max`` (friction limit: mu0 clipped to ±mu_max).
+    ``threads``: rayon threads (None: all cores).
+
+    Returns a :class:`MomentumResult`; see :class:`crashmc.Status` for the flags.
+    """
+    forms = {"mu_frac": mu_frac, "mu": mu, "mu_max": mu_max}
+    given = [k for k, v in forms.items() if v is not None]
+    if len(given) > 1:
+        raise InputError("mu_frac/mu/mu_max", f"give at most one impulse-ratio form, got {', '.join(given)}", show_value=False)
+    mode = given[0] if given else "mu_frac"
+    ratio = forms[mode] if given else 1.0
+    args = dict(m1=m1, m2=m2, k1=k1, k2=k2, x1=x1, y1=y1, x2=x2, y2=y2, theta=theta, v1=v1, v2=v2,
+                omega1=omega1, omega2=omega2, theta_n=theta_n, e=e, ratio=ratio)
+    prep = prepare(args)
+    prep.values[mode] = ratio
+    cols, status = finish(prep, _core.momentum(prep.columns, prep.n, mode, threads))
+    return MomentumResult(**cols, status=status)
+
+
+def energy(
+    m1: ArrayLike, m2: ArrayLike, k1: ArrayLike, k2: ArrayLike,
+    x1: ArrayLike, y1: ArrayLike, x2: ArrayLike, y2: ArrayLike,
+    theta: ArrayLike,
+    *,
+    energy: ArrayLike, theta_e: ArrayLike, e: ArrayLike = 0.0,
+    separation_vx: Optional[ArrayLike] = None, separation_vy: Optional[ArrayLike] = None,
+    omega1: ArrayLike = 0.0, omega2: ArrayLike = 0.0,
+    threads: Optional[int] = None,
+) -> EnergyResult:
+    """The generalized CRASH3 energy method (MODEL.md §4).
+
+    ``energy`` is the energy dissipated in crush (J, ≥ 0) and ``theta_e`` the direction the
+    force on vehicle 1 comes from (rad, CCW from its heading; 0 = from the front). With ``e``
+    in [0, 1) the contact is a pinned joint with restitution; giving the separation velocity
+    ``(separation_vx, separation_vy)`` (m/s, vehicle 1's P relative to vehicle 2's after the
+    impact) instead makes it a sideswipe (sliding), and then ``e`` must stay 0 since the
+    separation velocity already holds the rebound. Known pre-impact yaw rates
+    ``omega1, omega2`` (rad/s) enter the speed recovery. Other parameters as
+    :func:`momentum`.
+
+    Returns an :class:`EnergyResult`; pre-impact speeds ``v1, v2`` are NaN where the heading is
+    singular (|sin theta| tiny) while ΔV stays valid.
+    """
+    sideswipe = separation_vx is not None or separation_vy is not None
+    if sideswipe:
+        for name, v in (("separation_vx", separation_vx), ("separation_vy", separation_vy)):
+            if v is None:
+                raise InputError(name, "must be given with the other separation component for a sideswipe", show_value=False)
+        if np.any(as_float_array("e", e) != 0.0):
+            raise InputError("e", "must be 0 when the separation velocity is given (it already holds the rebound)", e)
+    args = dict(m1=m1, m2=m2, k1=k1, k2=k2, x1=x1, y1=y1, x2=x2, y2=y2, theta=theta,
+                energy=energy, theta_e=theta_e, e=e,
+                separation_vx=0.0 if separation_vx is None else separation_vx,
+                separation_vy=0.0 if separation_vy is None else separation_vy,
+                omega1=omega1, omega2=omega2)
+    prep = prepare(args)
+    cols, status = finish(prep, _core.energy(prep.columns, prep.n, sideswipe, threads))
+    return EnergyResult(**cols, status=status)
+
+
+def nondimensional(
+    m2_over_m1: ArrayLike, hbar1: ArrayLike, hbar2: ArrayLike, e: ArrayLike,
+    sigma1: ArrayLike = 0.0,
+    *,
+    threads: Optional[int] = None,
+) -> NondimResult:
+    """The non-dimensional impact model and its energy partition (MODEL.md §8).
+
+    ``m2_over_m1`` = M̄2, ``hbar_i`` = h_i²/k_i² (≥ 0), restitution ``e`` in [0, 1], and
+    ``sigma1``: vehicle 1's P velocity along the force before impact, in units of the closing
+    speed (vehicle 2's is sigma1 + 1; the default 0 has vehicle 1's P at rest along f).
+    Velocities are in units of s_before, masses of m1, energies of m1 s_before².
+    """
+    prep = prepare(dict(m2_over_m1=m2_over_m1, hbar1=hbar1, hbar2=hbar2, e=e, sigma1=sigma1))
+    cols, status = finish(prep, _core.nondimensional(prep.columns, prep.n, threads))
+    return NondimResult(**cols, status=status)

@@ -1,0 +1,205 @@
+"""Result objects: small frozen records of numpy arrays (or floats, for scalar calls).
+
+Every field is in SI units (m/s, rad, rad/s, J, kg, m, N s). ``status`` holds
+:class:`crashmc.Status` codes; fields that a sample's status makes meaningless are NaN.
+The field lists equal the Rust core's output columns (checked by the test suite).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any, Union
+
+import numpy as np
+
+from crashmc.status import is_valid
+
+Array = Union[np.ndarray, float]
+
+
+class _Result:
+    __slots__ = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """All fields by name (the status included)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}  # type: ignore[arg-type]
+
+    @property
+    def valid(self) -> Any:
+        """True where the status carries a full result (OK or NEGATIVE_SPEED)."""
+        return is_valid(self.status)  # type: ignore[attr-defined]
+
+    def __repr__(self) -> str:
+        body = ", ".join(f"{k}={v!r}" if np.ndim(v) == 0 else f"{k}=<{np.shape(v)}>" for k, v in self.to_dict().items())
+        return f"{type(self).__name__}({body})"
+
+
+@dataclass(frozen=True, slots=True, repr=False)
+class MomentumResult(_Result):
+    """Momentum-method result (MODEL.md §3)."""
+
+    v1x_after: Array
+    v1y_after: Array
+    v2x_after: Array
+    v2y_after: Array
+    omega1_after: Array
+    omega2_after: Array
+    delta_v1: Array
+    delta_v2: Array
+    energy_loss: Array
+    pdof_x: Array
+    mu0: Array
+    closing_speed_before: Array
+    closing_speed_after: Array
+    closing_vx: Array
+    closing_vy: Array
+    separation_vx: Array
+    separation_vy: Array
+    impulse_x: Array
+    impulse_y: Array
+    impulse_n: Array
+    impulse_t: Array
+    status: Any
+
+
+@dataclass(frozen=True, slots=True, repr=False)
+class EnergyResult(_Result):
+    """Energy-method result (MODEL.md §4)."""
+
+    v1: Array
+    v2: Array
+    v1x_after: Array
+    v1y_after: Array
+    v2x_after: Array
+    v2y_after: Array
+    omega1_after: Array
+    omega2_after: Array
+    delta_v1: Array
+    delta_v2: Array
+    delta_v1p: Array
+    delta_v2p: Array
+    delta_v1_omega: Array
+    delta_v2_omega: Array
+    closing_speed_before: Array
+    closing_speed_after: Array
+    closing_vx: Array
+    closing_vy: Array
+    separation_vx: Array
+    separation_vy: Array
+    h1: Array
+    h2: Array
+    gamma1: Array
+    gamma2: Array
+    m_eff: Array
+    impulse: Array
+    pdof_x: Array
+    energy_loss: Array
+    status: Any
+
+
+@dataclass(frozen=True, slots=True, repr=False)
+class Crash3Result(_Result):
+    """CRASH3 result: crush energies and contact points (§6), then the energy method (§4)."""
+
+    energy1: Array
+    energy2: Array
+    energy: Array
+    x1: Array
+    y1: Array
+    x2: Array
+    y2: Array
+    alpha1: Array
+    alpha2: Array
+    v1: Array
+    v2: Array
+    v1x_after: Array
+    v1y_after: Array
+    v2x_after: Array
+    v2y_after: Array
+    omega1_after: Array
+    omega2_after: Array
+    delta_v1: Array
+    delta_v2: Array
+    delta_v1p: Array
+    delta_v2p: Array
+    delta_v1_omega: Array
+    delta_v2_omega: Array
+    closing_speed_before: Array
+    closing_speed_after: Array
+    closing_vx: Array
+    closing_vy: Array
+    separation_vx: Array
+    separation_vy: Array
+    h1: Array
+    h2: Array
+    gamma1: Array
+    gamma2: Array
+    m_eff: Array
+    impulse: Array
+    pdof_x: Array
+    energy_loss: Array
+    status: Any
+
+
+@dataclass(frozen=True, slots=True, repr=False)
+class NondimResult(_Result):
+    """Non-dimensional model (MODEL.md §8): velocities in units of s_before, masses of m1,
+    energies of m1 s_before², impulse of m1 s_before."""
+
+    gamma1: Array
+    gamma2: Array
+    m_eff: Array
+    impulse: Array
+    delta_v1p: Array
+    delta_v2p: Array
+    delta_v1: Array
+    delta_v2: Array
+    delta_v1_omega: Array
+    delta_v2_omega: Array
+    energy1p: Array
+    energy2p: Array
+    energy1: Array
+    energy2: Array
+    energy1_omega: Array
+    energy2_omega: Array
+    energy_loss: Array
+    velocity1p: Array
+    velocity2p: Array
+    velocity1: Array
+    velocity2: Array
+    velocity1_omega: Array
+    velocity2_omega: Array
+    status: Any
+
+
+@dataclass(frozen=True, slots=True, repr=False)
+class Centroid(_Result):
+    """Crush-area centroid (§6): width coordinate w and depth c (m), area (m²)."""
+
+    w: Array
+    c: Array
+    area: Array
+    status: Any
+
+
+@dataclass(frozen=True, slots=True, repr=False)
+class ContactPoint(_Result):
+    """Contact point (x, y) in the vehicle's body frame (m, §6)."""
+
+    x: Array
+    y: Array
+    status: Any
+
+
+@dataclass(frozen=True, slots=True, repr=False)
+class Stiffness(_Result):
+    """Campbell stiffness: A (N/m), B (N/m²), G (N) (§7)."""
+
+    A: Array
+    B: Array
+    G: Array
+    status: Any
+
+    def __iter__(self):
+        """Unpacks as ``A, B, G = stiffness_from_...(...)``."""
+        return iter((self.A, self.B, self.G))

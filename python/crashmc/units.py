@@ -1,0 +1,89 @@
+"""Units at the boundary (MODEL.md §1): exact factors to SI and PDOF angle conventions.
+
+Multiply a US-customary value by its factor to get SI, divide to get it back::
+
+    m1 = 4000 * units.LB          # weight in lb taken as mass (kg)
+    v1 = 20 * units.MPH           # m/s
+    print(result.energy_loss / units.LBF_FT)
+
+The core works only in SI; every conversion goes through this module.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = [
+    "LB", "FT", "IN", "MPH", "KPH", "LBF", "LBF_FT", "LBF_PER_IN", "LBF_PER_IN2", "G", "DEG",
+    "theta_e_to_pdof_x", "pdof_x_to_theta_e", "theta_e_to_pdof_cw_deg", "pdof_cw_deg_to_theta_e",
+    "theta_e_to_clock", "clock_to_theta_e",
+]
+
+#: pound (mass), kg; weights in lb are read as masses
+LB = 0.45359237
+#: foot, m
+FT = 0.3048
+#: inch, m
+IN = 0.0254
+#: mile per hour, m/s
+MPH = 0.44704
+#: kilometre per hour, m/s
+KPH = 1000.0 / 3600.0
+#: pound-force, N
+LBF = 4.4482216152605
+#: foot pound-force, J
+LBF_FT = LBF * FT
+#: stiffness A in lbf/in, N/m
+LBF_PER_IN = LBF / IN
+#: stiffness B in lbf/in², N/m²
+LBF_PER_IN2 = LBF / IN**2
+#: standard gravity, m/s²
+G = 9.80665
+#: degree, rad
+DEG = math.pi / 180.0
+
+
+def _wrap(angle):
+    """Wrap radians to (-π, π]."""
+    a = np.asarray(angle, dtype=float)
+    w = -np.remainder(-a + math.pi, 2.0 * math.pi) + math.pi
+    return w if w.ndim else float(w)
+
+
+def theta_e_to_pdof_x(theta_e):
+    """Momentum-method PDOF_x = theta_e - 90° (rad, §4)."""
+    return _wrap(np.asarray(theta_e, dtype=float) - 0.5 * math.pi)
+
+
+def pdof_x_to_theta_e(pdof_x):
+    """theta_e = PDOF_x + 90° (rad, §4)."""
+    return _wrap(np.asarray(pdof_x, dtype=float) + 0.5 * math.pi)
+
+
+def theta_e_to_pdof_cw_deg(theta_e):
+    """PDOF in the field-form convention: degrees clockwise from the vehicle's heading, [0, 360).
+
+    theta_e is CCW positive (§1), so a force from the right side (theta_e = -90°) is 90° here.
+    """
+    d = np.remainder(-np.degrees(np.asarray(theta_e, dtype=float)), 360.0)
+    d = np.where(d >= 360.0, 0.0, d)
+    return d if d.ndim else float(d)
+
+
+def pdof_cw_deg_to_theta_e(pdof_deg):
+    """theta_e (rad, CCW, (-π, π]) from a clockwise field-form PDOF in degrees."""
+    return _wrap(-np.radians(np.asarray(pdof_deg, dtype=float)))
+
+
+def theta_e_to_clock(theta_e):
+    """PDOF as a clock direction in hours, (0, 12]: 12 = from the front, 3 = from the right."""
+    h = theta_e_to_pdof_cw_deg(theta_e) / 30.0
+    h = np.where(np.asarray(h) == 0.0, 12.0, h)
+    return h if h.ndim else float(h)
+
+
+def clock_to_theta_e(hours):
+    """theta_e (rad) from a clock direction in hours (12 = front, 3 = right)."""
+    return pdof_cw_deg_to_theta_e(np.asarray(hours, dtype=float) * 30.0)
