@@ -9,6 +9,7 @@ input; batch calls report a status per sample instead).
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -30,11 +31,10 @@ def as_float_array(name: str, value: Any) -> np.ndarray:
     kind = arr.dtype.kind
     if kind in "iuf":
         return arr.astype(np.float64, copy=False)
-    if kind == "O":
-        try:
-            return arr.astype(np.float64)
-        except (TypeError, ValueError):
-            pass
+    # Object arrays (e.g. lists mixing ints and floats) convert only if every element is a
+    # real number: numpy itself would turn None into NaN and "1.5" into 1.5.
+    if kind == "O" and all(isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_)) for x in arr.flat):
+        return arr.astype(np.float64)
     raise TypeError(f"{name} must be a real number or an array of real numbers, got dtype {arr.dtype}")
 
 

@@ -372,6 +372,10 @@ def crash3(
     alpha2 = theta_2 - FACE_NORMAL_ANGLE[face2]
     e1 = crush_energy(depths1, positions1, A1, B1, alpha1)
     e2 = crush_energy(depths2, positions2, A2, B2, alpha2)
+    if abs(math.cos(alpha1)) < COS_ALPHA_MIN:
+        e1 = NAN
+    if abs(math.cos(alpha2)) < COS_ALPHA_MIN:
+        e2 = NAN
     pw1, pc1, _ = crush_centroid(depths1, positions1)
     pw2, pc2, _ = crush_centroid(depths2, positions2)
     x1, y1 = contact_point(pw1, pc1, face1, width1, a1, b1)
@@ -419,7 +423,8 @@ def nondimensional(m2_over_m1, hbar1, hbar2, e, sigma1=0.0) -> dict:
     def rot(mass, hbar, dvw):
         if hbar == 0.0:
             return 0.0
-        return -0.5 * (mass / hbar) * dvw * dvw
+        # M k²/h² ΔV_ω² ordered so that a subnormal hbar cannot give inf * 0
+        return -0.5 * mass * (dvw / hbar) * dvw
 
     out = dict(
         gamma1=g1, gamma2=g2, m_eff=m_eff, impulse=impulse,

@@ -110,10 +110,9 @@ pub fn solve(inp: &Crash3Input, prof: &Profiles) -> ([f64; OUTPUT_LEN], Status) 
     let factors = (crush::direction_factor(alpha1), crush::direction_factor(alpha2));
     let e0_1 = crush::campbell_energy(prof.depths1, prof.positions1, inp.A1, inp.B1);
     let e0_2 = crush::campbell_energy(prof.depths2, prof.positions2, inp.A2, inp.B2);
-    let (energy1, energy2) = match factors {
-        (Some(f1), Some(f2)) => (e0_1 * f1, e0_2 * f2),
-        _ => (f64::NAN, f64::NAN),
-    };
+    // A face parallel to the force has no defined energy; the other vehicle's still has.
+    let energy1 = factors.0.map_or(f64::NAN, |f| e0_1 * f);
+    let energy2 = factors.1.map_or(f64::NAN, |f| e0_2 * f);
     let crush_out = Crash3Crush { energy1, energy2, energy: energy1 + energy2, x1, y1, x2, y2, alpha1, alpha2 };
     out[..Crash3Crush::LEN].copy_from_slice(&crush_out.to_array());
     if !(c1.area > 0.0 && c2.area > 0.0) {

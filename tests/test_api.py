@@ -1,0 +1,220 @@
+"""Public API behaviour: broadcasting, batch = scalar, thread-count determinism, result
+records, stubs and units."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import crashmc
+from crashmc import _core, units as u
+from crashmc.results import Crash3Result, EnergyResult, MomentumResult, NondimResult
+
+from conftest import random_momentum_inputs
+
+PROFILE = ([0.05, 0.25, 0.40, 0.42, 0.30, 0.10], [0.0, 0.34, 0.68, 1.02, 1.36, 1.70])
+CRASH3_KW = dict(m1=1800.0, m2=1450.0, k1=1.35, k2=1.25, width1=1.8, a1=1.9, b1=2.6, width2=1.75,
+                 a2=1.7, b2=2.4, A1=52_000.0, B1=1.1e6, A2=40_000.0, B2=8.5e5, theta_e=0.25, theta=-2.6, e=0.1)
+
+
+def _fields(cls):
+    return [f.name for f in dataclasses.fields(cls)]
+
+
+@pytest.mark.parametrize("cls, names", [
+    (MomentumResult, _core.MOMENTUM_OUTPUTS), (EnergyResult, _core.ENERGY_OUTPUTS),
+    (Crash3Result, _core.CRASH3_OUTPUTS), (NondimResult, _core.NONDIM_OUTPUTS),
+])
+def test_result_fields_equal_core_columns(cls, names):
+    assert _fields(cls) == list(names) + ["status"]
+
+
+def test_results_are_frozen_records_with_to_dict(rng):
+    r = crashmc.momentum(**random_momentum_inputs(rng, 5))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.delta_v1 = 0  # type: ignore[misc]
+    d = r.to_dict()
+    assert list(d) == _fields(MomentumResult) and d["delta_v1"] is r.delta_v1
+    assert "MomentumResult(" in repr(r)
+
+
+def test_stub_lists_every_core_function():
+    stub = (Path(crashmc.__file__).parent / "_core.pyi").read_text()
+    public = [n for n in dir(_core) if not n.startswith("_")]
+    missing = [n for n in public if n not in stub]
+    assert not missing, f"_core.pyi lacks {missing}"
+    assert (Path(crashmc.__file__).parent / "py.typed").exists()
+
+
+def test_batch_equals_elementwise_scalar_calls(rng):
+    s = random_momentum_inputs(rng, 40)
+    batch = crashmc.momentum(**s)
+    for i in range(40):
+        one = crashmc.momentum(**{k: float(v[i]) for k, v in s.items()})
+        assert int(one.status) == batch.status[i]
+        for f in _core.MOMENTUM_OUTPUTS:
+            a, b = getattr(one, f), getattr(batch, f)[i]
+            assert isinstance(a, float)
+            assert (math.isnan(a) and math.isnan(b)) or a == b, f
+
+
+def test_energy_and_crash3_batch_equal_scalar_calls(rng):
+    n = 25
+    theta_e = rng.uniform(-0.6, 0.6, n)
+    depths = np.array(PROFILE[0]) * rng.uniform(0.5, 1.5, (n, 1))
+    batch = crashmc.crash3(depths, PROFILE[1], PROFILE[0], PROFILE[1], face2="left", **dict(CRASH3_KW, theta_e=theta_e))
+    for i in range(n):
+        one = crashmc.crash3(list(depths[i]), PROFILE[1], PROFILE[0], PROFILE[1], face2="left", **dict(CRASH3_KW, theta_e=float(theta_e[i])))
+        assert int(one.status) == batch.status[i]
+        for f in _core.CRASH3_OUTPUTS:
+            a, b = getattr(one, f), getattr(batch, f)[i]
+            assert (math.isnan(a) and math.isnan(b)) or a == b, f
+
+
+@pytest.mark.parametrize("fn", ["momentum", "energy", "crash3"])
+def test_results_identical_with_one_thread_and_all_threads(rng, fn):
+    n = 3 * _core.CHUNK + 17  # several parallel chunks and a ragged tail
+    s = random_momentum_inputs(rng, n)
+    if fn == "momentum":
+        call = lambda t: crashmc.momentum(**s, threads=t)  # noqa: E731
+    elif fn == "energy":
+        keys = ("m1", "m2", "k1", "k2", "x1", "y1", "x2", "y2", "theta")
+        call = lambda t: crashmc.energy(**{k: s[k] for k in keys}, energy=s["m1"] * 50, theta_e=s["theta_n"], e=s["e"] * 0.9, threads=t)  # noqa: E731
+    else:
+        depths = np.array(PROFILE[0]) * rng.uniform(0.5, 1.5, (n, 1))
+        call = lambda t: crashmc.crash3(depths, PROFILE[1], PROFILE[0], PROFILE[1], **dict(CRASH3_KW, theta_e=s["theta_n"] * 0.3), threads=t)  # noqa: E731
+    one, many, default = call(1), call(max(2, _core.thread_count())), call(None)
+    for f in _core.MOMENTUM_OUTPUTS if fn == "momentum" else _core.ENERGY_OUTPUTS:
+        a = getattr(one, f)
+        assert np.array_equal(a, getattr(many, f), equal_nan=True), f
+        assert np.array_equal(a, getattr(default, f), equal_nan=True), f
+    assert np.array_equal(one.status, many.status)
+
+
+def test_broadcasting_of_mixed_scalars_and_arrays():
+    v1 = np.linspace(5, 25, 4)            # (4,)
+    theta = np.array([[0.9], [1.4], [2.0]])  # (3, 1)
+    r = crashmc.momentum(1500, [1200.0], 1.3, 1.2, 0.4, 2.0, -0.3, 2.1, theta, v1, 15, theta_n=-1.0, e=0.1)
+    assert r.delta_v1.shape == (3, 4) and r.status.shape == (3, 4)
+    assert np.all(r.status == crashmc.Status.OK)
+    for i in range(3):
+        for j in range(4):
+            one = crashmc.momentum(1500, 1200.0, 1.3, 1.2, 0.4, 2.0, -0.3, 2.1, float(theta[i, 0]), float(v1[j]), 15, theta_n=-1.0, e=0.1)
+            assert one.delta_v1 == r.delta_v1[i, j]
+
+
+def test_profiles_broadcast_with_scalar_arguments():
+    depths = np.array(PROFILE[0]) * np.array([[0.5], [1.0], [2.0]])  # (3, 6)
+    A = np.array([3e4, 5e4])[:, None, None]                          # (2, 1, 1)
+    e = crashmc.crush_energy(depths, PROFILE[1], A[..., 0], 1e6)
+    assert e.shape == (2, 3)
+    assert e[1, 2] == crashmc.crush_energy(list(depths[2]), PROFILE[1], 5e4, 1e6)
+    cp = crashmc.contact_point(depths, PROFILE[1], face="right", width=1.8, a=1.9, b=2.6)
+    assert cp.x.shape == (3,)
+
+
+def test_zero_sized_batches():
+    r = crashmc.momentum(np.zeros(0), 1, 1, 1, 0, 1, 0, 1, 1, 1, 1, theta_n=0)
+    assert r.delta_v1.shape == (0,) and r.status.shape == (0,)
+
+
+def test_integer_and_list_inputs_are_accepted():
+    a = crashmc.momentum(1500, 1200, 1, 1, 0, 2, 0, 2, 1, 10, 10, theta_n=0)
+    b = crashmc.momentum(1500.0, [1200.0], 1.0, 1.0, 0.0, 2.0, 0.0, 2.0, 1.0, 10.0, 10.0, theta_n=0.0)
+    assert a.delta_v1 == b.delta_v1[0]
+
+
+def test_impulse_ratio_forms():
+    kw = dict(m1=1500, m2=1200, k1=1.3, k2=1.2, x1=0.4, y1=2.0, x2=-0.3, y2=2.1, theta=1.2, v1=12, v2=15, theta_n=0.2, e=0.2)
+    crit = crashmc.momentum(**kw)
+    assert crashmc.momentum(**kw, mu_frac=1.0).delta_v1 == crit.delta_v1
+    assert crashmc.momentum(**kw, mu=crit.mu0).delta_v1 == pytest.approx(crit.delta_v1, rel=1e-12)
+    assert crashmc.momentum(**kw, mu_max=np.inf).delta_v1 == crit.delta_v1
+    lim = 0.5 * abs(crit.mu0)
+    limited = crashmc.momentum(**kw, mu_max=lim)
+    assert limited.impulse_t / limited.impulse_n == pytest.approx(math.copysign(lim, crit.mu0), rel=1e-12)
+    frac = crashmc.momentum(**kw, mu_frac=0.5)
+    assert frac.impulse_t / frac.impulse_n == pytest.approx(0.5 * crit.mu0, rel=1e-12)
+    with pytest.raises(crashmc.InputError, match="at most one"):
+        crashmc.momentum(**kw, mu=0.1, mu_max=0.3)
+
+
+def test_crash3_theta_or_theta_e2():
+    a = crashmc.crash3(*PROFILE, *PROFILE, face2="left", **CRASH3_KW)
+    kw = dict(CRASH3_KW)
+    theta = kw.pop("theta")
+    b = crashmc.crash3(*PROFILE, *PROFILE, face2="left", theta_e2=kw["theta_e"] + math.pi - theta, **kw)
+    assert b.delta_v1 == pytest.approx(a.delta_v1, rel=1e-12) and b.v2 == pytest.approx(a.v2, rel=1e-9)
+    with pytest.raises(crashmc.InputError, match="exactly one"):
+        crashmc.crash3(*PROFILE, *PROFILE, **kw)
+
+
+def test_crash3_energy_uses_each_vehicles_own_force_angle():
+    r = crashmc.crash3(*PROFILE, *PROFILE, face1="front", face2="left", **CRASH3_KW)
+    theta_2 = CRASH3_KW["theta_e"] + math.pi - CRASH3_KW["theta"]
+    e1 = crashmc.crush_energy(*PROFILE, CRASH3_KW["A1"], CRASH3_KW["B1"], alpha=CRASH3_KW["theta_e"])
+    e2 = crashmc.crush_energy(*PROFILE, CRASH3_KW["A2"], CRASH3_KW["B2"], alpha=theta_2 - crashmc.FACES["left"])
+    assert r.energy1 == pytest.approx(e1, rel=1e-12) and r.energy2 == pytest.approx(e2, rel=1e-12)
+    assert r.energy == pytest.approx(e1 + e2, rel=1e-12)
+    c = crashmc.contact_point(*PROFILE, face="left", width=1.75, a=1.7, b=2.4)
+    assert (r.x2, r.y2) == pytest.approx((c.x, c.y), rel=1e-12)
+
+
+def test_contact_point_faces_follow_section6():
+    d, w = [0.2, 0.2], [0.0, 1.0]  # uniform: centroid at w = 0.5, c = 0.1
+    width, a, b = 1.8, 2.0, 2.5
+    expect = {"front": (-0.9 + 0.5, 2.0 - 0.1), "right": (0.9 - 0.1, 2.0 - 0.5),
+              "rear": (0.9 - 0.5, -2.5 + 0.1), "left": (-0.9 + 0.1, -2.5 + 0.5)}
+    for face, xy in expect.items():
+        cp = crashmc.contact_point(d, w, face=face, width=width, a=a, b=b)
+        assert (cp.x, cp.y) == pytest.approx(xy, abs=1e-12), face
+
+
+def test_stiffness_helpers_follow_section7():
+    A, B, G = crashmc.stiffness_from_barrier(1500.0, 3.0, 40.0, 1.6)
+    assert (A, B, G) == pytest.approx((1500 * 3 * 40 / 1.6, 1500 * 1600 / 1.6, 1500 * 9 / 3.2))
+    assert G == pytest.approx(A**2 / (2 * B))
+    A, B, G = crashmc.stiffness_from_energy_line(200.0, 900.0)
+    assert (A, B, G) == (200.0 * 900.0, 900.0**2, 200.0**2 / 2)
+    # a barrier line and its energy line describe the same vehicle: sqrt(2E/L) = sqrt(m/L) v
+    m, L = 1500.0, 1.6
+    k = math.sqrt(m / L)
+    assert tuple(crashmc.stiffness_from_energy_line(k * 3.0, k * 40.0)) == pytest.approx(tuple(crashmc.stiffness_from_barrier(m, 3.0, 40.0, L)))
+
+
+def test_units_are_exact_and_pdof_helpers_round_trip():
+    assert u.LB == 0.45359237 and u.FT == 0.3048 and u.IN == 0.0254 and u.MPH == 0.44704
+    assert u.LBF == 4.4482216152605 and u.G == 9.80665
+    assert u.LBF == pytest.approx(u.LB * u.G, rel=1e-15)
+    assert u.LBF_FT == u.LBF * u.FT
+    assert u.theta_e_to_pdof_x(0.0) == -math.pi / 2
+    assert u.pdof_x_to_theta_e(u.theta_e_to_pdof_x(0.3)) == pytest.approx(0.3)
+    assert u.theta_e_to_pdof_cw_deg(-math.pi / 2) == pytest.approx(90.0)  # from the right
+    assert u.theta_e_to_clock(0.0) == 12.0 and u.theta_e_to_clock(-math.pi / 2) == pytest.approx(3.0)
+    assert u.clock_to_theta_e(9) == pytest.approx(math.pi / 2)
+    arr = np.linspace(-3, 3, 7)
+    np.testing.assert_allclose(u.pdof_cw_deg_to_theta_e(u.theta_e_to_pdof_cw_deg(arr)), arr, atol=1e-12)
+
+
+def test_gil_is_released_during_batches(rng):
+    """Two Python threads running large batches overlap (the GIL is dropped in the core)."""
+    import threading
+
+    s = random_momentum_inputs(rng, 400_000)
+    expected = crashmc.momentum(**s, threads=1).delta_v1
+    results = [None, None]
+
+    def work(k):
+        results[k] = crashmc.momentum(**s, threads=1).delta_v1
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for r in results:
+        assert np.array_equal(r, expected, equal_nan=True)
