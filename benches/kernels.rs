@@ -1,1 +1,110 @@
-fn main(){}
+//! criterion benchmarks of the per-sample kernels and the batch driver (cargo bench).
+//!
+//! Run: `cargo bench --bench kernels` (from the repository root). Each kernel is timed on a
+//! fixed pool of realistic samples so that branch prediction sees real variety.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use crashmc_core::batch::{self, Col};
+use crashmc_core::crash3::{self, Crash3Input, Profiles};
+use crashmc_core::crush::{self, Face};
+use crashmc_core::energy::{self, Contact, EnergyInput};
+use crashmc_core::momentum::{self, MomentumInput, RatioMode};
+
+const POOL: usize = 1024;
+
+fn lcg(state: &mut u64) -> f64 {
+    *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    (*state >> 11) as f64 / (1u64 << 53) as f64
+}
+
+fn momentum_pool() -> Vec<MomentumInput> {
+    let mut s = 42u64;
+    let mut r = |lo: f64, hi: f64| lo + (hi - lo) * lcg(&mut s);
+    (0..POOL)
+        .map(|_| MomentumInput {
+            m1: r(800.0, 2500.0), m2: r(800.0, 2500.0), k1: r(1.0, 1.6), k2: r(1.0, 1.6),
+            x1: r(-0.9, 0.9), y1: r(1.5, 2.3), x2: r(-0.9, 0.9), y2: r(1.5, 2.3), theta: r(-3.0, 3.0),
+            v1: r(5.0, 30.0), v2: r(5.0, 30.0), omega1: 0.0, omega2: 0.0, theta_n: r(-1.0, 1.0),
+            e: r(0.0, 0.3), ratio: 1.0,
+        })
+        .collect()
+}
+
+fn energy_pool() -> Vec<EnergyInput> {
+    momentum_pool()
+        .into_iter()
+        .map(|m| EnergyInput {
+            m1: m.m1, m2: m.m2, k1: m.k1, k2: m.k2, x1: m.x1, y1: m.y1, x2: m.x2, y2: m.y2, theta: m.theta,
+            energy: 1e5 * m.v1 / 30.0, theta_e: m.theta_n, e: m.e, separation_vx: 0.5, separation_vy: -0.3,
+            omega1: 0.0, omega2: 0.0,
+        })
+        .collect()
+}
+
+const DEPTHS: [f64; 6] = [0.05, 0.25, 0.40, 0.42, 0.30, 0.10];
+const POSITIONS: [f64; 6] = [0.0, 0.34, 0.68, 1.02, 1.36, 1.70];
+
+fn kernels(c: &mut Criterion) {
+    let mut g = c.benchmark_group("kernel");
+    g.throughput(Throughput::Elements(POOL as u64));
+    let mp = momentum_pool();
+    g.bench_function("momentum", |b| {
+        b.iter(|| for s in &mp { black_box(momentum::solve(black_box(s), RatioMode::FractionOfCritical)); })
+    });
+    let ep = energy_pool();
+    g.bench_function("energy_pinned", |b| {
+        b.iter(|| for s in &ep { black_box(energy::solve(black_box(s), Contact::Pinned)); })
+    });
+    g.bench_function("energy_sideswipe", |b| {
+        b.iter(|| for s in &ep { black_box(energy::solve(black_box(s), Contact::Sideswipe)); })
+    });
+    let scales: Vec<f64> = (0..POOL).map(|i| 0.5 + i as f64 / POOL as f64).collect();
+    g.bench_function("crush_energy_centroid_6pt", |b| {
+        b.iter(|| {
+            for &k in &scales {
+                let d = DEPTHS.map(|x| x * k);
+                black_box(crush::energy_sample(&d, &POSITIONS, 5e4, 1e6, 0.2));
+                black_box(crush::centroid_sample(&d, &POSITIONS));
+            }
+        })
+    });
+    let cp: Vec<Crash3Input> = ep
+        .iter()
+        .map(|e| Crash3Input {
+            m1: e.m1, m2: e.m2, k1: e.k1, k2: e.k2, width1: 1.8, a1: 1.9, b1: 2.6, width2: 1.75, a2: 1.7, b2: 2.4,
+            A1: 5.2e4, B1: 1.1e6, A2: 4e4, B2: 8.5e5, theta_e: 0.25, theta: -2.6 + 0.2 * e.theta_e, e: e.e,
+            omega1: 0.0, omega2: 0.0,
+        })
+        .collect();
+    g.bench_function("crash3_6pt", |b| {
+        b.iter(|| {
+            for (s, &k) in cp.iter().zip(&scales) {
+                let d = DEPTHS.map(|x| x * k);
+                let prof = Profiles { depths1: &d, positions1: &POSITIONS, face1: Face::Front, depths2: &DEPTHS, positions2: &POSITIONS, face2: Face::Front };
+                black_box(crash3::solve(black_box(s), &prof));
+            }
+        })
+    });
+    g.finish();
+}
+
+fn batch_driver(c: &mut Criterion) {
+    let n = 1 << 20;
+    let mp = momentum_pool();
+    let cols: Vec<Vec<f64>> = (0..MomentumInput::LEN).map(|k| (0..n).map(|i| mp[i % POOL].to_array()[k]).collect()).collect();
+    let col_refs: [Col; MomentumInput::LEN] = core::array::from_fn(|k| Col::Slice(&cols[k]));
+    let mut g = c.benchmark_group("batch");
+    g.throughput(Throughput::Elements(n as u64));
+    g.sample_size(10);
+    for threads in [1usize, 2] {
+        g.bench_function(format!("momentum_1M_{threads}threads"), |b| {
+            b.iter(|| batch::install(Some(threads), || batch::run(n, momentum::kernel(&col_refs, RatioMode::FractionOfCritical))).unwrap())
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, kernels, batch_driver);
+criterion_main!(benches);

@@ -12,6 +12,9 @@ use std::sync::{Arc, Mutex, OnceLock};
 /// Samples per parallel task: large enough to amortize scheduling, small enough to balance.
 pub const CHUNK: usize = 4096;
 
+/// Samples computed per tile before the tile is written out column by column.
+const TILE: usize = 64;
+
 /// One input column: broadcast constant or one value per sample.
 #[derive(Clone, Copy, Debug)]
 pub enum Col<'a> {
@@ -45,7 +48,12 @@ impl<'a> Col<'a> {
 /// Reads every column of a fixed-size set at sample `i`.
 #[inline(always)]
 pub fn row<const N: usize>(cols: &[Col; N], i: usize) -> [f64; N] {
-    core::array::from_fn(|k| cols[k].at(i))
+    // A plain loop: `array::from_fn` was left un-inlined in the hot loop.
+    let mut r = [0.0; N];
+    for k in 0..N {
+        r[k] = cols[k].at(i);
+    }
+    r
 }
 
 /// A column of crush profiles: one profile for all samples, or one row of `width` points per
@@ -78,35 +86,64 @@ pub struct BatchOutput<const O: usize> {
     pub status: Vec<u8>,
 }
 
-/// Runs `kernel(i)` for every sample `i < n`, in parallel chunks of [`CHUNK`] on the current
-/// rayon pool (see [`install`]), and gathers the results column-wise.
+/// Runs `kernel(i)` for every sample `i < n` and gathers the results column-wise into newly
+/// allocated vectors. See [`run_into`].
 pub fn run<const O: usize, F>(n: usize, kernel: F) -> BatchOutput<O>
 where
     F: Fn(usize) -> ([f64; O], Status) + Sync,
 {
     let mut columns: [Vec<f64>; O] = core::array::from_fn(|_| vec![0.0; n]);
     let mut status = vec![0u8; n];
+    run_into(columns.each_mut().map(|c| c.as_mut_slice()), &mut status, kernel);
+    BatchOutput { columns, status }
+}
+
+/// Runs `kernel(i)` for every sample `i < status.len()`, in parallel chunks of [`CHUNK`] on
+/// the current rayon pool (see [`install`]), writing output column `k` of sample `i` to
+/// `columns[k][i]`. Every element of every output slice is written, so the caller may pass
+/// uninitialized-then-zeroed or recycled memory (the Python binding passes numpy buffers).
+///
+/// # Panics
+/// If a column's length differs from `status.len()`.
+pub fn run_into<const O: usize, F>(columns: [&mut [f64]; O], status: &mut [u8], kernel: F)
+where
+    F: Fn(usize) -> ([f64; O], Status) + Sync,
+{
+    let n = status.len();
+    assert!(columns.iter().all(|c| c.len() == n), "output columns must have one value per sample");
+    // Compute a tile of samples into a stack buffer, then write it out column by column:
+    // O contiguous bursts instead of O interleaved store streams, which the hardware
+    // prefetchers cannot follow once O exceeds a dozen or so.
     let fill = |start: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]| {
-        for (j, s) in st.iter_mut().enumerate() {
-            let (vals, code) = kernel(start + j);
-            for k in 0..O {
-                cols[k][j] = vals[k];
+        let mut tile = [[0.0f64; O]; TILE];
+        let len = st.len();
+        let mut t0 = 0;
+        while t0 < len {
+            let m = TILE.min(len - t0);
+            for (j, row) in tile[..m].iter_mut().enumerate() {
+                let (vals, code) = kernel(start + t0 + j);
+                *row = vals;
+                st[t0 + j] = code as u8;
             }
-            *s = code as u8;
+            for (k, col) in cols.iter_mut().enumerate() {
+                for (dst, row) in col[t0..t0 + m].iter_mut().zip(&tile[..m]) {
+                    *dst = row[k];
+                }
+            }
+            t0 += m;
         }
     };
     if n <= CHUNK {
-        let mut cols = columns.each_mut().map(|c| c.as_mut_slice());
-        fill(0, &mut cols, &mut status);
+        let mut cols = columns;
+        fill(0, &mut cols, status);
     } else {
-        let mut col_chunks = columns.each_mut().map(|c| c.chunks_mut(CHUNK));
+        let mut col_chunks = columns.map(|c| c.chunks_mut(CHUNK));
         let tasks: Vec<([&mut [f64]; O], &mut [u8])> = status
             .chunks_mut(CHUNK)
             .map(|st| (col_chunks.each_mut().map(|it| it.next().unwrap_or_default()), st))
             .collect();
         tasks.into_par_iter().enumerate().for_each(|(c, (mut cols, st))| fill(c * CHUNK, &mut cols, st));
     }
-    BatchOutput { columns, status }
 }
 
 /// Runs `f` on a rayon pool of `threads` threads (`None` or 0: the global pool, which has one

@@ -2,7 +2,7 @@
 //! vehicle's Campbell energy with its own force-angle correction, the crush centroids as the
 //! contact points, then [`crate::energy::solve`] on the total energy.
 
-use crate::batch::{self, BatchOutput, Col, ProfileCol};
+use crate::batch::{self, Col, ProfileCol};
 use crate::crush::{self, Face};
 use crate::energy::{self, Contact, EnergyInput, EnergyOutput};
 use crate::status::{check, Invalid, Status};
@@ -151,7 +151,7 @@ impl<'a> ProfileCols<'a> {
     }
 }
 
-/// Runs [`solve`] over `n` samples.
-pub fn batch(cols: &[Col; Crash3Input::LEN], prof: &ProfileCols, n: usize) -> BatchOutput<OUTPUT_LEN> {
-    batch::run(n, |i| solve(&Crash3Input::from_array(&batch::row(cols, i)), &prof.at(i)))
+/// The batch kernel: sample `i` of the input columns and profile columns, solved by [`solve`].
+pub fn kernel<'a>(cols: &'a [Col<'a>; Crash3Input::LEN], prof: &'a ProfileCols<'a>) -> impl Fn(usize) -> ([f64; OUTPUT_LEN], Status) + Sync + 'a {
+    move |i| solve(&Crash3Input::from_array(&batch::row(cols, i)), &prof.at(i))
 }

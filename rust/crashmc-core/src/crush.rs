@@ -3,7 +3,7 @@
 //! A profile is `n ≥ 2` depths `C_j ≥ 0` at strictly increasing positions `w_j` along the damaged
 //! face, linear between points. All routines work on slices of any length.
 
-use crate::batch::{self, BatchOutput, Col, ProfileCol};
+use crate::batch::{self, Col, ProfileCol};
 use crate::status::{check, Invalid, Status};
 
 /// |cos α| below this makes the 1 + tan² α correction explode: flagged, not computed (§6).
@@ -191,23 +191,23 @@ pub fn contact_point_sample(depths: &[f64], positions: &[f64], face: Face, width
     ([x, y], status)
 }
 
-/// [`energy_sample`] over `n` samples; `cols` = [A, B, alpha].
-pub fn energy_batch(depths: ProfileCol, positions: ProfileCol, cols: &[Col; 3], n: usize) -> BatchOutput<1> {
-    batch::run(n, |i| {
+/// Batch kernel of [`energy_sample`]; `cols` = [A, B, alpha].
+pub fn energy_kernel<'a>(depths: ProfileCol<'a>, positions: ProfileCol<'a>, cols: &'a [Col<'a>; 3]) -> impl Fn(usize) -> ([f64; 1], Status) + Sync + 'a {
+    move |i| {
         let [a, b, alpha] = batch::row(cols, i);
         energy_sample(depths.at(i), positions.at(i), a, b, alpha)
-    })
+    }
 }
 
-/// [`centroid_sample`] over `n` samples.
-pub fn centroid_batch(depths: ProfileCol, positions: ProfileCol, n: usize) -> BatchOutput<3> {
-    batch::run(n, |i| centroid_sample(depths.at(i), positions.at(i)))
+/// Batch kernel of [`centroid_sample`].
+pub fn centroid_kernel<'a>(depths: ProfileCol<'a>, positions: ProfileCol<'a>) -> impl Fn(usize) -> ([f64; 3], Status) + Sync + 'a {
+    move |i| centroid_sample(depths.at(i), positions.at(i))
 }
 
-/// [`contact_point_sample`] over `n` samples; `cols` = [width, a, b].
-pub fn contact_point_batch(depths: ProfileCol, positions: ProfileCol, face: Face, cols: &[Col; 3], n: usize) -> BatchOutput<2> {
-    batch::run(n, |i| {
+/// Batch kernel of [`contact_point_sample`]; `cols` = [width, a, b].
+pub fn contact_point_kernel<'a>(depths: ProfileCol<'a>, positions: ProfileCol<'a>, face: Face, cols: &'a [Col<'a>; 3]) -> impl Fn(usize) -> ([f64; 2], Status) + Sync + 'a {
+    move |i| {
         let [width, a, b] = batch::row(cols, i);
         contact_point_sample(depths.at(i), positions.at(i), face, width, a, b)
-    })
+    }
 }

@@ -2,7 +2,7 @@
 //! in; ΔV, impulse and (given the approach angle) pre- and post-impact speeds out.
 
 use crate::geometry::{collision_matrix, cross, from_direction, perp, rotate, Vec2};
-use crate::batch::{self, BatchOutput, Col};
+use crate::batch::{self, Col};
 use crate::status::{check, Invalid, Status};
 
 /// |sin theta| below this leaves the pre-impact speeds undetermined (§4, §10).
@@ -83,10 +83,24 @@ pub fn validate(inp: &EnergyInput, contact: Contact) -> Result<(), Invalid> {
     }
 }
 
+/// Branch-light test that [`validate`] would pass (see `momentum::obviously_valid`).
+#[inline(always)]
+fn obviously_valid(inp: &EnergyInput, contact: Contact) -> bool {
+    let mut finite = true;
+    for v in inp.to_array() {
+        finite &= v.is_finite();
+    }
+    let e_ok = match contact {
+        Contact::Pinned => (inp.e >= 0.0) & (inp.e < 1.0),
+        Contact::Sideswipe => true,
+    };
+    finite & e_ok & (inp.m1 > 0.0) & (inp.m2 > 0.0) & (inp.k1 > 0.0) & (inp.k2 > 0.0) & (inp.energy >= 0.0)
+}
+
 /// Solves one sample (§4). Never panics; see [`Status`] for what each flag keeps.
 #[inline]
 pub fn solve(inp: &EnergyInput, contact: Contact) -> (EnergyOutput, Status) {
-    if validate(inp, contact).is_err() {
+    if !obviously_valid(inp, contact) && validate(inp, contact).is_err() {
         return (EnergyOutput::nan(), Status::InvalidInput);
     }
     let (i1, i2) = (inp.m1 * inp.k1 * inp.k1, inp.m2 * inp.k2 * inp.k2);
@@ -165,10 +179,11 @@ pub fn solve(inp: &EnergyInput, contact: Contact) -> (EnergyOutput, Status) {
     (out, status)
 }
 
-/// Runs [`solve`] over `n` samples of input columns in [`EnergyInput::NAMES`] order.
-pub fn batch(cols: &[Col; EnergyInput::LEN], n: usize, contact: Contact) -> BatchOutput<{ EnergyOutput::LEN }> {
-    batch::run(n, |i| {
+/// The batch kernel: sample `i` of input columns in [`EnergyInput::NAMES`] order, solved by
+/// [`solve`]. Drive it with [`batch::run`] or [`batch::run_into`].
+pub fn kernel<'a>(cols: &'a [Col<'a>; EnergyInput::LEN], contact: Contact) -> impl Fn(usize) -> ([f64; EnergyOutput::LEN], Status) + Sync + 'a {
+    move |i| {
         let (o, s) = solve(&EnergyInput::from_array(&batch::row(cols, i)), contact);
         (o.to_array(), s)
-    })
+    }
 }

@@ -2,7 +2,7 @@
 //! restitution and an impulse ratio in; post-impact motion, ΔV, energy loss and PDOF out.
 
 use crate::geometry::{collision_matrix, cross, from_direction, kinetic_energy, point_velocity, rotate, Vec2};
-use crate::batch::{self, BatchOutput, Col};
+use crate::batch::{self, Col};
 use crate::status::{check, Invalid, Status};
 
 /// Energy loss below `-ENERGY_RTOL * T_before` counts as energy created (§3); the slack
@@ -106,10 +106,28 @@ pub fn validate(inp: &MomentumInput, mode: RatioMode) -> Result<(), Invalid> {
     }
 }
 
+/// Branch-light test that [`validate`] would pass: the hot path evaluates every rule with
+/// non-short-circuit `&`, and only failing samples pay for the detailed walk.
+#[inline(always)]
+fn obviously_valid(inp: &MomentumInput, mode: RatioMode) -> bool {
+    let a = inp.to_array();
+    let mut finite = true;
+    for v in &a[..MomentumInput::LEN - 1] {
+        finite &= v.is_finite();
+    }
+    let r = inp.ratio;
+    let ratio_ok = match mode {
+        RatioMode::FractionOfCritical => (r >= 0.0) & (r <= 1.0),
+        RatioMode::Absolute => r.is_finite(),
+        RatioMode::FrictionLimit => r >= 0.0,
+    };
+    finite & ratio_ok & (inp.m1 > 0.0) & (inp.m2 > 0.0) & (inp.k1 > 0.0) & (inp.k2 > 0.0) & (inp.e >= 0.0) & (inp.e <= 1.0)
+}
+
 /// Solves one sample (§2-§3). Never panics; see [`Status`] for what each flag keeps.
 #[inline]
 pub fn solve(inp: &MomentumInput, mode: RatioMode) -> (MomentumOutput, Status) {
-    if validate(inp, mode).is_err() {
+    if !obviously_valid(inp, mode) && validate(inp, mode).is_err() {
         return (MomentumOutput::nan(), Status::InvalidInput);
     }
     let mut out = MomentumOutput::nan();
@@ -187,10 +205,11 @@ pub fn solve(inp: &MomentumInput, mode: RatioMode) -> (MomentumOutput, Status) {
     (out, Status::Ok)
 }
 
-/// Runs [`solve`] over `n` samples of input columns in [`MomentumInput::NAMES`] order.
-pub fn batch(cols: &[Col; MomentumInput::LEN], n: usize, mode: RatioMode) -> BatchOutput<{ MomentumOutput::LEN }> {
-    batch::run(n, |i| {
+/// The batch kernel: sample `i` of input columns in [`MomentumInput::NAMES`] order, solved by
+/// [`solve`]. Drive it with [`batch::run`] or [`batch::run_into`].
+pub fn kernel<'a>(cols: &'a [Col<'a>; MomentumInput::LEN], mode: RatioMode) -> impl Fn(usize) -> ([f64; MomentumOutput::LEN], Status) + Sync + 'a {
+    move |i| {
         let (o, s) = solve(&MomentumInput::from_array(&batch::row(cols, i)), mode);
         (o.to_array(), s)
-    })
+    }
 }

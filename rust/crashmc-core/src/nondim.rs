@@ -4,7 +4,7 @@
 //! non-dimensional velocity change, and sigma1 (vehicle 1's P velocity along f) places the
 //! branch energies.
 
-use crate::batch::{self, BatchOutput, Col};
+use crate::batch::{self, Col};
 use crate::status::{check, Invalid, Status};
 
 record! {
@@ -94,10 +94,11 @@ pub fn solve(inp: &NondimInput) -> (NondimOutput, Status) {
     (out, Status::Ok)
 }
 
-/// Runs [`solve`] over `n` samples of input columns in [`NondimInput::NAMES`] order.
-pub fn batch(cols: &[Col; NondimInput::LEN], n: usize) -> BatchOutput<{ NondimOutput::LEN }> {
-    batch::run(n, |i| {
+/// The batch kernel: sample `i` of input columns in [`NondimInput::NAMES`] order, solved by
+/// [`solve`]. Drive it with [`batch::run`] or [`batch::run_into`].
+pub fn kernel<'a>(cols: &'a [Col<'a>; NondimInput::LEN]) -> impl Fn(usize) -> ([f64; NondimOutput::LEN], Status) + Sync + 'a {
+    move |i| {
         let (o, s) = solve(&NondimInput::from_array(&batch::row(cols, i)));
         (o.to_array(), s)
-    })
+    }
 }

@@ -1,6 +1,6 @@
 //! Stiffness coefficients A, B, G (MODEL.md §7).
 
-use crate::batch::{self, BatchOutput, Col};
+use crate::batch::{self, Col};
 use crate::status::{check, Invalid, Status};
 
 record! {
@@ -35,18 +35,18 @@ fn sample(r: Result<Stiffness, Invalid>) -> ([f64; 3], Status) {
     }
 }
 
-/// [`from_barrier`] over `n` samples; `cols` = [mass, b0, b1, width]; outputs [A, B, G].
-pub fn barrier_batch(cols: &[Col; 4], n: usize) -> BatchOutput<3> {
-    batch::run(n, |i| {
+/// Batch kernel of [`from_barrier`]; `cols` = [mass, b0, b1, width]; outputs [A, B, G].
+pub fn barrier_kernel<'a>(cols: &'a [Col<'a>; 4]) -> impl Fn(usize) -> ([f64; 3], Status) + Sync + 'a {
+    move |i| {
         let [m, b0, b1, w] = batch::row(cols, i);
         sample(from_barrier(m, b0, b1, w))
-    })
+    }
 }
 
-/// [`from_energy_line`] over `n` samples; `cols` = [d0, d1]; outputs [A, B, G].
-pub fn energy_line_batch(cols: &[Col; 2], n: usize) -> BatchOutput<3> {
-    batch::run(n, |i| {
+/// Batch kernel of [`from_energy_line`]; `cols` = [d0, d1]; outputs [A, B, G].
+pub fn energy_line_kernel<'a>(cols: &'a [Col<'a>; 2]) -> impl Fn(usize) -> ([f64; 3], Status) + Sync + 'a {
+    move |i| {
         let [d0, d1] = batch::row(cols, i);
         sample(from_energy_line(d0, d1))
-    })
+    }
 }

@@ -322,10 +322,7 @@ fn batch_is_identical_for_any_thread_count() {
     let col_refs: [Col; MomentumInput::LEN] = core::array::from_fn(|k| Col::Slice(&cols[k]));
     let go = |threads| {
         batch::install(Some(threads), || {
-            batch::run(n, |i| {
-                let (o, s) = momentum::solve(&MomentumInput::from_array(&batch::row(&col_refs, i)), RatioMode::FractionOfCritical);
-                (o.to_array(), s)
-            })
+            batch::run(n, momentum::kernel(&col_refs, RatioMode::FractionOfCritical))
         })
         .unwrap()
     };

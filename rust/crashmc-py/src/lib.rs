@@ -7,7 +7,7 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use crashmc_core::batch::{self, BatchOutput, Col, ProfileCol};
+use crashmc_core::batch::{self, Col, ProfileCol};
 use crashmc_core::crash3::{self, Crash3Input, ProfileCols};
 use crashmc_core::crush::{self, Face};
 use crashmc_core::energy::{self, Contact, EnergyInput, EnergyOutput};
@@ -15,7 +15,7 @@ use crashmc_core::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
 use crashmc_core::nondim::{self, NondimInput, NondimOutput};
 use crashmc_core::stiffness;
 use crashmc_core::{Invalid, Status};
-use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyUntypedArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -67,22 +67,42 @@ fn run_detached<T: Send>(py: Python<'_>, threads: Option<usize>, f: impl FnOnce(
         .map_err(InternalError::new_err)
 }
 
-fn to_python<'py, const O: usize>(
+/// Allocates the output columns as numpy arrays (numpy backs large ones with huge pages, and
+/// Python owns them with no copy), fills them with `kernel` with the GIL released, and for an
+/// invalid one-sample call adds the rule it breaks (from `why`).
+fn run_model<'py, const O: usize, F>(
     py: Python<'py>,
+    n: usize,
+    threads: Option<usize>,
     names: impl IntoIterator<Item = &'static str>,
-    out: BatchOutput<O>,
-    reason: Option<Invalid>,
-) -> PyResult<BatchResult<'py>> {
+    kernel: F,
+    why: impl FnOnce() -> Result<(), Invalid>,
+) -> PyResult<BatchResult<'py>>
+where
+    F: Fn(usize) -> ([f64; O], Status) + Sync + Send,
+{
+    // SAFETY: `run_into` writes every element of every column before Python can see them; on
+    // error the arrays are dropped unseen.
+    let arrays: Vec<Bound<'py, PyArray1<f64>>> = (0..O).map(|_| unsafe { PyArray1::<f64>::new(py, n, false) }).collect();
+    let status = unsafe { PyArray1::<u8>::new(py, n, false) };
+    let invalid_single = {
+        let mut rw: Vec<PyReadwriteArray1<'py, f64>> = arrays.iter().map(|a| a.readwrite()).collect();
+        let mut st_rw = status.readwrite();
+        let mut it = rw.iter_mut();
+        let cols: [&mut [f64]; O] = core::array::from_fn(|_| it.next().and_then(|a| a.as_slice_mut().ok()).unwrap_or_default());
+        let st = st_rw.as_slice_mut().map_err(|e| InternalError::new_err(e.to_string()))?;
+        if cols.iter().any(|c| c.len() != n) {
+            return Err(InternalError::new_err("output buffer has the wrong length"));
+        }
+        run_detached(py, threads, || batch::run_into(cols, st, kernel))?;
+        n == 1 && st[0] == Status::InvalidInput as u8
+    };
     let dict = PyDict::new(py);
-    for (name, col) in names.into_iter().zip(out.columns) {
-        dict.set_item(name, PyArray1::from_vec(py, col))?;
+    for (name, arr) in names.into_iter().zip(arrays) {
+        dict.set_item(name, arr)?;
     }
-    Ok((dict, PyArray1::from_vec(py, out.status), reason.map(|r| (r.arg, r.rule))))
-}
-
-/// For a one-sample call whose status is invalid, the rule it breaks.
-fn reason(out_status: &[u8], check: impl FnOnce() -> Result<(), Invalid>) -> Option<Invalid> {
-    (out_status.len() == 1 && out_status[0] == Status::InvalidInput as u8).then(check).and_then(Result::err)
+    let reason = if invalid_single { why().err().map(|r| (r.arg, r.rule)) } else { None };
+    Ok((dict, status, reason))
 }
 
 fn ratio_mode(s: &str) -> PyResult<RatioMode> {
@@ -100,9 +120,9 @@ fn ratio_mode(s: &str) -> PyResult<RatioMode> {
 fn py_momentum<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, ratio_mode: &str, threads: Option<usize>) -> PyResult<BatchResult<'py>> {
     let mode = self::ratio_mode(ratio_mode)?;
     let cols = self::columns(&columns, &MomentumInput::NAMES, n)?;
-    let out = run_detached(py, threads, || momentum::batch(&cols, n, mode))?;
-    let why = reason(&out.status, || momentum::validate(&MomentumInput::from_array(&batch::row(&cols, 0)), mode));
-    to_python(py, MomentumOutput::NAMES, out, why)
+    run_model(py, n, threads, MomentumOutput::NAMES, momentum::kernel(&cols, mode), || {
+        momentum::validate(&MomentumInput::from_array(&batch::row(&cols, 0)), mode)
+    })
 }
 
 /// Energy method (MODEL.md §4) over columns in `ENERGY_INPUTS` order.
@@ -111,9 +131,9 @@ fn py_momentum<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n
 fn py_energy<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, sideswipe: bool, threads: Option<usize>) -> PyResult<BatchResult<'py>> {
     let contact = if sideswipe { Contact::Sideswipe } else { Contact::Pinned };
     let cols = self::columns(&columns, &EnergyInput::NAMES, n)?;
-    let out = run_detached(py, threads, || energy::batch(&cols, n, contact))?;
-    let why = reason(&out.status, || energy::validate(&EnergyInput::from_array(&batch::row(&cols, 0)), contact));
-    to_python(py, EnergyOutput::NAMES, out, why)
+    run_model(py, n, threads, EnergyOutput::NAMES, energy::kernel(&cols, contact), || {
+        energy::validate(&EnergyInput::from_array(&batch::row(&cols, 0)), contact)
+    })
 }
 
 /// Energy method from two crush profiles (MODEL.md §4 + §6); profiles are (1 or n, points).
@@ -141,9 +161,9 @@ fn py_crash3<'py>(
         positions2: profile(&positions2, "positions2", n)?,
         face2: face("face2", face2)?,
     };
-    let out = run_detached(py, threads, || crash3::batch(&cols, &prof, n))?;
-    let why = reason(&out.status, || crash3::validate(&Crash3Input::from_array(&batch::row(&cols, 0)), &prof.at(0)));
-    to_python(py, crash3::output_names(), out, why)
+    run_model(py, n, threads, crash3::output_names(), crash3::kernel(&cols, &prof), || {
+        crash3::validate(&Crash3Input::from_array(&batch::row(&cols, 0)), &prof.at(0))
+    })
 }
 
 /// Non-dimensional model (MODEL.md §8) over columns in `NONDIM_INPUTS` order.
@@ -151,9 +171,7 @@ fn py_crash3<'py>(
 #[pyo3(signature = (columns, n, threads=None))]
 fn py_nondimensional<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, threads: Option<usize>) -> PyResult<BatchResult<'py>> {
     let cols = self::columns(&columns, &NondimInput::NAMES, n)?;
-    let out = run_detached(py, threads, || nondim::batch(&cols, n))?;
-    let why = reason(&out.status, || nondim::validate(&NondimInput::from_array(&batch::row(&cols, 0))));
-    to_python(py, NondimOutput::NAMES, out, why)
+    run_model(py, n, threads, NondimOutput::NAMES, nondim::kernel(&cols), || nondim::validate(&NondimInput::from_array(&batch::row(&cols, 0))))
 }
 
 /// Crush energy (MODEL.md §6); `columns` = [A, B, alpha].
@@ -169,12 +187,10 @@ fn py_crush_energy<'py>(
 ) -> PyResult<BatchResult<'py>> {
     let (d, p) = (profile(&depths, "depths", n)?, profile(&positions, "positions", n)?);
     let cols = self::columns(&columns, &["A", "B", "alpha"], n)?;
-    let out = run_detached(py, threads, || crush::energy_batch(d, p, &cols, n))?;
-    let why = reason(&out.status, || {
+    run_model(py, n, threads, ["energy"], crush::energy_kernel(d, p, &cols), || {
         let [a, b, alpha] = batch::row(&cols, 0);
         crush::validate_energy(d.at(0), p.at(0), a, b, alpha)
-    });
-    to_python(py, ["energy"], out, why)
+    })
 }
 
 /// Crush centroid (MODEL.md §6): columns w, c, area.
@@ -182,9 +198,9 @@ fn py_crush_energy<'py>(
 #[pyo3(signature = (depths, positions, n, threads=None))]
 fn py_crush_centroid<'py>(py: Python<'py>, depths: PyReadonlyArray2<'py, f64>, positions: PyReadonlyArray2<'py, f64>, n: usize, threads: Option<usize>) -> PyResult<BatchResult<'py>> {
     let (d, p) = (profile(&depths, "depths", n)?, profile(&positions, "positions", n)?);
-    let out = run_detached(py, threads, || crush::centroid_batch(d, p, n))?;
-    let why = reason(&out.status, || crush::validate_profile("depths", "positions", d.at(0), p.at(0)));
-    to_python(py, ["w", "c", "area"], out, why)
+    run_model(py, n, threads, ["w", "c", "area"], crush::centroid_kernel(d, p), || {
+        crush::validate_profile("depths", "positions", d.at(0), p.at(0))
+    })
 }
 
 /// Contact point in the body frame (MODEL.md §6); `columns` = [width, a, b].
@@ -202,12 +218,10 @@ fn py_contact_point<'py>(
     let (d, p) = (profile(&depths, "depths", n)?, profile(&positions, "positions", n)?);
     let face = self::face("face", face)?;
     let cols = self::columns(&columns, &["width", "a", "b"], n)?;
-    let out = run_detached(py, threads, || crush::contact_point_batch(d, p, face, &cols, n))?;
-    let why = reason(&out.status, || {
+    run_model(py, n, threads, ["x", "y"], crush::contact_point_kernel(d, p, face, &cols), || {
         let [w, a, b] = batch::row(&cols, 0);
         crush::validate_dimensions(w, a, b).and_then(|_| crush::validate_profile("depths", "positions", d.at(0), p.at(0)))
-    });
-    to_python(py, ["x", "y"], out, why)
+    })
 }
 
 /// Stiffness from a barrier line (MODEL.md §7); `columns` = [mass, b0, b1, width].
@@ -215,12 +229,10 @@ fn py_contact_point<'py>(
 #[pyo3(signature = (columns, n))]
 fn py_stiffness_from_barrier<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize) -> PyResult<BatchResult<'py>> {
     let cols = self::columns(&columns, &["mass", "b0", "b1", "width"], n)?;
-    let out = run_detached(py, None, || stiffness::barrier_batch(&cols, n))?;
-    let why = reason(&out.status, || {
+    run_model(py, n, None, ["A", "B", "G"], stiffness::barrier_kernel(&cols), || {
         let [m, b0, b1, w] = batch::row(&cols, 0);
         stiffness::from_barrier(m, b0, b1, w).map(|_| ())
-    });
-    to_python(py, ["A", "B", "G"], out, why)
+    })
 }
 
 /// Stiffness from a crash-energy line (MODEL.md §7); `columns` = [d0, d1].
@@ -228,12 +240,10 @@ fn py_stiffness_from_barrier<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1
 #[pyo3(signature = (columns, n))]
 fn py_stiffness_from_energy_line<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize) -> PyResult<BatchResult<'py>> {
     let cols = self::columns(&columns, &["d0", "d1"], n)?;
-    let out = run_detached(py, None, || stiffness::energy_line_batch(&cols, n))?;
-    let why = reason(&out.status, || {
+    run_model(py, n, None, ["A", "B", "G"], stiffness::energy_line_kernel(&cols), || {
         let [d0, d1] = batch::row(&cols, 0);
         stiffness::from_energy_line(d0, d1).map(|_| ())
-    });
-    to_python(py, ["A", "B", "G"], out, why)
+    })
 }
 
 /// Threads a call with `threads` would use (None: the global pool).

@@ -1,0 +1,107 @@
+"""Batch throughput: crashmc vs the numpy baseline vs the pure-Python reference, in one run.
+
+    python benches/bench_batch.py                 # 1e5, 1e6, 1e7 samples
+    python benches/bench_batch.py --sizes 1e6 --repeat 5
+
+Prints samples/s for crashmc's batch API on 1 and 2 threads, for the numpy-vectorized
+implementation of the same equations (benches/numpy_baseline.py) and for the scalar
+reference loop (crashmc.reference, timed on a subset), with the ratios, and the process's
+peak RSS. Timings are the best of --repeat runs on identical input arrays.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import resource
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import crashmc
+from crashmc import reference
+
+sys.path.insert(0, str(Path(__file__).parent))
+import numpy_baseline as nb  # noqa: E402
+
+PROFILE_D = np.array([0.05, 0.25, 0.40, 0.42, 0.30, 0.10])
+PROFILE_W = np.linspace(0.0, 1.7, 6)
+
+
+def inputs(n: int, seed: int = 1) -> dict:
+    rng = np.random.default_rng(seed)
+    u = lambda lo, hi: rng.uniform(lo, hi, n)  # noqa: E731
+    return dict(m1=u(800, 2500), m2=u(800, 2500), k1=u(1.0, 1.6), k2=u(1.0, 1.6), x1=u(-0.9, 0.9), y1=u(1.5, 2.3),
+                x2=u(-0.9, 0.9), y2=u(1.5, 2.3), theta=u(-3, 3), v1=u(5, 30), v2=u(5, 30), omega1=np.zeros(n),
+                omega2=np.zeros(n), theta_n=u(-1, 1), e=u(0, 0.3), mu_frac=np.ones(n),
+                energy=u(1e4, 3e5), theta_e=u(-1, 1), depth_scale=u(0.5, 1.5))
+
+
+def best(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+GEO = ("m1", "m2", "k1", "k2", "x1", "y1", "x2", "y2", "theta")
+
+
+def cases(s: dict):
+    mom = {k: s[k] for k in GEO + ("v1", "v2", "omega1", "omega2", "theta_n", "e", "mu_frac")}
+    en = {k: s[k] for k in GEO} | dict(energy=s["energy"], theta_e=s["theta_e"], e=s["e"])
+    d1 = PROFILE_D * s["depth_scale"][:, None]
+    c3 = dict(m1=s["m1"], m2=s["m2"], k1=s["k1"], k2=s["k2"], width1=1.8, a1=1.9, width2=1.75, a2=1.7,
+              A1=5.2e4, B1=1.1e6, A2=4e4, B2=8.5e5, theta_e=0.3 * s["theta_e"], theta=-2.6, e=s["e"])
+    return {
+        "momentum": (lambda t: crashmc.momentum(**{k: v for k, v in mom.items() if k != "mu_frac"}, mu_frac=mom["mu_frac"], threads=t),
+                     lambda: nb.momentum(**mom),
+                     lambda i: reference.momentum(**{k: float(v[i]) for k, v in mom.items()})),
+        "energy": (lambda t: crashmc.energy(**{k: v for k, v in en.items() if k not in GEO}, **{k: en[k] for k in GEO}, threads=t),
+                   lambda: nb.energy(**en),
+                   lambda i: reference.energy(**{k: float(v[i]) for k, v in en.items()})),
+        "crash3": (lambda t: crashmc.crash3(d1, PROFILE_W, PROFILE_D, PROFILE_W, b1=2.6, b2=2.4, **c3, threads=t),
+                   lambda: nb.crash3(d1, PROFILE_W, PROFILE_D, PROFILE_W, **c3),
+                   lambda i: reference.crash3(depths1=list(d1[i]), positions1=list(PROFILE_W), face1="front",
+                                              depths2=list(PROFILE_D), positions2=list(PROFILE_W), face2="front",
+                                              b1=2.6, b2=2.4, **{k: float(np.broadcast_to(v, (len(d1),))[i]) for k, v in c3.items()})),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", nargs="+", type=float, default=[1e5, 1e6, 1e7])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--ref-samples", type=int, default=20_000)
+    args = ap.parse_args()
+    print(f"crashmc {crashmc.__version__}, numpy {np.__version__}, {crashmc._core.thread_count()} threads available")
+    print(f"{'kernel':9s} {'n':>9s} {'1 thread':>11s} {'2 threads':>11s} {'numpy':>11s} {'python':>11s} "
+          f"{'1t/numpy':>9s} {'2t/numpy':>9s} {'2t/1t':>6s} {'2t/python':>10s}   (samples/s)")
+    ref_rate = {}
+    for size in args.sizes:
+        n = int(size)
+        s = inputs(n)
+        for name, (rust, numpy_fn, ref_fn) in cases(s).items():
+            t1 = best(lambda: rust(1), args.repeat)
+            t2 = best(lambda: rust(2), args.repeat)
+            tn = best(numpy_fn, args.repeat)
+            if name not in ref_rate:
+                m = min(args.ref_samples, n)
+                t0 = time.perf_counter()
+                for i in range(m):
+                    ref_fn(i)
+                ref_rate[name] = m / (time.perf_counter() - t0)
+            r1, r2, rn, rp = n / t1, n / t2, n / tn, ref_rate[name]
+            print(f"{name:9s} {n:9.0e} {r1:11.3e} {r2:11.3e} {rn:11.3e} {rp:11.3e} "
+                  f"{r1 / rn:9.1f} {r2 / rn:9.1f} {r2 / r1:6.2f} {r2 / rp:10.0f}")
+        del s
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"peak RSS {rss:.0f} MiB")
+
+
+if __name__ == "__main__":
+    main()
