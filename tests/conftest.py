@@ -62,3 +62,13 @@ def random_momentum_inputs(rng: np.random.Generator, n: int) -> dict:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20031)
+
+
+# CI runs hypothesis derandomized so that a landing is never decided by a lucky draw; local
+# runs keep exploring new examples.
+from hypothesis import settings as _hyp_settings  # noqa: E402
+import os as _os  # noqa: E402
+
+_hyp_settings.register_profile("ci", derandomize=True, print_blob=True)
+if _os.environ.get("CI"):
+    _hyp_settings.load_profile("ci")
