@@ -229,3 +229,15 @@ def test_stiffness_matches_reference(mass, b0, b1, width, d0, d1):
     got = crashmc.stiffness_from_energy_line(d0, d1)
     for g, w in zip(got, ref.stiffness_from_energy_line(d0, d1)):
         assert_close("energy line", g, w, 1e-300)
+
+
+def test_tiny_impulse_does_not_underflow():
+    """Regression (found by hypothesis): a 1e-304 m lever arm gives |J| ~ 1e-302, whose
+    x² + y² underflows; closing speeds and ΔV must still match the reference."""
+    s = dict(m1=300.0, m2=300.0, k1=1.0, k2=1.0, x1=0.0, y1=0.0, x2=0.0, y2=2.663074875080526e-304,
+             theta=-2.0, v1=0.0, v2=0.0, omega1=0.0, omega2=1.0, theta_n=2.0, e=0.0)
+    got = crashmc.momentum(**s, mu_frac=0.0)
+    want = ref.momentum(**s, mu_frac=0.0)
+    assert got.status == want["status"] == crashmc.Status.OK
+    for name in ("closing_speed_before", "closing_speed_after", "delta_v1", "energy_loss"):
+        assert_close(name, getattr(got, name), want[name], 1e-300)

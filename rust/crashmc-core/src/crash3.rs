@@ -4,7 +4,7 @@
 
 use crate::batch::{self, Col, ProfileCol};
 use crate::crush::{self, Face};
-use crate::energy::{self, Contact, EnergyInput, EnergyOutput};
+use crate::energy::{self, Contact, EnergyInput, EnergyOutput, Trig};
 use crate::status::{check, Invalid, Status};
 use core::f64::consts::PI;
 
@@ -51,6 +51,13 @@ pub struct Profiles<'a> {
     pub depths2: &'a [f64],
     pub positions2: &'a [f64],
     pub face2: Face,
+}
+
+/// Wraps an angle to (-π, π].
+#[inline(always)]
+fn wrap_angle(a: f64) -> f64 {
+    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if w == -PI { PI } else { w }
 }
 
 /// Checks the crush-specific inputs (the energy method checks the rest).
@@ -101,13 +108,20 @@ pub fn solve(inp: &Crash3Input, prof: &Profiles) -> ([f64; OUTPUT_LEN], Status) 
     }
     // Vehicle 2's force comes from theta_2 = theta_e + π - theta in its own frame (§4).
     let theta_2 = inp.theta_e + PI - inp.theta;
-    let alpha1 = inp.theta_e - prof.face1.normal_angle();
-    let alpha2 = theta_2 - prof.face2.normal_angle();
+    let alpha1 = wrap_angle(inp.theta_e - prof.face1.normal_angle());
+    let alpha2 = wrap_angle(theta_2 - prof.face2.normal_angle());
+    // One pair of sin_cos serves the energy method and both crush corrections:
+    // sin θ2 = -sin(θe - θ), cos θ2 = -cos(θe - θ).
+    let trig = Trig::new(inp.theta, inp.theta_e);
+    let (sin_2, cos_2) = (-(trig.se * trig.ct - trig.ce * trig.st), -(trig.ce * trig.ct + trig.se * trig.st));
     let c1 = crush::centroid(prof.depths1, prof.positions1);
     let c2 = crush::centroid(prof.depths2, prof.positions2);
     let (x1, y1) = prof.face1.to_body(c1.w, c1.c, inp.width1, inp.a1, inp.b1);
     let (x2, y2) = prof.face2.to_body(c2.w, c2.c, inp.width2, inp.a2, inp.b2);
-    let factors = (crush::direction_factor(alpha1), crush::direction_factor(alpha2));
+    let factors = (
+        crush::direction_factor_from_cos(prof.face1.cos_alpha(trig.se, trig.ce)),
+        crush::direction_factor_from_cos(prof.face2.cos_alpha(sin_2, cos_2)),
+    );
     let e0_1 = crush::campbell_energy(prof.depths1, prof.positions1, inp.A1, inp.B1);
     let e0_2 = crush::campbell_energy(prof.depths2, prof.positions2, inp.A2, inp.B2);
     // A face parallel to the force has no defined energy; the other vehicle's still has.
@@ -121,7 +135,8 @@ pub fn solve(inp: &Crash3Input, prof: &Profiles) -> ([f64; OUTPUT_LEN], Status) 
     if factors.0.is_none() || factors.1.is_none() {
         return (out, Status::ForceParallelToFace);
     }
-    let (eo, status) = energy::solve(&energy_input(inp, energy1 + energy2, x1, y1, x2, y2), Contact::Pinned);
+    // `validate` above has checked every input of the energy method.
+    let (eo, status) = energy::solve_valid(&energy_input(inp, energy1 + energy2, x1, y1, x2, y2), Contact::Pinned, &trig);
     out[Crash3Crush::LEN..].copy_from_slice(&eo.to_array());
     (out, status)
 }

@@ -41,6 +41,18 @@ impl Face {
         }
     }
 
+    /// cos α for a force coming from angle θ (given as sin θ, cos θ) relative to this face's
+    /// normal: the normals are multiples of 90°, so no trig call is needed.
+    #[inline(always)]
+    pub fn cos_alpha(self, sin: f64, cos: f64) -> f64 {
+        match self {
+            Face::Front => cos,
+            Face::Right => -sin,
+            Face::Rear => -cos,
+            Face::Left => sin,
+        }
+    }
+
     /// Body-frame (x, y) of the face point at width coordinate `w` and depth `c` (§6), for a
     /// vehicle of width `width`, CG-to-front `a` and CG-to-rear `b`.
     #[inline]
@@ -105,7 +117,12 @@ pub fn campbell_energy(depths: &[f64], positions: &[f64], a: f64, b: f64) -> f64
 /// [`COS_ALPHA_MIN`] (force parallel to the face).
 #[inline]
 pub fn direction_factor(alpha: f64) -> Option<f64> {
-    let c = alpha.cos();
+    direction_factor_from_cos(alpha.cos())
+}
+
+/// [`direction_factor`] from cos α.
+#[inline(always)]
+pub fn direction_factor_from_cos(c: f64) -> Option<f64> {
     if c.abs() >= COS_ALPHA_MIN { Some(1.0 / (c * c)) } else { None }
 }
 

@@ -97,15 +97,41 @@ fn obviously_valid(inp: &EnergyInput, contact: Contact) -> bool {
     finite & e_ok & (inp.m1 > 0.0) & (inp.m2 > 0.0) & (inp.k1 > 0.0) & (inp.k2 > 0.0) & (inp.energy >= 0.0)
 }
 
+/// sin and cos of the two angles of a sample, computed once and shared with callers that
+/// need them too (crash3's force-angle corrections).
+#[derive(Clone, Copy, Debug)]
+pub struct Trig {
+    /// sin theta, cos theta
+    pub st: f64,
+    pub ct: f64,
+    /// sin theta_e, cos theta_e
+    pub se: f64,
+    pub ce: f64,
+}
+
+impl Trig {
+    #[inline(always)]
+    pub fn new(theta: f64, theta_e: f64) -> Self {
+        let (st, ct) = theta.sin_cos();
+        let (se, ce) = theta_e.sin_cos();
+        Trig { st, ct, se, ce }
+    }
+}
+
 /// Solves one sample (§4). Never panics; see [`Status`] for what each flag keeps.
 #[inline]
 pub fn solve(inp: &EnergyInput, contact: Contact) -> (EnergyOutput, Status) {
     if !obviously_valid(inp, contact) && validate(inp, contact).is_err() {
         return (EnergyOutput::nan(), Status::InvalidInput);
     }
+    solve_valid(inp, contact, &Trig::new(inp.theta, inp.theta_e))
+}
+
+/// [`solve`] for inputs that passed [`validate`], with their angles' trig values precomputed.
+#[inline]
+pub fn solve_valid(inp: &EnergyInput, contact: Contact, trig: &Trig) -> (EnergyOutput, Status) {
     let (i1, i2) = (inp.m1 * inp.k1 * inp.k1, inp.m2 * inp.k2 * inp.k2);
-    let (st, ct) = inp.theta.sin_cos();
-    let (se, ce) = inp.theta_e.sin_cos();
+    let Trig { st, ct, se, ce } = *trig;
     let f = from_direction(se, ce);
     let r1 = Vec2::new(inp.x1, inp.y1);
     let r2 = rotate(st, ct, &Vec2::new(inp.x2, inp.y2));

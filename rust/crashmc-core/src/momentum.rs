@@ -182,8 +182,14 @@ pub fn solve(inp: &MomentumInput, mode: RatioMode) -> (MomentumOutput, Status) {
     if !(jn > 0.0 && loss >= -ENERGY_RTOL * t_before) {
         return (out, Status::NonPhysicalImpulse);
     }
-    let jmag = j.norm();
-    let jhat = j / jmag;
+    // J = J_n d with d = n + mu t and n ⟂ t unit vectors, so |J| = J_n |d|, |d| = sqrt(1 + mu²):
+    // unlike j.norm(), this cannot underflow for tiny impulses (found by hypothesis).
+    let d_norm = match (1.0 + mu * mu).sqrt() {
+        x if x.is_finite() => x,
+        _ => mu.abs(),
+    };
+    let jmag = jn * d_norm;
+    let jhat = d / d_norm;
     out.v1x_after = v1a.x;
     out.v1y_after = v1a.y;
     out.v2x_after = v2a.x;
