@@ -8,7 +8,8 @@
 //! * [`stiffness`]: A, B, G from barrier or energy lines (§7);
 //! * [`crash3`]: the energy method driven from two crush profiles (§4 + §6);
 //! * [`nondim`]: the non-dimensional model and energy partition (§8);
-//! * [`batch`]: rayon drivers that run any kernel over columns of samples.
+//! * [`batch`]: rayon drivers that run any kernel over columns of samples;
+//! * [`mc`]: the fused Monte Carlo engine (sampling, solving and reduction in one pass).
 //!
 //! Everything is SI (kg, m, s, rad, N, J). Every kernel validates its own sample and returns a
 //! [`Status`] rather than panicking, so a batch never aborts for one bad sample (§10).
@@ -21,6 +22,7 @@ pub mod crash3;
 pub mod crush;
 pub mod energy;
 pub mod geometry;
+pub mod mc;
 pub mod momentum;
 pub mod nondim;
 pub mod status;

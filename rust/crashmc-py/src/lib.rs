@@ -5,6 +5,8 @@
 //! structure-of-arrays results into numpy arrays without copying. All physics and all input
 //! rules live in the core.
 
+mod mc;
+
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use crashmc_core::batch::{self, Col, ProfileCol};
@@ -58,7 +60,7 @@ fn face(name: &str, s: &str) -> PyResult<Face> {
 
 /// Runs a batch with the GIL released, on `threads` threads, turning any panic into
 /// `InternalError` so that it never reaches Python as a PanicException.
-fn run_detached<T: Send>(py: Python<'_>, threads: Option<usize>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
+pub(crate) fn run_detached<T: Send>(py: Python<'_>, threads: Option<usize>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
     py.detach(|| catch_unwind(AssertUnwindSafe(|| batch::install(threads, f))))
         .map_err(|p| {
             let msg = p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned());
@@ -279,5 +281,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(py_stiffness_from_barrier, m)?)?;
     m.add_function(wrap_pyfunction!(py_stiffness_from_energy_line, m)?)?;
     m.add_function(wrap_pyfunction!(py_thread_count, m)?)?;
+    mc::register(m)?;
     Ok(())
 }

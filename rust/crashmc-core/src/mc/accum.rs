@@ -1,0 +1,237 @@
+//! Mergeable streaming statistics of a study's outputs.
+//!
+//! Per output: the count of accepted finite values, exact sums of (x - c) and (x - c)² about a
+//! fixed shift c (the nominal solve, so that a zero-variance study is exact), min and max, and
+//! a fine fixed-range histogram with under/overflow counts. Every part merges exactly, so any
+//! partition of the blocks into calls, threads or machines gives the same bits.
+
+use super::exact::{take, ExactSum};
+use crate::status::Status;
+
+const MAGIC: &[u8; 8] = b"CMCACC01";
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputStats {
+    pub count: u64,
+    sum1: ExactSum,
+    sum2: ExactSum,
+    pub min: f64,
+    pub max: f64,
+    pub hist: Vec<u64>,
+    pub under: u64,
+    pub over: u64,
+}
+
+/// Statistics of a set of blocks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Accumulator {
+    /// samples drawn
+    pub n: u64,
+    /// samples per [`Status`] code
+    pub status_counts: [u64; Status::ALL.len()],
+    pub outputs: Vec<OutputStats>,
+    /// shift c per output
+    pub shifts: Vec<f64>,
+    /// histogram range (lo, hi) per output
+    pub ranges: Vec<(f64, f64)>,
+    pub bins: usize,
+}
+
+/// Per-block f64 partial sums, folded into the exact sums once per block (cheap and, within
+/// a block, in a fixed order).
+#[derive(Clone, Debug, Default)]
+pub struct BlockSums {
+    s1: Vec<f64>,
+    s2: Vec<f64>,
+}
+
+impl BlockSums {
+    pub fn new(k: usize) -> Self {
+        BlockSums { s1: vec![0.0; k], s2: vec![0.0; k] }
+    }
+}
+
+impl Accumulator {
+    pub fn new(shifts: Vec<f64>, ranges: Vec<(f64, f64)>, bins: usize) -> Self {
+        let outputs = (0..shifts.len())
+            .map(|_| OutputStats {
+                count: 0,
+                sum1: ExactSum::default(),
+                sum2: ExactSum::default(),
+                min: f64::INFINITY,
+                max: f64::NEG_INFINITY,
+                hist: vec![0; bins],
+                under: 0,
+                over: 0,
+            })
+            .collect();
+        Accumulator { n: 0, status_counts: [0; Status::ALL.len()], outputs, shifts, ranges, bins }
+    }
+
+    /// Records one accepted finite value of output `k`.
+    #[inline(always)]
+    pub fn push(&mut self, k: usize, x: f64, sums: &mut BlockSums) {
+        let o = &mut self.outputs[k];
+        let d = x - self.shifts[k];
+        sums.s1[k] += d;
+        sums.s2[k] += d * d;
+        o.count += 1;
+        o.min = o.min.min(x);
+        o.max = o.max.max(x);
+        let (lo, hi) = self.ranges[k];
+        let pos = (x - lo) / (hi - lo) * self.bins as f64;
+        if pos < 0.0 {
+            o.under += 1;
+        } else if pos >= self.bins as f64 {
+            o.over += 1;
+        } else {
+            o.hist[pos as usize] += 1;
+        }
+    }
+
+    /// Folds a block's partial sums into the exact sums and clears them.
+    pub fn end_block(&mut self, sums: &mut BlockSums) {
+        for (k, o) in self.outputs.iter_mut().enumerate() {
+            o.sum1.add(sums.s1[k]);
+            o.sum2.add(sums.s2[k]);
+            sums.s1[k] = 0.0;
+            sums.s2[k] = 0.0;
+        }
+    }
+
+    /// Adds another accumulator of the same study (exact: the order of merges is irrelevant).
+    pub fn merge(&mut self, other: &Accumulator) -> Result<(), String> {
+        if self.shifts != other.shifts || self.ranges != other.ranges || self.bins != other.bins {
+            return Err("accumulators of different studies cannot be merged".into());
+        }
+        self.n += other.n;
+        for (a, b) in self.status_counts.iter_mut().zip(other.status_counts) {
+            *a += b;
+        }
+        for (a, b) in self.outputs.iter_mut().zip(&other.outputs) {
+            a.count += b.count;
+            a.sum1.merge(&b.sum1);
+            a.sum2.merge(&b.sum2);
+            a.min = a.min.min(b.min);
+            a.max = a.max.max(b.max);
+            for (x, y) in a.hist.iter_mut().zip(&b.hist) {
+                *x += y;
+            }
+            a.under += b.under;
+            a.over += b.over;
+        }
+        Ok(())
+    }
+
+    /// Mean of output `k` (NaN without values).
+    pub fn mean(&self, k: usize) -> f64 {
+        let o = &self.outputs[k];
+        if o.count == 0 { f64::NAN } else { self.shifts[k] + o.sum1.value() / o.count as f64 }
+    }
+
+    /// Sample standard deviation of output `k` (NaN with fewer than two values).
+    pub fn std(&self, k: usize) -> f64 {
+        let o = &self.outputs[k];
+        if o.count < 2 {
+            return f64::NAN;
+        }
+        let n = o.count as f64;
+        let (s1, s2) = (o.sum1.value(), o.sum2.value());
+        ((s2 - s1 * s1 / n).max(0.0) / (n - 1.0)).sqrt()
+    }
+
+    /// Quantile q in [0, 1] of output `k` from the histogram, interpolated linearly within a
+    /// bin and clamped to the exact [min, max]: the error is at most one bin width
+    /// (range / bins). NaN where the quantile falls outside the histogram range.
+    pub fn quantile(&self, k: usize, q: f64) -> f64 {
+        let o = &self.outputs[k];
+        if o.count == 0 || !(0.0..=1.0).contains(&q) {
+            return f64::NAN;
+        }
+        if q == 0.0 {
+            return o.min;
+        }
+        if q == 1.0 {
+            return o.max;
+        }
+        let target = q * o.count as f64;
+        if target <= o.under as f64 || target > (o.count - o.over) as f64 {
+            return f64::NAN;
+        }
+        let (lo, hi) = self.ranges[k];
+        let width = (hi - lo) / self.bins as f64;
+        let mut cum = o.under as f64;
+        for (b, &c) in o.hist.iter().enumerate() {
+            let next = cum + c as f64;
+            if next >= target && c > 0 {
+                let x = lo + (b as f64 + (target - cum) / c as f64) * width;
+                return x.clamp(o.min, o.max);
+            }
+            cum = next;
+        }
+        o.max
+    }
+
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(64 + self.outputs.len() * (self.bins * 8 + 1200));
+        out.extend_from_slice(MAGIC);
+        for v in [self.n, self.bins as u64, self.outputs.len() as u64] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        for c in self.status_counts {
+            out.extend_from_slice(&c.to_le_bytes());
+        }
+        for (k, o) in self.outputs.iter().enumerate() {
+            for v in [self.shifts[k], self.ranges[k].0, self.ranges[k].1, o.min, o.max] {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+            for v in [o.count, o.under, o.over] {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+            o.sum1.to_bytes(&mut out);
+            o.sum2.to_bytes(&mut out);
+            for c in &o.hist {
+                out.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        out
+    }
+
+    pub fn from_bytes(mut bytes: &[u8]) -> Result<Accumulator, String> {
+        let bad = || "not a crashmc accumulator (corrupt or from another version)".to_string();
+        let b = &mut bytes;
+        if take(b, 8) != Some(MAGIC.as_slice()) {
+            return Err(bad());
+        }
+        let u = |b: &mut &[u8]| take(b, 8).map(|s| u64::from_le_bytes(s.try_into().unwrap_or([0; 8])));
+        let f = |b: &mut &[u8]| take(b, 8).map(|s| f64::from_le_bytes(s.try_into().unwrap_or([0; 8])));
+        let (n, bins, k) = (u(b).ok_or_else(bad)?, u(b).ok_or_else(bad)? as usize, u(b).ok_or_else(bad)? as usize);
+        if bins > 1 << 24 || k > 1 << 12 {
+            return Err(bad());
+        }
+        let mut acc = Accumulator::new(vec![0.0; k], vec![(0.0, 1.0); k], bins);
+        acc.n = n;
+        for c in acc.status_counts.iter_mut() {
+            *c = u(b).ok_or_else(bad)?;
+        }
+        for i in 0..k {
+            acc.shifts[i] = f(b).ok_or_else(bad)?;
+            acc.ranges[i] = (f(b).ok_or_else(bad)?, f(b).ok_or_else(bad)?);
+            let o = &mut acc.outputs[i];
+            o.min = f(b).ok_or_else(bad)?;
+            o.max = f(b).ok_or_else(bad)?;
+            o.count = u(b).ok_or_else(bad)?;
+            o.under = u(b).ok_or_else(bad)?;
+            o.over = u(b).ok_or_else(bad)?;
+            o.sum1 = ExactSum::from_bytes(b).ok_or_else(bad)?;
+            o.sum2 = ExactSum::from_bytes(b).ok_or_else(bad)?;
+            for c in o.hist.iter_mut() {
+                *c = u(b).ok_or_else(bad)?;
+            }
+        }
+        if !b.is_empty() {
+            return Err(bad());
+        }
+        Ok(acc)
+    }
+}

@@ -1,0 +1,270 @@
+//! Input distributions for Monte Carlo studies, their samplers and copula transforms.
+
+use rand::RngExt;
+use rand_distr::{Distribution, StandardNormal};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+pub type Rng = Xoshiro256PlusPlus;
+
+/// A scalar input's distribution. Parameters are checked by [`Dist::validate`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum Dist {
+    Const(f64),
+    Normal { mean: f64, sd: f64 },
+    /// Normal(mean, sd) restricted to [lo, hi].
+    TruncatedNormal { mean: f64, sd: f64, lo: f64, hi: f64 },
+    Uniform { lo: f64, hi: f64 },
+    Triangular { lo: f64, mode: f64, hi: f64 },
+    /// exp(Normal(mu, sigma)): mu, sigma of the underlying normal.
+    LogNormal { mu: f64, sigma: f64 },
+    /// Resampled uniformly from data (sorted, so that its quantile function serves copulas).
+    Empirical { sorted: Vec<f64> },
+}
+
+fn finite(name: &str, v: f64) -> Result<(), String> {
+    if v.is_finite() { Ok(()) } else { Err(format!("{name} must be finite, got {v}")) }
+}
+
+impl Dist {
+    pub fn validate(&self) -> Result<(), String> {
+        match self {
+            Dist::Const(v) => finite("value", *v),
+            Dist::Normal { mean, sd } | Dist::LogNormal { mu: mean, sigma: sd } => {
+                finite("mean", *mean)?;
+                finite("sd", *sd)?;
+                if *sd < 0.0 { Err(format!("sd must be >= 0, got {sd}")) } else { Ok(()) }
+            }
+            Dist::TruncatedNormal { mean, sd, lo, hi } => {
+                finite("mean", *mean)?;
+                finite("sd", *sd)?;
+                if !(*sd > 0.0) {
+                    return Err(format!("sd must be > 0, got {sd}"));
+                }
+                if lo.is_nan() || hi.is_nan() || !(lo < hi) {
+                    return Err(format!("lo must be < hi, got lo={lo}, hi={hi}"));
+                }
+                let (a, b) = ((lo - mean) / sd, (hi - mean) / sd);
+                if !(phi_upper(a) - phi_upper(b) > 0.0) && !(phi(b) - phi(a) > 0.0) {
+                    return Err("the truncation window holds no probability".into());
+                }
+                Ok(())
+            }
+            Dist::Uniform { lo, hi } => {
+                finite("lo", *lo)?;
+                finite("hi", *hi)?;
+                if lo > hi { Err(format!("lo must be <= hi, got lo={lo}, hi={hi}")) } else { Ok(()) }
+            }
+            Dist::Triangular { lo, mode, hi } => {
+                finite("lo", *lo)?;
+                finite("mode", *mode)?;
+                finite("hi", *hi)?;
+                if !(lo <= mode && mode <= hi) {
+                    Err(format!("need lo <= mode <= hi, got {lo}, {mode}, {hi}"))
+                } else {
+                    Ok(())
+                }
+            }
+            Dist::Empirical { sorted } => {
+                if sorted.is_empty() {
+                    return Err("data must not be empty".into());
+                }
+                if sorted.iter().any(|v| !v.is_finite()) {
+                    return Err("data must be finite".into());
+                }
+                if sorted.windows(2).any(|w| w[1] < w[0]) {
+                    return Err("data must be sorted".into());
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// True for a constant (consumes no random numbers).
+    pub fn is_const(&self) -> bool {
+        matches!(self, Dist::Const(_))
+    }
+
+    /// A central value for the nominal solve: the mean (normal, uniform, triangular), the
+    /// median (log-normal, empirical), the mean clipped into the window (truncated normal).
+    pub fn center(&self) -> f64 {
+        match self {
+            Dist::Const(v) => *v,
+            Dist::Normal { mean, .. } => *mean,
+            Dist::TruncatedNormal { mean, lo, hi, .. } => mean.clamp(*lo, *hi),
+            Dist::Uniform { lo, hi } => 0.5 * (lo + hi),
+            Dist::Triangular { lo, mode, hi } => (lo + mode + hi) / 3.0,
+            Dist::LogNormal { mu, .. } => mu.exp(),
+            Dist::Empirical { sorted } => sorted[sorted.len() / 2],
+        }
+    }
+
+    /// Draws one value. The number of random numbers consumed depends only on the variant.
+    #[inline]
+    pub fn sample(&self, rng: &mut Rng) -> f64 {
+        match self {
+            Dist::Const(v) => *v,
+            Dist::Normal { mean, sd } => mean + sd * normal(rng),
+            Dist::LogNormal { mu, sigma } => (mu + sigma * normal(rng)).exp(),
+            _ => self.quantile(uniform(rng)),
+        }
+    }
+
+    /// The value at standard-normal score `z` (Gaussian copula): quantile(Φ(z)), computed
+    /// directly for the normal and log-normal.
+    #[inline]
+    pub fn from_normal(&self, z: f64) -> f64 {
+        match self {
+            Dist::Const(v) => *v,
+            Dist::Normal { mean, sd } => mean + sd * z,
+            Dist::LogNormal { mu, sigma } => (mu + sigma * z).exp(),
+            Dist::TruncatedNormal { .. } => {
+                // Work in the tail that keeps precision: Φ(z) for z < 0, 1 - Φ(-z) otherwise.
+                self.quantile_split(if z < 0.0 { phi(z) } else { 1.0 - phi(-z) }, z >= 0.0, phi(-z))
+            }
+            _ => self.quantile(phi(z)),
+        }
+    }
+
+    /// Inverse CDF at u in [0, 1).
+    #[inline]
+    pub fn quantile(&self, u: f64) -> f64 {
+        match self {
+            Dist::Const(v) => *v,
+            Dist::Normal { mean, sd } => mean + sd * phi_inv(u),
+            Dist::LogNormal { mu, sigma } => (mu + sigma * phi_inv(u)).exp(),
+            Dist::TruncatedNormal { .. } => self.quantile_split(u, false, 1.0 - u),
+            Dist::Uniform { lo, hi } => lo + (hi - lo) * u,
+            Dist::Triangular { lo, mode, hi } => {
+                let (w, left) = (hi - lo, mode - lo);
+                if w == 0.0 {
+                    *lo
+                } else if u * w < left {
+                    lo + (u * w * left).sqrt()
+                } else {
+                    hi - ((1.0 - u) * w * (hi - mode)).sqrt()
+                }
+            }
+            Dist::Empirical { sorted } => {
+                let i = ((u * sorted.len() as f64) as usize).min(sorted.len() - 1);
+                sorted[i]
+            }
+        }
+    }
+
+    /// Truncated-normal quantile; `upper` selects the complementary form (argument `uc` = 1 - u)
+    /// so that windows in the upper tail keep full precision.
+    #[inline]
+    fn quantile_split(&self, u: f64, upper: bool, uc: f64) -> f64 {
+        let Dist::TruncatedNormal { mean, sd, lo, hi } = *self else { return f64::NAN };
+        let (a, b) = ((lo - mean) / sd, (hi - mean) / sd);
+        let x = if a > 0.0 || (upper && b > 0.0 && a > -b) {
+            // Upper tail: work with survival functions Q(x) = Φ(-x).
+            let (qa, qb) = (phi(-a), phi(-b));
+            let q = if upper { qb + uc * (qa - qb) } else { qa - u * (qa - qb) };
+            -phi_inv(q)
+        } else {
+            let (pa, pb) = (phi(a), phi(b));
+            phi_inv(pa + u * (pb - pa))
+        };
+        (mean + sd * x.clamp(a, b)).clamp(lo, hi)
+    }
+}
+
+#[inline(always)]
+pub fn normal(rng: &mut Rng) -> f64 {
+    StandardNormal.sample(rng)
+}
+
+/// Uniform in [0, 1) with 53 random bits.
+#[inline(always)]
+pub fn uniform(rng: &mut Rng) -> f64 {
+    rng.random::<f64>()
+}
+
+/// Standard normal CDF Φ(x) = erfc(-x/√2)/2.
+#[inline]
+pub fn phi(x: f64) -> f64 {
+    0.5 * libm::erfc(-x * core::f64::consts::FRAC_1_SQRT_2)
+}
+
+/// 1 - Φ(x) without cancellation.
+#[inline]
+fn phi_upper(x: f64) -> f64 {
+    phi(-x)
+}
+
+/// Standard normal quantile Φ⁻¹(p), Wichura's AS 241 (PPND16, relative error ~1e-16).
+pub fn phi_inv(p: f64) -> f64 {
+    if !(p > 0.0) {
+        return if p == 0.0 { f64::NEG_INFINITY } else { f64::NAN };
+    }
+    if !(p < 1.0) {
+        return if p == 1.0 { f64::INFINITY } else { f64::NAN };
+    }
+    let q = p - 0.5;
+    if q.abs() <= 0.425 {
+        let r = 0.180625 - q * q;
+        return q * (((((((2509.0809287301226727 * r + 33430.575583588128105) * r + 67265.770927008700853) * r
+            + 45921.953931549871457) * r + 13731.693765509461125) * r + 1971.5909503065514427) * r
+            + 133.14166789178437745) * r + 3.387132872796366608)
+            / (((((((5226.495278852545925 * r + 28729.085735721942674) * r + 39307.89580009271061) * r
+                + 21213.794301586595867) * r + 5394.1960214247511077) * r + 687.1870074920579083) * r
+                + 42.313330701600911252) * r + 1.0);
+    }
+    let mut r = if q < 0.0 { p } else { 1.0 - p };
+    r = (-r.ln()).sqrt();
+    let val = if r <= 5.0 {
+        r -= 1.6;
+        (((((((7.7454501427834140764e-4 * r + 0.0227238449892691845833) * r + 0.24178072517745061177) * r
+            + 1.27045825245236838258) * r + 3.64784832476320460504) * r + 5.7694972214606914055) * r
+            + 4.6303378461565452959) * r + 1.42343711074968357734)
+            / (((((((1.05075007164441684324e-9 * r + 5.475938084995344946e-4) * r + 0.0151986665636164571966) * r
+                + 0.14810397642748007459) * r + 0.68976733498510000455) * r + 1.6763848301838038494) * r
+                + 2.05319162663775882187) * r + 1.0)
+    } else {
+        r -= 5.0;
+        (((((((2.01033439929228813265e-7 * r + 2.71155556874348757815e-5) * r + 0.0012426609473880784386) * r
+            + 0.026532189526576123093) * r + 0.29656057182850489123) * r + 1.7848265399172913358) * r
+            + 5.4637849111641143699) * r + 6.6579046435011037772)
+            / (((((((2.04426310338993978564e-15 * r + 1.4215117583164458887e-7) * r + 1.8463183175100546818e-5) * r
+                + 7.868691311456132591e-4) * r + 0.0148753612908506148525) * r + 0.13692988092273580531) * r
+                + 0.59983220655588793769) * r + 1.0)
+    };
+    if q < 0.0 { -val } else { val }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normal_quantile_inverts_cdf() {
+        for &p in &[1e-300, 1e-12, 0.001, 0.025, 0.3, 0.5, 0.7, 0.975, 0.999, 1.0 - 1e-12] {
+            let x = phi_inv(p);
+            let back = if p < 0.5 { phi(x) } else { 1.0 - phi(-x) };
+            assert!(((back - p) / p.min(1.0 - p)).abs() < 1e-12, "p={p} x={x} back={back}");
+        }
+        assert!((phi_inv(0.975) - 1.959963984540054).abs() < 1e-14);
+    }
+
+    #[test]
+    fn truncated_normal_stays_in_its_window_even_far_in_the_tail() {
+        let d = Dist::TruncatedNormal { mean: 0.0, sd: 1.0, lo: 8.0, hi: 9.0 };
+        d.validate().unwrap();
+        for &u in &[0.0, 0.1, 0.5, 0.9, 0.999999] {
+            let x = d.quantile(u);
+            assert!((8.0..=9.0).contains(&x), "{x}");
+        }
+        assert!(d.quantile(0.5) < 8.2); // the density falls steeply: the median sits near lo
+        let z = Dist::TruncatedNormal { mean: 10.0, sd: 2.0, lo: 9.0, hi: 14.0 };
+        assert!((z.from_normal(0.0) - z.quantile(0.5)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn triangular_quantile_endpoints_and_mode() {
+        let d = Dist::Triangular { lo: 1.0, mode: 2.0, hi: 5.0 };
+        assert_eq!(d.quantile(0.0), 1.0);
+        assert!((d.quantile(0.25) - 2.0).abs() < 1e-12); // F(mode) = (mode-lo)/(hi-lo)
+        assert!((d.quantile(1.0 - 1e-16) - 5.0).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,457 @@
+//! Studies: a model with distributions on its inputs, run over ranges of blocks.
+
+use core::ops::Range;
+
+use rand::SeedableRng;
+use rayon::prelude::*;
+
+use super::accum::{Accumulator, BlockSums};
+use super::dist::{normal, Dist, Rng};
+use crate::crash3::{self, Crash3Input, Profiles};
+use crate::crush::Face;
+use crate::energy::{self, Contact, EnergyInput, EnergyOutput};
+use crate::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
+use crate::status::Status;
+
+/// Largest input row (crash3) and output row (crash3 + derived BES) of any model.
+pub const MAX_IN: usize = Crash3Input::LEN;
+pub const MAX_OUT: usize = crash3::OUTPUT_LEN + 2;
+
+/// The model a study samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Model {
+    Momentum(RatioMode),
+    Energy(Contact),
+    /// crash3 with the two damaged faces; profiles are depths1, positions1, depths2, positions2.
+    Crash3 { face1: Face, face2: Face },
+}
+
+impl Model {
+    pub fn input_names(&self) -> &'static [&'static str] {
+        match self {
+            Model::Momentum(_) => &MomentumInput::NAMES,
+            Model::Energy(_) => &EnergyInput::NAMES,
+            Model::Crash3 { .. } => &Crash3Input::NAMES,
+        }
+    }
+
+    /// Output columns; crash3 adds the barrier equivalent speeds bes_i = sqrt(2 energy_i / m_i).
+    pub fn output_names(&self) -> Vec<&'static str> {
+        match self {
+            Model::Momentum(_) => MomentumOutput::NAMES.to_vec(),
+            Model::Energy(_) => EnergyOutput::NAMES.to_vec(),
+            Model::Crash3 { .. } => crash3::output_names().chain(["bes1", "bes2"]).collect(),
+        }
+    }
+
+    pub fn profile_count(&self) -> usize {
+        match self {
+            Model::Crash3 { .. } => 4,
+            _ => 0,
+        }
+    }
+}
+
+/// How a jointly sampled pair (first, second) becomes two input columns.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PairMap {
+    /// the pair is the two inputs themselves (e.g. A with B)
+    Identity,
+    /// (b0, b1) of a barrier line → (A, B) for a test vehicle of `mass` and crush `width` (§7)
+    Barrier { mass: f64, width: f64 },
+    /// (d0, d1) of an energy line → (A, B) (§7)
+    EnergyLine,
+}
+
+/// Two inputs sampled jointly through a Gaussian copula with correlation `rho`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PairSpec {
+    pub a: usize,
+    pub b: usize,
+    pub first: Dist,
+    pub second: Dist,
+    pub rho: f64,
+    pub map: PairMap,
+}
+
+impl PairSpec {
+    #[inline(always)]
+    fn map(&self, p0: f64, p1: f64) -> (f64, f64) {
+        match self.map {
+            PairMap::Identity => (p0, p1),
+            PairMap::Barrier { mass, width } => (mass * p0 * p1 / width, mass * p1 * p1 / width),
+            PairMap::EnergyLine => (p0 * p1, p1 * p1),
+        }
+    }
+}
+
+/// A sampled vector input (crush profile): point j = mean_j + sd_j z_j + offset_sd z_0.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProfileSpec {
+    pub mean: Vec<f64>,
+    pub sd: Vec<f64>,
+    pub offset_sd: f64,
+    /// clip sampled values at 0 (crush depths cannot be negative)
+    pub clip_zero: bool,
+}
+
+impl ProfileSpec {
+    fn validate(&self) -> Result<(), String> {
+        if self.mean.len() != self.sd.len() {
+            return Err("profile mean and sd must have the same length".into());
+        }
+        if self.mean.iter().chain(&self.sd).chain([&self.offset_sd]).any(|v| !v.is_finite()) {
+            return Err("profile values must be finite".into());
+        }
+        if self.sd.iter().chain([&self.offset_sd]).any(|&v| v < 0.0) {
+            return Err("profile sd and offset_sd must be >= 0".into());
+        }
+        Ok(())
+    }
+
+    #[inline]
+    fn sample(&self, rng: &mut Rng, out: &mut [f64]) {
+        let offset = if self.offset_sd > 0.0 { self.offset_sd * normal(rng) } else { 0.0 };
+        for ((o, &m), &s) in out.iter_mut().zip(&self.mean).zip(&self.sd) {
+            let v = m + offset + if s > 0.0 { s * normal(rng) } else { 0.0 };
+            *o = if self.clip_zero { v.max(0.0) } else { v };
+        }
+    }
+}
+
+/// A Monte Carlo study: everything that fixes its result, seed and sample count included.
+#[derive(Clone, Debug)]
+pub struct Study {
+    pub model: Model,
+    /// one distribution per model input (pair-mapped inputs hold placeholders)
+    pub scalars: Vec<Dist>,
+    pub pairs: Vec<PairSpec>,
+    pub profiles: Vec<ProfileSpec>,
+    /// indices into [`Model::output_names`] of the tracked outputs
+    pub tracked: Vec<usize>,
+    /// statuses whose samples enter the statistics
+    pub accept: [bool; Status::ALL.len()],
+    pub seed: u64,
+    pub n: u64,
+    pub block_size: usize,
+    pub bins: usize,
+    shifts: Vec<f64>,
+    ranges: Vec<(f64, f64)>,
+}
+
+/// Reusable per-thread buffers.
+struct Scratch {
+    profiles: Vec<Vec<f64>>,
+    sums: BlockSums,
+}
+
+fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Raw samples of a study: inputs by column, profiles row-major, outputs by column.
+#[derive(Clone, Debug, Default)]
+pub struct Samples {
+    pub inputs: Vec<Vec<f64>>,
+    pub profiles: Vec<Vec<f64>>,
+    pub outputs: Vec<Vec<f64>>,
+    pub status: Vec<u8>,
+}
+
+impl Study {
+    /// Validates the study, then fixes the statistics' shifts (the nominal solve) and
+    /// histogram ranges (a pilot over block 0, widened by half its span on each side).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        model: Model,
+        scalars: Vec<Dist>,
+        pairs: Vec<PairSpec>,
+        profiles: Vec<ProfileSpec>,
+        tracked: Vec<usize>,
+        accept: [bool; Status::ALL.len()],
+        seed: u64,
+        n: u64,
+        block_size: usize,
+        bins: usize,
+    ) -> Result<Study, String> {
+        let names = model.input_names();
+        if scalars.len() != names.len() {
+            return Err(format!("expected {} input distributions, got {}", names.len(), scalars.len()));
+        }
+        for (d, name) in scalars.iter().zip(names) {
+            d.validate().map_err(|e| format!("{name}: {e}"))?;
+        }
+        for p in &pairs {
+            if p.a >= names.len() || p.b >= names.len() || p.a == p.b {
+                return Err("a pair must name two different inputs".into());
+            }
+            p.first.validate().map_err(|e| format!("{}: {e}", names[p.a]))?;
+            p.second.validate().map_err(|e| format!("{}: {e}", names[p.b]))?;
+            if !(-1.0..=1.0).contains(&p.rho) {
+                return Err(format!("correlation of ({}, {}) must be in [-1, 1], got {}", names[p.a], names[p.b], p.rho));
+            }
+        }
+        if profiles.len() != model.profile_count() {
+            return Err(format!("expected {} profiles, got {}", model.profile_count(), profiles.len()));
+        }
+        for p in &profiles {
+            p.validate()?;
+        }
+        let n_out = model.output_names().len();
+        if tracked.iter().any(|&k| k >= n_out) {
+            return Err("tracked output index out of range".into());
+        }
+        if block_size == 0 || bins == 0 {
+            return Err("block_size and bins must be > 0".into());
+        }
+        let mut study = Study {
+            model, scalars, pairs, profiles, tracked, accept, seed, n, block_size, bins,
+            shifts: Vec::new(), ranges: Vec::new(),
+        };
+        study.shifts = study.nominal();
+        study.ranges = study.pilot_ranges();
+        Ok(study)
+    }
+
+    pub fn n_blocks(&self) -> u64 {
+        self.n.div_ceil(self.block_size as u64)
+    }
+
+    fn block_len(&self, b: u64) -> usize {
+        let start = b * self.block_size as u64;
+        (self.n.saturating_sub(start)).min(self.block_size as u64) as usize
+    }
+
+    /// The generator of block `b`: a function of (seed, b) only.
+    pub fn block_rng(&self, b: u64) -> Rng {
+        Rng::seed_from_u64(splitmix64(splitmix64(self.seed) ^ b))
+    }
+
+    fn scratch(&self) -> Scratch {
+        Scratch {
+            profiles: self.profiles.iter().map(|p| vec![0.0; p.mean.len()]).collect(),
+            sums: BlockSums::new(self.tracked.len()),
+        }
+    }
+
+    /// Draws one sample's inputs (fixed consumption order: scalars, pairs, profiles).
+    #[inline]
+    fn sample_into(&self, rng: &mut Rng, row: &mut [f64; MAX_IN], profiles: &mut [Vec<f64>]) {
+        for (r, d) in row.iter_mut().zip(&self.scalars) {
+            *r = d.sample(rng);
+        }
+        for p in &self.pairs {
+            let (z1, z2) = (normal(rng), normal(rng));
+            let z2c = p.rho * z1 + (1.0 - p.rho * p.rho).max(0.0).sqrt() * z2;
+            let (a, b) = p.map(p.first.from_normal(z1), p.second.from_normal(z2c));
+            row[p.a] = a;
+            row[p.b] = b;
+        }
+        for (spec, buf) in self.profiles.iter().zip(profiles.iter_mut()) {
+            spec.sample(rng, buf);
+        }
+    }
+
+    /// Solves one sample into `out` (all output columns of the model).
+    #[inline]
+    fn solve(&self, row: &[f64; MAX_IN], profiles: &[Vec<f64>], out: &mut [f64; MAX_OUT]) -> Status {
+        match self.model {
+            Model::Momentum(mode) => {
+                let mut a = [0.0; MomentumInput::LEN];
+                a.copy_from_slice(&row[..MomentumInput::LEN]);
+                let (o, s) = momentum::solve(&MomentumInput::from_array(&a), mode);
+                out[..MomentumOutput::LEN].copy_from_slice(&o.to_array());
+                s
+            }
+            Model::Energy(contact) => {
+                let mut a = [0.0; EnergyInput::LEN];
+                a.copy_from_slice(&row[..EnergyInput::LEN]);
+                let (o, s) = energy::solve(&EnergyInput::from_array(&a), contact);
+                out[..EnergyOutput::LEN].copy_from_slice(&o.to_array());
+                s
+            }
+            Model::Crash3 { face1, face2 } => {
+                let inp = Crash3Input::from_array(row);
+                let prof = Profiles {
+                    depths1: &profiles[0],
+                    positions1: &profiles[1],
+                    face1,
+                    depths2: &profiles[2],
+                    positions2: &profiles[3],
+                    face2,
+                };
+                let (o, s) = crash3::solve(&inp, &prof);
+                out[..crash3::OUTPUT_LEN].copy_from_slice(&o);
+                // barrier equivalent speeds from each vehicle's own crush energy
+                out[crash3::OUTPUT_LEN] = (2.0 * o[0] / inp.m1).sqrt();
+                out[crash3::OUTPUT_LEN + 1] = (2.0 * o[1] / inp.m2).sqrt();
+                s
+            }
+        }
+    }
+
+    /// The nominal solve (every input at its centre) gives each tracked output's shift.
+    fn nominal(&self) -> Vec<f64> {
+        let mut row = [0.0; MAX_IN];
+        for (r, d) in row.iter_mut().zip(&self.scalars) {
+            *r = d.center();
+        }
+        for p in &self.pairs {
+            let (a, b) = p.map(p.first.center(), p.second.center());
+            row[p.a] = a;
+            row[p.b] = b;
+        }
+        let profiles: Vec<Vec<f64>> = self
+            .profiles
+            .iter()
+            .map(|p| p.mean.iter().map(|&m| if p.clip_zero { m.max(0.0) } else { m }).collect())
+            .collect();
+        let mut out = [f64::NAN; MAX_OUT];
+        self.solve(&row, &profiles, &mut out);
+        self.tracked.iter().map(|&k| if out[k].is_finite() { out[k] } else { 0.0 }).collect()
+    }
+
+    fn pilot_ranges(&self) -> Vec<(f64, f64)> {
+        let k = self.tracked.len();
+        let (mut lo, mut hi) = (vec![f64::INFINITY; k], vec![f64::NEG_INFINITY; k]);
+        let mut rng = self.block_rng(0);
+        let mut sc = self.scratch();
+        let (mut row, mut out) = ([0.0; MAX_IN], [f64::NAN; MAX_OUT]);
+        for _ in 0..self.block_len(0) {
+            self.sample_into(&mut rng, &mut row, &mut sc.profiles);
+            let s = self.solve(&row, &sc.profiles, &mut out);
+            if self.accept[s as usize] {
+                for (j, &t) in self.tracked.iter().enumerate() {
+                    if out[t].is_finite() {
+                        lo[j] = lo[j].min(out[t]);
+                        hi[j] = hi[j].max(out[t]);
+                    }
+                }
+            }
+        }
+        (0..k)
+            .map(|j| {
+                if !(lo[j] <= hi[j]) {
+                    return (-1.0, 1.0); // no pilot value: any range will do
+                }
+                let span = hi[j] - lo[j];
+                let pad = if span > 0.0 { 0.5 * span } else { 1e-6 * lo[j].abs().max(1e-300) };
+                (lo[j] - pad, hi[j] + pad)
+            })
+            .collect()
+    }
+
+    pub fn empty_accumulator(&self) -> Accumulator {
+        Accumulator::new(self.shifts.clone(), self.ranges.clone(), self.bins)
+    }
+
+    fn run_block(&self, b: u64, acc: &mut Accumulator, sc: &mut Scratch) {
+        let mut rng = self.block_rng(b);
+        let (mut row, mut out) = ([0.0; MAX_IN], [f64::NAN; MAX_OUT]);
+        let len = self.block_len(b);
+        for _ in 0..len {
+            self.sample_into(&mut rng, &mut row, &mut sc.profiles);
+            let s = self.solve(&row, &sc.profiles, &mut out);
+            acc.status_counts[s as usize] += 1;
+            if self.accept[s as usize] {
+                for (j, &t) in self.tracked.iter().enumerate() {
+                    let v = out[t];
+                    if v.is_finite() {
+                        acc.push(j, v, &mut sc.sums);
+                    }
+                }
+            }
+        }
+        acc.n += len as u64;
+        acc.end_block(&mut sc.sums);
+    }
+
+    /// Runs blocks `blocks` (clipped to the study) on the current rayon pool. Memory is one
+    /// accumulator per worker, whatever the number of blocks.
+    pub fn run(&self, blocks: Range<u64>) -> Accumulator {
+        let blocks = blocks.start.min(self.n_blocks())..blocks.end.min(self.n_blocks());
+        blocks
+            .into_par_iter()
+            .fold(
+                || (self.empty_accumulator(), self.scratch()),
+                |(mut acc, mut sc), b| {
+                    self.run_block(b, &mut acc, &mut sc);
+                    (acc, sc)
+                },
+            )
+            .map(|(acc, _)| acc)
+            .reduce(
+                || self.empty_accumulator(),
+                |mut a, b| {
+                    // Same study, so merge cannot fail.
+                    let _ = a.merge(&b);
+                    a
+                },
+            )
+    }
+
+    /// The first `k` samples of the study (the same draws the run makes), inputs and outputs.
+    pub fn samples(&self, k: usize) -> Samples {
+        let k = k.min(self.n as usize);
+        let n_in = self.model.input_names().len();
+        let n_out = self.model.output_names().len();
+        let mut s = Samples {
+            inputs: vec![Vec::with_capacity(k); n_in],
+            profiles: vec![Vec::new(); self.profiles.len()],
+            outputs: vec![Vec::with_capacity(k); n_out],
+            status: Vec::with_capacity(k),
+        };
+        let mut sc = self.scratch();
+        let (mut row, mut out) = ([0.0; MAX_IN], [f64::NAN; MAX_OUT]);
+        let mut b = 0;
+        while s.status.len() < k {
+            let mut rng = self.block_rng(b);
+            for _ in 0..self.block_len(b).min(k - s.status.len()) {
+                self.sample_into(&mut rng, &mut row, &mut sc.profiles);
+                let st = self.solve(&row, &sc.profiles, &mut out);
+                for (col, v) in s.inputs.iter_mut().zip(row) {
+                    col.push(v);
+                }
+                for (col, p) in s.profiles.iter_mut().zip(&sc.profiles) {
+                    col.extend_from_slice(p);
+                }
+                for (col, v) in s.outputs.iter_mut().zip(out) {
+                    col.push(v);
+                }
+                s.status.push(st as u8);
+            }
+            b += 1;
+        }
+        s
+    }
+
+    /// Accumulates externally computed samples (the quasi-Monte Carlo path): `columns` are the
+    /// tracked outputs, in order, one value per sample.
+    pub fn accumulate(&self, columns: &[&[f64]], status: &[u8]) -> Result<Accumulator, String> {
+        if columns.len() != self.tracked.len() || columns.iter().any(|c| c.len() != status.len()) {
+            return Err("need one column per tracked output, each with one value per sample".into());
+        }
+        let mut acc = self.empty_accumulator();
+        let mut sums = BlockSums::new(self.tracked.len());
+        for (i, &s) in status.iter().enumerate() {
+            let s = (s as usize).min(Status::ALL.len() - 1);
+            acc.status_counts[s] += 1;
+            if self.accept[s] {
+                for (j, col) in columns.iter().enumerate() {
+                    if col[i].is_finite() {
+                        acc.push(j, col[i], &mut sums);
+                    }
+                }
+            }
+            if (i + 1) % self.block_size == 0 {
+                acc.end_block(&mut sums);
+            }
+        }
+        acc.n = status.len() as u64;
+        acc.end_block(&mut sums);
+        Ok(acc)
+    }
+}
