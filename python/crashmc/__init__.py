@@ -11,7 +11,7 @@ the Rust core with the GIL released, and return frozen result records. US custom
 go through :mod:`crashmc.units`.
 """
 
-from crashmc import units
+from crashmc import mc, units
 from crashmc.crush import (
     FACES,
     contact_point,
@@ -42,5 +42,5 @@ __all__ = [
     "InternalError", "MomentumResult", "NondimResult", "Status", "Stiffness", "VALID_STATUSES",
     "contact_point", "crash3", "crush_centroid", "crush_energy", "crush_energy_status", "energy",
     "is_valid", "momentum", "nondimensional", "stiffness_from_barrier",
-    "stiffness_from_energy_line", "units",
+    "stiffness_from_energy_line", "mc", "units",
 ]

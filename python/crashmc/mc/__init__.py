@@ -1,0 +1,97 @@
+"""Monte Carlo ΔV studies: uncertain inputs in, distributions of ΔV, speeds and energy out.
+
+    from crashmc import mc
+    result = mc.run("crash3", inputs, n=10**7, seed=1)
+    print(result)                                  # summary table
+    result.quantile("delta_v1", [0.05, 0.5, 0.95])
+
+``inputs`` maps the batch function's argument names to constants or distributions
+(:class:`Normal`, :class:`TruncatedNormal`, :class:`Uniform`, :class:`Triangular`,
+:class:`LogNormal`, :class:`Empirical`); a pair of names maps to a jointly sampled pair
+(:class:`Correlated`, or stiffness as :class:`BarrierLine` / :class:`EnergyLine`, MODEL.md §7);
+crush profiles take a list or a :class:`Profile`.
+
+The fused Rust engine samples, solves and reduces blocks of samples in parallel with the GIL
+released, in memory that does not grow with n. Block b's random stream depends only on
+(seed, b) and all statistics merge exactly, so the same seed gives bit-identical results for
+any thread count, any chunking, a resumed checkpoint, and the Dask engine.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Optional
+
+from crashmc.errors import InputError
+from crashmc.mc.distributions import (
+    BarrierLine,
+    Correlated,
+    Distribution,
+    Empirical,
+    EnergyLine,
+    LogNormal,
+    Normal,
+    Profile,
+    Triangular,
+    TruncatedNormal,
+    Uniform,
+)
+from crashmc.mc.engine import run_dask, run_local, run_qmc
+from crashmc.mc.plan import DEFAULT_OUTPUTS, Plan, make_plan
+from crashmc.mc.result import MCResult
+from crashmc.mc.sensitivity import SobolIndices, sobol_indices
+
+__all__ = [
+    "BarrierLine", "Correlated", "DEFAULT_OUTPUTS", "Distribution", "Empirical", "EnergyLine", "LogNormal",
+    "MCResult", "Normal", "Plan", "Profile", "SobolIndices", "Triangular", "TruncatedNormal", "Uniform",
+    "make_plan", "run", "sobol_indices",
+]
+
+
+def run(model: str, inputs: Mapping[Any, Any], *, n: int, seed: int, threads: Optional[int] = None,
+        engine: Any = None, progress: bool = False, checkpoint=None, keep: int = 0, outputs=None,
+        accept=("ok",), sampler: str = "random", block_size: int = 16384, bins: int = 8192,
+        blocks_per_call: Optional[int] = None) -> MCResult:
+    """Run a Monte Carlo study of ``model`` ("crash3", "energy" or "momentum").
+
+    * ``n`` samples, ``seed`` (0 ≤ seed < 2**64): together they fix the result bit for bit.
+    * ``threads``: rayon threads (None: all cores). ``engine``: None for this machine, or a
+      ``dask.distributed.Client`` to spread block ranges over its workers.
+    * ``progress``: a tqdm progress bar. Ctrl-C stops between calls and returns the partial
+      result with ``complete=False``. ``checkpoint``: a file updated atomically after every
+      call; a run given an existing checkpoint of the same study resumes from it and ends with
+      exactly the uninterrupted result.
+    * ``keep``: also return the first K raw samples (inputs and outputs) as ``result.samples``.
+    * ``outputs``: tracked output names (default per model; "all" for every column).
+    * ``accept``: statuses whose samples enter the statistics (all are counted).
+    * ``sampler``: "random" (the fused engine), or "sobol" / "lhs" quasi-Monte Carlo designs
+      from scipy.stats.qmc, solved on the vectorized batch path.
+    * ``block_size``, ``bins``: engine granularity and histogram resolution (they are part
+      of the study: changing them changes the random streams or the quantile grid).
+    """
+    plan = make_plan(model, inputs, n=n, seed=seed, outputs=outputs, accept=accept, block_size=block_size, bins=bins)
+    if keep < 0 or not isinstance(keep, int):
+        raise InputError("keep", "must be a whole number >= 0", keep)
+    study = plan.study()
+    if sampler != "random":
+        if engine is not None or checkpoint is not None:
+            raise InputError("sampler", "quasi-Monte Carlo designs run locally without checkpoints", sampler)
+        acc, complete, label = run_qmc(plan, study, sampler=sampler, threads=threads), True, sampler
+    elif engine is None or engine == "local":
+        acc, complete = run_local(plan, study, threads=threads, progress=progress, checkpoint=checkpoint,
+                                  blocks_per_call=blocks_per_call)
+        label = "local"
+    else:
+        if checkpoint is not None:
+            raise InputError("checkpoint", "is supported by the local engine only", checkpoint)
+        acc, complete, label = run_dask(plan, study, engine), True, "dask"
+    samples = _samples(plan, study, keep) if keep and sampler == "random" else None
+    return MCResult(plan, acc, complete=complete, samples=samples, engine=label)
+
+
+def _samples(plan: Plan, study, keep: int) -> dict:
+    inputs, profiles, outputs, status = study.samples(keep)
+    out = dict(zip(plan.input_names, inputs))  # pair-mapped inputs hold their sampled values
+    out.update(zip(("depths1", "positions1", "depths2", "positions2"), profiles))
+    out.update(zip(study.output_names, outputs))
+    out["status"] = status
+    return out

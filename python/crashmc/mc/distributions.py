@@ -1,0 +1,316 @@
+"""Distributions of uncertain inputs for Monte Carlo studies.
+
+Each distribution validates its parameters on construction (raising
+:class:`crashmc.InputError` naming the parameter), describes itself to the Rust engine with
+:meth:`spec`, and maps uniforms through its inverse CDF with :meth:`ppf` (for quasi-Monte Carlo
+designs and Sobol' sensitivity). Jointly sampled pairs (a Gaussian copula with correlation
+``rho``) and vector inputs (crush profiles) are described here too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Union
+
+import numpy as np
+
+from crashmc.errors import InputError
+
+__all__ = [
+    "Distribution", "Normal", "TruncatedNormal", "Uniform", "Triangular", "LogNormal", "Empirical",
+    "Correlated", "BarrierLine", "EnergyLine", "Profile", "Value",
+]
+
+
+def _finite(name: str, v: float) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a real number, got {type(v).__name__}") from None
+    if not math.isfinite(f):
+        raise InputError(name, "must be finite", v)
+    return f
+
+
+def _ndtr(x):
+    from scipy.special import ndtr
+    return ndtr(x)
+
+
+def _ndtri(u):
+    from scipy.special import ndtri
+    return ndtri(u)
+
+
+class Distribution:
+    """Base class: a scalar input's distribution."""
+
+    def spec(self) -> tuple[str, list[float]]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        """Inverse CDF (numpy, vectorized) at u in (0, 1)."""
+        raise NotImplementedError  # pragma: no cover
+
+    def from_normal(self, z: np.ndarray) -> np.ndarray:
+        """Value at standard-normal score z (Gaussian copula): ppf(Φ(z))."""
+        return self.ppf(_ndtr(z))
+
+
+@dataclass(frozen=True)
+class Normal(Distribution):
+    """Normal(mean, sd), sd ≥ 0."""
+
+    mean: float
+    sd: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "mean", _finite("mean", self.mean))
+        object.__setattr__(self, "sd", _finite("sd", self.sd))
+        if self.sd < 0:
+            raise InputError("sd", "must be >= 0", self.sd)
+
+    def spec(self):
+        return ("normal", [self.mean, self.sd])
+
+    def ppf(self, u):
+        return self.mean + self.sd * _ndtri(u)
+
+    def from_normal(self, z):
+        return self.mean + self.sd * np.asarray(z)
+
+
+@dataclass(frozen=True)
+class TruncatedNormal(Distribution):
+    """Normal(mean, sd) restricted to [lo, hi]; sd > 0, lo < hi."""
+
+    mean: float
+    sd: float
+    lo: float = -math.inf
+    hi: float = math.inf
+
+    def __post_init__(self):
+        object.__setattr__(self, "mean", _finite("mean", self.mean))
+        object.__setattr__(self, "sd", _finite("sd", self.sd))
+        if not self.sd > 0:
+            raise InputError("sd", "must be > 0", self.sd)
+        if math.isnan(self.lo) or math.isnan(self.hi) or not self.lo < self.hi:
+            raise InputError("lo", f"must be < hi ({self.hi})", self.lo)
+
+    def spec(self):
+        return ("truncnormal", [self.mean, self.sd, float(self.lo), float(self.hi)])
+
+    def ppf(self, u):
+        from scipy.stats import truncnorm
+        a, b = (self.lo - self.mean) / self.sd, (self.hi - self.mean) / self.sd
+        return truncnorm.ppf(u, a, b, loc=self.mean, scale=self.sd)
+
+
+@dataclass(frozen=True)
+class Uniform(Distribution):
+    """Uniform on [lo, hi], lo ≤ hi."""
+
+    lo: float
+    hi: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "lo", _finite("lo", self.lo))
+        object.__setattr__(self, "hi", _finite("hi", self.hi))
+        if self.lo > self.hi:
+            raise InputError("lo", f"must be <= hi ({self.hi})", self.lo)
+
+    def spec(self):
+        return ("uniform", [self.lo, self.hi])
+
+    def ppf(self, u):
+        return self.lo + (self.hi - self.lo) * np.asarray(u)
+
+
+@dataclass(frozen=True)
+class Triangular(Distribution):
+    """Triangular on [lo, hi] with peak at mode."""
+
+    lo: float
+    mode: float
+    hi: float
+
+    def __post_init__(self):
+        for k in ("lo", "mode", "hi"):
+            object.__setattr__(self, k, _finite(k, getattr(self, k)))
+        if not self.lo <= self.mode <= self.hi:
+            raise InputError("mode", f"must lie in [lo, hi] = [{self.lo}, {self.hi}]", self.mode)
+
+    def spec(self):
+        return ("triangular", [self.lo, self.mode, self.hi])
+
+    def ppf(self, u):
+        u = np.asarray(u, dtype=float)
+        w, left = self.hi - self.lo, self.mode - self.lo
+        if w == 0:
+            return np.full_like(u, self.lo)
+        return np.where(u * w < left, self.lo + np.sqrt(u * w * left), self.hi - np.sqrt((1 - u) * w * (self.hi - self.mode)))
+
+
+@dataclass(frozen=True)
+class LogNormal(Distribution):
+    """exp(Normal(mu, sigma)); see :meth:`from_mean_sd` for the variable's own mean and sd."""
+
+    mu: float
+    sigma: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "mu", _finite("mu", self.mu))
+        object.__setattr__(self, "sigma", _finite("sigma", self.sigma))
+        if self.sigma < 0:
+            raise InputError("sigma", "must be >= 0", self.sigma)
+
+    @classmethod
+    def from_mean_sd(cls, mean: float, sd: float) -> "LogNormal":
+        if not mean > 0:
+            raise InputError("mean", "must be > 0 for a log-normal", mean)
+        if not sd >= 0:
+            raise InputError("sd", "must be >= 0", sd)
+        s2 = math.log1p((sd / mean) ** 2)
+        return cls(math.log(mean) - 0.5 * s2, math.sqrt(s2))
+
+    def spec(self):
+        return ("lognormal", [self.mu, self.sigma])
+
+    def ppf(self, u):
+        return np.exp(self.mu + self.sigma * _ndtri(u))
+
+    def from_normal(self, z):
+        return np.exp(self.mu + self.sigma * np.asarray(z))
+
+
+@dataclass(frozen=True)
+class Empirical(Distribution):
+    """Resampled uniformly (with replacement) from measured data."""
+
+    data: tuple = field()
+
+    def __init__(self, data):
+        arr = np.asarray(data, dtype=float).ravel()
+        if arr.size == 0:
+            raise InputError("data", "must not be empty", list(arr))
+        if not np.isfinite(arr).all():
+            raise InputError("data", "must be finite", "non-finite values")
+        object.__setattr__(self, "data", tuple(np.sort(arr).tolist()))
+
+    def spec(self):
+        return ("empirical", list(self.data))
+
+    def ppf(self, u):
+        d = np.asarray(self.data)
+        i = np.minimum((np.asarray(u) * d.size).astype(np.int64), d.size - 1)
+        return d[i]
+
+
+Value = Union[float, int, Distribution]
+
+
+def as_distribution(name: str, v) -> Distribution | float:
+    """A constant (float) or a Distribution; anything else is a TypeError naming the input."""
+    if isinstance(v, Distribution):
+        return v
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a number or a crashmc.mc distribution, got {type(v).__name__}")
+    return _finite(name, v)
+
+
+def _rho(rho) -> float:
+    r = _finite("rho", rho)
+    if not -1.0 <= r <= 1.0:
+        raise InputError("rho", "must be in [-1, 1]", rho)
+    return r
+
+
+@dataclass(frozen=True)
+class Correlated:
+    """Two inputs sampled jointly: marginals ``first`` and ``second`` on a Gaussian copula with
+    normal-score correlation ``rho`` (for two normals, their Pearson correlation). Use it as the
+    value of a pair key: ``inputs[("A1", "B1")] = Correlated(Normal(..), Normal(..), rho=0.8)``."""
+
+    first: Value
+    second: Value
+    rho: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "first", as_distribution("first", self.first))
+        object.__setattr__(self, "second", as_distribution("second", self.second))
+        object.__setattr__(self, "rho", _rho(self.rho))
+
+    map_kind = "identity"
+    map_params = (0.0, 0.0)
+
+    def transform(self, p0, p1):
+        return p0, p1
+
+
+@dataclass(frozen=True)
+class BarrierLine(Correlated):
+    """Stiffness (A, B) sampled as a barrier line "impact speed = b0 + b1 · crush" (MODEL.md §7):
+    b0 (m/s) and b1 (1/s) jointly, for a test vehicle of ``mass`` (kg) and crush ``width`` (m).
+    Use as ``inputs[("A1", "B1")] = BarrierLine(b0=Normal(..), b1=Normal(..), mass=.., width=..)``."""
+
+    def __init__(self, b0: Value, b1: Value, *, mass: float, width: float, rho: float = 0.0):
+        super().__init__(b0, b1, rho)
+        m, w = _finite("mass", mass), _finite("width", width)
+        if not m > 0:
+            raise InputError("mass", "must be > 0", mass)
+        if not w > 0:
+            raise InputError("width", "must be > 0", width)
+        object.__setattr__(self, "mass", m)
+        object.__setattr__(self, "width", w)
+
+    map_kind = "barrier"
+
+    @property
+    def map_params(self):
+        return (self.mass, self.width)
+
+    def transform(self, b0, b1):
+        return self.mass * b0 * b1 / self.width, self.mass * b1 * b1 / self.width
+
+
+@dataclass(frozen=True)
+class EnergyLine(Correlated):
+    """Stiffness (A, B) sampled as the crash-energy line "sqrt(2E/L) = d0 + d1 c" (MODEL.md §7)."""
+
+    def __init__(self, d0: Value, d1: Value, *, rho: float = 0.0):
+        super().__init__(d0, d1, rho)
+
+    map_kind = "energy_line"
+
+    def transform(self, d0, d1):
+        return d0 * d1, d1 * d1
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A sampled crush profile (or profile positions): point j is
+    ``mean[j] + sd[j] z_j + offset_sd z_0`` with independent standard normals; ``sd`` is a
+    scalar or one value per point. Sampled depths are clipped at 0."""
+
+    mean: tuple
+    sd: tuple = 0.0
+    offset_sd: float = 0.0
+
+    def __post_init__(self):
+        mean = np.asarray(self.mean, dtype=float)
+        if mean.ndim != 1 or mean.size < 2:
+            raise InputError("mean", "must be a 1-D profile of at least 2 points", self.mean)
+        sd = np.broadcast_to(np.asarray(self.sd, dtype=float), mean.shape) if np.ndim(self.sd) == 0 else np.asarray(self.sd, dtype=float)
+        if sd.shape != mean.shape:
+            raise InputError("sd", f"must be a scalar or have {mean.size} points like mean", self.sd)
+        if not (np.isfinite(mean).all() and np.isfinite(sd).all()):
+            raise InputError("mean", "and sd must be finite", self.mean)
+        if (sd < 0).any():
+            raise InputError("sd", "must be >= 0", self.sd)
+        off = _finite("offset_sd", self.offset_sd)
+        if off < 0:
+            raise InputError("offset_sd", "must be >= 0", off)
+        object.__setattr__(self, "mean", tuple(mean.tolist()))
+        object.__setattr__(self, "sd", tuple(sd.tolist()))
+        object.__setattr__(self, "offset_sd", off)

@@ -1,0 +1,171 @@
+"""Running a study: local (chunks of blocks on rayon threads), Dask, or a QMC design.
+
+The local engine calls the Rust core on a few blocks at a time, so that a progress bar can
+advance, Ctrl-C can stop the run between calls (the partial result is returned, marked
+incomplete) and a checkpoint can be written after every call. All engines merge exact
+accumulators, so their results are bit-identical for the same plan.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import struct
+import tempfile
+import threading
+from contextlib import contextmanager
+from functools import lru_cache
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from crashmc import _core
+from crashmc.errors import InputError
+
+CHECKPOINT_MAGIC = b"CRASHMC-CHECKPOINT-1\n"
+
+
+@contextmanager
+def _deferred_interrupt():
+    """Turns Ctrl-C into a flag checked between calls (main thread only), so that a block
+    result the core has returned is always merged before the run stops."""
+    flag = {"hit": False}
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+    old = signal.getsignal(signal.SIGINT)
+
+    def handler(signum, frame):
+        flag["hit"] = True
+
+    signal.signal(signal.SIGINT, handler)
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _load_checkpoint(path: Path, plan):
+    data = path.read_bytes()
+    if not data.startswith(CHECKPOINT_MAGIC):
+        raise InputError("checkpoint", "is not a crashmc checkpoint file", str(path))
+    body = data[len(CHECKPOINT_MAGIC):]
+    fp, rest = body[:64].decode(), body[64:]
+    if fp != plan.fingerprint:
+        raise InputError("checkpoint", "belongs to a different study (model, inputs, seed, n or options differ)", str(path))
+    (next_block,) = struct.unpack("<Q", rest[:8])
+    return _core.McAccumulator.from_bytes(rest[8:]), next_block
+
+
+def _save_checkpoint(path: Path, plan, acc, next_block: int) -> None:
+    """Atomically replaces the checkpoint: write a temporary file, fsync, rename."""
+    payload = CHECKPOINT_MAGIC + plan.fingerprint.encode() + struct.pack("<Q", next_block) + acc.to_bytes()
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(payload)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def run_local(plan, study, *, threads: Optional[int], progress: bool, checkpoint, blocks_per_call: Optional[int]):
+    n_blocks = study.n_blocks
+    acc, start = study.empty(), 0
+    path = Path(checkpoint) if checkpoint is not None else None
+    if path is not None and path.exists():
+        acc, start = _load_checkpoint(path, plan)
+    per_call = blocks_per_call or max(1, 4 * _core.thread_count(threads))
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=plan.n, initial=acc.n, unit="samples", unit_scale=True, desc=f"crashmc {plan.model}")
+    try:
+        with _deferred_interrupt() as interrupted:
+            while start < n_blocks and not interrupted["hit"]:
+                end = min(start + per_call, n_blocks)
+                part = study.run(start, end, threads)
+                acc.merge(part)
+                start = end
+                if path is not None:
+                    _save_checkpoint(path, plan, acc, start)
+                if bar is not None:
+                    bar.update(part.n)
+    finally:
+        if bar is not None:
+            bar.close()
+    return acc, start >= n_blocks
+
+
+# ---- Dask ------------------------------------------------------------------------------------
+
+@lru_cache(maxsize=8)
+def _worker_study(args_repr: str, args: tuple):
+    return _core.McStudy(*args)
+
+
+def _freeze(x):
+    if isinstance(x, list):
+        return tuple(_freeze(v) for v in x)
+    if isinstance(x, tuple):
+        return tuple(_freeze(v) for v in x)
+    return x
+
+
+def _dask_task(args: tuple, start: int, end: int) -> bytes:
+    """Runs blocks [start, end) on a worker with one rayon pool sized to its threads."""
+    try:
+        from distributed import get_worker
+
+        threads = get_worker().state.nthreads
+    except (ImportError, ValueError, AttributeError):
+        threads = None
+    study = _worker_study(repr(args), _freeze(args))
+    return study.run(start, end, threads).to_bytes()
+
+
+def run_dask(plan, study, client, *, tasks_per_worker: int = 4):
+    n_blocks = study.n_blocks
+    workers = max(1, len(client.scheduler_info().get("workers", {})))
+    per_task = max(1, -(-n_blocks // (workers * tasks_per_worker)))
+    starts = list(range(0, n_blocks, per_task))
+    args = plan.engine_args()
+    futures = [client.submit(_dask_task, args, s, min(s + per_task, n_blocks), pure=False) for s in starts]
+    acc = study.empty()
+    for blob in client.gather(futures):  # in block order
+        acc.merge(_core.McAccumulator.from_bytes(blob))
+    return acc
+
+
+# ---- quasi-Monte Carlo ---------------------------------------------------------------------
+
+def run_qmc(plan, study, *, sampler: str, threads: Optional[int], chunk: int = 1 << 18):
+    """Sobol' or Latin-hypercube design (scipy.stats.qmc), mapped through the inverse CDFs and
+    solved on the vectorized batch path."""
+    from scipy.stats import qmc
+
+    d = len(plan.dimensions)
+    if d == 0:
+        raise InputError("inputs", "a quasi-Monte Carlo design needs at least one uncertain input", show_value=False)
+    if sampler == "sobol":
+        engine = qmc.Sobol(d, scramble=True, seed=plan.seed)
+    elif sampler == "lhs":
+        engine = qmc.LatinHypercube(d, seed=plan.seed)
+    else:
+        raise InputError("sampler", "must be 'random', 'sobol' or 'lhs'", sampler)
+    if sampler == "sobol":
+        m = int(np.ceil(np.log2(plan.n)))
+        u_all = engine.random_base2(m)[: plan.n] if 2**m == plan.n else engine.random(plan.n)
+    else:
+        u_all = engine.random(plan.n)
+    acc = study.empty()
+    for s in range(0, plan.n, chunk):
+        scalars, profiles = plan.transform(u_all[s:s + chunk])
+        cols, status = plan.evaluate(scalars, profiles, threads)
+        acc.merge(study.accumulate(cols, status))
+    return acc
