@@ -56,7 +56,25 @@ pub struct Profiles<'a> {
 /// Wraps an angle to (-π, π].
 #[inline(always)]
 fn wrap_angle(a: f64) -> f64 {
-    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
+    // The common case (|a| < 3π) needs no fmod.
+    let w = if a.abs() < 3.0 * PI {
+        let mut w = a;
+        if w > PI {
+            w -= 2.0 * PI;
+        }
+        if w > PI {
+            w -= 2.0 * PI;
+        }
+        if w <= -PI {
+            w += 2.0 * PI;
+        }
+        if w <= -PI {
+            w += 2.0 * PI;
+        }
+        w
+    } else {
+        (a + PI).rem_euclid(2.0 * PI) - PI
+    };
     if w == -PI { PI } else { w }
 }
 

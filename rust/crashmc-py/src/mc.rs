@@ -23,7 +23,7 @@ fn dist(spec: (String, Vec<f64>)) -> PyResult<Dist> {
     Ok(match kind.as_str() {
         "const" => { need(1)?; Dist::Const(p[0]) }
         "normal" => { need(2)?; Dist::Normal { mean: p[0], sd: p[1] } }
-        "truncnormal" => { need(4)?; Dist::TruncatedNormal { mean: p[0], sd: p[1], lo: p[2], hi: p[3] } }
+        "truncnormal" => { need(4)?; Dist::truncated_normal(p[0], p[1], p[2], p[3]) }
         "uniform" => { need(2)?; Dist::Uniform { lo: p[0], hi: p[1] } }
         "triangular" => { need(3)?; Dist::Triangular { lo: p[0], mode: p[1], hi: p[2] } }
         "lognormal" => { need(2)?; Dist::LogNormal { mu: p[0], sigma: p[1] } }

@@ -11,14 +11,35 @@ pub type Rng = Xoshiro256PlusPlus;
 pub enum Dist {
     Const(f64),
     Normal { mean: f64, sd: f64 },
-    /// Normal(mean, sd) restricted to [lo, hi].
-    TruncatedNormal { mean: f64, sd: f64, lo: f64, hi: f64 },
+    /// Normal(mean, sd) restricted to [lo, hi]; build it with [`Dist::truncated_normal`],
+    /// which caches the window's CDF values (two erfc calls per draw otherwise).
+    TruncatedNormal { mean: f64, sd: f64, lo: f64, hi: f64, cdf: TnCdf },
     Uniform { lo: f64, hi: f64 },
     Triangular { lo: f64, mode: f64, hi: f64 },
     /// exp(Normal(mu, sigma)): mu, sigma of the underlying normal.
     LogNormal { mu: f64, sigma: f64 },
     /// Resampled uniformly from data (sorted, so that its quantile function serves copulas).
     Empirical { sorted: Vec<f64> },
+}
+
+/// Φ and 1 - Φ at the standardized window ends of a truncated normal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TnCdf {
+    a: f64,
+    b: f64,
+    pa: f64,
+    pb: f64,
+    qa: f64,
+    qb: f64,
+}
+
+impl Dist {
+    /// Normal(mean, sd) restricted to [lo, hi].
+    pub fn truncated_normal(mean: f64, sd: f64, lo: f64, hi: f64) -> Dist {
+        let (a, b) = ((lo - mean) / sd, (hi - mean) / sd);
+        let cdf = TnCdf { a, b, pa: phi(a), pb: phi(b), qa: phi(-a), qb: phi(-b) };
+        Dist::TruncatedNormal { mean, sd, lo, hi, cdf }
+    }
 }
 
 fn finite(name: &str, v: f64) -> Result<(), String> {
@@ -34,7 +55,7 @@ impl Dist {
                 finite("sd", *sd)?;
                 if *sd < 0.0 { Err(format!("sd must be >= 0, got {sd}")) } else { Ok(()) }
             }
-            Dist::TruncatedNormal { mean, sd, lo, hi } => {
+            Dist::TruncatedNormal { mean, sd, lo, hi, .. } => {
                 finite("mean", *mean)?;
                 finite("sd", *sd)?;
                 if !(*sd > 0.0) {
@@ -90,7 +111,7 @@ impl Dist {
         match self {
             Dist::Const(v) => *v,
             Dist::Normal { mean, .. } => *mean,
-            Dist::TruncatedNormal { mean, lo, hi, .. } => mean.clamp(*lo, *hi),
+            Dist::TruncatedNormal { mean, lo, hi, .. } => mean.max(*lo).min(*hi),
             Dist::Uniform { lo, hi } => 0.5 * (lo + hi),
             Dist::Triangular { lo, mode, hi } => (lo + mode + hi) / 3.0,
             Dist::LogNormal { mu, .. } => mu.exp(),
@@ -155,15 +176,13 @@ impl Dist {
     /// so that windows in the upper tail keep full precision.
     #[inline]
     fn quantile_split(&self, u: f64, upper: bool, uc: f64) -> f64 {
-        let Dist::TruncatedNormal { mean, sd, lo, hi } = *self else { return f64::NAN };
-        let (a, b) = ((lo - mean) / sd, (hi - mean) / sd);
+        let Dist::TruncatedNormal { mean, sd, lo, hi, cdf } = *self else { return f64::NAN };
+        let TnCdf { a, b, pa, pb, qa, qb } = cdf;
         let x = if a > 0.0 || (upper && b > 0.0 && a > -b) {
             // Upper tail: work with survival functions Q(x) = Φ(-x).
-            let (qa, qb) = (phi(-a), phi(-b));
             let q = if upper { qb + uc * (qa - qb) } else { qa - u * (qa - qb) };
             -phi_inv(q)
         } else {
-            let (pa, pb) = (phi(a), phi(b));
             phi_inv(pa + u * (pb - pa))
         };
         (mean + sd * x.clamp(a, b)).clamp(lo, hi)
@@ -249,14 +268,14 @@ mod tests {
 
     #[test]
     fn truncated_normal_stays_in_its_window_even_far_in_the_tail() {
-        let d = Dist::TruncatedNormal { mean: 0.0, sd: 1.0, lo: 8.0, hi: 9.0 };
+        let d = Dist::truncated_normal(0.0, 1.0, 8.0, 9.0);
         d.validate().unwrap();
         for &u in &[0.0, 0.1, 0.5, 0.9, 0.999999] {
             let x = d.quantile(u);
             assert!((8.0..=9.0).contains(&x), "{x}");
         }
         assert!(d.quantile(0.5) < 8.2); // the density falls steeply: the median sits near lo
-        let z = Dist::TruncatedNormal { mean: 10.0, sd: 2.0, lo: 9.0, hi: 14.0 };
+        let z = Dist::truncated_normal(10.0, 2.0, 9.0, 14.0);
         assert!((z.from_normal(0.0) - z.quantile(0.5)).abs() < 1e-12);
     }
 
