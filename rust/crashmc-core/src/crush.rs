@@ -74,6 +74,9 @@ pub fn validate_profile(
     depths: &[f64],
     positions: &[f64],
 ) -> Result<(), Invalid> {
+    if profile_obviously_valid(depths, positions) {
+        return Ok(());
+    }
     if depths.len() != positions.len() {
         return Err(Invalid { arg: depths_arg, rule: "must have as many points as the positions" });
     }
@@ -92,25 +95,84 @@ pub fn validate_profile(
     Ok(())
 }
 
+/// Branch-light test of every [`validate_profile`] rule (the detailed walk names the
+/// broken one only when this fails).
+#[inline(always)]
+fn profile_obviously_valid(depths: &[f64], positions: &[f64]) -> bool {
+    if depths.len() != positions.len() || depths.len() < 2 {
+        return false;
+    }
+    let mut ok = true;
+    for &c in depths {
+        ok &= (c >= 0.0) & (c < f64::INFINITY);
+    }
+    for w in positions.windows(2) {
+        ok &= (w[1] > w[0]) & w[0].is_finite() & w[1].is_finite();
+    }
+    ok
+}
+
 /// Checks the stiffness pair of §6: A finite, B > 0.
 pub fn validate_stiffness(a_arg: &'static str, b_arg: &'static str, a: f64, b: f64) -> Result<(), Invalid> {
     check::finite(a_arg, a)?;
     check::positive(b_arg, b)
 }
 
+/// The integrals of a piecewise-linear profile that §6 needs, in one pass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Integrals {
+    /// ∫ c dw = Σ Δa_j (m²)
+    pub area: f64,
+    /// ∫ c²/2 dw = Σ (C_j² + C_j C_{j+1} + C_{j+1}²) Δw_j / 6 (m³); also the depth moment
+    /// whose ratio to the area is the centroid depth P_c
+    pub half_square: f64,
+    /// Σ Δw_j (m)
+    pub width: f64,
+    /// ∫ w c dw = Σ wp_j Δa_j (m³)
+    pub moment_w: f64,
+}
+
+/// One pass over the strips. ∫ c²/2 dw = Σ (C_j² + C_j C_{j+1} + C_{j+1}²) Δw_j / 6, and
+/// wp_j Δa_j = ½ (C_j + C_{j+1}) Δw_j w_j + Δw_j² (C_j + 2 C_{j+1}) / 6 (the §6 strip centroid
+/// times its area, with the division cancelled, so zero-area strips give 0 by themselves).
+#[inline]
+pub fn integrals(depths: &[f64], positions: &[f64]) -> Integrals {
+    let (mut area, mut second, mut width, mut moment_w) = (0.0, 0.0, 0.0, 0.0);
+    for j in 0..depths.len().saturating_sub(1) {
+        let (c0, c1) = (depths[j], depths[j + 1]);
+        let (w0, dw) = (positions[j], positions[j + 1] - positions[j]);
+        let da = 0.5 * (c0 + c1) * dw;
+        area += da;
+        second += (c0 * c0 + c0 * c1 + c1 * c1) * dw;
+        width += dw;
+        moment_w += da * w0 + dw * dw * (c0 + 2.0 * c1) / 6.0;
+    }
+    Integrals { area, half_square: second / 6.0, width, moment_w }
+}
+
+impl Integrals {
+    /// Campbell crush energy E_0 = ∫ (A c + B c²/2 + G) dw with G = A²/(2B) (§6).
+    #[inline]
+    pub fn campbell_energy(&self, a: f64, b: f64) -> f64 {
+        a * self.area + b * self.half_square + a * a / (2.0 * b) * self.width
+    }
+
+    /// Centroid of the crush area; NaN coordinates for zero area (§6).
+    #[inline]
+    pub fn centroid(&self) -> Centroid {
+        if self.area > 0.0 {
+            Centroid { w: self.moment_w / self.area, c: self.half_square / self.area, area: self.area }
+        } else {
+            Centroid { w: f64::NAN, c: f64::NAN, area: self.area }
+        }
+    }
+}
+
 /// Campbell crush energy E_0 = ∫ (A c + B c²/2 + G) dw with G = A²/(2B), exact for the
 /// piecewise-linear profile (§6). Inputs must have passed [`validate_profile`].
 #[inline]
 pub fn campbell_energy(depths: &[f64], positions: &[f64], a: f64, b: f64) -> f64 {
-    let (mut area, mut second, mut width) = (0.0, 0.0, 0.0);
-    for j in 0..depths.len() - 1 {
-        let (c0, c1) = (depths[j], depths[j + 1]);
-        let dw = positions[j + 1] - positions[j];
-        area += 0.5 * (c0 + c1) * dw;
-        second += (c0 * c0 + c0 * c1 + c1 * c1) * dw;
-        width += dw;
-    }
-    a * area + b * second / 6.0 + a * a / (2.0 * b) * width
+    integrals(depths, positions).campbell_energy(a, b)
 }
 
 /// Force-direction factor 1 + tan² α = 1 / cos² α (§6), or `None` when |cos α| is below
@@ -140,24 +202,7 @@ pub struct Centroid {
 /// Centroid of the crush area; `w` and `c` are NaN when the area is zero (§6).
 #[inline]
 pub fn centroid(depths: &[f64], positions: &[f64]) -> Centroid {
-    let (mut area, mut moment_w, mut moment_c) = (0.0, 0.0, 0.0);
-    for j in 0..depths.len() - 1 {
-        let (c0, c1) = (depths[j], depths[j + 1]);
-        let sum = c0 + c1;
-        if sum == 0.0 {
-            continue; // zero-area strip contributes nothing (and would divide by zero)
-        }
-        let dw = positions[j + 1] - positions[j];
-        let da = 0.5 * sum * dw;
-        area += da;
-        moment_w += (positions[j] + dw * (c0 + 2.0 * c1) / (3.0 * sum)) * da;
-        moment_c += dw * (c0 * c0 + c0 * c1 + c1 * c1);
-    }
-    if area > 0.0 {
-        Centroid { w: moment_w / area, c: moment_c / 6.0 / area, area }
-    } else {
-        Centroid { w: f64::NAN, c: f64::NAN, area }
-    }
+    integrals(depths, positions).centroid()
 }
 
 /// Checks the inputs of a standalone [`energy_batch`] sample.

@@ -35,6 +35,8 @@ pub struct Accumulator {
     /// histogram range (lo, hi) per output
     pub ranges: Vec<(f64, f64)>,
     pub bins: usize,
+    /// bins / (hi - lo) per output: a multiply per value instead of a divide
+    scale: Vec<f64>,
 }
 
 /// Per-block f64 partial sums, folded into the exact sums once per block (cheap and, within
@@ -65,7 +67,8 @@ impl Accumulator {
                 over: 0,
             })
             .collect();
-        Accumulator { n: 0, status_counts: [0; Status::ALL.len()], outputs, shifts, ranges, bins }
+        let scale = ranges.iter().map(|(lo, hi)| bins as f64 / (hi - lo)).collect();
+        Accumulator { n: 0, status_counts: [0; Status::ALL.len()], outputs, shifts, ranges, bins, scale }
     }
 
     /// Records one accepted finite value of output `k`.
@@ -78,8 +81,7 @@ impl Accumulator {
         o.count += 1;
         o.min = o.min.min(x);
         o.max = o.max.max(x);
-        let (lo, hi) = self.ranges[k];
-        let pos = (x - lo) / (hi - lo) * self.bins as f64;
+        let pos = (x - self.ranges[k].0) * self.scale[k];
         if pos < 0.0 {
             o.under += 1;
         } else if pos >= self.bins as f64 {
@@ -211,12 +213,13 @@ impl Accumulator {
         }
         let mut acc = Accumulator::new(vec![0.0; k], vec![(0.0, 1.0); k], bins);
         acc.n = n;
+        let mut ranges = vec![(0.0, 1.0); k];
         for c in acc.status_counts.iter_mut() {
             *c = u(b).ok_or_else(bad)?;
         }
         for i in 0..k {
             acc.shifts[i] = f(b).ok_or_else(bad)?;
-            acc.ranges[i] = (f(b).ok_or_else(bad)?, f(b).ok_or_else(bad)?);
+            ranges[i] = (f(b).ok_or_else(bad)?, f(b).ok_or_else(bad)?);
             let o = &mut acc.outputs[i];
             o.min = f(b).ok_or_else(bad)?;
             o.max = f(b).ok_or_else(bad)?;
@@ -232,6 +235,8 @@ impl Accumulator {
         if !b.is_empty() {
             return Err(bad());
         }
+        acc.scale = ranges.iter().map(|(lo, hi)| bins as f64 / (hi - lo)).collect();
+        acc.ranges = ranges;
         Ok(acc)
     }
 }
