@@ -109,6 +109,16 @@ impl ProfileSpec {
         Ok(())
     }
 
+    /// True when nothing is random: the profile is filled once, never redrawn.
+    fn is_const(&self) -> bool {
+        self.offset_sd == 0.0 && self.sd.iter().all(|&s| s == 0.0)
+    }
+
+    /// The profile's values with no random part (clipped like a sample).
+    fn nominal(&self) -> Vec<f64> {
+        self.mean.iter().map(|&m| if self.clip_zero { m.max(0.0) } else { m }).collect()
+    }
+
     #[inline]
     fn sample(&self, rng: &mut Rng, out: &mut [f64]) {
         let offset = if self.offset_sd > 0.0 { self.offset_sd * normal(rng) } else { 0.0 };
@@ -137,6 +147,8 @@ pub struct Study {
     pub bins: usize,
     shifts: Vec<f64>,
     ranges: Vec<(f64, f64)>,
+    /// indices of the scalar inputs that are not constants (the only ones drawn per sample)
+    random_scalars: Vec<usize>,
 }
 
 /// Reusable per-thread buffers.
@@ -208,6 +220,7 @@ impl Study {
             return Err("block_size and bins must be > 0".into());
         }
         let mut study = Study {
+            random_scalars: (0..scalars.len()).filter(|&k| !scalars[k].is_const()).collect(),
             model, scalars, pairs, profiles, tracked, accept, seed, n, block_size, bins,
             shifts: Vec::new(), ranges: Vec::new(),
         };
@@ -232,16 +245,28 @@ impl Study {
 
     fn scratch(&self) -> Scratch {
         Scratch {
-            profiles: self.profiles.iter().map(|p| vec![0.0; p.mean.len()]).collect(),
+            profiles: self.profiles.iter().map(ProfileSpec::nominal).collect(),
             sums: BlockSums::new(self.tracked.len()),
         }
     }
 
-    /// Draws one sample's inputs (fixed consumption order: scalars, pairs, profiles).
+    /// A row with every constant input in place (the rest is drawn per sample).
+    fn constant_row(&self) -> [f64; MAX_IN] {
+        let mut row = [0.0; MAX_IN];
+        for (r, d) in row.iter_mut().zip(&self.scalars) {
+            if let Dist::Const(v) = d {
+                *r = *v;
+            }
+        }
+        row
+    }
+
+    /// Draws one sample's inputs into a [`Self::constant_row`] (fixed consumption order:
+    /// random scalars in input order, pairs, profiles; constants consume nothing).
     #[inline]
     fn sample_into(&self, rng: &mut Rng, row: &mut [f64; MAX_IN], profiles: &mut [Vec<f64>]) {
-        for (r, d) in row.iter_mut().zip(&self.scalars) {
-            *r = d.sample(rng);
+        for &k in &self.random_scalars {
+            row[k] = self.scalars[k].sample(rng);
         }
         for p in &self.pairs {
             let (z1, z2) = (normal(rng), normal(rng));
@@ -251,7 +276,10 @@ impl Study {
             row[p.b] = b;
         }
         for (spec, buf) in self.profiles.iter().zip(profiles.iter_mut()) {
-            spec.sample(rng, buf);
+            // constant profiles were filled by `scratch` and consume no random numbers
+            if !spec.is_const() {
+                spec.sample(rng, buf);
+            }
         }
     }
 
@@ -304,11 +332,7 @@ impl Study {
             row[p.a] = a;
             row[p.b] = b;
         }
-        let profiles: Vec<Vec<f64>> = self
-            .profiles
-            .iter()
-            .map(|p| p.mean.iter().map(|&m| if p.clip_zero { m.max(0.0) } else { m }).collect())
-            .collect();
+        let profiles: Vec<Vec<f64>> = self.profiles.iter().map(ProfileSpec::nominal).collect();
         let mut out = [f64::NAN; MAX_OUT];
         self.solve(&row, &profiles, &mut out);
         self.tracked.iter().map(|&k| if out[k].is_finite() { out[k] } else { 0.0 }).collect()
@@ -319,7 +343,7 @@ impl Study {
         let (mut lo, mut hi) = (vec![f64::INFINITY; k], vec![f64::NEG_INFINITY; k]);
         let mut rng = self.block_rng(0);
         let mut sc = self.scratch();
-        let (mut row, mut out) = ([0.0; MAX_IN], [f64::NAN; MAX_OUT]);
+        let (mut row, mut out) = (self.constant_row(), [f64::NAN; MAX_OUT]);
         for _ in 0..self.block_len(0) {
             self.sample_into(&mut rng, &mut row, &mut sc.profiles);
             let s = self.solve(&row, &sc.profiles, &mut out);
@@ -350,7 +374,7 @@ impl Study {
 
     fn run_block(&self, b: u64, acc: &mut Accumulator, sc: &mut Scratch) {
         let mut rng = self.block_rng(b);
-        let (mut row, mut out) = ([0.0; MAX_IN], [f64::NAN; MAX_OUT]);
+        let (mut row, mut out) = (self.constant_row(), [f64::NAN; MAX_OUT]);
         let len = self.block_len(b);
         for _ in 0..len {
             self.sample_into(&mut rng, &mut row, &mut sc.profiles);
@@ -405,7 +429,7 @@ impl Study {
             status: Vec::with_capacity(k),
         };
         let mut sc = self.scratch();
-        let (mut row, mut out) = ([0.0; MAX_IN], [f64::NAN; MAX_OUT]);
+        let (mut row, mut out) = (self.constant_row(), [f64::NAN; MAX_OUT]);
         let mut b = 0;
         while s.status.len() < k {
             let mut rng = self.block_rng(b);
