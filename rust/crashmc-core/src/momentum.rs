@@ -81,12 +81,8 @@ record! {
 
 /// Checks one sample's inputs (§10).
 pub fn validate(inp: &MomentumInput, mode: RatioMode) -> Result<(), Invalid> {
-    check::positive("m1", inp.m1)?;
-    check::positive("m2", inp.m2)?;
-    check::positive("k1", inp.k1)?;
-    check::positive("k2", inp.k2)?;
+    check::vehicles_and_contact(inp.m1, inp.m2, inp.k1, inp.k2, inp.x1, inp.y1, inp.x2, inp.y2, inp.theta)?;
     for (arg, v) in [
-        ("x1", inp.x1), ("y1", inp.y1), ("x2", inp.x2), ("y2", inp.y2), ("theta", inp.theta),
         ("v1", inp.v1), ("v2", inp.v2), ("omega1", inp.omega1), ("omega2", inp.omega2),
         ("theta_n", inp.theta_n), ("e", inp.e),
     ] {
