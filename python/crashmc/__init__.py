@@ -24,6 +24,7 @@ from crashmc.crush import (
 )
 from crashmc.errors import InputError, InternalError
 from crashmc.impact import energy, momentum, nondimensional
+from crashmc.pdof import PdofRoots, heading, pdof_from_evidence, pdof_from_speed_ratio, sweep_theta_e
 from crashmc.results import (
     Centroid,
     ContactPoint,
@@ -41,6 +42,7 @@ __all__ = [
     "Centroid", "ContactPoint", "Crash3Result", "EnergyResult", "FACES", "InputError",
     "InternalError", "MomentumResult", "NondimResult", "Status", "Stiffness", "VALID_STATUSES",
     "contact_point", "crash3", "crush_centroid", "crush_energy", "crush_energy_status", "energy",
-    "is_valid", "momentum", "nondimensional", "stiffness_from_barrier",
+    "PdofRoots", "heading", "is_valid", "momentum", "nondimensional", "pdof_from_evidence",
+    "pdof_from_speed_ratio", "sweep_theta_e", "stiffness_from_barrier",
     "stiffness_from_energy_line", "mc", "units",
 ]
