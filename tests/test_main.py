@@ -9,3 +9,5 @@ def test_main_job_solves_the_published_case_both_ways():
     assert out.returncode == 0, out.stderr
     assert "delta-V, vehicle 1" in out.stdout and "22.860" in out.stdout
     assert "status: momentum OK, energy OK" in out.stdout
+    assert "ILLUSTRATIVE crash3 study" in out.stdout and "1,000,000 samples" in out.stdout
+    assert "BES, vehicle 2" in out.stdout

@@ -1,6 +1,10 @@
-"""``python -m crashmc``: solve the embedded published case by both methods, side by side.
+"""``python -m crashmc``: the main job on the embedded examples.
 
-The case is the published pinned-joint collision of MODEL.md §11 (table 4-1/4-2: a 4000 lb
+1. The published collision solved by both methods, side by side (a check of the physics).
+2. A Monte Carlo ΔV study of the illustrative crash3 example (``crashmc.mc.example``, about
+   20 uncertain inputs, 10⁶ samples): p5 / p50 / p95 and mean of ΔV, speeds and energy.
+
+The published case is the published pinned-joint collision of MODEL.md §11 (table 4-1/4-2: a 4000 lb
 car at 20 mph struck by a 3500 lb car at 40 mph). The momentum method runs forward from the
 speeds; its energy loss and force direction then drive the energy method, which recovers the
 speeds (§5). Values print in US units next to the published ones.
@@ -56,7 +60,33 @@ def main() -> int:
         print(f"{label:32s} {unit:>7s} {m:12.3f} {e:12.3f} {p:12.3f}")
     print(f"status: momentum {mom.status.name}, energy {en.status.name}; "
           f"largest momentum/energy disagreement {worst:.1e} (relative)")
-    return 0 if mom.status == en.status == crashmc.Status.OK and worst < 1e-9 else 1
+    agree = mom.status == en.status == crashmc.Status.OK and worst < 1e-9
+    print()
+    return 0 if agree and monte_carlo() else 1
+
+
+def monte_carlo(n: int = 1_000_000, seed: int = 1) -> bool:
+    """The illustrative crash3 Monte Carlo study, summarized in US units."""
+    import time
+
+    from crashmc import mc
+    from crashmc.mc.example import example_inputs
+
+    t0 = time.perf_counter()
+    r = mc.run("crash3", example_inputs(), n=n, seed=seed)
+    dt = time.perf_counter() - t0
+    print(f"Monte Carlo: ILLUSTRATIVE crash3 study (crashmc.mc.example; not a real collision), "
+          f"{r.n:,} samples, seed {seed}, {dt:.1f} s ({r.n / dt / 1e6:.1f} M samples/s)")
+    print("status: " + ", ".join(f"{k} {v:,}" for k, v in r.status_counts.items() if v))
+    rows = [("delta_v1", "delta-V, vehicle 1", "mph", u.MPH), ("delta_v2", "delta-V, vehicle 2", "mph", u.MPH),
+            ("v1", "pre-impact speed, vehicle 1", "mph", u.MPH), ("v2", "pre-impact speed, vehicle 2", "mph", u.MPH),
+            ("energy", "crush energy, both vehicles", "lbf*ft", u.LBF_FT), ("bes1", "BES, vehicle 1", "mph", u.MPH),
+            ("bes2", "BES, vehicle 2", "mph", u.MPH)]
+    print(f"{'quantity':32s} {'unit':>7s} {'p5':>10s} {'p50':>10s} {'p95':>10s} {'mean':>10s}")
+    for field, label, unit, f in rows:
+        p5, p50, p95 = r.quantile(field, [0.05, 0.5, 0.95]) / f
+        print(f"{label:32s} {unit:>7s} {p5:10.2f} {p50:10.2f} {p95:10.2f} {r.mean(field) / f:10.2f}")
+    return r.complete and r.status_counts["ok"] > 0
 
 
 if __name__ == "__main__":
