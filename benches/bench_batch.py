@@ -12,7 +12,6 @@ peak RSS. Timings are the best of --repeat runs on identical input arrays.
 from __future__ import annotations
 
 import argparse
-import math
 import resource
 import sys
 import time

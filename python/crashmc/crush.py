@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 from typing import Optional
 
-import numpy as np
 
 from crashmc import _core
 from crashmc._arrays import ArrayLike, Prepared, as_float_array, as_profile, finish, pair_profiles, prepare

@@ -35,14 +35,6 @@ impl<'a> Col<'a> {
             Col::Slice(s) => s[i],
         }
     }
-
-    /// Number of samples this column holds (`None` for a broadcast constant).
-    pub fn len(&self) -> Option<usize> {
-        match self {
-            Col::Const(_) => None,
-            Col::Slice(s) => Some(s.len()),
-        }
-    }
 }
 
 /// Reads every column of a fixed-size set at sample `i`.

@@ -14,6 +14,10 @@
 //! Everything is SI (kg, m, s, rad, N, J). Every kernel validates its own sample and returns a
 //! [`Status`] rather than panicking, so a batch never aborts for one bad sample (§10).
 
+// `!(x > 0.0)` is how the validators reject NaN along with the out-of-range values;
+// clippy's suggested rewrites would silently let NaN through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 #[macro_use]
 mod record;
 

@@ -213,6 +213,8 @@ fn phi_upper(x: f64) -> f64 {
 }
 
 /// Standard normal quantile Φ⁻¹(p), Wichura's AS 241 (PPND16, relative error ~1e-16).
+// The coefficients are kept exactly as published, digits beyond f64 included.
+#[allow(clippy::excessive_precision)]
 pub fn phi_inv(p: f64) -> f64 {
     if !(p > 0.0) {
         return if p == 0.0 { f64::NEG_INFINITY } else { f64::NAN };
