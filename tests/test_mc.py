@@ -216,7 +216,7 @@ def test_bad_study_inputs_name_the_input(change, arg):
 def test_bad_run_options():
     inputs = example_inputs()
     for kw, arg in ((dict(n=0), "n"), (dict(seed=-1), "seed"), (dict(accept=("great",)), "accept"),
-                    (dict(keep=-3), "keep"), (dict(outputs=("speed",)), "outputs"), (dict(bins=3), "bins")):
+                    (dict(keep=-3), "keep"), (dict(keep="all"), "keep"), (dict(outputs=("speed",)), "outputs"), (dict(bins=3), "bins")):
         args = dict(n=10, seed=1) | kw
         with pytest.raises(crashmc.InputError) as exc:
             mc.run("crash3", inputs, **args)

@@ -69,7 +69,7 @@ def run(model: str, inputs: Mapping[Any, Any], *, n: int, seed: int, threads: Op
       of the study: changing them changes the random streams or the quantile grid).
     """
     plan = make_plan(model, inputs, n=n, seed=seed, outputs=outputs, accept=accept, block_size=block_size, bins=bins)
-    if keep < 0 or not isinstance(keep, int):
+    if isinstance(keep, bool) or not isinstance(keep, int) or keep < 0:
         raise InputError("keep", "must be a whole number >= 0", keep)
     study = plan.study()
     if sampler != "random":

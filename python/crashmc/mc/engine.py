@@ -28,8 +28,9 @@ CHECKPOINT_MAGIC = b"CRASHMC-CHECKPOINT-1\n"
 
 @contextmanager
 def _deferred_interrupt():
-    """Turns Ctrl-C into a flag checked between calls (main thread only), so that a block
-    result the core has returned is always merged before the run stops."""
+    """Turns the first Ctrl-C into a flag checked between calls (main thread only), so that a
+    block result the core has returned is always merged before the run stops; a second
+    Ctrl-C raises KeyboardInterrupt at once."""
     flag = {"hit": False}
     if threading.current_thread() is not threading.main_thread():
         yield flag
@@ -37,6 +38,8 @@ def _deferred_interrupt():
     old = signal.getsignal(signal.SIGINT)
 
     def handler(signum, frame):
+        if flag["hit"]:
+            raise KeyboardInterrupt
         flag["hit"] = True
 
     signal.signal(signal.SIGINT, handler)
@@ -105,7 +108,8 @@ def run_local(plan, study, *, threads: Optional[int], progress: bool, checkpoint
 # ---- Dask ------------------------------------------------------------------------------------
 
 @lru_cache(maxsize=8)
-def _worker_study(args_repr: str, args: tuple):
+def _worker_study(args: tuple):
+    """One validated study per worker process and plan (building it runs the pilot block)."""
     return _core.McStudy(*args)
 
 
@@ -125,7 +129,7 @@ def _dask_task(args: tuple, start: int, end: int) -> bytes:
         threads = get_worker().state.nthreads
     except (ImportError, ValueError, AttributeError):
         threads = None
-    study = _worker_study(repr(args), _freeze(args))
+    study = _worker_study(_freeze(args))
     return study.run(start, end, threads).to_bytes()
 
 
