@@ -87,3 +87,66 @@ def theta_e_to_clock(theta_e):
 def clock_to_theta_e(hours):
     """theta_e (rad) from a clock direction in hours (12 = front, 3 = right)."""
     return pdof_cw_deg_to_theta_e(np.asarray(hours, dtype=float) * 30.0)
+
+
+# ---- quantities with units (case files) -------------------------------------------------------
+
+#: SI unit of each physical kind used in case files and printed tables, and its US unit.
+KINDS = {
+    "mass": ("kg", "lb", LB),
+    "length": ("m", "in", IN),
+    "speed": ("m/s", "mph", MPH),
+    "angle": ("rad", "deg", DEG),
+    "yaw_rate": ("rad/s", "deg/s", DEG),
+    "energy": ("J", "lbf*ft", LBF_FT),
+    "stiffness_a": ("N/m", "lbf/in", LBF_PER_IN),
+    "stiffness_b": ("N/m^2", "lbf/in^2", LBF_PER_IN2),
+    "impulse": ("N*s", "lbf*s", LBF),
+    "energy_line_d0": ("N**0.5", "lbf**0.5", math.sqrt(LBF)),
+    "energy_line_d1": ("N**0.5/m", "lbf**0.5/in", math.sqrt(LBF) / IN),
+    "barrier_slope": ("1/s", "1/s", 1.0),
+    "dimensionless": ("", "", 1.0),
+}
+
+_UREG = None
+
+
+def _registry():
+    global _UREG
+    if _UREG is None:
+        import pint  # optional: only case files with unit strings need it
+
+        _UREG = pint.UnitRegistry()
+    return _UREG
+
+
+def parse(value, kind: str) -> float:
+    """A case-file value in SI: a bare number is SI already; a string such as "4000 lb",
+    "35 mph", "7.07 deg" or "173278 lbf*ft" is parsed with pint and converted to the SI unit
+    of ``kind`` (a key of :data:`KINDS`). Raises ValueError naming the rule broken."""
+    if isinstance(value, bool):
+        raise ValueError("must be a number or a quantity string, not a boolean")
+    if isinstance(value, (int, float)):
+        return float(value)
+    if not isinstance(value, str):
+        raise ValueError(f"must be a number or a quantity string, got {type(value).__name__}")
+    si = KINDS[kind][0]
+    ureg = _registry()
+    try:
+        q = ureg.Quantity(value)
+    except Exception as exc:  # pint raises several types for unparsable text
+        raise ValueError(f"cannot read {value!r} as a quantity ({exc})") from None
+    try:
+        if kind == "dimensionless":
+            return float(q.to("dimensionless").magnitude)
+        return float(q.to(si).magnitude)
+    except Exception:
+        raise ValueError(f"{value!r} is not a {kind.replace('_', ' ')} (expected units convertible to {si or 'a pure number'})") from None
+
+
+def to_display(value, kind: str, system: str):
+    """SI value(s) of ``kind`` in the display system "si" or "us": (value, unit label)."""
+    si, us, factor = KINDS[kind]
+    if system == "si":
+        return value, si
+    return np.asarray(value) / factor if np.ndim(value) else value / factor, us
