@@ -8,7 +8,9 @@ of printed tables (JSON always carries its units).
 from __future__ import annotations
 
 import argparse
+import csv
 import importlib.resources
+import io
 import json
 import math
 import os
@@ -92,6 +94,13 @@ def cmd_solve(args) -> int:
     case = load_case(args.case)
     out = workflow.solve(case)
     mom, en = out.get("momentum"), out.get("energy")
+    if args.out and en is not None:
+        d = _out_folder(args.out, "scene.png", args.force)
+        g = workflow.geometry(case) if not workflow.has_crush(case) else workflow.energy_geometry(case)[0]
+        dims = [(v.values.get("width", 1.8), v.values.get("a", 2.0), v.values.get("b", 2.5)) for v in case.vehicles]
+        prof = [(v.crush["depths"], v.crush["positions"], v.crush["face"]) if v.crush else None for v in case.vehicles]
+        for p in _figures(d, {"scene": lambda pl: pl.scene(g, en, dims=dims, profiles=prof, system=args.units)}, case=case.source):
+            print(f"wrote {p}", file=sys.stderr if args.json else sys.stdout)
     system = args.units
     rows = []
     for f in SOLVE_ROWS:
@@ -160,29 +169,71 @@ def _print_mc(case: Case, result, system: str, seconds: Optional[float] = None) 
         print(f"{row['label']:34s} {row['unit']:>7s} {_fmt(row['p5'])} {_fmt(row['p50'])} {_fmt(row['p95'])} {_fmt(row['mean'])}")
 
 
-def _report(case: Case, result, system: str, out_dir: Optional[str], force: bool) -> Optional[Path]:
-    """Writes summary.json into out_dir atomically; refuses to overwrite without --force."""
-    if out_dir is None:
-        return None
+def _out_folder(out_dir: str, marker: str, force: bool) -> Path:
+    """The report folder, created if needed; refuses one that already holds ``marker``
+    unless ``force`` (a report is never overwritten silently)."""
     d = Path(out_dir)
-    target = d / "summary.json"
     try:
         d.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError("--out", f"cannot be created ({exc.strerror})", str(d)) from None
-    if target.exists() and not force:
-        raise InputError("--out", "already holds a report (summary.json); use --force to replace it", str(d))
+    if (d / marker).exists() and not force:
+        raise InputError("--out", f"already holds a report ({marker}); use --force to replace it", str(d))
+    if not os.access(d, os.W_OK):
+        raise InputError("--out", "is not writable", str(d))
+    return d
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    """Write a temporary file beside ``path``, then rename: never a half-written report."""
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600; a report is meant to be shared
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise InputError("--out", f"is not writable ({exc.strerror})", str(path.parent)) from None
+
+
+def _figures(d: Path, make: dict, **provenance) -> list[Path]:
+    """Render each figure (PNG and SVG); without matplotlib, say so and skip them."""
+    try:
+        from crashmc import plots
+    except ImportError:  # pragma: no cover - plots itself imports matplotlib lazily
+        return []
+    try:
+        plots._plt()
+    except ImportError:
+        print("crashmc: figures skipped: install matplotlib (pip install 'crashmc[plot]')", file=sys.stderr)
+        return []
+    paths = []
+    for name, build in make.items():
+        paths += plots.save(build(plots), d, name, version=crashmc.__version__, **provenance)
+    return paths
+
+
+def _report(case: Case, result, system: str, out_dir: Optional[str], force: bool) -> list[Path]:
+    """summary.json, summary.csv and the ΔV/speed histograms, each recording the crashmc
+    version, the case, the seed and the sample count."""
+    if out_dir is None:
+        return []
+    d = _out_folder(out_dir, "summary.json", force)
+    stats = _mc_summary(result, system)
     payload = dict(crashmc=crashmc.__version__, case=case.source, title=case.title, seed=result.seed, samples=result.n,
                    samples_requested=result.n_requested, complete=result.complete, model=result.model,
-                   status_counts=result.status_counts, units=system, statistics=_mc_summary(result, system))
-    try:
-        fd, tmp = tempfile.mkstemp(dir=d, prefix=".summary.", suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            json.dump(payload, f, indent=2, default=_json_default)
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise InputError("--out", f"is not writable ({exc.strerror})", str(d)) from None
-    return target
+                   status_counts=result.status_counts, units=system, statistics=stats)
+    _atomic_write(d / "summary.json", json.dumps(payload, indent=2, default=_json_default))
+    buf = io.StringIO()
+    buf.write(f"# crashmc {crashmc.__version__}, case {case.source}, seed {result.seed}, {result.n} samples, units {system}\n")
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["output", "label", "unit", "count", "mean", "std", "p5", "p50", "p95"])
+    for k, v in stats.items():
+        w.writerow([k, v["label"], v["unit"], v["count"], *(repr(v[c]) for c in ("mean", "std", "p5", "p50", "p95"))])
+    _atomic_write(d / "summary.csv", buf.getvalue())
+    figs = _figures(d, {"mc_histograms": lambda p: p.mc_histograms(result, system=system)},
+                    case=case.source, seed=result.seed, samples=result.n)
+    return [d / "summary.json", d / "summary.csv", *figs]
 
 
 def _run_mc(args, case: Case) -> int:
@@ -191,14 +242,14 @@ def _run_mc(args, case: Case) -> int:
     t0 = time.perf_counter()
     result = workflow.run_mc(case, samples=args.samples, seed=args.seed, **_mc_kwargs(args))
     dt = time.perf_counter() - t0
-    path = _report(case, result, args.units, args.out, args.force)
+    paths = _report(case, result, args.units, args.out, args.force)
     if args.json:
         _emit_json(dict(result.to_dict(), case=case.source, crashmc=crashmc.__version__, units=args.units,
-                        statistics=_mc_summary(result, args.units), report=str(path) if path else None))
+                        statistics=_mc_summary(result, args.units), report=[str(p) for p in paths]))
     else:
         _print_mc(case, result, args.units, dt)
-        if path:
-            print(f"wrote {path}")
+        for p in paths:
+            print(f"wrote {p}")
     return EXIT_OK if result.complete else EXIT_INTERRUPTED
 
 
@@ -227,6 +278,11 @@ def cmd_demo(args) -> int:
 def cmd_sweep(args) -> int:
     case = load_case(args.case)
     grid, r = workflow.sweep(case, points=args.points)
+    if args.out:
+        d = _out_folder(args.out, "sweep.png", args.force)
+        for p in _figures(d, {"sweep": lambda pl: pl.sweep(grid, r, theta_e=case.collision.get("theta_e"), system=args.units)},
+                          case=case.source):
+            print(f"wrote {p}", file=sys.stderr if args.json else sys.stdout)
     cols = ("delta_v1", "delta_v2", "v1", "v2", "closing_speed_before", "closing_speed_after")
     system = args.units
     if args.json:
@@ -310,6 +366,8 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(func=cmd_demo)
     s = sub.add_parser("solve", parents=[common], help="both methods, side by side")
     s.add_argument("case")
+    s.add_argument("--out", help="folder for the scene diagram (PNG and SVG)")
+    s.add_argument("--force", action="store_true", help="replace an existing figure in --out")
     s.set_defaults(func=cmd_solve)
     m = sub.add_parser("mc", parents=[common], help="Monte Carlo study of a case's uncertainty")
     m.add_argument("case")
@@ -318,6 +376,8 @@ def build_parser() -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", parents=[common], help="every output as theta_e goes 0-360 deg (MODEL.md §9)")
     w.add_argument("case")
     w.add_argument("--points", type=int, default=37)
+    w.add_argument("--out", help="folder for the sweep figure (PNG and SVG)")
+    w.add_argument("--force", action="store_true", help="replace an existing figure in --out")
     w.set_defaults(func=cmd_sweep)
     f = sub.add_parser("find-pdof", parents=[common], help="force directions that satisfy scene evidence (MODEL.md §9)")
     f.add_argument("case")
