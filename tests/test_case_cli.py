@@ -40,17 +40,26 @@ def test_pint_factors_are_the_exact_units_of_model_section1():
         assert units.parse(text, kind) == pytest.approx(factor, rel=1e-15)
 
 
-@pytest.mark.parametrize("name, mom_id, en_id", [("published_4_1", "table-4-1/4-2", "table-4-3/4-4"),
-                                                 ("published_5_1", "table-5-1/5-2", "table-5-3/5-4")])
-def test_shipped_published_cases_reproduce_the_tables(name, mom_id, en_id):
+@pytest.mark.parametrize("name, case_id, method", [("published_4_1", "table-4-1/4-2", "momentum"), ("published_4_3", "table-4-3/4-4", "energy"),
+                                                   ("published_5_1", "table-5-1/5-2", "momentum"), ("published_5_3", "table-5-3/5-4", "energy")])
+def test_shipped_published_cases_reproduce_the_tables(name, case_id, method):
+    """One shipped case file per published case; each reproduces its table."""
     out = workflow.solve(cli.load_case(name))
-    for result, case_id in ((out["momentum"], mom_id), (out["energy"], en_id)):
-        assert result.status == crashmc.Status.OK
-        for key, value in PUBLISHED[case_id]["outputs"].items():
-            field, unit = OUTPUT_MAP[key]
-            if field in ("v1", "v2") and result is out["momentum"]:
-                continue
-            assert abs(getattr(result, field) / unit - value) <= published_tolerance(value), (case_id, key)
+    assert set(out) >= {method}
+    result = out[method]
+    assert result.status == crashmc.Status.OK
+    for key, value in PUBLISHED[case_id]["outputs"].items():
+        field, unit = OUTPUT_MAP[key]
+        assert abs(getattr(result, field) / unit - value) <= published_tolerance(value), (case_id, key)
+    if method == "momentum":
+        # §5: the energy method fed the momentum result recovers the speeds: to round-off for
+        # e = 0; with restitution only as far as n is aligned with the impulse (here to the
+        # printed precision of theta_n), so to the published tolerance
+        case = cli.load_case(name)
+        rel = 1e-12 if case.collision["e"] == 0 else 1e-3
+        assert out["energy_from_momentum"]
+        assert out["energy"].v1 == pytest.approx(case.need("vehicle1.v"), rel=rel)
+        assert out["energy"].v2 == pytest.approx(case.need("vehicle2.v"), rel=rel)
 
 
 def test_shipped_illustrative_case_is_the_python_example_study():
@@ -123,20 +132,21 @@ def test_cli_solve_json_and_units(capsys):
     assert code == 0
     data = json.loads(out)
     assert data["units"]["delta_v1"] == "mph" and data["status"] == {"momentum": "ok", "energy": "ok"}
+    assert data["energy_from_momentum"] and abs(data["energy"]["v1"] - 20.0) < 1e-9
     assert abs(data["momentum"]["delta_v1"] - 22.86) <= published_tolerance(22.86)
     code, out, _ = run_cli(capsys, "solve", "published_4_1", "--json", "--units", "si")
     assert json.loads(out)["momentum"]["delta_v1"] == pytest.approx(22.86 * units.MPH, rel=1e-3)
 
 
 def test_cli_find_pdof_and_sweep(capsys):
-    code, out, _ = run_cli(capsys, "find-pdof", "published_4_1", "--speed-ratio", "2", "--json")
+    code, out, _ = run_cli(capsys, "find-pdof", "published_4_3", "--speed-ratio", "2", "--json")
     roots = json.loads(out)["roots"]
     assert code == 0 and len(roots) == 1 and abs(roots[0]["theta_e_deg"] - 7.067) < 0.02
     assert roots[0]["v1"] == pytest.approx(20.0, rel=2e-3) and roots[0]["v2"] == pytest.approx(40.0, rel=2e-3)
-    code, out, _ = run_cli(capsys, "sweep", "published_4_1", "--points", "13", "--json")
+    code, out, _ = run_cli(capsys, "sweep", "published_4_3", "--points", "13", "--json")
     data = json.loads(out)
     assert code == 0 and len(data["theta_e"]) == 13 and data["theta_e"][-1] == pytest.approx(360.0)
-    code, _, err = run_cli(capsys, "find-pdof", "published_4_1")
+    code, _, err = run_cli(capsys, "find-pdof", "published_4_3")
     assert code == 2 and "exactly one" in err
 
 

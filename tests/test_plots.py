@@ -36,7 +36,7 @@ def test_all_figures_render_with_provenance(tmp_path):
     r = mc.run("crash3", example_inputs(), n=50_000, seed=2)
     _check(plots.save(plots.mc_histograms(r), tmp_path, "hist", version=crashmc.__version__, case="ill", seed=2, samples=r.n),
            "case ill", "seed 2", "50,000 samples")
-    case = cli.load_case("published_4_1")
+    case = cli.load_case("published_4_3")
     grid, s = workflow.sweep(case, points=91)
     _check(plots.save(plots.sweep(grid, s, theta_e=case.collision["theta_e"]), tmp_path, "sweep", version=crashmc.__version__, case="p41"))
     ill = cli.load_case("illustrative_crash3")
@@ -63,7 +63,7 @@ def test_cli_reports_hold_figures_json_and_csv(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert float(rows[1][7]) == pytest.approx(summary["statistics"]["delta_v1"]["p50"], rel=1e-12)  # column 7: p50
     assert "seed 1" in _png_description(out / "mc_histograms.png")
-    assert cli.main(["sweep", "published_4_1", "--out", str(out), "--points", "19"]) == 0
+    assert cli.main(["sweep", "published_4_3", "--out", str(out), "--points", "19"]) == 0
     assert cli.main(["solve", "illustrative_crash3", "--out", str(out)]) == 0
     assert (out / "sweep.svg").exists() and (out / "scene.png").exists()
     assert cli.main(["solve", "illustrative_crash3", "--out", str(out)]) == 2  # never overwrite silently

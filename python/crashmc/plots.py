@@ -173,7 +173,7 @@ def energy_partition(m2_over_m1: float, hbar1: float, hbar2: float, e: float, si
     plt = _plt()
     s = np.linspace(-1.5, 0.5, 201) if sigma1 is None else np.asarray(sigma1)
     r = crashmc.nondimensional(m2_over_m1, hbar1, hbar2, e, s)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = plt.subplots(figsize=(10, 4.5))
     for name, label in (("energy1p", "vehicle 1, point P"), ("energy2p", "vehicle 2, point P"),
                         ("energy1", "vehicle 1, translation"), ("energy2", "vehicle 2, translation"),
                         ("energy1_omega", "vehicle 1, rotation"), ("energy2_omega", "vehicle 2, rotation")):
@@ -183,7 +183,7 @@ def energy_partition(m2_over_m1: float, hbar1: float, hbar2: float, e: float, si
     ax.set_xlabel("sigma1: vehicle 1's P velocity along f before impact (units of closing speed)")
     ax.set_ylabel("energy given up (units of m1 s_before²)")
     ax.set_title(f"§8 energy partition: M2/M1 = {m2_over_m1:g}, h̄1 = {hbar1:g}, h̄2 = {hbar2:g}, e = {e:g}", fontsize=10)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))  # outside: the lines cross everywhere
     fig.tight_layout()
     return fig
 
