@@ -66,26 +66,16 @@ def main() -> int:
 
 
 def monte_carlo(n: int = 1_000_000, seed: int = 1) -> bool:
-    """The illustrative crash3 Monte Carlo study, summarized in US units."""
+    """The shipped illustrative crash3 study (what ``crashmc demo`` runs), summarized in US units."""
     import time
 
-    from crashmc import mc
-    from crashmc.mc.example import example_inputs
+    from crashmc import cli, workflow
 
+    case = cli.load_case(cli.DEMO_CASE)
     t0 = time.perf_counter()
-    r = mc.run("crash3", example_inputs(), n=n, seed=seed)
-    dt = time.perf_counter() - t0
-    print(f"Monte Carlo: ILLUSTRATIVE crash3 study (crashmc.mc.example; not a real collision), "
-          f"{r.n:,} samples, seed {seed}, {dt:.1f} s ({r.n / dt / 1e6:.1f} M samples/s)")
-    print("status: " + ", ".join(f"{k} {v:,}" for k, v in r.status_counts.items() if v))
-    rows = [("delta_v1", "delta-V, vehicle 1", "mph", u.MPH), ("delta_v2", "delta-V, vehicle 2", "mph", u.MPH),
-            ("v1", "pre-impact speed, vehicle 1", "mph", u.MPH), ("v2", "pre-impact speed, vehicle 2", "mph", u.MPH),
-            ("energy", "crush energy, both vehicles", "lbf*ft", u.LBF_FT), ("bes1", "BES, vehicle 1", "mph", u.MPH),
-            ("bes2", "BES, vehicle 2", "mph", u.MPH)]
-    print(f"{'quantity':32s} {'unit':>7s} {'p5':>10s} {'p50':>10s} {'p95':>10s} {'mean':>10s}")
-    for field, label, unit, f in rows:
-        p5, p50, p95 = r.quantile(field, [0.05, 0.5, 0.95]) / f
-        print(f"{label:32s} {unit:>7s} {p5:10.2f} {p50:10.2f} {p95:10.2f} {r.mean(field) / f:10.2f}")
+    r = workflow.run_mc(case, samples=n, seed=seed)
+    print("Monte Carlo: ILLUSTRATIVE crash3 study (shipped case; not a real collision)")
+    cli._print_mc(case, r, "us", time.perf_counter() - t0)
     return r.complete and r.status_counts["ok"] > 0
 
 
