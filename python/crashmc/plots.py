@@ -139,7 +139,8 @@ def scene(geometry: dict, result, *, dims: Sequence[tuple[float, float, float]],
             world = pts @ rots[i].T + cg[i]
             ax.plot(world[:, 0], world[:, 1], color=colors[i], lw=2.5, alpha=0.8)
     ax.plot(0, 0, "k*", ms=12, label="contact point P")
-    f = np.array([math.sin(result_theta_e(result)), -math.cos(result_theta_e(result))])
+    theta_e = units.pdof_x_to_theta_e(float(result.pdof_x))
+    f = np.array([math.sin(theta_e), -math.cos(theta_e)])
     span = 1.2 * max(np.abs(np.concatenate([r1, r2])).max(), 2.0)
     ax.plot([-span * f[0], span * f[0]], [-span * f[1], span * f[1]], "k-.", lw=1, label="force line")
     vel_before = (np.array([0.0, float(result.v1)]), float(result.v2) * np.array([-math.sin(th), math.cos(th)]))
@@ -160,10 +161,6 @@ def scene(geometry: dict, result, *, dims: Sequence[tuple[float, float, float]],
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return fig
-
-
-def result_theta_e(result) -> float:
-    return float(result.pdof_x) + math.pi / 2
 
 
 def energy_partition(m2_over_m1: float, hbar1: float, hbar2: float, e: float, sigma1=None):

@@ -8,13 +8,9 @@ from __future__ import annotations
 
 from typing import Any, Optional
 
-import numpy as np
-
 import crashmc
 from crashmc import mc
 from crashmc.case import Case
-
-GEOMETRY = ("m1", "m2", "k1", "k2", "x1", "y1", "x2", "y2", "theta")
 
 
 def stiffness_ab(case: Case, i: int) -> tuple[float, float]:
@@ -218,6 +214,3 @@ def find_pdof(case: Case, **evidence):
         return crashmc.pdof_from_speed_ratio(**g, speed_ratio=evidence["speed_ratio"], e=e, energy=energy)
     return crashmc.pdof_from_evidence(**g, e=e, energy=energy, **evidence)
 
-
-def as_float(x) -> float:
-    return float(np.asarray(x))
