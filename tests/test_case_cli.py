@@ -126,6 +126,24 @@ def run_cli(capsys, *argv):
     return code, out.out, out.err
 
 
+def test_crush_cases_sweep_and_find_pdof_recompute_crush_energy_per_theta_e():
+    """The §6 force-angle correction makes crush energy depend on theta_e: a crush case's
+    sweep and roots must use crash3 at each theta_e, not the nominal energy."""
+    case = cli.load_case("illustrative_crash3")
+    grid, r = workflow.sweep(case, points=13)
+    k = 1  # 30 deg, away from the case's nominal 22.9 deg
+    kw = workflow.crash3_kwargs(case)
+    kw["theta_e"] = grid[k]
+    one = crashmc.crash3(kw.pop("depths1"), kw.pop("positions1"), kw.pop("depths2"), kw.pop("positions2"), **kw)
+    assert r.energy[k] == one.energy and r.v1[k] == one.v1 and r.delta_v2[k] == one.delta_v2
+    assert r.energy[k] != workflow.solve(case)["energy"].energy
+    nominal = workflow.solve(case)["energy"]
+    roots = workflow.find_pdof(case, closing_heading=float(crashmc.heading(nominal.closing_vx, nominal.closing_vy)))
+    i = int(abs(roots.theta_e - case.collision["theta_e"]).argmin())
+    assert abs(roots.theta_e[i] - case.collision["theta_e"]) < 1e-9
+    assert roots.result.v1[i] == pytest.approx(nominal.v1, rel=1e-9) and roots.result.energy[i] == pytest.approx(nominal.energy, rel=1e-9)
+
+
 def test_cli_solve_json_and_units(capsys):
     code, out, _ = run_cli(capsys, "solve", "published_4_1", "--json")
     assert code == 0

@@ -29,7 +29,7 @@ from crashmc.impact import momentum
 from crashmc.results import EnergyResult
 from crashmc.units import pdof_x_to_theta_e
 
-__all__ = ["PdofRoots", "heading", "pdof_from_evidence", "pdof_from_speed_ratio", "sweep_theta_e"]
+__all__ = ["PdofRoots", "heading", "pdof_from_evidence", "pdof_from_speed_ratio", "sweep_theta_e", "theta_e_grid"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -51,12 +51,17 @@ def _geometry(m1, m2, k1, k2, x1, y1, x2, y2, theta) -> dict:
     return {k: float(v) for k, v in geo.items()}
 
 
+def theta_e_grid(points: int) -> np.ndarray:
+    """``points`` evenly spaced force directions over [0, 2π] (both ends included)."""
+    if isinstance(points, bool) or not isinstance(points, int) or points < 2:
+        raise InputError("points", "must be a whole number >= 2", points)
+    return np.linspace(0.0, TWO_PI, points)
+
+
 def sweep_theta_e(m1, m2, k1, k2, x1, y1, x2, y2, theta, *, energy: float = 1.0, e: float = 0.0,
                   points: int = 361, threads: Optional[int] = None) -> tuple[np.ndarray, EnergyResult]:
     """(theta_e grid over [0, 2π], the energy method at every grid point) (MODEL.md §9)."""
-    if not isinstance(points, int) or points < 2:
-        raise InputError("points", "must be a whole number >= 2", points)
-    grid = np.linspace(0.0, TWO_PI, points)
+    grid = theta_e_grid(points)
     geo = _geometry(m1, m2, k1, k2, x1, y1, x2, y2, theta)
     return grid, energy_method(**geo, energy=energy, theta_e=grid, e=e, threads=threads)
 
@@ -94,10 +99,11 @@ def _roots(geo: dict, e: float, error, grid_points: int = 7201, iterations: int 
 
 
 def _finish(geo: dict, e: float, roots: np.ndarray, energy: Optional[float]) -> PdofRoots:
+    """Keeps the physical roots (s_before > 0), with the energy method solved once at each."""
     res = energy_method(**geo, energy=1.0 if energy is None else energy, theta_e=roots, e=e)
-    physical = res.closing_speed_before > 0
-    keep = roots[physical]
-    return PdofRoots(keep, energy_method(**geo, energy=1.0 if energy is None else energy, theta_e=keep, e=e))
+    physical = np.asarray(res.closing_speed_before > 0)
+    kept = EnergyResult(**{k: np.asarray(v)[physical] for k, v in res.to_dict().items()})
+    return PdofRoots(roots[physical], kept)
 
 
 def pdof_from_speed_ratio(m1, m2, k1, k2, x1, y1, x2, y2, theta, *, speed_ratio: float, e: float = 0.0,

@@ -11,6 +11,7 @@ from typing import Any, Optional
 import crashmc
 from crashmc import mc
 from crashmc.case import Case
+from crashmc.pdof import theta_e_grid
 
 
 def stiffness_ab(case: Case, i: int) -> tuple[float, float]:
@@ -202,15 +203,33 @@ def energy_geometry(case: Case) -> dict:
     return geometry(case), case.collision.get("energy")
 
 
+def _crash3_at(case: Case, theta_e):
+    """crash3 at other force directions: the crush energies change with theta_e through each
+    vehicle's force-angle correction (MODEL.md §6), so they are recomputed, not carried over."""
+    kw = crash3_kwargs(case)
+    kw["theta_e"] = theta_e
+    return crashmc.crash3(kw.pop("depths1"), kw.pop("positions1"), kw.pop("depths2"), kw.pop("positions2"), **kw)
+
+
 def sweep(case: Case, points: int = 37):
+    """(theta_e grid, results): crash3 over the grid for crush cases, else the energy method."""
+    if has_crush(case):
+        grid = theta_e_grid(points)
+        return grid, _crash3_at(case, grid)
     g, energy = energy_geometry(case)
     return crashmc.sweep_theta_e(**g, energy=energy if energy is not None else 1.0, e=case.collision.get("e", 0.0), points=points)
 
 
 def find_pdof(case: Case, **evidence):
+    """Roots from the §9 tools (directions depend on theta_e alone); for crush cases the
+    magnitudes at each root come from crash3 at that root's theta_e."""
     g, energy = energy_geometry(case)
     e = case.collision.get("e", 0.0)
     if "speed_ratio" in evidence:
-        return crashmc.pdof_from_speed_ratio(**g, speed_ratio=evidence["speed_ratio"], e=e, energy=energy)
-    return crashmc.pdof_from_evidence(**g, e=e, energy=energy, **evidence)
+        roots = crashmc.pdof_from_speed_ratio(**g, speed_ratio=evidence["speed_ratio"], e=e, energy=energy)
+    else:
+        roots = crashmc.pdof_from_evidence(**g, e=e, energy=energy, **evidence)
+    if has_crush(case):
+        return crashmc.PdofRoots(roots.theta_e, _crash3_at(case, roots.theta_e))
+    return roots
 
