@@ -12,7 +12,7 @@ from __future__ import annotations
 import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -20,22 +20,46 @@ from numpy.typing import ArrayLike
 from crashmc.errors import InputError
 from crashmc.status import Status
 
-__all__ = ["ArrayLike", "Prepared", "Profile", "as_float_array", "as_profile", "finish", "prepare"]
+__all__ = ["ArrayLike", "Prepared", "Profile", "as_float_array", "as_profile", "finish", "prepare", "threads_arg"]
 
 
 def as_float_array(name: str, value: Any) -> np.ndarray:
     """``value`` as a float64 array, or TypeError naming ``name``."""
-    if isinstance(value, (str, bytes)) or value is None:
+    if isinstance(value, (str, bytes, Mapping)) or value is None:
         raise TypeError(f"{name} must be a real number or an array of real numbers, got {type(value).__name__}")
-    arr = np.asarray(value)
+    if isinstance(value, np.ma.MaskedArray):
+        # Masked entries are missing data: they become NaN, so their samples are invalid.
+        value = np.ma.filled(np.ma.asarray(value, dtype=np.float64), np.nan)
+    try:
+        arr = np.asarray(value)
+    except (ValueError, TypeError) as err:
+        raise TypeError(f"{name} must be a real number or a rectangular array of them (ragged shape?): {err}") from None
     kind = arr.dtype.kind
     if kind in "iuf":
         return arr.astype(np.float64, copy=False)
     # Object arrays (e.g. lists mixing ints and floats) convert only if every element is a
     # real number: numpy itself would turn None into NaN and "1.5" into 1.5.
     if kind == "O" and all(isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_)) for x in arr.flat):
-        return arr.astype(np.float64)
+        try:
+            return arr.astype(np.float64)
+        except OverflowError:
+            raise InputError(name, "is out of the float64 range (|x| > 1.8e308)", show_value=False) from None
     raise TypeError(f"{name} must be a real number or an array of real numbers, got dtype {arr.dtype}")
+
+
+#: Upper bound of ``threads``: more would only exhaust the machine.
+MAX_THREADS = 1024
+
+
+def threads_arg(threads: Any) -> Optional[int]:
+    """Checks a ``threads`` argument: None or 0 (every core), or 1 to :data:`MAX_THREADS`."""
+    if threads is None:
+        return None
+    if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, numbers.Integral):
+        raise TypeError(f"threads must be an integer or None, got {type(threads).__name__}")
+    if not 0 <= int(threads) <= MAX_THREADS:
+        raise ValueError(f"threads must be in [0, {MAX_THREADS}] (0 or None: every core), got {threads}")
+    return int(threads)
 
 
 def broadcast_shape(shapes: Mapping[str, tuple[int, ...]]) -> tuple[int, ...]:
@@ -84,6 +108,9 @@ def as_profile(name: str, value: Any) -> Profile:
     arr = as_float_array(name, value)
     if arr.ndim == 0:
         raise InputError(name, "must be an array of profile points, shape (..., n) with n >= 2", value)
+    if arr.shape[-1] < 2:
+        # The core's rule too; checked here because a (k, 0) block has no row to report on.
+        raise InputError(name, f"must have at least 2 points, got shape {arr.shape}", show_value=False)
     return Profile(name, arr)
 
 
@@ -129,6 +156,20 @@ def finish(prep: Prepared, raw: tuple[dict, np.ndarray, tuple[str, str] | None])
     if prep.scalar:
         if reason is not None:
             arg, rule = reason
+            if arg == "inputs":
+                raise InputError(_extreme_arguments(prep.values), rule, show_value=False)
             raise InputError(arg, rule, prep.values.get(arg))
         return {k: float(v[0]) for k, v in cols.items()}, Status(int(status[0]))
     return {k: v.reshape(prep.shape) for k, v in cols.items()}, status.reshape(prep.shape)
+
+
+def _extreme_arguments(values: Mapping[str, Any]) -> str:
+    """The arguments whose magnitudes can overflow a result (for the §10 overflow guard's error)."""
+    def extreme(v: Any) -> bool:
+        try:
+            a = np.abs(np.asarray(v, dtype=np.float64))
+        except (TypeError, ValueError):
+            return False
+        return bool(np.any((a > 1e100) | ((a > 0) & (a < 1e-100))))
+
+    return ", ".join(k for k, v in values.items() if extreme(v)) or "inputs"

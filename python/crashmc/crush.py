@@ -13,7 +13,7 @@ from typing import Optional
 
 
 from crashmc import _core
-from crashmc._arrays import ArrayLike, Prepared, as_float_array, as_profile, finish, pair_profiles, prepare
+from crashmc._arrays import ArrayLike, Prepared, as_float_array, as_profile, finish, pair_profiles, prepare, threads_arg
 from crashmc.errors import InputError
 from crashmc.results import Centroid, ContactPoint, Crash3Result, Stiffness
 
@@ -55,7 +55,7 @@ def crush_energy_status(depths: ArrayLike, positions: ArrayLike, A: ArrayLike, B
     """(energy, status) of :func:`crush_energy`."""
     d, p = _profiles("depths", depths, "positions", positions)
     prep = prepare(dict(A=A, B=B, alpha=alpha), (d, p))
-    raw = _core.crush_energy(d.block(prep.shape), p.block(prep.shape), prep.columns, prep.n, threads)
+    raw = _core.crush_energy(d.block(prep.shape), p.block(prep.shape), prep.columns, prep.n, threads_arg(threads))
     cols, status = finish(prep, raw)
     return cols["energy"], status
 
@@ -65,7 +65,7 @@ def crush_centroid(depths: ArrayLike, positions: ArrayLike, *, threads: Optional
     and the ``area`` (m²). A zero-area profile has status ZERO_CRUSH_AREA and NaN w, c."""
     d, p = _profiles("depths", depths, "positions", positions)
     prep = prepare({}, (d, p))
-    cols, status = finish(prep, _core.crush_centroid(d.block(prep.shape), p.block(prep.shape), prep.n, threads))
+    cols, status = finish(prep, _core.crush_centroid(d.block(prep.shape), p.block(prep.shape), prep.n, threads_arg(threads)))
     return Centroid(**cols, status=status)
 
 
@@ -76,7 +76,7 @@ def contact_point(depths: ArrayLike, positions: ArrayLike, *, face: str, width: 
     of ``width`` W_L, CG-to-front ``a`` and CG-to-rear ``b`` (m)."""
     d, p = _profiles("depths", depths, "positions", positions)
     prep = prepare(dict(width=width, a=a, b=b), (d, p))
-    raw = _core.contact_point(d.block(prep.shape), p.block(prep.shape), _face("face", face), prep.columns, prep.n, threads)
+    raw = _core.contact_point(d.block(prep.shape), p.block(prep.shape), _face("face", face), prep.columns, prep.n, threads_arg(threads))
     cols, status = finish(prep, raw)
     return ContactPoint(**cols, status=status)
 
@@ -137,6 +137,6 @@ def crash3(
     prep = prepare(args, (d1, p1, d2, p2))
     s = prep.shape
     raw = _core.crash3(prep.columns, d1.block(s), p1.block(s), _face("face1", face1),
-                       d2.block(s), p2.block(s), _face("face2", face2), prep.n, threads)
+                       d2.block(s), p2.block(s), _face("face2", face2), prep.n, threads_arg(threads))
     cols, status = finish(prep, raw)
     return Crash3Result(**cols, status=status)

@@ -11,7 +11,7 @@ from typing import Optional
 import numpy as np
 
 from crashmc import _core
-from crashmc._arrays import ArrayLike, as_float_array, finish, prepare
+from crashmc._arrays import ArrayLike, as_float_array, finish, prepare, threads_arg
 from crashmc.errors import InputError
 from crashmc.results import EnergyResult, MomentumResult, NondimResult
 
@@ -51,7 +51,7 @@ def momentum(
                 omega1=omega1, omega2=omega2, theta_n=theta_n, e=e, ratio=ratio)
     prep = prepare(args)
     prep.values[mode] = ratio
-    cols, status = finish(prep, _core.momentum(prep.columns, prep.n, mode, threads))
+    cols, status = finish(prep, _core.momentum(prep.columns, prep.n, mode, threads_arg(threads)))
     return MomentumResult(**cols, status=status)
 
 
@@ -92,7 +92,7 @@ def energy(
                 separation_vy=0.0 if separation_vy is None else separation_vy,
                 omega1=omega1, omega2=omega2)
     prep = prepare(args)
-    cols, status = finish(prep, _core.energy(prep.columns, prep.n, sideswipe, threads))
+    cols, status = finish(prep, _core.energy(prep.columns, prep.n, sideswipe, threads_arg(threads)))
     return EnergyResult(**cols, status=status)
 
 
@@ -110,5 +110,5 @@ def nondimensional(
     Velocities are in units of s_before, masses of m1, energies of m1 s_before².
     """
     prep = prepare(dict(m2_over_m1=m2_over_m1, hbar1=hbar1, hbar2=hbar2, e=e, sigma1=sigma1))
-    cols, status = finish(prep, _core.nondimensional(prep.columns, prep.n, threads))
+    cols, status = finish(prep, _core.nondimensional(prep.columns, prep.n, threads_arg(threads)))
     return NondimResult(**cols, status=status)

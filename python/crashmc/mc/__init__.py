@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping, Optional
 
+from crashmc._arrays import threads_arg
 from crashmc.errors import InputError
 from crashmc.mc.distributions import (
     BarrierLine,
@@ -68,6 +69,7 @@ def run(model: str, inputs: Mapping[Any, Any], *, n: int, seed: int, threads: Op
     * ``block_size``, ``bins``: engine granularity and histogram resolution (they are part
       of the study: changing them changes the random streams or the quantile grid).
     """
+    threads = threads_arg(threads)
     plan = make_plan(model, inputs, n=n, seed=seed, outputs=outputs, accept=accept, block_size=block_size, bins=bins)
     if isinstance(keep, bool) or not isinstance(keep, int) or keep < 0:
         raise InputError("keep", "must be a whole number >= 0", keep)

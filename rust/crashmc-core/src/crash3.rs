@@ -5,7 +5,7 @@
 use crate::batch::{self, Col, ProfileCol};
 use crate::crush::{self, Face};
 use crate::energy::{self, Contact, EnergyInput, EnergyOutput, Trig};
-use crate::status::{check, Invalid, Status};
+use crate::status::{self, check, Invalid, Status};
 use core::f64::consts::PI;
 
 record! {
@@ -138,9 +138,17 @@ fn energy_input(inp: &Crash3Input, energy: f64, x1: f64, y1: f64, x2: f64, y2: f
     }
 }
 
-/// Solves one sample. Output columns: [`Crash3Crush`] then [`EnergyOutput`].
+/// Solves one sample, with the §10 overflow guard. Output columns: [`Crash3Crush`] then
+/// [`EnergyOutput`].
 #[inline]
 pub fn solve(inp: &Crash3Input, prof: &Profiles) -> ([f64; OUTPUT_LEN], Status) {
+    let (out, status) = solve_unguarded(inp, prof);
+    status::overflow_guard(out, status)
+}
+
+/// Solves one sample. Output columns: [`Crash3Crush`] then [`EnergyOutput`].
+#[inline]
+fn solve_unguarded(inp: &Crash3Input, prof: &Profiles) -> ([f64; OUTPUT_LEN], Status) {
     let mut out = [f64::NAN; OUTPUT_LEN];
     if validate(inp, prof).is_err() {
         return (out, Status::InvalidInput);

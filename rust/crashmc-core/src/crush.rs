@@ -4,7 +4,7 @@
 //! face, linear between points. All routines work on slices of any length.
 
 use crate::batch::{self, Col, ProfileCol};
-use crate::status::{check, Invalid, Status};
+use crate::status::{self, check, Invalid, Status};
 
 /// |cos α| below this makes the 1 + tan² α correction explode: flagged, not computed (§6).
 pub const COS_ALPHA_MIN: f64 = 1e-6;
@@ -212,9 +212,16 @@ pub fn validate_energy(depths: &[f64], positions: &[f64], a: f64, b: f64, alpha:
     check::finite("alpha", alpha)
 }
 
-/// Crush energy E = E_0 (1 + tan² α) of one profile (§6). Columns: `[energy]`.
+/// [`energy_sample_unguarded`] with the §10 overflow guard.
 #[inline]
 pub fn energy_sample(depths: &[f64], positions: &[f64], a: f64, b: f64, alpha: f64) -> ([f64; 1], Status) {
+    let (out, status) = energy_sample_unguarded(depths, positions, a, b, alpha);
+    status::overflow_guard(out, status)
+}
+
+/// Crush energy E = E_0 (1 + tan² α) of one profile (§6). Columns: `[energy]`.
+#[inline]
+fn energy_sample_unguarded(depths: &[f64], positions: &[f64], a: f64, b: f64, alpha: f64) -> ([f64; 1], Status) {
     if validate_energy(depths, positions, a, b, alpha).is_err() {
         return ([f64::NAN], Status::InvalidInput);
     }
@@ -224,9 +231,16 @@ pub fn energy_sample(depths: &[f64], positions: &[f64], a: f64, b: f64, alpha: f
     }
 }
 
-/// Centroid of one profile (§6). Columns: `[w, c, area]`.
+/// [`centroid_sample_unguarded`] with the §10 overflow guard.
 #[inline]
 pub fn centroid_sample(depths: &[f64], positions: &[f64]) -> ([f64; 3], Status) {
+    let (out, status) = centroid_sample_unguarded(depths, positions);
+    status::overflow_guard(out, status)
+}
+
+/// Centroid of one profile (§6). Columns: `[w, c, area]`.
+#[inline]
+fn centroid_sample_unguarded(depths: &[f64], positions: &[f64]) -> ([f64; 3], Status) {
     if validate_profile("depths", "positions", depths, positions).is_err() {
         return ([f64::NAN; 3], Status::InvalidInput);
     }
@@ -242,9 +256,16 @@ pub fn validate_dimensions(width: f64, a: f64, b: f64) -> Result<(), Invalid> {
     check::positive("b", b)
 }
 
-/// Body-frame contact point (crush centroid) of one profile on `face` (§6). Columns: `[x, y]`.
+/// [`contact_point_sample_unguarded`] with the §10 overflow guard.
 #[inline]
 pub fn contact_point_sample(depths: &[f64], positions: &[f64], face: Face, width: f64, a: f64, b: f64) -> ([f64; 2], Status) {
+    let (out, status) = contact_point_sample_unguarded(depths, positions, face, width, a, b);
+    status::overflow_guard(out, status)
+}
+
+/// Body-frame contact point (crush centroid) of one profile on `face` (§6). Columns: `[x, y]`.
+#[inline]
+fn contact_point_sample_unguarded(depths: &[f64], positions: &[f64], face: Face, width: f64, a: f64, b: f64) -> ([f64; 2], Status) {
     if validate_dimensions(width, a, b).is_err() {
         return ([f64::NAN; 2], Status::InvalidInput);
     }

@@ -121,9 +121,17 @@ pub fn solve(inp: &EnergyInput, contact: Contact) -> (EnergyOutput, Status) {
     solve_valid(inp, contact, &Trig::new(inp.theta, inp.theta_e))
 }
 
-/// [`solve`] for inputs that passed [`validate`], with their angles' trig values precomputed.
+/// [`solve`] for inputs that passed [`validate`], with their angles' trig values precomputed;
+/// with the §10 overflow guard.
 #[inline]
 pub fn solve_valid(inp: &EnergyInput, contact: Contact, trig: &Trig) -> (EnergyOutput, Status) {
+    let (out, status) = solve_valid_unguarded(inp, contact, trig);
+    out.checked(status)
+}
+
+/// [`solve`] for inputs that passed [`validate`], with their angles' trig values precomputed.
+#[inline]
+fn solve_valid_unguarded(inp: &EnergyInput, contact: Contact, trig: &Trig) -> (EnergyOutput, Status) {
     let (i1, i2) = (inp.m1 * inp.k1 * inp.k1, inp.m2 * inp.k2 * inp.k2);
     let Trig { st, ct, se, ce } = *trig;
     let f = from_direction(se, ce);

@@ -120,9 +120,16 @@ fn obviously_valid(inp: &MomentumInput, mode: RatioMode) -> bool {
     finite & ratio_ok & (inp.m1 > 0.0) & (inp.m2 > 0.0) & (inp.k1 > 0.0) & (inp.k2 > 0.0) & (inp.e >= 0.0) & (inp.e <= 1.0)
 }
 
-/// Solves one sample (§2-§3). Never panics; see [`Status`] for what each flag keeps.
+/// Solves one sample (§3), with the §10 overflow guard. Never panics.
 #[inline]
 pub fn solve(inp: &MomentumInput, mode: RatioMode) -> (MomentumOutput, Status) {
+    let (out, status) = solve_unguarded(inp, mode);
+    out.checked(status)
+}
+
+/// Solves one sample (§2-§3). Never panics; see [`Status`] for what each flag keeps.
+#[inline]
+fn solve_unguarded(inp: &MomentumInput, mode: RatioMode) -> (MomentumOutput, Status) {
     if !obviously_valid(inp, mode) && validate(inp, mode).is_err() {
         return (MomentumOutput::nan(), Status::InvalidInput);
     }

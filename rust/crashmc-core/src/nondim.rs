@@ -40,9 +40,16 @@ pub fn validate(inp: &NondimInput) -> Result<(), Invalid> {
     check::finite("sigma1", inp.sigma1)
 }
 
-/// Evaluates the §8 model for one sample.
+/// Evaluates the §8 model for one sample, with the §10 overflow guard.
 #[inline]
 pub fn solve(inp: &NondimInput) -> (NondimOutput, Status) {
+    let (out, status) = solve_unguarded(inp);
+    out.checked(status)
+}
+
+/// Evaluates the §8 model for one sample.
+#[inline]
+fn solve_unguarded(inp: &NondimInput) -> (NondimOutput, Status) {
     if validate(inp).is_err() {
         return (NondimOutput::nan(), Status::InvalidInput);
     }

@@ -29,6 +29,13 @@ macro_rules! record {
             /// Every field NaN: the output of an invalid sample (§10).
             #[inline(always)]
             pub fn nan() -> Self { Self { $($field: f64::NAN),* } }
+
+            /// Applies [`crate::status::overflow_guard`] to this result.
+            #[inline(always)]
+            pub fn checked(self, status: crate::Status) -> (Self, crate::Status) {
+                let (a, s) = crate::status::overflow_guard(self.to_array(), status);
+                (Self::from_array(&a), s)
+            }
         }
     };
 }

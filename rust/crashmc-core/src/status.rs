@@ -56,6 +56,33 @@ impl Status {
     }
 }
 
+impl Status {
+    /// Statuses whose samples carry a full result (§10): OK and NEGATIVE_SPEED.
+    #[inline(always)]
+    pub const fn is_valid(self) -> bool {
+        matches!(self, Status::Ok | Status::NegativeSpeed)
+    }
+}
+
+/// The rule an overflowed sample breaks, for scalar calls' errors (see [`overflow_guard`]).
+pub const OVERFLOW_RULE: &str = "too large or too close to 0: a result overflows float64 arithmetic";
+
+/// §10 overflow guard: finite inputs whose magnitudes overflow f64 arithmetic (1e300 m/s,
+/// 1e-300 m radii) give ±inf or NaN results, which are not answers. Such a sample becomes
+/// INVALID_INPUT with every output NaN. A flagged status may leave outputs NaN on purpose,
+/// but never infinite.
+#[inline(always)]
+pub fn overflow_guard<const O: usize>(out: [f64; O], status: Status) -> ([f64; O], Status) {
+    // Non-short-circuit folds: branch-free, so the check vectorizes.
+    let bad = if status.is_valid() {
+        out.iter().fold(false, |b, v| b | !v.is_finite())
+    } else {
+        // An inner solve's INVALID_INPUT (crash3's energy step) also clears the outer outputs.
+        status == Status::InvalidInput || out.iter().fold(false, |b, v| b | v.is_infinite())
+    };
+    if bad { ([f64::NAN; O], Status::InvalidInput) } else { (out, status) }
+}
+
 /// Why an input is invalid: the argument's name and the rule it breaks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Invalid {

@@ -30,7 +30,7 @@ pub fn from_energy_line(d0: f64, d1: f64) -> Result<Stiffness, Invalid> {
 #[inline(always)]
 fn sample(r: Result<Stiffness, Invalid>) -> ([f64; 3], Status) {
     match r {
-        Ok(s) => (s.to_array(), Status::Ok),
+        Ok(s) => crate::status::overflow_guard(s.to_array(), Status::Ok),
         Err(_) => ([f64::NAN; 3], Status::InvalidInput),
     }
 }

@@ -16,6 +16,7 @@ use crashmc_core::energy::{self, Contact, EnergyInput, EnergyOutput};
 use crashmc_core::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
 use crashmc_core::nondim::{self, NondimInput, NondimOutput};
 use crashmc_core::stiffness;
+use crashmc_core::status::OVERFLOW_RULE;
 use crashmc_core::{Invalid, Status};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyUntypedArrayMethods};
 use pyo3::create_exception;
@@ -103,7 +104,8 @@ where
     for (name, arr) in names.into_iter().zip(arrays) {
         dict.set_item(name, arr)?;
     }
-    let reason = if invalid_single { why().err().map(|r| (r.arg, r.rule)) } else { None };
+    // An invalid sample whose inputs pass validation overflowed f64 (§10 overflow guard).
+    let reason = if invalid_single { Some(why().err().map_or(("inputs", OVERFLOW_RULE), |r| (r.arg, r.rule))) } else { None };
     Ok((dict, status, reason))
 }
 
