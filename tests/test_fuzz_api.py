@@ -245,7 +245,7 @@ def test_masked_values_become_invalid_samples():
 
 
 @pytest.mark.parametrize("threads, exc", [
-    (-1, ValueError), (1.5, TypeError), ("2", TypeError), (True, TypeError), (10**6, ValueError),
+    (-1, InputError), (1.5, TypeError), ("2", TypeError), (True, TypeError), (10**6, InputError),
 ])
 def test_bad_thread_counts_name_threads(threads, exc):
     with pytest.raises(exc, match="threads"):

@@ -147,7 +147,11 @@ def test_batch_never_raises_for_one_bad_sample(bad):
     r = crashmc.momentum(**dict(MOM, m1=m1))
     assert r.status[0] == Status.OK and r.status[2] == Status.OK
     if bad in (1e-300, 1e300):
-        assert r.status[1] != Status.INVALID_INPUT
+        # Valid masses: solved (m1 = 1e300), or, where the 2x2 collision matrix overflows f64
+        # (m1 = 1e-300), INVALID_INPUT by the §10 overflow guard: never a number from overflow.
+        values = np.array([getattr(r, f)[1] for f in _core.MOMENTUM_OUTPUTS])
+        assert r.status[1] == (Status.OK if bad == 1e300 else Status.INVALID_INPUT)
+        assert np.isfinite(values).all() if bad == 1e300 else np.isnan(values).all()
     else:
         assert r.status[1] == Status.INVALID_INPUT
         assert all(np.isnan(getattr(r, f)[1]) for f in _core.MOMENTUM_OUTPUTS)

@@ -58,7 +58,7 @@ def threads_arg(threads: Any) -> Optional[int]:
     if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, numbers.Integral):
         raise TypeError(f"threads must be an integer or None, got {type(threads).__name__}")
     if not 0 <= int(threads) <= MAX_THREADS:
-        raise ValueError(f"threads must be in [0, {MAX_THREADS}] (0 or None: every core), got {threads}")
+        raise InputError("threads", f"must be in [0, {MAX_THREADS}] (0 or None: every core)", threads)
     return int(threads)
 
 

@@ -234,9 +234,11 @@ def loads(text: str, source: str = "<case>") -> Case:
 def load(path) -> Case:
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise CaseError(str(p), "file", f"cannot be read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise CaseError(str(p), "file", f"is not UTF-8 text, as TOML requires (byte {exc.start})") from None
     return loads(text, str(p))
 
 

@@ -223,7 +223,18 @@ def _report(case: Case, result, system: str, out_dir: Optional[str], force: bool
     payload = dict(crashmc=crashmc.__version__, case=case.source, title=case.title, seed=result.seed, samples=result.n,
                    samples_requested=result.n_requested, complete=result.complete, model=result.model,
                    status_counts=result.status_counts, units=system, statistics=stats)
-    _atomic_write(d / "summary.json", json.dumps(payload, indent=2, default=_json_default))
+    before = set(d.iterdir())
+    try:
+        return _write_report(d, case, result, system, stats, payload)
+    except BaseException:
+        # A failed report leaves no files of its own behind (each file is atomic, and the
+        # summary.json marker comes last, so a folder without it never looks complete).
+        for p in set(d.iterdir()) - before:
+            p.unlink(missing_ok=True)
+        raise
+
+
+def _write_report(d: Path, case: Case, result, system: str, stats: dict, payload: dict) -> list[Path]:
     buf = io.StringIO()
     buf.write(f"# crashmc {crashmc.__version__}, case {case.source}, seed {result.seed}, {result.n} samples, units {system}\n")
     w = csv.writer(buf, lineterminator="\n")
@@ -233,6 +244,7 @@ def _report(case: Case, result, system: str, out_dir: Optional[str], force: bool
     _atomic_write(d / "summary.csv", buf.getvalue())
     figs = _figures(d, {"mc_histograms": lambda p: p.mc_histograms(result, system=system)},
                     case=case.source, seed=result.seed, samples=result.n)
+    _atomic_write(d / "summary.json", json.dumps(payload, indent=2, default=_json_default))
     return [d / "summary.json", d / "summary.csv", *figs]
 
 

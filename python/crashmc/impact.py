@@ -50,7 +50,7 @@ def momentum(
     args = dict(m1=m1, m2=m2, k1=k1, k2=k2, x1=x1, y1=y1, x2=x2, y2=y2, theta=theta, v1=v1, v2=v2,
                 omega1=omega1, omega2=omega2, theta_n=theta_n, e=e, ratio=ratio)
     prep = prepare(args)
-    prep.values[mode] = ratio
+    prep.values[mode] = prep.values.pop("ratio")
     cols, status = finish(prep, _core.momentum(prep.columns, prep.n, mode, threads_arg(threads)))
     return MomentumResult(**cols, status=status)
 

@@ -214,8 +214,11 @@ def save(fig, folder, name: str, *, version: str, case: str, seed=None, samples=
                       ("svg", {"Creator": f"crashmc {version}", "Description": prov})):
         p = d / f"{name}.{ext}"
         tmp = d / f".{name}.tmp.{ext}"
-        fig.savefig(tmp, format=ext, dpi=130, metadata=meta)
-        tmp.replace(p)
+        try:
+            fig.savefig(tmp, format=ext, dpi=130, metadata=meta)
+            tmp.replace(p)
+        finally:
+            tmp.unlink(missing_ok=True)  # left only if saving failed
         paths.append(p)
     _plt().close(fig)
     return paths

@@ -49,16 +49,33 @@ def _deferred_interrupt():
         signal.signal(signal.SIGINT, old)
 
 
-def _load_checkpoint(path: Path, plan):
-    data = path.read_bytes()
+def _load_checkpoint(path: Path, plan, study):
+    """The accumulator and next block of a checkpoint, after checking that it belongs to this
+    study and is intact: a damaged file is refused with InputError, never trusted."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError("checkpoint", f"cannot be read ({exc.strerror})", str(path)) from None
     if not data.startswith(CHECKPOINT_MAGIC):
         raise InputError("checkpoint", "is not a crashmc checkpoint file", str(path))
     body = data[len(CHECKPOINT_MAGIC):]
-    fp, rest = body[:64].decode(), body[64:]
+    corrupt = InputError("checkpoint", "is damaged (truncated or altered); delete it to start the study over", str(path))
+    try:
+        fp = body[:64].decode("ascii")
+    except UnicodeDecodeError:
+        raise corrupt from None
     if fp != plan.fingerprint:
         raise InputError("checkpoint", "belongs to a different study (model, inputs, seed, n or options differ)", str(path))
-    (next_block,) = struct.unpack("<Q", rest[:8])
-    return _core.McAccumulator.from_bytes(rest[8:]), next_block
+    try:
+        (next_block,) = struct.unpack("<Q", body[64:72])
+        acc = _core.McAccumulator.from_bytes(body[72:])
+        study.empty().merge(acc)  # the same outputs, shifts, ranges and bins as this study
+    except (struct.error, ValueError):
+        raise corrupt from None
+    # Blocks [0, next_block) were merged: their samples, and no others.
+    if next_block > study.n_blocks or acc.n != min(next_block * plan.block_size, plan.n):
+        raise corrupt
+    return acc, next_block
 
 
 def _save_checkpoint(path: Path, plan, acc, next_block: int) -> None:
@@ -71,9 +88,24 @@ def _save_checkpoint(path: Path, plan, acc, next_block: int) -> None:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
+        _fsync_dir(path.parent)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Makes a rename durable across a power loss, where the platform allows it."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def run_local(plan, study, *, threads: Optional[int], progress: bool, checkpoint, blocks_per_call: Optional[int]):
@@ -81,7 +113,7 @@ def run_local(plan, study, *, threads: Optional[int], progress: bool, checkpoint
     acc, start = study.empty(), 0
     path = Path(checkpoint) if checkpoint is not None else None
     if path is not None and path.exists():
-        acc, start = _load_checkpoint(path, plan)
+        acc, start = _load_checkpoint(path, plan, study)
     per_call = blocks_per_call or max(1, 4 * _core.thread_count(threads))
     bar = None
     if progress:

@@ -160,12 +160,16 @@ def _status_codes(accept: Sequence) -> tuple[int, ...]:
     return tuple(sorted(set(codes)))
 
 
+#: Largest study: beyond it a run would outlast any reconstruction (counters hold 2^64).
+MAX_SAMPLES = 10**12
+
+
 def make_plan(model: str, inputs: Mapping[Any, Any], *, n: int, seed: int, outputs=None,
               accept=("ok",), block_size: int = 16384, bins: int = 8192) -> Plan:
     if model not in MODELS:
         raise InputError("model", f"must be one of {', '.join(MODELS)}", model)
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise InputError("n", "must be a whole number >= 1", n)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_SAMPLES:
+        raise InputError("n", f"must be a whole number in [1, {MAX_SAMPLES:.0e}] (1e12 samples already take about a day)", n)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
         raise InputError("seed", "must be a whole number in [0, 2**64)", seed)
     if not isinstance(block_size, int) or block_size < 1:

@@ -9,7 +9,8 @@
 //! * [`crash3`]: the energy method driven from two crush profiles (§4 + §6);
 //! * [`nondim`]: the non-dimensional model and energy partition (§8);
 //! * [`batch`]: rayon drivers that run any kernel over columns of samples;
-//! * [`mc`]: the fused Monte Carlo engine (sampling, solving and reduction in one pass).
+//! * [`mc`]: the fused Monte Carlo engine (sampling, solving and reduction in one pass);
+//! * [`contract`]: the §10 output contract on arbitrary bytes, for fuzzing and its regressions.
 //!
 //! Everything is SI (kg, m, s, rad, N, J). Every kernel validates its own sample and returns a
 //! [`Status`] rather than panicking, so a batch never aborts for one bad sample (§10).
@@ -22,6 +23,7 @@
 mod record;
 
 pub mod batch;
+pub mod contract;
 pub mod crash3;
 pub mod crush;
 pub mod energy;

@@ -181,6 +181,11 @@ fn solve_unguarded(inp: &MomentumInput, mode: RatioMode) -> (MomentumOutput, Sta
     let t_before = kinetic_energy(inp.m1, i1, &vel1, inp.omega1) + kinetic_energy(inp.m2, i2, &vel2, inp.omega2);
     let t_after = kinetic_energy(inp.m1, i1, &v1a, w1a) + kinetic_energy(inp.m2, i2, &v2a, w2a);
     let loss = t_before - t_after;
+    // Energies that overflow f64 (speeds of 1e154 m/s and up) decide nothing about physics:
+    // that is the §10 overflow guard's INVALID_INPUT, not a non-physical impulse.
+    if !(t_before.is_finite() && t_after.is_finite()) {
+        return (MomentumOutput::nan(), Status::InvalidInput);
+    }
     // `!(a && b)` also rejects NaN (e.g. mu0 undefined when Jc ⟂ n).
     if !(jn > 0.0 && loss >= -ENERGY_RTOL * t_before) {
         return (out, Status::NonPhysicalImpulse);

@@ -70,6 +70,28 @@ pub(crate) fn run_detached<T: Send>(py: Python<'_>, threads: Option<usize>, f: i
         .map_err(InternalError::new_err)
 }
 
+/// Samples per GIL-free stretch of a batch: between slabs the binding takes the GIL back to
+/// run Python's signal handlers, so Ctrl-C stops a long batch within one slab (tens of ms).
+const SLAB: usize = 1 << 18;
+
+/// [`batch::run_into`] in slabs of [`SLAB`] samples, each with the GIL released, checking for
+/// signals (KeyboardInterrupt) between them. Samples are independent, so the slabs change no bit.
+fn run_slabs<const O: usize, F>(py: Python<'_>, threads: Option<usize>, mut cols: [&mut [f64]; O], st: &mut [u8], kernel: &F) -> PyResult<()>
+where
+    F: Fn(usize) -> ([f64; O], Status) + Sync + Send,
+{
+    let n = st.len();
+    let mut start = 0;
+    while start < n {
+        let end = n.min(start + SLAB);
+        let slab = cols.each_mut().map(|c| &mut c[start..end]);
+        run_detached(py, threads, || batch::run_into(slab, &mut st[start..end], |i| kernel(start + i)))?;
+        py.check_signals()?;
+        start = end;
+    }
+    Ok(())
+}
+
 /// Allocates the output columns as numpy arrays (numpy backs large ones with huge pages, and
 /// Python owns them with no copy), fills them with `kernel` with the GIL released, and for an
 /// invalid one-sample call adds the rule it breaks (from `why`).
@@ -97,7 +119,7 @@ where
         if cols.iter().any(|c| c.len() != n) {
             return Err(InternalError::new_err("output buffer has the wrong length"));
         }
-        run_detached(py, threads, || batch::run_into(cols, st, kernel))?;
+        run_slabs(py, threads, cols, st, &kernel)?;
         n == 1 && st[0] == Status::InvalidInput as u8
     };
     let dict = PyDict::new(py);

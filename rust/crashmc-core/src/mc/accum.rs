@@ -10,6 +10,10 @@ use crate::status::Status;
 
 const MAGIC: &[u8; 8] = b"CMCACC01";
 
+fn checked_sum(mut it: impl Iterator<Item = u64>) -> Option<u64> {
+    it.try_fold(0u64, |a, c| a.checked_add(c))
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct OutputStats {
     pub count: u64,
@@ -106,6 +110,10 @@ impl Accumulator {
         if self.shifts != other.shifts || self.ranges != other.ranges || self.bins != other.bins {
             return Err("accumulators of different studies cannot be merged".into());
         }
+        // Every count is at most n, so n not overflowing means no count does.
+        if self.n.checked_add(other.n).is_none() {
+            return Err("merged accumulators would count more than 2^64 samples".into());
+        }
         self.n += other.n;
         for (a, b) in self.status_counts.iter_mut().zip(other.status_counts) {
             *a += b;
@@ -174,6 +182,20 @@ impl Accumulator {
         o.max
     }
 
+    /// The invariants every accumulator built by [`Self::new`] and [`Self::push`] keeps: finite
+    /// increasing ranges, per-status counts summing to n, and per output a count of at most n
+    /// made of its underflow, overflow and histogram counts. A decoded checkpoint must keep
+    /// them, or its statistics (and later merges) would be garbage.
+    fn consistent(&self, ranges: &[(f64, f64)]) -> bool {
+        let ranges_ok = ranges.iter().all(|&(lo, hi)| lo.is_finite() && hi.is_finite() && lo < hi);
+        let status_ok = checked_sum(self.status_counts.iter().copied()) == Some(self.n);
+        let outputs_ok = self.outputs.iter().all(|o| {
+            let binned = checked_sum(o.hist.iter().copied().chain([o.under, o.over]));
+            binned == Some(o.count) && o.count <= self.n && (o.count == 0 || o.min <= o.max)
+        });
+        ranges_ok && status_ok && outputs_ok && self.shifts.iter().all(|s| s.is_finite())
+    }
+
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut out = Vec::with_capacity(64 + self.outputs.len() * (self.bins * 8 + 1200));
         out.extend_from_slice(MAGIC);
@@ -208,7 +230,12 @@ impl Accumulator {
         let u = |b: &mut &[u8]| take(b, 8).map(|s| u64::from_le_bytes(s.try_into().unwrap_or([0; 8])));
         let f = |b: &mut &[u8]| take(b, 8).map(|s| f64::from_le_bytes(s.try_into().unwrap_or([0; 8])));
         let (n, bins, k) = (u(b).ok_or_else(bad)?, u(b).ok_or_else(bad)? as usize, u(b).ok_or_else(bad)? as usize);
-        if bins > 1 << 24 || k > 1 << 12 {
+        if bins == 0 || bins > 1 << 24 || k > 1 << 12 {
+            return Err(bad());
+        }
+        // Check the length before allocating: a corrupt header must not ask for gigabytes.
+        let per_output = 8 * (8 + 2 * ExactSum::LIMBS + bins);
+        if b.len() != 8 * Status::ALL.len() + k * per_output {
             return Err(bad());
         }
         let mut acc = Accumulator::new(vec![0.0; k], vec![(0.0, 1.0); k], bins);
@@ -232,7 +259,7 @@ impl Accumulator {
                 *c = u(b).ok_or_else(bad)?;
             }
         }
-        if !b.is_empty() {
+        if !b.is_empty() || !acc.consistent(&ranges) {
             return Err(bad());
         }
         acc.scale = ranges.iter().map(|(lo, hi)| bins as f64 / (hi - lo)).collect();

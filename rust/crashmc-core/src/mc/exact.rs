@@ -23,6 +23,9 @@ impl Default for ExactSum {
 }
 
 impl ExactSum {
+    /// Digits of the fixed-point number (each written as 8 bytes by [`Self::to_bytes`]).
+    pub const LIMBS: usize = LIMBS;
+
     /// Adds a finite value exactly (non-finite values are ignored).
     pub fn add(&mut self, x: f64) {
         if x == 0.0 || !x.is_finite() {
@@ -101,12 +104,17 @@ impl ExactSum {
         }
     }
 
+    /// Reads what [`Self::to_bytes`] wrote: normalized digits, so anything else is corrupt
+    /// (and could overflow the arithmetic later).
     pub fn from_bytes(bytes: &mut &[u8]) -> Option<ExactSum> {
         let mut s = ExactSum::default();
         for l in s.limbs.iter_mut() {
             *l = i64::from_le_bytes(take(bytes, 8)?.try_into().ok()?);
         }
-        Some(s)
+        let digits_ok = s.limbs[..LIMBS - 1].iter().all(|&l| (0..1i64 << DIGIT_BITS).contains(&l));
+        // Sums of up to 2^64 finite doubles stay far below 2^48 in the top digit.
+        let top_ok = s.limbs[LIMBS - 1].unsigned_abs() < 1 << 48;
+        (digits_ok && top_ok).then_some(s)
     }
 }
 

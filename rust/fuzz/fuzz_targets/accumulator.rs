@@ -1,0 +1,3 @@
+#![no_main]
+//! Arbitrary bytes through crashmc_core::contract::accumulator (the §10 contract).
+libfuzzer_sys::fuzz_target!(|data: &[u8]| crashmc_core::contract::accumulator(data));
