@@ -6,13 +6,16 @@
 Prints samples/s for crashmc's batch API on 1 and 2 threads, for the numpy-vectorized
 implementation of the same equations (benches/numpy_baseline.py) and for the scalar
 reference loop (crashmc.reference, timed on a subset), with the ratios, and the process's
-peak RSS. Timings are the best of --repeat runs on identical input arrays.
+peak RSS of one 2-thread call per kernel and size (a fresh child process each). Timings are
+the best of --repeat runs on identical input arrays.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import resource
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -71,15 +74,35 @@ def cases(s: dict):
     }
 
 
+def peak_rss_mib() -> float:
+    """VmHWM of this process (a fresh child per measurement, so peaks do not carry over)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def rss_child(name: str, n: int) -> None:
+    """Peak RSS of building the inputs and one 2-thread call: inputs + outputs, no more."""
+    s = inputs(n)
+    base = peak_rss_mib()
+    cases(s)[name][0](2)
+    print(json.dumps({"inputs_mib": base, "peak_mib": peak_rss_mib()}))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", nargs="+", type=float, default=[1e5, 1e6, 1e7])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--ref-samples", type=int, default=20_000)
+    ap.add_argument("--no-rss", action="store_true", help="skip the per-size peak-RSS children")
+    ap.add_argument("--rss-child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.rss_child:
+        return rss_child(args.rss_child[0], int(float(args.rss_child[1])))
     print(f"crashmc {crashmc.__version__}, numpy {np.__version__}, {crashmc._core.thread_count()} threads available")
     print(f"{'kernel':9s} {'n':>9s} {'1 thread':>11s} {'2 threads':>11s} {'numpy':>11s} {'python':>11s} "
-          f"{'1t/numpy':>9s} {'2t/numpy':>9s} {'2t/1t':>6s} {'2t/python':>10s}   (samples/s)")
+          f"{'1t/numpy':>9s} {'2t/numpy':>9s} {'2t/1t':>6s} {'2t/python':>10s} {'peak MiB':>9s}   (samples/s)")
     ref_rate = {}
     for size in args.sizes:
         n = int(size)
@@ -95,11 +118,16 @@ def main() -> None:
                     ref_fn(i)
                 ref_rate[name] = m / (time.perf_counter() - t0)
             r1, r2, rn, rp = n / t1, n / t2, n / tn, ref_rate[name]
+            peak = "" if args.no_rss else f"{_child_peak(name, n):9.0f}"
             print(f"{name:9s} {n:9.0e} {r1:11.3e} {r2:11.3e} {rn:11.3e} {rp:11.3e} "
-                  f"{r1 / rn:9.1f} {r2 / rn:9.1f} {r2 / r1:6.2f} {r2 / rp:10.0f}")
+                  f"{r1 / rn:9.1f} {r2 / rn:9.1f} {r2 / r1:6.2f} {r2 / rp:10.0f} {peak}")
         del s
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"peak RSS {rss:.0f} MiB")
+    print("peak MiB: VmHWM of a fresh process that builds the inputs and makes one 2-thread call")
+
+
+def _child_peak(name: str, n: int) -> float:
+    out = subprocess.run([sys.executable, __file__, "--rss-child", name, str(n)], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout)["peak_mib"]
 
 
 if __name__ == "__main__":

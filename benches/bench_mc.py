@@ -1,13 +1,15 @@
 """Monte Carlo throughput of the illustrative crash3 study (crashmc.mc.example, ~20 uncertain
 inputs), in one run on this machine:
 
-    python benches/bench_mc.py                    # 1e6 samples; peak RSS at 1e6 and 1e8
+    python benches/bench_mc.py                    # 1e5, 1e6, 1e7 samples; peak RSS at 1e6 and 1e8
     python benches/bench_mc.py --n 2e6 --rss-sizes 1e6 1e8
 
 * fused: crashmc.mc.run (sampling, solving and statistics in Rust, all threads);
 * (a) numpy: numpy sampling + the numpy-vectorized solve of benches/numpy_baseline.py +
   numpy statistics (mean, std, quantiles), in chunks of 2**20 samples;
 * (b) numpy + Rust batch: numpy sampling + crashmc.crash3 batch + numpy statistics.
+* python: Python's random module + the scalar reference loop (crashmc.reference), on
+  --python-samples samples.
 Peak RSS of the fused engine is measured in a fresh subprocess per n.
 """
 
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import resource
 import subprocess
 import sys
@@ -98,28 +101,68 @@ def rss_child(n: int) -> None:
     print(json.dumps({"n": n, "peak_rss_mib": peak_rss_mib(), "seconds": time.perf_counter() - t0}))
 
 
+def python_rate(m: int) -> float:
+    """The pure-Python loop: Python's random module sampling the same distributions and the
+    scalar reference (crashmc.reference.crash3) solving, one sample at a time."""
+    import random
+    import statistics
+
+    from crashmc import reference
+
+    rng = random.Random(1)
+    out = []
+    t0 = time.perf_counter()
+    for _ in range(m):
+        z1, z2, z3, z4 = (rng.gauss(0, 1) for _ in range(4))
+        b0a, b1a = 2.2 + 0.3 * z1, 22.0 + 2.5 * (-0.3 * z1 + 0.9539392 * z2)
+        b0b, b1b = 2.2 + 0.3 * z3, 24.0 + 2.5 * (-0.3 * z3 + 0.9539392 * z4)
+        o1, o2 = rng.gauss(0, 0.02), rng.gauss(0, 0.02)
+        e = -1.0
+        while not 0.0 <= e <= 0.3:
+            e = rng.gauss(0.10, 0.05)
+        r = reference.crash3(
+            m1=rng.gauss(1650, 40), m2=rng.gauss(1420, 35), k1=rng.gauss(1.35, 0.05), k2=rng.gauss(1.28, 0.05),
+            width1=1.80, a1=1.85, b1=2.70, width2=1.75, a2=1.75, b2=2.55,
+            depths1=[max(d + rng.gauss(0, 0.03) + o1, 0.0) for d in D1], positions1=list(W), face1="front",
+            A1=1500 * b0a * b1a / 1.7, B1=1500 * b1a * b1a / 1.7,
+            depths2=[max(d + rng.gauss(0, 0.03) + o2, 0.0) for d in D2], positions2=list(W), face2="front",
+            A2=1500 * b0b * b1b / 1.7, B2=1500 * b1b * b1b / 1.7,
+            theta_e=rng.gauss(0.40, 0.087), theta=rng.gauss(-2.40, 0.05), e=e, omega2=rng.uniform(-0.1, 0.1))
+        out.append(r.get("delta_v1", math.nan))
+    ok = [x for x in out if math.isfinite(x)]
+    statistics.fmean(ok), statistics.stdev(ok), statistics.quantiles(ok, n=20)
+    return m / (time.perf_counter() - t0)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--n", type=float, default=1e6)
+    ap.add_argument("--sizes", nargs="+", type=float, default=[1e5, 1e6, 1e7])
+    ap.add_argument("--n", type=float, help="one size only (same as --sizes N)")
     ap.add_argument("--rss-sizes", nargs="*", type=float, default=[1e6, 1e8])
+    ap.add_argument("--python-samples", type=int, default=5000)
     ap.add_argument("--rss-child", type=float, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.rss_child:
         return rss_child(int(args.rss_child))
-    n = int(args.n)
-    fused_rate(min(n, 100_000))  # warm-up
-    f1, f2 = max(fused_rate(n, 1) for _ in range(2)), max(fused_rate(n, None) for _ in range(2))
-    a = run_numpy(n, rust_solve=False)
-    b = run_numpy(n, rust_solve=True)
-    print(f"crash3 example study, n = {n:.0e}, {crashmc._core.thread_count()} threads (samples/s)")
-    print(f"  fused engine, 1 thread      {f1:12.4g}")
-    print(f"  fused engine, all threads   {f2:12.4g}   ({f2 / f1:.2f}x one thread)")
-    print(f"  (a) numpy sample + numpy    {a:12.4g}   fused/a = {f2 / a:.1f}x")
-    print(f"  (b) numpy sample + Rust     {b:12.4g}   fused/b = {f2 / b:.1f}x")
+    sizes = [args.n] if args.n else args.sizes
+    fused_rate(100_000)  # warm-up
+    py = python_rate(args.python_samples)
+    print(f"crash3 example study, {crashmc._core.thread_count()} threads available (samples/s)")
+    print(f"{'n':>7s} {'fused 1t':>10s} {'fused 2t':>10s} {'2t/1t':>6s} {'(a) numpy':>10s} {'(b) np+Rust':>11s} "
+          f"{'python':>8s} {'2t/(a)':>7s} {'2t/(b)':>7s} {'2t/python':>10s}")
+    for size in sizes:
+        n = int(size)
+        repeat = 2 if n <= 1_000_000 else 1
+        f1 = max(fused_rate(n, 1) for _ in range(repeat))
+        f2 = max(fused_rate(n, None) for _ in range(repeat))
+        a = run_numpy(n, rust_solve=False)
+        b = run_numpy(n, rust_solve=True)
+        print(f"{n:7.0e} {f1:10.3e} {f2:10.3e} {f2 / f1:6.2f} {a:10.3e} {b:11.3e} {py:8.0f} "
+              f"{f2 / a:7.1f} {f2 / b:7.1f} {f2 / py:10.0f}")
     for size in args.rss_sizes:
         out = subprocess.run([sys.executable, __file__, "--rss-child", str(size)], capture_output=True, text=True, check=True)
         r = json.loads(out.stdout)
-        print(f"  peak RSS, fused, n = {r['n']:.0e}: {r['peak_rss_mib']:.0f} MiB ({r['seconds']:.1f} s)")
+        print(f"peak RSS, fused engine, n = {r['n']:.0e}: {r['peak_rss_mib']:.0f} MiB ({r['seconds']:.1f} s)")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 //! criterion benchmarks of the per-sample kernels and the batch driver (cargo bench).
 //!
 //! Run: `cargo bench --bench kernels` (from the repository root). Each kernel is timed on a
-//! fixed pool of realistic samples so that branch prediction sees real variety.
+//! fixed pool of realistic samples so that branch prediction sees real variety; `mc` times one
+//! 16384-sample block of the illustrative crash3 study on one thread.
 
 use std::hint::black_box;
 
@@ -9,42 +10,12 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use crashmc_core::batch::{self, Col};
 use crashmc_core::crash3::{self, Crash3Input, Profiles};
 use crashmc_core::crush::{self, Face};
-use crashmc_core::energy::{self, Contact, EnergyInput};
+use crashmc_core::energy::{self, Contact};
 use crashmc_core::momentum::{self, MomentumInput, RatioMode};
 
-const POOL: usize = 1024;
-
-fn lcg(state: &mut u64) -> f64 {
-    *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-    (*state >> 11) as f64 / (1u64 << 53) as f64
-}
-
-fn momentum_pool() -> Vec<MomentumInput> {
-    let mut s = 42u64;
-    let mut r = |lo: f64, hi: f64| lo + (hi - lo) * lcg(&mut s);
-    (0..POOL)
-        .map(|_| MomentumInput {
-            m1: r(800.0, 2500.0), m2: r(800.0, 2500.0), k1: r(1.0, 1.6), k2: r(1.0, 1.6),
-            x1: r(-0.9, 0.9), y1: r(1.5, 2.3), x2: r(-0.9, 0.9), y2: r(1.5, 2.3), theta: r(-3.0, 3.0),
-            v1: r(5.0, 30.0), v2: r(5.0, 30.0), omega1: 0.0, omega2: 0.0, theta_n: r(-1.0, 1.0),
-            e: r(0.0, 0.3), ratio: 1.0,
-        })
-        .collect()
-}
-
-fn energy_pool() -> Vec<EnergyInput> {
-    momentum_pool()
-        .into_iter()
-        .map(|m| EnergyInput {
-            m1: m.m1, m2: m.m2, k1: m.k1, k2: m.k2, x1: m.x1, y1: m.y1, x2: m.x2, y2: m.y2, theta: m.theta,
-            energy: 1e5 * m.v1 / 30.0, theta_e: m.theta_n, e: m.e, separation_vx: 0.5, separation_vy: -0.3,
-            omega1: 0.0, omega2: 0.0,
-        })
-        .collect()
-}
-
-const DEPTHS: [f64; 6] = [0.05, 0.25, 0.40, 0.42, 0.30, 0.10];
-const POSITIONS: [f64; 6] = [0.0, 0.34, 0.68, 1.02, 1.36, 1.70];
+#[path = "inputs.rs"]
+mod inputs;
+use inputs::{energy_pool, example_study, momentum_pool, DEPTHS, POOL, POSITIONS};
 
 fn kernels(c: &mut Criterion) {
     let mut g = c.benchmark_group("kernel");
@@ -106,5 +77,13 @@ fn batch_driver(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, kernels, batch_driver);
+fn mc_block(c: &mut Criterion) {
+    let study = example_study(1 << 20);
+    let mut g = c.benchmark_group("mc");
+    g.throughput(Throughput::Elements(16384));
+    g.bench_function("crash3_example_block_16384", |b| b.iter(|| black_box(batch::install(Some(1), || study.run(3..4)).unwrap())));
+    g.finish();
+}
+
+criterion_group!(benches, kernels, batch_driver, mc_block);
 criterion_main!(benches);

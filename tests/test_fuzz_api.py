@@ -57,7 +57,7 @@ def column(typical: float):
     contiguous, strided or read-only layout."""
     batch = st.lists(value(typical), min_size=N, max_size=N).map(np.array)
     return st.one_of(st.just(typical), batch, batch.map(_layout), batch.map(_readonly),
-                     batch.map(lambda a: a.astype(np.float32)), batch.map(_as_int))
+                     batch.map(_as_f32), batch.map(_as_int))
 
 
 def _layout(a: np.ndarray) -> np.ndarray:
@@ -71,6 +71,11 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     a = a.copy()
     a.flags.writeable = False
     return a
+
+
+def _as_f32(a: np.ndarray) -> np.ndarray:
+    with np.errstate(over="ignore"):  # 1e300 becomes inf in float32: part of the fuzz
+        return a.astype(np.float32)
 
 
 def _as_int(a: np.ndarray) -> np.ndarray:
@@ -105,8 +110,8 @@ def check(fn, args: dict, fixed: dict, names: set[str], outputs: list[str]):
     try:
         batch = fn(**args, **fixed)
     except InputError as err:
-        # Only whole-call (structural) rules may raise for a batch, naming the argument.
-        assert err.arg in names, err
+        # Only whole-call rules (or a one-sample call's own rule) may raise, naming the argument.
+        _assert_names(err, names)
         return
     status = np.asarray(batch.status)
     assert status.dtype == np.uint8 and status.shape == (N,) or status.shape == ()
@@ -124,15 +129,19 @@ def check(fn, args: dict, fixed: dict, names: set[str], outputs: list[str]):
             one = fn(**sample(args, i), **fixed)
         except InputError as err:
             assert s is Status.INVALID_INPUT, (s, err)
-            # Either the rule-breaking argument, or (overflow) the extreme ones, or "inputs".
-            assert err.arg == "inputs" or set(err.arg.split(", ")) <= names, err
-            assert str(err).startswith(err.arg), err
+            _assert_names(err, names)
             continue
         assert s is not Status.INVALID_INPUT
         assert int(one.status) == s
         for f in outputs:
             a, b = getattr(one, f), row[f]
             assert (math.isnan(a) and math.isnan(b)) or a == b, (f, a, b)
+
+
+def _assert_names(err: InputError, names: set[str]) -> None:
+    """The message starts with the rule-breaking argument, or (overflow) the extreme ones."""
+    assert err.arg == "inputs" or set(err.arg.split(", ")) <= names, err
+    assert str(err).startswith(err.arg), err
 
 
 # CRASHMC_FUZZ_EXAMPLES raises the count for a long local hunt (see docs/guarantees.md).

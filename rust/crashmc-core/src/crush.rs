@@ -3,6 +3,7 @@
 //! A profile is `n ≥ 2` depths `C_j ≥ 0` at strictly increasing positions `w_j` along the damaged
 //! face, linear between points. All routines work on slices of any length.
 
+use crate::fastmath;
 use crate::batch::{self, Col, ProfileCol};
 use crate::status::{self, check, Invalid, Status};
 
@@ -179,7 +180,7 @@ pub fn campbell_energy(depths: &[f64], positions: &[f64], a: f64, b: f64) -> f64
 /// [`COS_ALPHA_MIN`] (force parallel to the face).
 #[inline]
 pub fn direction_factor(alpha: f64) -> Option<f64> {
-    direction_factor_from_cos(alpha.cos())
+    direction_factor_from_cos(fastmath::sin_cos(alpha).1)
 }
 
 /// [`direction_factor`] from cos α.

@@ -2,6 +2,7 @@
 //! in; ΔV, impulse and (given the approach angle) pre- and post-impact speeds out.
 
 use crate::geometry::{collision_matrix, cross, from_direction, perp, rotate, Vec2};
+use crate::fastmath;
 use crate::batch::{self, Col};
 use crate::status::{check, Invalid, Status};
 
@@ -106,8 +107,8 @@ pub struct Trig {
 impl Trig {
     #[inline(always)]
     pub fn new(theta: f64, theta_e: f64) -> Self {
-        let (st, ct) = theta.sin_cos();
-        let (se, ce) = theta_e.sin_cos();
+        let (st, ct) = fastmath::sin_cos(theta);
+        let (se, ce) = fastmath::sin_cos(theta_e);
         Trig { st, ct, se, ce }
     }
 }

@@ -27,6 +27,7 @@ pub mod contract;
 pub mod crash3;
 pub mod crush;
 pub mod energy;
+pub mod fastmath;
 pub mod geometry;
 pub mod mc;
 pub mod momentum;

@@ -2,6 +2,7 @@
 //! restitution and an impulse ratio in; post-impact motion, ΔV, energy loss and PDOF out.
 
 use crate::geometry::{collision_matrix, cross, from_direction, kinetic_energy, point_velocity, rotate, Vec2};
+use crate::fastmath;
 use crate::batch::{self, Col};
 use crate::status::{check, Invalid, Status};
 
@@ -135,7 +136,7 @@ fn solve_unguarded(inp: &MomentumInput, mode: RatioMode) -> (MomentumOutput, Sta
     }
     let mut out = MomentumOutput::nan();
     let (i1, i2) = (inp.m1 * inp.k1 * inp.k1, inp.m2 * inp.k2 * inp.k2);
-    let (st, ct) = inp.theta.sin_cos();
+    let (st, ct) = fastmath::sin_cos(inp.theta);
     let r1 = Vec2::new(inp.x1, inp.y1);
     let r2 = rotate(st, ct, &Vec2::new(inp.x2, inp.y2));
     let vel1 = Vec2::new(0.0, inp.v1);
@@ -144,7 +145,7 @@ fn solve_unguarded(inp: &MomentumInput, mode: RatioMode) -> (MomentumOutput, Sta
     out.closing_vx = u.x;
     out.closing_vy = u.y;
 
-    let (sn, cn) = inp.theta_n.sin_cos();
+    let (sn, cn) = fastmath::sin_cos(inp.theta_n);
     let n = from_direction(sn, cn);
     let t = Vec2::new(cn, sn);
     let un = n.dot(&u);
@@ -207,7 +208,7 @@ fn solve_unguarded(inp: &MomentumInput, mode: RatioMode) -> (MomentumOutput, Sta
     out.delta_v1 = jmag / inp.m1;
     out.delta_v2 = jmag / inp.m2;
     out.energy_loss = loss;
-    out.pdof_x = j.y.atan2(j.x);
+    out.pdof_x = fastmath::atan2(j.y, j.x);
     out.closing_speed_before = -jhat.dot(&u);
     out.closing_speed_after = -jhat.dot(&sep);
     out.separation_vx = sep.x;

@@ -1,0 +1,83 @@
+//! Benchmark inputs shared by `kernels.rs` (criterion) and `profile.rs` (callgrind): fixed pools
+//! of realistic samples and the illustrative crash3 Monte Carlo study.
+#![allow(dead_code)]
+
+use crashmc_core::crash3::Crash3Input;
+use crashmc_core::crush::Face;
+use crashmc_core::energy::EnergyInput;
+use crashmc_core::mc::{Dist, Model, PairMap, PairSpec, ProfileSpec, Study};
+use crashmc_core::momentum::MomentumInput;
+use crashmc_core::Status;
+
+pub const POOL: usize = 1024;
+
+fn lcg(state: &mut u64) -> f64 {
+    *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    (*state >> 11) as f64 / (1u64 << 53) as f64
+}
+
+pub fn momentum_pool() -> Vec<MomentumInput> {
+    let mut s = 42u64;
+    let mut r = |lo: f64, hi: f64| lo + (hi - lo) * lcg(&mut s);
+    (0..POOL)
+        .map(|_| MomentumInput {
+            m1: r(800.0, 2500.0), m2: r(800.0, 2500.0), k1: r(1.0, 1.6), k2: r(1.0, 1.6),
+            x1: r(-0.9, 0.9), y1: r(1.5, 2.3), x2: r(-0.9, 0.9), y2: r(1.5, 2.3), theta: r(-3.0, 3.0),
+            v1: r(5.0, 30.0), v2: r(5.0, 30.0), omega1: 0.0, omega2: 0.0, theta_n: r(-1.0, 1.0),
+            e: r(0.0, 0.3), ratio: 1.0,
+        })
+        .collect()
+}
+
+pub fn energy_pool() -> Vec<EnergyInput> {
+    momentum_pool()
+        .into_iter()
+        .map(|m| EnergyInput {
+            m1: m.m1, m2: m.m2, k1: m.k1, k2: m.k2, x1: m.x1, y1: m.y1, x2: m.x2, y2: m.y2, theta: m.theta,
+            energy: 1e5 * m.v1 / 30.0, theta_e: m.theta_n, e: m.e, separation_vx: 0.5, separation_vy: -0.3,
+            omega1: 0.0, omega2: 0.0,
+        })
+        .collect()
+}
+
+pub const DEPTHS: [f64; 6] = [0.05, 0.25, 0.40, 0.42, 0.30, 0.10];
+pub const POSITIONS: [f64; 6] = [0.0, 0.34, 0.68, 1.02, 1.36, 1.70];
+
+/// The illustrative crash3 study of `crashmc.mc.example` (about 20 uncertain inputs: masses,
+/// radii, two correlated barrier lines, theta_e, theta, e, a yaw rate and 12 profile depths
+/// with 2 common offsets), built directly on the core.
+pub fn example_study(n: u64) -> Study {
+    let names = Crash3Input::NAMES;
+    let c = Dist::Const;
+    let nrm = |mean: f64, sd: f64| Dist::Normal { mean, sd };
+    let scalars = names
+        .iter()
+        .map(|&name| match name {
+            "m1" => nrm(1650.0, 40.0), "m2" => nrm(1420.0, 35.0), "k1" => nrm(1.35, 0.05), "k2" => nrm(1.28, 0.05),
+            "width1" => c(1.80), "a1" => c(1.85), "b1" => c(2.70), "width2" => c(1.75), "a2" => c(1.75), "b2" => c(2.55),
+            "theta_e" => nrm(0.40, 0.087), "theta" => nrm(-2.40, 0.05),
+            "e" => Dist::truncated_normal(0.10, 0.05, 0.0, 0.3),
+            "omega2" => Dist::Uniform { lo: -0.1, hi: 0.1 },
+            _ => c(0.0), // omega1, and A/B set by the pairs
+        })
+        .collect();
+    let idx = |n: &str| names.iter().position(|x| *x == n).expect("a crash3 input");
+    let barrier = |a: &str, b: &str, b1: f64| PairSpec {
+        a: idx(a), b: idx(b), first: nrm(2.2, 0.3), second: nrm(b1, 2.5), rho: -0.3, map: PairMap::Barrier { mass: 1500.0, width: 1.7 },
+    };
+    let w = vec![0.0, 0.34, 0.68, 1.02, 1.36, 1.70];
+    let depth = |mean: Vec<f64>| ProfileSpec { mean, sd: vec![0.03; 6], offset_sd: 0.02, clip_zero: true };
+    let fixed = |mean: Vec<f64>| ProfileSpec { mean, sd: vec![0.0; 6], offset_sd: 0.0, clip_zero: false };
+    let profiles = vec![depth(vec![0.12, 0.30, 0.42, 0.44, 0.33, 0.15]), fixed(w.clone()), depth(vec![0.20, 0.35, 0.38, 0.30, 0.18, 0.06]), fixed(w)];
+    let model = Model::Crash3 { face1: Face::Front, face2: Face::Front };
+    let out = model.output_names();
+    let tracked = ["delta_v1", "delta_v2", "v1", "v2", "energy", "energy1", "energy2", "bes1", "bes2", "closing_speed_before", "omega1_after", "omega2_after"]
+        .iter()
+        .filter_map(|n| out.iter().position(|o| o == n))
+        .collect();
+    let mut accept = [false; 8];
+    accept[Status::Ok as usize] = true;
+    Study::new(model, scalars, vec![barrier("A1", "B1", 22.0), barrier("A2", "B2", 24.0)], profiles, tracked, accept, 1, n, 16384, 8192)
+        .expect("a valid study")
+}
+

@@ -1,0 +1,186 @@
+//! Inlinable, branch-light `sin_cos` and `atan2` for the per-sample kernels.
+//!
+//! glibc's `sincos` and `atan2` are accurate but opaque calls (about 115 and 110 instructions
+//! per call here, a quarter of the momentum kernel). These are the fdlibm/musl kernels (the
+//! same minimax polynomials, < 1 ulp on the reduced range) with a three-part Cody-Waite
+//! reduction by π/2, inlined into the kernels. Arguments outside |x| < 2^20 · π/2, and
+//! non-finite ones, go to the system library, so every input has a correctly behaved answer.
+//!
+//! Accuracy (checked against libm in this module's tests over 10^6 arguments): `sin_cos`
+//! within 2 ulp, or 2^-52 absolute next to the zeros of sin and cos (where the reduced argument
+//! keeps only its own rounding); `atan2` within 2 ulp. Every caller in the core uses these functions, so scalar,
+//! batch and Monte Carlo paths still agree bit for bit.
+
+use core::f64::consts::{FRAC_PI_2, PI};
+
+// π/2 in three parts of 33 significant bits each (fdlibm's pio2_1, pio2_2, pio2_3): k·part
+// is exact for |k| < 2^20, so the reduction loses nothing but the last rounding.
+const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00;
+const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
+const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21;
+const PIO2_3T: f64 = 8.478_427_660_368_899_569_97e-32;
+const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-01;
+/// Adding and subtracting 1.5·2^52 rounds to the nearest integer (ties to even).
+const TO_INT: f64 = 6_755_399_441_055_744.0;
+/// Largest |x| reduced here.
+const REDUCE_MAX: f64 = 1_647_099.0; // < 2^20 · π/2
+
+#[inline(always)]
+fn kernel_sin(x: f64) -> f64 {
+    const S1: f64 = -1.666_666_666_666_663_243_48e-01;
+    const S2: f64 = 8.333_333_333_322_489_461_24e-03;
+    const S3: f64 = -1.984_126_982_985_794_931_34e-04;
+    const S4: f64 = 2.755_731_370_707_006_767_89e-06;
+    const S5: f64 = -2.505_076_025_340_686_341_95e-08;
+    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+    let z = x * x;
+    let w = z * z;
+    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    x + z * x * (S1 + z * r)
+}
+
+#[inline(always)]
+fn kernel_cos(x: f64) -> f64 {
+    const C1: f64 = 4.166_666_666_666_660_190_37e-02;
+    const C2: f64 = -1.388_888_888_887_410_957_49e-03;
+    const C3: f64 = 2.480_158_728_947_672_941_78e-05;
+    const C4: f64 = -2.755_731_435_139_066_330_35e-07;
+    const C5: f64 = 2.087_572_321_298_174_827_90e-09;
+    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+    let z = x * x;
+    let w = z * z;
+    let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    w + (((1.0 - w) - hz) + z * r)
+}
+
+/// (sin x, cos x).
+#[inline(always)]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    if !(x.abs() < REDUCE_MAX) {
+        return x.sin_cos(); // huge or non-finite: the system library
+    }
+    let kf = (x * INV_PIO2 + TO_INT) - TO_INT;
+    let r = (((x - kf * PIO2_1) - kf * PIO2_2) - kf * PIO2_3) - kf * PIO2_3T;
+    let (s, c) = (kernel_sin(r), kernel_cos(r));
+    match (kf as i64) & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// atan(t) for 0 ≤ t ≤ 1 (fdlibm's atan on its first two reduction intervals).
+#[inline(always)]
+fn atan_unit(t: f64) -> f64 {
+    const ATAN_HI: [f64; 2] = [4.636_476_090_008_060_935_15e-01, 7.853_981_633_974_482_789_99e-01];
+    const ATAN_LO: [f64; 2] = [2.269_877_745_296_168_709_24e-17, 3.061_616_997_868_383_017_93e-17];
+    const AT: [f64; 11] = [
+        3.333_333_333_333_293_180_27e-01,
+        -1.999_999_999_987_648_324_76e-01,
+        1.428_571_427_250_346_637_11e-01,
+        -1.111_111_040_546_235_578_80e-01,
+        9.090_887_133_436_506_561_96e-02,
+        -7.691_876_205_044_829_994_95e-02,
+        6.661_073_137_387_531_206_69e-02,
+        -5.833_570_133_790_573_486_45e-02,
+        4.976_877_994_615_932_360_17e-02,
+        -3.653_157_274_421_691_552_86e-02,
+        1.628_582_011_536_578_236_23e-02,
+    ];
+    // t < 7/16: the polynomial directly; else atan(t) = atan(1/2) + atan((2t-1)/(2+t)) below
+    // 11/16, or π/4 + atan((t-1)/(t+1)) up to 1.
+    let (x, id) = if t < 0.4375 {
+        (t, None)
+    } else if t < 0.6875 {
+        ((2.0 * t - 1.0) / (2.0 + t), Some(0))
+    } else {
+        ((t - 1.0) / (t + 1.0), Some(1))
+    };
+    let z = x * x;
+    let w = z * z;
+    let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
+    let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
+    match id {
+        None => x - x * (s1 + s2),
+        Some(i) => ATAN_HI[i] - ((x * (s1 + s2) - ATAN_LO[i]) - x),
+    }
+}
+
+/// atan2(y, x) in (-π, π], as the system library defines it.
+#[inline(always)]
+pub fn atan2(y: f64, x: f64) -> f64 {
+    let (ay, ax) = (y.abs(), x.abs());
+    // Zeros, infinities, NaN and ratios beyond 2^60 (where atan's tail matters): the library.
+    if !(ay > 0.0 && ax > 0.0 && ay < f64::MAX && ax < f64::MAX) || ay > ax * 1.0e18 || ax > ay * 1.0e18 {
+        return y.atan2(x);
+    }
+    let swap = ay > ax;
+    let t = if swap { ax / ay } else { ay / ax };
+    let mut a = atan_unit(t);
+    if swap {
+        a = FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = PI - a;
+    }
+    if y < 0.0 { -a } else { a }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ulps(a: f64, b: f64) -> f64 {
+        if a == b {
+            return 0.0;
+        }
+        let scale = a.abs().max(b.abs()).max(f64::MIN_POSITIVE);
+        (a - b).abs() / (scale * f64::EPSILON)
+    }
+
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn sin_cos_is_within_two_ulp_of_libm() {
+        let mut st = 7u64;
+        let mut worst: f64 = 0.0;
+        for i in 0..1_000_000 {
+            let span = [4.0, 40.0, 1.0e3, 1.6e6][i % 4];
+            let x = (lcg(&mut st) * 2.0 - 1.0) * span;
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            // Absolute error relative to 1 near the zeros of sin/cos (as libm's own bound).
+            worst = worst.max(ulps(s, s0).min((s - s0).abs() / f64::EPSILON)).max(ulps(c, c0).min((c - c0).abs() / f64::EPSILON));
+        }
+        assert!(worst <= 2.0, "sin_cos off by {worst} ulp");
+        for x in [0.0, -0.0, 1e-300, 5e-324, FRAC_PI_2, PI, -PI, 1.0e7, 1.0e300, f64::INFINITY, f64::NAN] {
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            let close = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan()) || ulps(a, b) <= 2.0 || (a - b).abs() <= 2.0 * f64::EPSILON;
+            assert!(close(s, s0) && close(c, c0), "{x}: ({s}, {c}) vs ({s0}, {c0})");
+        }
+    }
+
+    #[test]
+    fn atan2_is_within_two_ulp_of_libm() {
+        let mut st = 11u64;
+        let mut worst: f64 = 0.0;
+        for i in 0..1_000_000 {
+            let scale = [1.0, 1e-200, 1e200, 1e-5][i % 4];
+            let y = (lcg(&mut st) * 2.0 - 1.0) * scale;
+            let x = (lcg(&mut st) * 2.0 - 1.0) * [1.0, 1e3, 1e-3, 1e-25][(i / 4) % 4];
+            worst = worst.max(ulps(atan2(y, x), y.atan2(x)));
+        }
+        assert!(worst <= 2.0, "atan2 off by {worst} ulp");
+        for (y, x) in [(0.0, 1.0), (-0.0, -1.0), (1.0, 0.0), (1.0, -1.0), (-1.0, -1.0), (f64::NAN, 1.0), (f64::INFINITY, f64::INFINITY), (1e-310, 1.0), (1.0, 1e300)] {
+            let (a, b) = (atan2(y, x), y.atan2(x));
+            assert!(a == b || (a.is_nan() && b.is_nan()) || ulps(a, b) <= 2.0, "atan2({y}, {x}) = {a} vs {b}");
+        }
+    }
+}
