@@ -65,7 +65,7 @@ fn batch_driver(c: &mut Criterion) {
     let n = 1 << 20;
     let mp = momentum_pool();
     let cols: Vec<Vec<f64>> = (0..MomentumInput::LEN).map(|k| (0..n).map(|i| mp[i % POOL].to_array()[k]).collect()).collect();
-    let col_refs: [Col; MomentumInput::LEN] = core::array::from_fn(|k| Col::Slice(&cols[k]));
+    let col_refs: [Col; MomentumInput::LEN] = core::array::from_fn(|k| Col::per_sample(&cols[k]));
     let mut g = c.benchmark_group("batch");
     g.throughput(Throughput::Elements(n as u64));
     g.sample_size(10);

@@ -30,13 +30,13 @@ fn main() {
         "momentum" => {
             let rows: Vec<_> = momentum_pool().iter().map(MomentumInput::to_array).collect();
             let cols = columns(&rows, n);
-            let c: [Col; MomentumInput::LEN] = core::array::from_fn(|k| Col::Slice(&cols[k]));
+            let c: [Col; MomentumInput::LEN] = core::array::from_fn(|k| Col::per_sample(&cols[k]));
             batch::run(n, momentum::kernel(&c, RatioMode::FractionOfCritical)).columns[6].iter().filter(|v| v.is_finite()).sum::<f64>()
         }
         "energy" => {
             let rows: Vec<_> = energy_pool().iter().map(EnergyInput::to_array).collect();
             let cols = columns(&rows, n);
-            let c: [Col; EnergyInput::LEN] = core::array::from_fn(|k| Col::Slice(&cols[k]));
+            let c: [Col; EnergyInput::LEN] = core::array::from_fn(|k| Col::per_sample(&cols[k]));
             batch::run(n, energy::kernel(&c, Contact::Pinned)).columns[8].iter().sum::<f64>()
         }
         "crash3" => {
@@ -45,7 +45,7 @@ fn main() {
                 .map(|e| [e.m1, e.m2, e.k1, e.k2, 1.8, 1.9, 2.6, 1.75, 1.7, 2.4, 5.2e4, 1.1e6, 4e4, 8.5e5, 0.25, -2.6 + 0.2 * e.theta_e, e.e, 0.0, 0.0])
                 .collect();
             let cols = columns(&rows, n);
-            let c: [Col; Crash3Input::LEN] = core::array::from_fn(|k| Col::Slice(&cols[k]));
+            let c: [Col; Crash3Input::LEN] = core::array::from_fn(|k| Col::per_sample(&cols[k]));
             let depths: Vec<f64> = (0..n).flat_map(|i| DEPTHS.map(|d| d * (0.5 + (i % POOL) as f64 / POOL as f64))).collect();
             let prof = ProfileCols {
                 depths1: ProfileCol::new(&depths, n, 6),

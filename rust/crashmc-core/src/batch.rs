@@ -15,25 +15,35 @@ pub const CHUNK: usize = 4096;
 /// Samples computed per tile before the tile is written out column by column.
 const TILE: usize = 64;
 
-/// One input column: broadcast constant or one value per sample.
+/// One input column: one value for every sample (broadcast), or one value per sample.
+///
+/// Reading is `data[i & mask]` with mask 0 for a broadcast column: no branch on the kind of
+/// column per sample, which the kernels' input rows otherwise pay for every column.
 #[derive(Clone, Copy, Debug)]
-pub enum Col<'a> {
-    Const(f64),
-    Slice(&'a [f64]),
+pub struct Col<'a> {
+    data: &'a [f64],
+    mask: usize,
 }
 
 impl<'a> Col<'a> {
     /// Column from a slice of length 1 (broadcast) or n.
     pub fn new(values: &'a [f64]) -> Self {
-        if values.len() == 1 { Col::Const(values[0]) } else { Col::Slice(values) }
+        Col { data: values, mask: if values.len() == 1 { 0 } else { usize::MAX } }
+    }
+
+    /// One value per sample.
+    pub fn per_sample(values: &'a [f64]) -> Self {
+        Col { data: values, mask: usize::MAX }
+    }
+
+    /// The same value for every sample.
+    pub fn broadcast(value: &'a f64) -> Self {
+        Col { data: core::slice::from_ref(value), mask: 0 }
     }
 
     #[inline(always)]
     pub fn at(&self, i: usize) -> f64 {
-        match *self {
-            Col::Const(v) => v,
-            Col::Slice(s) => s[i],
-        }
+        self.data[i & self.mask]
     }
 }
 

@@ -319,7 +319,7 @@ fn batch_is_identical_for_any_thread_count() {
     let mut rng = Rng(9);
     let samples: Vec<MomentumInput> = (0..n).map(|_| random_momentum(&mut rng)).collect();
     let cols: Vec<Vec<f64>> = (0..MomentumInput::LEN).map(|k| samples.iter().map(|s| s.to_array()[k]).collect()).collect();
-    let col_refs: [Col; MomentumInput::LEN] = core::array::from_fn(|k| Col::Slice(&cols[k]));
+    let col_refs: [Col; MomentumInput::LEN] = core::array::from_fn(|k| Col::per_sample(&cols[k]));
     let go = |threads| {
         batch::install(Some(threads), || {
             batch::run(n, momentum::kernel(&col_refs, RatioMode::FractionOfCritical))

@@ -34,7 +34,7 @@ fn columns<'a, const I: usize>(arrays: &'a [PyReadonlyArray1<'_, f64>], names: &
     if arrays.len() != I {
         return Err(PyValueError::new_err(format!("expected {I} input columns, got {}", arrays.len())));
     }
-    let mut cols = [Col::Const(f64::NAN); I];
+    let mut cols = [Col::broadcast(&f64::NAN); I];
     for (k, a) in arrays.iter().enumerate() {
         let s = a.as_slice().map_err(|_| PyValueError::new_err(format!("{}: column must be contiguous", names[k])))?;
         if s.len() != 1 && s.len() != n {
