@@ -70,8 +70,20 @@ fn batch_driver(c: &mut Criterion) {
     g.throughput(Throughput::Elements(n as u64));
     g.sample_size(10);
     for threads in [1usize, 2] {
+        // Fresh output vectors each call, as the Python API returns new arrays: this includes
+        // the first-touch page faults of 21 × 8 MB, which are expensive on this VM.
         g.bench_function(format!("momentum_1M_{threads}threads"), |b| {
             b.iter(|| batch::install(Some(threads), || batch::run(n, momentum::kernel(&col_refs, RatioMode::FractionOfCritical))).unwrap())
+        });
+        // The same into reused buffers: the kernel and memory bandwidth without page faults.
+        let mut out: Vec<Vec<f64>> = (0..21).map(|_| vec![0.0; n]).collect();
+        let mut status = vec![0u8; n];
+        g.bench_function(format!("momentum_1M_{threads}threads_reused_output"), |b| {
+            b.iter(|| {
+                let mut it = out.iter_mut();
+                let cols: [&mut [f64]; 21] = core::array::from_fn(|_| it.next().map(|v| v.as_mut_slice()).unwrap_or_default());
+                batch::install(Some(threads), || batch::run_into(cols, &mut status, momentum::kernel(&col_refs, RatioMode::FractionOfCritical))).unwrap()
+            })
         });
     }
     g.finish();
