@@ -11,7 +11,10 @@
 //! keeps only its own rounding); `atan2` within 2 ulp. Every caller in the core uses these functions, so scalar,
 //! batch and Monte Carlo paths still agree bit for bit.
 
-use core::f64::consts::{FRAC_PI_2, PI};
+// The constants are kept exactly as fdlibm prints them, digits beyond f64 included.
+#![allow(clippy::excessive_precision)]
+
+use core::f64::consts::{FRAC_2_PI, FRAC_PI_2, FRAC_PI_4, PI};
 
 // π/2 in three parts of 33 significant bits each (fdlibm's pio2_1, pio2_2, pio2_3): k·part
 // is exact for |k| < 2^20, so the reduction loses nothing but the last rounding.
@@ -19,7 +22,6 @@ const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00;
 const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
 const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21;
 const PIO2_3T: f64 = 8.478_427_660_368_899_569_97e-32;
-const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-01;
 /// Adding and subtracting 1.5·2^52 rounds to the nearest integer (ties to even).
 const TO_INT: f64 = 6_755_399_441_055_744.0;
 /// Largest |x| reduced here.
@@ -61,7 +63,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     if !(x.abs() < REDUCE_MAX) {
         return x.sin_cos(); // huge or non-finite: the system library
     }
-    let kf = (x * INV_PIO2 + TO_INT) - TO_INT;
+    let kf = (x * FRAC_2_PI + TO_INT) - TO_INT;
     let r = (((x - kf * PIO2_1) - kf * PIO2_2) - kf * PIO2_3) - kf * PIO2_3T;
     let (s, c) = (kernel_sin(r), kernel_cos(r));
     match (kf as i64) & 3 {
@@ -75,7 +77,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 /// atan(t) for 0 ≤ t ≤ 1 (fdlibm's atan on its first two reduction intervals).
 #[inline(always)]
 fn atan_unit(t: f64) -> f64 {
-    const ATAN_HI: [f64; 2] = [4.636_476_090_008_060_935_15e-01, 7.853_981_633_974_482_789_99e-01];
+    const ATAN_HI: [f64; 2] = [4.636_476_090_008_060_935_15e-01, FRAC_PI_4];
     const ATAN_LO: [f64; 2] = [2.269_877_745_296_168_709_24e-17, 3.061_616_997_868_383_017_93e-17];
     const AT: [f64; 11] = [
         3.333_333_333_333_293_180_27e-01,
