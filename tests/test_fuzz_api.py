@@ -296,3 +296,15 @@ def test_empty_batches_return_empty_results(fn):
 def test_messages_quote_the_offending_value():
     with pytest.raises(InputError, match=re.escape("m1 must be finite and > 0, got -1.0")):
         crashmc.momentum(**{**BASE, "m1": -1.0})
+
+
+@pytest.mark.parametrize("option, value", [
+    ("block_size", True), ("block_size", 0), ("block_size", 10**12), ("bins", 10**9), ("seed", 2**64),
+    ("seed", 1.5), ("n", 10**13), ("keep", -1), ("outputs", ["nope"]), ("accept", ["bogus"]),
+])
+def test_monte_carlo_options_are_checked_before_any_work(option, value):
+    study = dict(MOMENTUM, m1=crashmc.mc.Normal(1500.0, 30.0))
+    kw = {"n": 1000, "seed": 1, option: value}
+    with pytest.raises(InputError) as exc:
+        crashmc.mc.run("momentum", study, **kw)
+    assert str(exc.value).startswith(option), exc.value

@@ -172,8 +172,10 @@ def make_plan(model: str, inputs: Mapping[Any, Any], *, n: int, seed: int, outpu
         raise InputError("n", f"must be a whole number in [1, {MAX_SAMPLES:.0e}] (1e12 samples already take about a day)", n)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
         raise InputError("seed", "must be a whole number in [0, 2**64)", seed)
-    if not isinstance(block_size, int) or block_size < 1:
-        raise InputError("block_size", "must be a whole number >= 1", block_size)
+    if isinstance(block_size, bool) or not isinstance(block_size, int) or not 1 <= block_size <= 1 << 24:
+        # Blocks are the unit of parallel work, progress and checkpoints: one giant block
+        # would run on one thread with nothing to show until it ends.
+        raise InputError("block_size", "must be a whole number in [1, 2**24]", block_size)
     if not isinstance(bins, int) or not 16 <= bins <= 1 << 20:
         raise InputError("bins", "must be a whole number in [16, 2**20]", bins)
     inputs = dict(inputs)
