@@ -57,9 +57,7 @@ fn an_encoded_accumulator_survives_the_accumulator_target() {
     use crashmc_core::mc::accum::{Accumulator, BlockSums};
     let mut acc = Accumulator::new(vec![1.0], vec![(0.0, 2.0)], 16);
     let mut sums = BlockSums::new(1);
-    for x in [0.5, 1.5, 3.0, -1.0] {
-        acc.push(0, x, &mut sums);
-    }
+    acc.push_tile(0, &[0.5, 1.5, 3.0, -1.0], &[true; 4], &mut sums);
     acc.end_block(&mut sums);
     acc.n = 4;
     acc.status_counts[0] = 4;

@@ -75,24 +75,36 @@ impl Accumulator {
         Accumulator { n: 0, status_counts: [0; Status::ALL.len()], outputs, shifts, ranges, bins, scale }
     }
 
-    /// Records one accepted finite value of output `k`.
-    #[inline(always)]
-    pub fn push(&mut self, k: usize, x: f64, sums: &mut BlockSums) {
+    /// Records every accepted finite value of `values` (in order) for output `k`: partial
+    /// sums about the shift, count, min, max and histogram bin, with the output's state held
+    /// in registers for the loop.
+    #[inline]
+    pub fn push_tile(&mut self, k: usize, values: &[f64], accepted: &[bool], sums: &mut BlockSums) {
+        let (shift, lo, scale, bins) = (self.shifts[k], self.ranges[k].0, self.scale[k], self.bins as f64);
         let o = &mut self.outputs[k];
-        let d = x - self.shifts[k];
-        sums.s1[k] += d;
-        sums.s2[k] += d * d;
-        o.count += 1;
-        o.min = o.min.min(x);
-        o.max = o.max.max(x);
-        let pos = (x - self.ranges[k].0) * self.scale[k];
-        if pos < 0.0 {
-            o.under += 1;
-        } else if pos >= self.bins as f64 {
-            o.over += 1;
-        } else {
-            o.hist[pos as usize] += 1;
+        let (mut s1, mut s2) = (sums.s1[k], sums.s2[k]);
+        let (mut count, mut under, mut over, mut min, mut max) = (o.count, o.under, o.over, o.min, o.max);
+        for (&x, &ok) in values.iter().zip(accepted) {
+            if !(ok && x.is_finite()) {
+                continue;
+            }
+            let d = x - shift;
+            s1 += d;
+            s2 += d * d;
+            count += 1;
+            min = min.min(x);
+            max = max.max(x);
+            let pos = (x - lo) * scale;
+            if pos < 0.0 {
+                under += 1;
+            } else if pos >= bins {
+                over += 1;
+            } else {
+                o.hist[pos as usize] += 1;
+            }
         }
+        (sums.s1[k], sums.s2[k]) = (s1, s2);
+        (o.count, o.under, o.over, o.min, o.max) = (count, under, over, min, max);
     }
 
     /// Folds a block's partial sums into the exact sums and clears them.

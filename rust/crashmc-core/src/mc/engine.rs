@@ -155,7 +155,16 @@ pub struct Study {
 struct Scratch {
     profiles: Vec<Vec<f64>>,
     sums: BlockSums,
+    /// tracked outputs of a tile of samples, output-major ([`STATS_TILE`] values each)
+    tile: Vec<f64>,
+    /// whether each sample of the tile enters the statistics (its status is accepted)
+    accepted: [bool; STATS_TILE],
 }
+
+/// Samples solved before their tracked outputs are folded into the statistics one output at
+/// a time: a tight loop per output instead of a call per value. Each output still sees its
+/// values in sample order, so the statistics are the same bits as value-by-value pushes.
+const STATS_TILE: usize = 256;
 
 fn splitmix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
@@ -247,6 +256,8 @@ impl Study {
         Scratch {
             profiles: self.profiles.iter().map(ProfileSpec::nominal).collect(),
             sums: BlockSums::new(self.tracked.len()),
+            tile: vec![f64::NAN; self.tracked.len() * STATS_TILE],
+            accepted: [false; STATS_TILE],
         }
     }
 
@@ -376,18 +387,22 @@ impl Study {
         let mut rng = self.block_rng(b);
         let (mut row, mut out) = (self.constant_row(), [f64::NAN; MAX_OUT]);
         let len = self.block_len(b);
-        for _ in 0..len {
-            self.sample_into(&mut rng, &mut row, &mut sc.profiles);
-            let s = self.solve(&row, &sc.profiles, &mut out);
-            acc.status_counts[s as usize] += 1;
-            if self.accept[s as usize] {
-                for (j, &t) in self.tracked.iter().enumerate() {
-                    let v = out[t];
-                    if v.is_finite() {
-                        acc.push(j, v, &mut sc.sums);
-                    }
+        let mut start = 0;
+        while start < len {
+            let m = STATS_TILE.min(len - start);
+            for j in 0..m {
+                self.sample_into(&mut rng, &mut row, &mut sc.profiles);
+                let s = self.solve(&row, &sc.profiles, &mut out);
+                acc.status_counts[s as usize] += 1;
+                sc.accepted[j] = self.accept[s as usize];
+                for (c, &t) in self.tracked.iter().enumerate() {
+                    sc.tile[c * STATS_TILE + j] = out[t];
                 }
             }
+            for (c, values) in sc.tile.chunks_exact(STATS_TILE).enumerate() {
+                acc.push_tile(c, &values[..m], &sc.accepted[..m], &mut sc.sums);
+            }
+            start += m;
         }
         acc.n += len as u64;
         acc.end_block(&mut sc.sums);
@@ -458,24 +473,24 @@ impl Study {
         if columns.len() != self.tracked.len() || columns.iter().any(|c| c.len() != status.len()) {
             return Err("need one column per tracked output, each with one value per sample".into());
         }
+        if status.iter().any(|&s| s as usize >= Status::ALL.len()) {
+            return Err(format!("status codes must be below {}", Status::ALL.len()));
+        }
         let mut acc = self.empty_accumulator();
         let mut sums = BlockSums::new(self.tracked.len());
-        for (i, &s) in status.iter().enumerate() {
-            let s = (s as usize).min(Status::ALL.len() - 1);
-            acc.status_counts[s] += 1;
-            if self.accept[s] {
-                for (j, col) in columns.iter().enumerate() {
-                    if col[i].is_finite() {
-                        acc.push(j, col[i], &mut sums);
-                    }
-                }
+        // Block by block, as the engine folds its sums, so the result has the same bits.
+        for start in (0..status.len()).step_by(self.block_size.max(1)) {
+            let end = status.len().min(start + self.block_size);
+            let accepted: Vec<bool> = status[start..end].iter().map(|&s| self.accept[s as usize]).collect();
+            for &s in &status[start..end] {
+                acc.status_counts[s as usize] += 1;
             }
-            if (i + 1) % self.block_size == 0 {
-                acc.end_block(&mut sums);
+            for (j, col) in columns.iter().enumerate() {
+                acc.push_tile(j, &col[start..end], &accepted, &mut sums);
             }
+            acc.end_block(&mut sums);
         }
         acc.n = status.len() as u64;
-        acc.end_block(&mut sums);
         Ok(acc)
     }
 }
