@@ -412,8 +412,15 @@ impl Study {
     /// accumulator per worker, whatever the number of blocks.
     pub fn run(&self, blocks: Range<u64>) -> Accumulator {
         let blocks = blocks.start.min(self.n_blocks())..blocks.end.min(self.n_blocks());
-        blocks
+        // Each fold piece costs a fresh accumulator (histograms: bins × outputs × 8 bytes, page
+        // faults included) and a merge; two pieces per thread keep that small and still balance.
+        let pieces = 2 * rayon::current_num_threads() as u64;
+        let min_len = (blocks.end - blocks.start).div_ceil(pieces).max(1) as usize;
+        let first = blocks.start;
+        (0..(blocks.end - blocks.start) as usize)
             .into_par_iter()
+            .with_min_len(min_len)
+            .map(|i| first + i as u64)
             .fold(
                 || (self.empty_accumulator(), self.scratch()),
                 |(mut acc, mut sc), b| {
