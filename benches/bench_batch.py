@@ -3,7 +3,8 @@
     python benches/bench_batch.py                 # 1e5, 1e6, 1e7 samples
     python benches/bench_batch.py --sizes 1e6 --repeat 5
 
-Prints samples/s for crashmc's batch API on 1 and 2 threads, for the numpy-vectorized
+Prints samples/s for crashmc's batch API on 1 and 2 threads (and on 2 threads refilling an
+earlier result with ``out=``, which saves the first-touch page faults of fresh arrays), for the numpy-vectorized
 implementation of the same equations (benches/numpy_baseline.py) and for the scalar
 reference loop (crashmc.reference, timed on a subset), with the ratios, and the process's
 peak RSS of one 2-thread call per kernel and size (a fresh child process each). Timings are
@@ -60,13 +61,13 @@ def cases(s: dict):
     c3 = dict(m1=s["m1"], m2=s["m2"], k1=s["k1"], k2=s["k2"], width1=1.8, a1=1.9, width2=1.75, a2=1.7,
               A1=5.2e4, B1=1.1e6, A2=4e4, B2=8.5e5, theta_e=0.3 * s["theta_e"], theta=-2.6, e=s["e"])
     return {
-        "momentum": (lambda t: crashmc.momentum(**{k: v for k, v in mom.items() if k != "mu_frac"}, mu_frac=mom["mu_frac"], threads=t),
+        "momentum": (lambda t, out=None: crashmc.momentum(**{k: v for k, v in mom.items() if k != "mu_frac"}, mu_frac=mom["mu_frac"], threads=t, out=out),
                      lambda: nb.momentum(**mom),
                      lambda i: reference.momentum(**{k: float(v[i]) for k, v in mom.items()})),
-        "energy": (lambda t: crashmc.energy(**{k: v for k, v in en.items() if k not in GEO}, **{k: en[k] for k in GEO}, threads=t),
+        "energy": (lambda t, out=None: crashmc.energy(**{k: v for k, v in en.items() if k not in GEO}, **{k: en[k] for k in GEO}, threads=t, out=out),
                    lambda: nb.energy(**en),
                    lambda i: reference.energy(**{k: float(v[i]) for k, v in en.items()})),
-        "crash3": (lambda t: crashmc.crash3(d1, PROFILE_W, PROFILE_D, PROFILE_W, b1=2.6, b2=2.4, **c3, threads=t),
+        "crash3": (lambda t, out=None: crashmc.crash3(d1, PROFILE_W, PROFILE_D, PROFILE_W, b1=2.6, b2=2.4, **c3, threads=t, out=out),
                    lambda: nb.crash3(d1, PROFILE_W, PROFILE_D, PROFILE_W, **c3),
                    lambda i: reference.crash3(depths1=list(d1[i]), positions1=list(PROFILE_W), face1="front",
                                               depths2=list(PROFILE_D), positions2=list(PROFILE_W), face2="front",
@@ -101,8 +102,8 @@ def main() -> None:
     if args.rss_child:
         return rss_child(args.rss_child[0], int(float(args.rss_child[1])))
     print(f"crashmc {crashmc.__version__}, numpy {np.__version__}, {crashmc._core.thread_count()} threads available")
-    print(f"{'kernel':9s} {'n':>9s} {'1 thread':>11s} {'2 threads':>11s} {'numpy':>11s} {'python':>11s} "
-          f"{'1t/numpy':>9s} {'2t/numpy':>9s} {'2t/1t':>6s} {'2t/python':>10s} {'peak MiB':>9s}   (samples/s)")
+    print(f"{'kernel':9s} {'n':>9s} {'1 thread':>11s} {'2 threads':>11s} {'2t, out=':>11s} {'numpy':>11s} {'python':>11s} "
+          f"{'1t/numpy':>9s} {'2t/numpy':>9s} {'out/numpy':>9s} {'2t/1t':>6s} {'2t/python':>10s} {'peak MiB':>9s}   (samples/s)")
     ref_rate = {}
     for size in args.sizes:
         n = int(size)
@@ -110,6 +111,9 @@ def main() -> None:
         for name, (rust, numpy_fn, ref_fn) in cases(s).items():
             t1 = best(lambda: rust(1), args.repeat)
             t2 = best(lambda: rust(2), args.repeat)
+            reuse = rust(2)
+            t2o = best(lambda: rust(2, out=reuse), args.repeat)  # noqa: B023 - called at once
+            del reuse
             tn = best(numpy_fn, args.repeat)
             if name not in ref_rate:
                 m = min(args.ref_samples, n)
@@ -117,10 +121,10 @@ def main() -> None:
                 for i in range(m):
                     ref_fn(i)
                 ref_rate[name] = m / (time.perf_counter() - t0)
-            r1, r2, rn, rp = n / t1, n / t2, n / tn, ref_rate[name]
+            r1, r2, r2o, rn, rp = n / t1, n / t2, n / t2o, n / tn, ref_rate[name]
             peak = "" if args.no_rss else f"{_child_peak(name, n):9.0f}"
-            print(f"{name:9s} {n:9.0e} {r1:11.3e} {r2:11.3e} {rn:11.3e} {rp:11.3e} "
-                  f"{r1 / rn:9.1f} {r2 / rn:9.1f} {r2 / r1:6.2f} {r2 / rp:10.0f} {peak}")
+            print(f"{name:9s} {n:9.0e} {r1:11.3e} {r2:11.3e} {r2o:11.3e} {rn:11.3e} {rp:11.3e} "
+                  f"{r1 / rn:9.1f} {r2 / rn:9.1f} {r2o / rn:9.1f} {r2 / r1:6.2f} {r2 / rp:10.0f} {peak}")
         del s
     print("peak MiB: VmHWM of a fresh process that builds the inputs and makes one 2-thread call")
 

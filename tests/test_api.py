@@ -218,3 +218,46 @@ def test_gil_is_released_during_batches(rng):
         t.join()
     for r in results:
         assert np.array_equal(r, expected, equal_nan=True)
+
+
+@pytest.mark.parametrize("fn", ["momentum", "energy", "crash3", "nondimensional"])
+def test_out_fills_an_earlier_result_in_place(rng, fn):
+    """out= reuses an earlier result's arrays (no fresh memory) and gives the bits of a fresh call."""
+    def call(seed, **kw):
+        s = random_momentum_inputs(np.random.default_rng(seed), 1000)
+        if fn == "momentum":
+            return crashmc.momentum(**s, **kw)
+        geo = {k: s[k] for k in ("m1", "m2", "k1", "k2", "x1", "y1", "x2", "y2", "theta")}
+        if fn == "energy":
+            return crashmc.energy(**geo, energy=s["v1"] ** 2 * 400, theta_e=s["theta_n"], e=s["e"] * 0.9, **kw)
+        if fn == "crash3":
+            c3 = {k: v for k, v in CRASH3_KW.items() if k not in ("m1", "theta_e")}
+            return crashmc.crash3(*PROFILE, *PROFILE, **c3, m1=s["m1"], theta_e=s["theta_n"] * 0.3, **kw)
+        return crashmc.nondimensional(s["m2"] / s["m1"], s["k1"], s["k2"], s["e"], **kw)
+
+    first = call(1)
+    kept = {k: v for k, v in first.to_dict().items()}
+    again = call(2, out=first)
+    assert again is first
+    fresh = call(2)
+    for k, v in fresh.to_dict().items():
+        assert np.array_equal(getattr(again, k), v, equal_nan=True), k
+        assert getattr(again, k) is kept[k]  # the very arrays of the first result
+
+
+def test_out_is_checked_and_named():
+    s = random_momentum_inputs(np.random.default_rng(3), 10)
+    r = crashmc.momentum(**s)
+    with pytest.raises(TypeError, match="out must be a MomentumResult"):
+        crashmc.momentum(**s, out=crashmc.nondimensional(np.ones(10), 0.1, 0.1, 0.1))
+    with pytest.raises(crashmc.InputError, match=r"out v1x_after must be a writeable C-contiguous float64 array of shape \(5,\)"):
+        crashmc.momentum(**{k: v[:5] for k, v in s.items()}, out=r)
+    with pytest.raises(crashmc.InputError, match="out is for batch calls"):
+        crashmc.momentum(**{k: float(v[0]) for k, v in s.items()}, out=r)
+    r.delta_v1.flags.writeable = False
+    with pytest.raises(crashmc.InputError, match="out delta_v1 must be a writeable"):
+        crashmc.momentum(**s, out=r)
+    r.delta_v1.flags.writeable = True
+    # An output buffer that is also an input: refused, never overwritten while it is read.
+    with pytest.raises(ValueError, match="out: "):
+        crashmc.momentum(**dict(s, v1=r.delta_v1), out=r)

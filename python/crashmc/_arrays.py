@@ -9,6 +9,7 @@ input; batch calls report a status per sample instead).
 
 from __future__ import annotations
 
+import dataclasses
 import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -20,7 +21,7 @@ from numpy.typing import ArrayLike
 from crashmc.errors import InputError
 from crashmc.status import Status
 
-__all__ = ["ArrayLike", "Prepared", "Profile", "as_float_array", "as_profile", "finish", "prepare", "threads_arg"]
+__all__ = ["ArrayLike", "Prepared", "Profile", "as_float_array", "as_profile", "finish", "out_buffers", "prepare", "threads_arg"]
 
 
 def as_float_array(name: str, value: Any) -> np.ndarray:
@@ -173,3 +174,25 @@ def _extreme_arguments(values: Mapping[str, Any]) -> str:
         return bool(np.any((a > 1e100) | ((a > 0) & (a < 1e-100))))
 
     return ", ".join(k for k, v in values.items() if extreme(v)) or "inputs"
+
+
+def out_buffers(out: Any, cls: type, prep: Prepared) -> Optional[tuple[list[np.ndarray], np.ndarray]]:
+    """The core's view of an ``out=`` argument: a result record of type ``cls`` from an earlier
+    call of the same shape, whose arrays are filled again in place (no fresh memory, so no
+    first-touch page faults). None when ``out`` is None."""
+    if out is None:
+        return None
+    if prep.scalar:
+        raise InputError("out", "is for batch calls (array arguments), not scalar ones", show_value=False)
+    if not isinstance(out, cls):
+        raise TypeError(f"out must be a {cls.__name__} from an earlier call, got {type(out).__name__}")
+    views = []
+    for f in dataclasses.fields(cls):
+        a = getattr(out, f.name)
+        dtype = np.uint8 if f.name == "status" else np.float64
+        if not (isinstance(a, np.ndarray) and a.dtype == dtype and a.shape == prep.shape
+                and a.flags.c_contiguous and a.flags.writeable):
+            raise InputError("out", f"{f.name} must be a writeable C-contiguous {np.dtype(dtype)} array of "
+                                    f"shape {prep.shape}", show_value=False)
+        views.append(a.reshape(-1))
+    return views[:-1], views[-1]

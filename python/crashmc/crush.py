@@ -13,7 +13,7 @@ from typing import Optional
 
 
 from crashmc import _core
-from crashmc._arrays import ArrayLike, Prepared, as_float_array, as_profile, finish, pair_profiles, prepare, threads_arg
+from crashmc._arrays import ArrayLike, Prepared, as_float_array, as_profile, finish, out_buffers, pair_profiles, prepare, threads_arg
 from crashmc.errors import InputError
 from crashmc.results import Centroid, ContactPoint, Crash3Result, Stiffness
 
@@ -112,7 +112,7 @@ def crash3(
     A1: ArrayLike, B1: ArrayLike, A2: ArrayLike, B2: ArrayLike,
     theta_e: ArrayLike, theta: Optional[ArrayLike] = None, theta_e2: Optional[ArrayLike] = None,
     e: ArrayLike = 0.0, omega1: ArrayLike = 0.0, omega2: ArrayLike = 0.0,
-    threads: Optional[int] = None,
+    threads: Optional[int] = None, out: Optional[Crash3Result] = None,
 ) -> Crash3Result:
     """The energy method driven from two crush profiles (MODEL.md §4 + §6).
 
@@ -124,7 +124,8 @@ def crash3(
 
     The approach angle is given either as ``theta`` (vehicle 2's heading, rad) or as vehicle
     2's own force direction ``theta_e2`` (theta = theta_e + π - theta_e2). Vehicle sizes:
-    ``width_i`` W_L, CG-to-front ``a_i``, CG-to-rear ``b_i`` (m).
+    ``width_i`` W_L, CG-to-front ``a_i``, CG-to-rear ``b_i`` (m). ``threads`` and ``out`` as
+    :func:`crashmc.momentum`.
     """
     if (theta is None) == (theta_e2 is None):
         raise InputError("theta/theta_e2", "give exactly one: vehicle 2's heading or its own force direction", show_value=False)
@@ -136,7 +137,8 @@ def crash3(
                 A1=A1, B1=B1, A2=A2, B2=B2, theta_e=theta_e, theta=theta, e=e, omega1=omega1, omega2=omega2)
     prep = prepare(args, (d1, p1, d2, p2))
     s = prep.shape
+    buffers = out_buffers(out, Crash3Result, prep)
     raw = _core.crash3(prep.columns, d1.block(s), p1.block(s), _face("face1", face1),
-                       d2.block(s), p2.block(s), _face("face2", face2), prep.n, threads_arg(threads))
+                       d2.block(s), p2.block(s), _face("face2", face2), prep.n, threads_arg(threads), buffers)
     cols, status = finish(prep, raw)
-    return Crash3Result(**cols, status=status)
+    return out if buffers else Crash3Result(**cols, status=status)

@@ -11,7 +11,7 @@ from typing import Optional
 import numpy as np
 
 from crashmc import _core
-from crashmc._arrays import ArrayLike, as_float_array, finish, prepare, threads_arg
+from crashmc._arrays import ArrayLike, as_float_array, finish, out_buffers, prepare, threads_arg
 from crashmc.errors import InputError
 from crashmc.results import EnergyResult, MomentumResult, NondimResult
 
@@ -26,7 +26,7 @@ def momentum(
     omega1: ArrayLike = 0.0, omega2: ArrayLike = 0.0,
     theta_n: ArrayLike, e: ArrayLike = 0.0,
     mu_frac: Optional[ArrayLike] = None, mu: Optional[ArrayLike] = None, mu_max: Optional[ArrayLike] = None,
-    threads: Optional[int] = None,
+    threads: Optional[int] = None, out: Optional[MomentumResult] = None,
 ) -> MomentumResult:
     """Brach's planar impulse-momentum method (MODEL.md §2-§3).
 
@@ -37,7 +37,8 @@ def momentum(
     n = (sin, -cos)); restitution ``e`` in [0, 1]; and at most one impulse-ratio form:
     ``mu_frac`` in [0, 1] (fraction of the critical ratio mu0; default 1, no sliding),
     ``mu`` (absolute, signed) or ``mu_max`` (friction limit: mu0 clipped to ±mu_max).
-    ``threads``: rayon threads (None: all cores).
+    ``threads``: rayon threads (None: all cores). ``out``: a result of an earlier call of the
+    same shape to fill again in place (and return), instead of new arrays.
 
     Returns a :class:`MomentumResult`; see :class:`crashmc.Status` for the flags.
     """
@@ -51,8 +52,9 @@ def momentum(
                 omega1=omega1, omega2=omega2, theta_n=theta_n, e=e, ratio=ratio)
     prep = prepare(args)
     prep.values[mode] = prep.values.pop("ratio")
-    cols, status = finish(prep, _core.momentum(prep.columns, prep.n, mode, threads_arg(threads)))
-    return MomentumResult(**cols, status=status)
+    buffers = out_buffers(out, MomentumResult, prep)
+    cols, status = finish(prep, _core.momentum(prep.columns, prep.n, mode, threads_arg(threads), buffers))
+    return out if buffers else MomentumResult(**cols, status=status)
 
 
 def energy(
@@ -63,7 +65,7 @@ def energy(
     energy: ArrayLike, theta_e: ArrayLike, e: ArrayLike = 0.0,
     separation_vx: Optional[ArrayLike] = None, separation_vy: Optional[ArrayLike] = None,
     omega1: ArrayLike = 0.0, omega2: ArrayLike = 0.0,
-    threads: Optional[int] = None,
+    threads: Optional[int] = None, out: Optional[EnergyResult] = None,
 ) -> EnergyResult:
     """The generalized CRASH3 energy method (MODEL.md §4).
 
@@ -73,8 +75,8 @@ def energy(
     ``(separation_vx, separation_vy)`` (m/s, vehicle 1's P relative to vehicle 2's after the
     impact) instead makes it a sideswipe (sliding), and then ``e`` must stay 0 since the
     separation velocity already holds the rebound. Known pre-impact yaw rates
-    ``omega1, omega2`` (rad/s) enter the speed recovery. Other parameters as
-    :func:`momentum`.
+    ``omega1, omega2`` (rad/s) enter the speed recovery. Other parameters (``threads``,
+    ``out``) as :func:`momentum`.
 
     Returns an :class:`EnergyResult`; pre-impact speeds ``v1, v2`` are NaN where the heading is
     singular (|sin theta| tiny) while ΔV stays valid.
@@ -92,15 +94,16 @@ def energy(
                 separation_vy=0.0 if separation_vy is None else separation_vy,
                 omega1=omega1, omega2=omega2)
     prep = prepare(args)
-    cols, status = finish(prep, _core.energy(prep.columns, prep.n, sideswipe, threads_arg(threads)))
-    return EnergyResult(**cols, status=status)
+    buffers = out_buffers(out, EnergyResult, prep)
+    cols, status = finish(prep, _core.energy(prep.columns, prep.n, sideswipe, threads_arg(threads), buffers))
+    return out if buffers else EnergyResult(**cols, status=status)
 
 
 def nondimensional(
     m2_over_m1: ArrayLike, hbar1: ArrayLike, hbar2: ArrayLike, e: ArrayLike,
     sigma1: ArrayLike = 0.0,
     *,
-    threads: Optional[int] = None,
+    threads: Optional[int] = None, out: Optional[NondimResult] = None,
 ) -> NondimResult:
     """The non-dimensional impact model and its energy partition (MODEL.md §8).
 
@@ -110,5 +113,6 @@ def nondimensional(
     Velocities are in units of s_before, masses of m1, energies of m1 s_before².
     """
     prep = prepare(dict(m2_over_m1=m2_over_m1, hbar1=hbar1, hbar2=hbar2, e=e, sigma1=sigma1))
-    cols, status = finish(prep, _core.nondimensional(prep.columns, prep.n, threads_arg(threads)))
-    return NondimResult(**cols, status=status)
+    buffers = out_buffers(out, NondimResult, prep)
+    cols, status = finish(prep, _core.nondimensional(prep.columns, prep.n, threads_arg(threads), buffers))
+    return out if buffers else NondimResult(**cols, status=status)

@@ -92,9 +92,15 @@ where
     Ok(())
 }
 
+/// Caller-provided output buffers (`out=`): one float64 array per output column and the
+/// status array, each with one value per sample.
+type Out<'py> = (Vec<Bound<'py, PyArray1<f64>>>, Bound<'py, PyArray1<u8>>);
+
 /// Allocates the output columns as numpy arrays (numpy backs large ones with huge pages, and
-/// Python owns them with no copy), fills them with `kernel` with the GIL released, and for an
-/// invalid one-sample call adds the rule it breaks (from `why`).
+/// Python owns them with no copy), or takes the caller's `out` buffers, which saves the first-
+/// touch page faults of fresh memory; fills them with `kernel` with the GIL released; and for
+/// an invalid one-sample call adds the rule it breaks (from `why`).
+#[allow(clippy::too_many_arguments)]
 fn run_model<'py, const O: usize, F>(
     py: Python<'py>,
     n: usize,
@@ -102,23 +108,34 @@ fn run_model<'py, const O: usize, F>(
     names: impl IntoIterator<Item = &'static str>,
     kernel: F,
     why: impl FnOnce() -> Result<(), Invalid>,
+    out: Option<Out<'py>>,
 ) -> PyResult<BatchResult<'py>>
 where
     F: Fn(usize) -> ([f64; O], Status) + Sync + Send,
 {
-    // SAFETY: `run_into` writes every element of every column before Python can see them; on
-    // error the arrays are dropped unseen.
-    let arrays: Vec<Bound<'py, PyArray1<f64>>> = (0..O).map(|_| unsafe { PyArray1::<f64>::new(py, n, false) }).collect();
-    let status = unsafe { PyArray1::<u8>::new(py, n, false) };
+    let (arrays, status) = match out {
+        Some((arrays, status)) if arrays.len() == O => (arrays, status),
+        Some((arrays, _)) => return Err(PyValueError::new_err(format!("out: expected {O} output arrays, got {}", arrays.len()))),
+        // SAFETY: `run_into` writes every element of every column before Python can see them;
+        // on error the arrays are dropped unseen.
+        None => ((0..O).map(|_| unsafe { PyArray1::<f64>::new(py, n, false) }).collect(), unsafe { PyArray1::<u8>::new(py, n, false) }),
+    };
     let invalid_single = {
-        let mut rw: Vec<PyReadwriteArray1<'py, f64>> = arrays.iter().map(|a| a.readwrite()).collect();
-        let mut st_rw = status.readwrite();
-        let mut it = rw.iter_mut();
-        let cols: [&mut [f64]; O] = core::array::from_fn(|_| it.next().and_then(|a| a.as_slice_mut().ok()).unwrap_or_default());
-        let st = st_rw.as_slice_mut().map_err(|e| InternalError::new_err(e.to_string()))?;
-        if cols.iter().any(|c| c.len() != n) {
-            return Err(InternalError::new_err("output buffer has the wrong length"));
+        // Borrow checks refuse read-only buffers, one buffer given twice, and a buffer that is
+        // also an input column (inputs are borrowed read-only for the call).
+        let bad = |e: String| PyValueError::new_err(format!("out: {e}"));
+        let mut rw = arrays.iter().map(|a| a.try_readwrite().map_err(|e| bad(e.to_string()))).collect::<PyResult<Vec<PyReadwriteArray1<'py, f64>>>>()?;
+        let mut st_rw = status.try_readwrite().map_err(|e| bad(e.to_string()))?;
+        let mut cols_vec = Vec::with_capacity(O);
+        for a in rw.iter_mut() {
+            cols_vec.push(a.as_slice_mut().map_err(|_| bad("arrays must be C-contiguous".into()))?);
         }
+        let st = st_rw.as_slice_mut().map_err(|_| bad("arrays must be C-contiguous".into()))?;
+        if cols_vec.iter().any(|c| c.len() != n) || st.len() != n {
+            return Err(bad(format!("arrays must have {n} values")));
+        }
+        let mut it = cols_vec.into_iter();
+        let cols: [&mut [f64]; O] = core::array::from_fn(|_| it.next().unwrap_or_default());
         run_slabs(py, threads, cols, st, &kernel)?;
         n == 1 && st[0] == Status::InvalidInput as u8
     };
@@ -142,29 +159,29 @@ fn ratio_mode(s: &str) -> PyResult<RatioMode> {
 
 /// Momentum method (MODEL.md §3) over columns in `MOMENTUM_INPUTS` order.
 #[pyfunction(name = "momentum")]
-#[pyo3(signature = (columns, n, ratio_mode, threads=None))]
-fn py_momentum<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, ratio_mode: &str, threads: Option<usize>) -> PyResult<BatchResult<'py>> {
+#[pyo3(signature = (columns, n, ratio_mode, threads=None, out=None))]
+fn py_momentum<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, ratio_mode: &str, threads: Option<usize>, out: Option<Out<'py>>) -> PyResult<BatchResult<'py>> {
     let mode = self::ratio_mode(ratio_mode)?;
     let cols = self::columns(&columns, &MomentumInput::NAMES, n)?;
     run_model(py, n, threads, MomentumOutput::NAMES, momentum::kernel(&cols, mode), || {
         momentum::validate(&MomentumInput::from_array(&batch::row(&cols, 0)), mode)
-    })
+    }, out)
 }
 
 /// Energy method (MODEL.md §4) over columns in `ENERGY_INPUTS` order.
 #[pyfunction(name = "energy")]
-#[pyo3(signature = (columns, n, sideswipe, threads=None))]
-fn py_energy<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, sideswipe: bool, threads: Option<usize>) -> PyResult<BatchResult<'py>> {
+#[pyo3(signature = (columns, n, sideswipe, threads=None, out=None))]
+fn py_energy<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, sideswipe: bool, threads: Option<usize>, out: Option<Out<'py>>) -> PyResult<BatchResult<'py>> {
     let contact = if sideswipe { Contact::Sideswipe } else { Contact::Pinned };
     let cols = self::columns(&columns, &EnergyInput::NAMES, n)?;
     run_model(py, n, threads, EnergyOutput::NAMES, energy::kernel(&cols, contact), || {
         energy::validate(&EnergyInput::from_array(&batch::row(&cols, 0)), contact)
-    })
+    }, out)
 }
 
 /// Energy method from two crush profiles (MODEL.md §4 + §6); profiles are (1 or n, points).
 #[pyfunction(name = "crash3")]
-#[pyo3(signature = (columns, depths1, positions1, face1, depths2, positions2, face2, n, threads=None))]
+#[pyo3(signature = (columns, depths1, positions1, face1, depths2, positions2, face2, n, threads=None, out=None))]
 #[allow(clippy::too_many_arguments)]
 fn py_crash3<'py>(
     py: Python<'py>,
@@ -177,6 +194,7 @@ fn py_crash3<'py>(
     face2: &str,
     n: usize,
     threads: Option<usize>,
+    out: Option<Out<'py>>,
 ) -> PyResult<BatchResult<'py>> {
     let cols = self::columns(&columns, &Crash3Input::NAMES, n)?;
     let prof = ProfileCols {
@@ -189,15 +207,15 @@ fn py_crash3<'py>(
     };
     run_model(py, n, threads, crash3::output_names(), crash3::kernel(&cols, &prof), || {
         crash3::validate(&Crash3Input::from_array(&batch::row(&cols, 0)), &prof.at(0))
-    })
+    }, out)
 }
 
 /// Non-dimensional model (MODEL.md §8) over columns in `NONDIM_INPUTS` order.
 #[pyfunction(name = "nondimensional")]
-#[pyo3(signature = (columns, n, threads=None))]
-fn py_nondimensional<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, threads: Option<usize>) -> PyResult<BatchResult<'py>> {
+#[pyo3(signature = (columns, n, threads=None, out=None))]
+fn py_nondimensional<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, threads: Option<usize>, out: Option<Out<'py>>) -> PyResult<BatchResult<'py>> {
     let cols = self::columns(&columns, &NondimInput::NAMES, n)?;
-    run_model(py, n, threads, NondimOutput::NAMES, nondim::kernel(&cols), || nondim::validate(&NondimInput::from_array(&batch::row(&cols, 0))))
+    run_model(py, n, threads, NondimOutput::NAMES, nondim::kernel(&cols), || nondim::validate(&NondimInput::from_array(&batch::row(&cols, 0))), out)
 }
 
 /// Crush energy (MODEL.md §6); `columns` = [A, B, alpha].
@@ -216,7 +234,7 @@ fn py_crush_energy<'py>(
     run_model(py, n, threads, ["energy"], crush::energy_kernel(d, p, &cols), || {
         let [a, b, alpha] = batch::row(&cols, 0);
         crush::validate_energy(d.at(0), p.at(0), a, b, alpha)
-    })
+    }, None)
 }
 
 /// Crush centroid (MODEL.md §6): columns w, c, area.
@@ -226,7 +244,7 @@ fn py_crush_centroid<'py>(py: Python<'py>, depths: PyReadonlyArray2<'py, f64>, p
     let (d, p) = (profile(&depths, "depths", n)?, profile(&positions, "positions", n)?);
     run_model(py, n, threads, ["w", "c", "area"], crush::centroid_kernel(d, p), || {
         crush::validate_profile("depths", "positions", d.at(0), p.at(0))
-    })
+    }, None)
 }
 
 /// Contact point in the body frame (MODEL.md §6); `columns` = [width, a, b].
@@ -247,7 +265,7 @@ fn py_contact_point<'py>(
     run_model(py, n, threads, ["x", "y"], crush::contact_point_kernel(d, p, face, &cols), || {
         let [w, a, b] = batch::row(&cols, 0);
         crush::validate_dimensions(w, a, b).and_then(|_| crush::validate_profile("depths", "positions", d.at(0), p.at(0)))
-    })
+    }, None)
 }
 
 /// Stiffness from a barrier line (MODEL.md §7); `columns` = [mass, b0, b1, width].
@@ -258,7 +276,7 @@ fn py_stiffness_from_barrier<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1
     run_model(py, n, None, ["A", "B", "G"], stiffness::barrier_kernel(&cols), || {
         let [m, b0, b1, w] = batch::row(&cols, 0);
         stiffness::from_barrier(m, b0, b1, w).map(|_| ())
-    })
+    }, None)
 }
 
 /// Stiffness from a crash-energy line (MODEL.md §7); `columns` = [d0, d1].
@@ -269,7 +287,7 @@ fn py_stiffness_from_energy_line<'py>(py: Python<'py>, columns: Vec<PyReadonlyAr
     run_model(py, n, None, ["A", "B", "G"], stiffness::energy_line_kernel(&cols), || {
         let [d0, d1] = batch::row(&cols, 0);
         stiffness::from_energy_line(d0, d1).map(|_| ())
-    })
+    }, None)
 }
 
 /// Threads a call with `threads` would use (None: the global pool).
