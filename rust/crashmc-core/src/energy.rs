@@ -113,26 +113,22 @@ impl Trig {
     }
 }
 
-/// Solves one sample (§4). Never panics; see [`Status`] for what each flag keeps.
+/// Solves one sample (§4), with the §10 overflow guard. Never panics; see [`Status`] for what
+/// each flag keeps.
 #[inline]
 pub fn solve(inp: &EnergyInput, contact: Contact) -> (EnergyOutput, Status) {
     if !obviously_valid(inp, contact) && validate(inp, contact).is_err() {
         return (EnergyOutput::nan(), Status::InvalidInput);
     }
-    solve_valid(inp, contact, &Trig::new(inp.theta, inp.theta_e))
-}
-
-/// [`solve`] for inputs that passed [`validate`], with their angles' trig values precomputed;
-/// with the §10 overflow guard.
-#[inline]
-pub fn solve_valid(inp: &EnergyInput, contact: Contact, trig: &Trig) -> (EnergyOutput, Status) {
-    let (out, status) = solve_valid_unguarded(inp, contact, trig);
+    let (out, status) = solve_valid(inp, contact, &Trig::new(inp.theta, inp.theta_e));
     out.checked(status)
 }
 
 /// [`solve`] for inputs that passed [`validate`], with their angles' trig values precomputed.
+/// Without the overflow guard: the caller guards its own outputs (crash3 guards its crush and
+/// energy outputs in one pass).
 #[inline]
-fn solve_valid_unguarded(inp: &EnergyInput, contact: Contact, trig: &Trig) -> (EnergyOutput, Status) {
+pub fn solve_valid(inp: &EnergyInput, contact: Contact, trig: &Trig) -> (EnergyOutput, Status) {
     let (i1, i2) = (inp.m1 * inp.k1 * inp.k1, inp.m2 * inp.k2 * inp.k2);
     let Trig { st, ct, se, ce } = *trig;
     let f = from_direction(se, ce);
