@@ -41,6 +41,12 @@ impl Status {
         Status::ForceParallelToFace,
     ];
 
+    /// Statuses whose samples carry a full result (§10): OK and NEGATIVE_SPEED.
+    #[inline(always)]
+    pub const fn is_valid(self) -> bool {
+        matches!(self, Status::Ok | Status::NegativeSpeed)
+    }
+
     /// snake_case name, as exposed to Python.
     pub const fn name(self) -> &'static str {
         match self {
@@ -53,14 +59,6 @@ impl Status {
             Status::ZeroCrushArea => "zero_crush_area",
             Status::ForceParallelToFace => "force_parallel_to_face",
         }
-    }
-}
-
-impl Status {
-    /// Statuses whose samples carry a full result (§10): OK and NEGATIVE_SPEED.
-    #[inline(always)]
-    pub const fn is_valid(self) -> bool {
-        matches!(self, Status::Ok | Status::NegativeSpeed)
     }
 }
 
@@ -77,7 +75,7 @@ pub fn overflow_guard<const O: usize>(out: [f64; O], status: Status) -> ([f64; O
     let bad = if status.is_valid() {
         out.iter().fold(false, |b, v| b | !v.is_finite())
     } else {
-        // An inner solve's INVALID_INPUT (crash3's energy step) also clears the outer outputs.
+        // INVALID_INPUT means every output NaN, whichever step of a solve set it.
         status == Status::InvalidInput || out.iter().fold(false, |b, v| b | v.is_infinite())
     };
     if bad { ([f64::NAN; O], Status::InvalidInput) } else { (out, status) }
