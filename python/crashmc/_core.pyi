@@ -32,6 +32,8 @@ SIN_THETA_MIN: float
 ENERGY_RTOL: float
 COS_ALPHA_MIN: float
 CHUNK: int
+#: vector instruction set of the lane kernels: "avx512", "avx2" or "baseline" (env CRASHMC_ISA)
+ISA: str
 
 def momentum(columns: list[_F64], n: int, ratio_mode: str, threads: Optional[int] = None, out: Optional[_Out] = None) -> _Result: ...
 def energy(columns: list[_F64], n: int, sideswipe: bool, threads: Optional[int] = None, out: Optional[_Out] = None) -> _Result: ...

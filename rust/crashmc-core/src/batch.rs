@@ -2,8 +2,11 @@
 //!
 //! Inputs are [`Col`]umns (one constant or one value per sample), outputs are
 //! structure-of-arrays `Vec<f64>` plus a `u8` status per sample. Samples are independent, so
-//! results are bit-identical for any thread count and chunking.
+//! results are bit-identical for any thread count and chunking. Kernels with a lane form
+//! (see [`crate::lanes`]) run [`LANES`] samples per step, compiled for the CPU's vector
+//! instruction set ([`isa`]) and chosen at run time, with the same bits on every set.
 
+use crate::lanes::{F64x8, M64x8, Real, LANES};
 use crate::status::Status;
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -45,6 +48,22 @@ impl<'a> Col<'a> {
     pub fn at(&self, i: usize) -> f64 {
         self.data[i & self.mask]
     }
+
+    /// Samples `i .. i + LANES` as one lane group.
+    #[inline(always)]
+    pub fn lanes(&self, i: usize) -> F64x8 {
+        if self.mask == 0 { F64x8::splat(self.data[0]) } else { F64x8::load(&self.data[i..]) }
+    }
+}
+
+/// Reads every column of a fixed-size set at samples `i .. i + LANES`.
+#[inline(always)]
+pub fn row_lanes<const N: usize>(cols: &[Col; N], i: usize) -> [F64x8; N] {
+    let mut r = [F64x8::splat(0.0); N];
+    for k in 0..N {
+        r[k] = cols[k].lanes(i);
+    }
+    r
 }
 
 /// Reads every column of a fixed-size set at sample `i`.
@@ -79,6 +98,29 @@ impl<'a> ProfileCol<'a> {
             ProfileCol::Rows { data, width } => &data[i * width..(i + 1) * width],
         }
     }
+
+    /// Points per profile.
+    pub fn width(&self) -> usize {
+        match *self {
+            ProfileCol::Const(p) => p.len(),
+            ProfileCol::Rows { width, .. } => width,
+        }
+    }
+
+    /// Point `j` of the profiles of samples `i .. i + LANES`.
+    #[inline(always)]
+    pub fn lanes(&self, i: usize, j: usize) -> F64x8 {
+        match *self {
+            ProfileCol::Const(p) => F64x8::splat(p[j]),
+            ProfileCol::Rows { data, width } => {
+                let mut r = [0.0; LANES];
+                for (l, v) in r.iter_mut().enumerate() {
+                    *v = data[(i + l) * width + j];
+                }
+                F64x8(r)
+            }
+        }
+    }
 }
 
 /// Structure-of-arrays batch output.
@@ -88,64 +130,257 @@ pub struct BatchOutput<const O: usize> {
     pub status: Vec<u8>,
 }
 
-/// Runs `kernel(i)` for every sample `i < n` and gathers the results column-wise into newly
-/// allocated vectors. See [`run_into`].
-pub fn run<const O: usize, F>(n: usize, kernel: F) -> BatchOutput<O>
+/// One lane group's results: lanes in `done` carry their final outputs and status; the
+/// driver recomputes the others (invalid, flagged or overflowing samples) with
+/// [`Kernel::sample`], so every sample's answer is the scalar answer.
+#[derive(Clone, Copy, Debug)]
+pub struct Group<const O: usize> {
+    pub out: [F64x8; O],
+    pub done: M64x8,
+    pub status: [u8; LANES],
+}
+
+/// A per-sample kernel: `sample(i)` solves sample `i`. A kernel that also solves
+/// [`LANES`] consecutive samples at once sets `LANES = true` and implements `group`; every
+/// closure `Fn(usize) -> ([f64; O], Status)` is a one-sample kernel.
+pub trait Kernel<const O: usize>: Sync {
+    /// Whether [`Kernel::group`] is the fast path.
+    const LANES: bool = false;
+
+    fn sample(&self, i: usize) -> ([f64; O], Status);
+
+    /// Samples `i .. i + LANES`. The default runs [`Kernel::sample`] lane by lane.
+    #[inline(always)]
+    fn group(&self, i: usize) -> Group<O> {
+        let mut out = [F64x8::splat(0.0); O];
+        let mut status = [0u8; LANES];
+        for (l, code) in status.iter_mut().enumerate() {
+            let (v, s) = self.sample(i + l);
+            for (o, x) in out.iter_mut().zip(v) {
+                o.0[l] = x;
+            }
+            *code = s as u8;
+        }
+        Group { out, done: M64x8::splat(true), status }
+    }
+}
+
+impl<const O: usize, F> Kernel<O> for F
 where
     F: Fn(usize) -> ([f64; O], Status) + Sync,
 {
+    #[inline(always)]
+    fn sample(&self, i: usize) -> ([f64; O], Status) {
+        self(i)
+    }
+}
+
+/// Runs `kernel` for every sample `i < n` and gathers the results column-wise into newly
+/// allocated vectors. See [`run_into`].
+pub fn run<const O: usize, K: Kernel<O>>(n: usize, kernel: K) -> BatchOutput<O> {
     let mut columns: [Vec<f64>; O] = core::array::from_fn(|_| vec![0.0; n]);
     let mut status = vec![0u8; n];
     run_into(columns.each_mut().map(|c| c.as_mut_slice()), &mut status, kernel);
     BatchOutput { columns, status }
 }
 
-/// Runs `kernel(i)` for every sample `i < status.len()`, in parallel chunks of [`CHUNK`] on
-/// the current rayon pool (see [`install`]), writing output column `k` of sample `i` to
-/// `columns[k][i]`. Every element of every output slice is written, so the caller may pass
-/// uninitialized-then-zeroed or recycled memory (the Python binding passes numpy buffers).
+/// Runs `kernel` for every sample `i < status.len()`: see [`run_range_into`] with `start` 0.
+pub fn run_into<const O: usize, K: Kernel<O>>(columns: [&mut [f64]; O], status: &mut [u8], kernel: K) {
+    run_range_into(0, columns, status, &kernel)
+}
+
+/// Runs `kernel` for samples `start .. start + status.len()`, in parallel chunks of [`CHUNK`]
+/// on the current rayon pool (see [`install`]), writing output column `k` of sample
+/// `start + j` to `columns[k][j]`. Every element of every output slice is written, so the
+/// caller may pass recycled memory (the Python binding passes numpy buffers).
 ///
 /// # Panics
 /// If a column's length differs from `status.len()`.
-pub fn run_into<const O: usize, F>(columns: [&mut [f64]; O], status: &mut [u8], kernel: F)
-where
-    F: Fn(usize) -> ([f64; O], Status) + Sync,
-{
+pub fn run_range_into<const O: usize, K: Kernel<O>>(start: usize, columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
+    run_range_into_isa(isa(), start, columns, status, kernel)
+}
+
+/// [`run`] with the lane kernels compiled for `isa` (which must be [`Isa::supported`], or
+/// the baseline is used): for tests and benchmarks that compare instruction sets.
+pub fn run_isa<const O: usize, K: Kernel<O>>(isa: Isa, n: usize, kernel: K) -> BatchOutput<O> {
+    let mut columns: [Vec<f64>; O] = core::array::from_fn(|_| vec![0.0; n]);
+    let mut status = vec![0u8; n];
+    run_range_into_isa(isa, 0, columns.each_mut().map(|c| c.as_mut_slice()), &mut status, &kernel);
+    BatchOutput { columns, status }
+}
+
+/// [`run_into`] on the calling thread only, for callers that parallelize at a coarser grain
+/// (the Monte Carlo engine solves its tiles of samples with it).
+pub fn run_serial_into<const O: usize, K: Kernel<O>>(columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
+    assert!(columns.iter().all(|c| c.len() == status.len()), "output columns must have one value per sample");
+    let mut cols = columns;
+    if K::LANES {
+        fill_lanes(isa(), kernel, 0, &mut cols, status)
+    } else {
+        fill_tiles(kernel, 0, &mut cols, status)
+    }
+}
+
+fn run_range_into_isa<const O: usize, K: Kernel<O>>(isa: Isa, start: usize, columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
+    let isa = if isa.supported() { isa } else { Isa::Baseline };
     let n = status.len();
     assert!(columns.iter().all(|c| c.len() == n), "output columns must have one value per sample");
-    // Compute a tile of samples into a stack buffer, then write it out column by column:
-    // O contiguous bursts instead of O interleaved store streams, which the hardware
-    // prefetchers cannot follow once O exceeds a dozen or so.
-    let fill = |start: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]| {
-        let mut tile = [[0.0f64; O]; TILE];
-        let len = st.len();
-        let mut t0 = 0;
-        while t0 < len {
-            let m = TILE.min(len - t0);
-            for (j, row) in tile[..m].iter_mut().enumerate() {
-                let (vals, code) = kernel(start + t0 + j);
-                *row = vals;
-                st[t0 + j] = code as u8;
-            }
-            for (k, col) in cols.iter_mut().enumerate() {
-                for (dst, row) in col[t0..t0 + m].iter_mut().zip(&tile[..m]) {
-                    *dst = row[k];
-                }
-            }
-            t0 += m;
+    let fill = |first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]| {
+        if K::LANES {
+            fill_lanes(isa, kernel, first, cols, st)
+        } else {
+            fill_tiles(kernel, first, cols, st)
         }
     };
     if n <= CHUNK {
         let mut cols = columns;
-        fill(0, &mut cols, status);
+        fill(start, &mut cols, status);
     } else {
         let mut col_chunks = columns.map(|c| c.chunks_mut(CHUNK));
         let tasks: Vec<([&mut [f64]; O], &mut [u8])> = status
             .chunks_mut(CHUNK)
             .map(|st| (col_chunks.each_mut().map(|it| it.next().unwrap_or_default()), st))
             .collect();
-        tasks.into_par_iter().enumerate().for_each(|(c, (mut cols, st))| fill(c * CHUNK, &mut cols, st));
+        tasks.into_par_iter().enumerate().for_each(|(c, (mut cols, st))| fill(start + c * CHUNK, &mut cols, st));
     }
+}
+
+/// One-sample kernels: compute a tile of samples into a stack buffer, then write it out column
+/// by column: O contiguous bursts instead of O interleaved store streams, which the hardware
+/// prefetchers cannot follow once O exceeds a dozen or so.
+fn fill_tiles<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]) {
+    let mut tile = [[0.0f64; O]; TILE];
+    let len = st.len();
+    let mut t0 = 0;
+    while t0 < len {
+        let m = TILE.min(len - t0);
+        for (j, row) in tile[..m].iter_mut().enumerate() {
+            let (vals, code) = kernel.sample(first + t0 + j);
+            *row = vals;
+            st[t0 + j] = code as u8;
+        }
+        for (k, col) in cols.iter_mut().enumerate() {
+            for (dst, row) in col[t0..t0 + m].iter_mut().zip(&tile[..m]) {
+                *dst = row[k];
+            }
+        }
+        t0 += m;
+    }
+}
+
+/// The instruction sets the lane kernels are compiled for; each gives the same bits.
+/// `Isa::ALL` lists them best first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// AVX-512 F/DQ/VL: a lane group is one zmm register.
+    Avx512,
+    /// AVX2: two ymm registers.
+    Avx2,
+    /// The x86-64 baseline (SSE2), or any other architecture.
+    Baseline,
+}
+
+impl Isa {
+    pub const ALL: [Isa; 3] = [Isa::Avx512, Isa::Avx2, Isa::Baseline];
+
+    pub const fn name(self) -> &'static str {
+        match self {
+            Isa::Avx512 => "avx512",
+            Isa::Avx2 => "avx2",
+            Isa::Baseline => "baseline",
+        }
+    }
+
+    /// Whether this CPU runs it.
+    pub fn supported(self) -> bool {
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512dq") && is_x86_feature_detected!("avx512vl"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => is_x86_feature_detected!("avx2"),
+            #[cfg(not(target_arch = "x86_64"))]
+            Isa::Avx512 | Isa::Avx2 => false,
+            Isa::Baseline => true,
+        }
+    }
+}
+
+/// The instruction set the lane kernels use: the best this CPU has, or the one the
+/// `CRASHMC_ISA` environment variable names (`avx512`, `avx2`, `baseline`) if this CPU has it.
+/// Read once per process.
+pub fn isa() -> Isa {
+    static ISA: OnceLock<Isa> = OnceLock::new();
+    *ISA.get_or_init(|| {
+        let wanted = std::env::var("CRASHMC_ISA").ok();
+        Isa::ALL
+            .into_iter()
+            .filter(|i| wanted.as_deref().map_or(true, |w| w == i.name()))
+            .find(|i| i.supported())
+            .unwrap_or(Isa::Baseline)
+    })
+}
+
+/// Lane kernels: groups of [`LANES`] samples, compiled for the [`isa`] of this CPU.
+fn fill_lanes<const O: usize, K: Kernel<O>>(isa: Isa, kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]) {
+    match isa {
+        // SAFETY: the callers pass only `supported()` sets.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { fill_lanes_avx512(kernel, first, cols, st) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { fill_lanes_avx2(kernel, first, cols, st) },
+        _ => fill_lanes_generic(kernel, first, cols, st),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx")]
+unsafe fn fill_lanes_avx512<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]) {
+    fill_lanes_generic(kernel, first, cols, st)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx")]
+unsafe fn fill_lanes_avx2<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]) {
+    fill_lanes_generic(kernel, first, cols, st)
+}
+
+#[inline(always)]
+fn fill_lanes_generic<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]) {
+    let len = st.len();
+    let mut j = 0;
+    while j + LANES <= len {
+        let g = kernel.group(first + j);
+        if F64x8::all(g.done) {
+            for (col, v) in cols.iter_mut().zip(&g.out) {
+                v.store(&mut col[j..]);
+            }
+            st[j..j + LANES].copy_from_slice(&g.status);
+        } else {
+            for l in 0..LANES {
+                if g.done.get(l) {
+                    for (col, v) in cols.iter_mut().zip(&g.out) {
+                        col[j + l] = v.0[l];
+                    }
+                    st[j + l] = g.status[l];
+                } else {
+                    write_sample(kernel, first + j + l, cols, st, j + l);
+                }
+            }
+        }
+        j += LANES;
+    }
+    for r in j..len {
+        write_sample(kernel, first + r, cols, st, r);
+    }
+}
+
+#[inline(always)]
+fn write_sample<const O: usize, K: Kernel<O>>(kernel: &K, i: usize, cols: &mut [&mut [f64]; O], st: &mut [u8], at: usize) {
+    let (v, s) = kernel.sample(i);
+    for (col, x) in cols.iter_mut().zip(v) {
+        col[at] = x;
+    }
+    st[at] = s as u8;
 }
 
 /// Runs `f` on a rayon pool of `threads` threads (`None` or 0: the global pool, which has one

@@ -2,10 +2,13 @@
 //! vehicle's Campbell energy with its own force-angle correction, the crush centroids as the
 //! contact points, then [`crate::energy::solve`] on the total energy.
 
-use crate::batch::{self, Col, ProfileCol};
-use crate::crush::{self, Face};
+use crate::batch::{self, Col, Group, ProfileCol};
+use crate::crush::{self, Face, Integrals, Points};
+use crate::lanes::{F64x8, M64x8, Real, LANES};
+use num_traits::Zero;
 use crate::energy::{self, Contact, EnergyInput, EnergyOutput, Trig};
 use crate::status::{self, check, Invalid, Status};
+use core::cell::Cell;
 use core::f64::consts::PI;
 
 record! {
@@ -57,40 +60,43 @@ pub struct Profiles<'a> {
 #[inline(always)]
 fn wrap_angle(a: f64) -> f64 {
     // The common case (|a| < 3π) needs no fmod.
-    let w = if a.abs() < 3.0 * PI {
-        let mut w = a;
-        if w > PI {
-            w -= 2.0 * PI;
-        }
-        if w > PI {
-            w -= 2.0 * PI;
-        }
-        if w <= -PI {
-            w += 2.0 * PI;
-        }
-        if w <= -PI {
-            w += 2.0 * PI;
-        }
-        w
-    } else {
-        (a + PI).rem_euclid(2.0 * PI) - PI
-    };
+    let w = if wraps_small(a) { wrap_small(a) } else { (a + PI).rem_euclid(2.0 * PI) - PI };
     if w == -PI { PI } else { w }
+}
+
+/// |a| < 3π: [`wrap_small`] covers it.
+#[inline(always)]
+fn wraps_small<T: Real>(a: T) -> T::Mask {
+    a.abs().lt(T::splat(3.0 * PI))
+}
+
+/// `a` in (-π, π] for |a| < 3π, by at most two turns either way.
+#[inline(always)]
+fn wrap_small<T: Real>(a: T) -> T {
+    let (pi, turn) = (T::splat(PI), 2.0 * PI);
+    let mut w = a;
+    for _ in 0..2 {
+        w = T::select(w.gt(pi), w - turn, w);
+    }
+    for _ in 0..2 {
+        w = T::select(w.le(-pi), w + turn, w);
+    }
+    w
 }
 
 /// Branch-light test that every scalar rule of [`validate`] holds (profiles are checked by
 /// their own fast path). Measured with callgrind: ~170 fewer instructions per sample than the
 /// short-circuit walk alone.
 #[inline(always)]
-fn scalars_obviously_valid(inp: &Crash3Input) -> bool {
-    let mut finite = true;
+fn scalars_obviously_valid<T: Real>(inp: &Crash3Input<T>) -> T::Mask {
+    let mut finite = T::mask(true);
     for v in inp.to_array() {
-        finite &= v.is_finite();
+        finite = finite & v.is_finite();
     }
     let positive = [inp.m1, inp.m2, inp.k1, inp.k2, inp.width1, inp.a1, inp.b1, inp.width2, inp.a2, inp.b2, inp.B1, inp.B2];
-    let mut ok = finite & (inp.e >= 0.0) & (inp.e < 1.0);
+    let mut ok = finite & inp.e.ge(T::zero()) & inp.e.lt(T::one());
     for v in positive {
-        ok &= v > 0.0;
+        ok = ok & v.gt(T::zero());
     }
     ok
 }
@@ -117,7 +123,7 @@ pub fn validate(inp: &Crash3Input, prof: &Profiles) -> Result<(), Invalid> {
 }
 
 #[inline(always)]
-fn energy_input(inp: &Crash3Input, energy: f64, x1: f64, y1: f64, x2: f64, y2: f64) -> EnergyInput {
+fn energy_input<T: Real>(inp: &Crash3Input<T>, energy: T, x1: T, y1: T, x2: T, y2: T) -> EnergyInput<T> {
     EnergyInput {
         m1: inp.m1,
         m2: inp.m2,
@@ -131,8 +137,8 @@ fn energy_input(inp: &Crash3Input, energy: f64, x1: f64, y1: f64, x2: f64, y2: f
         energy,
         theta_e: inp.theta_e,
         e: inp.e,
-        separation_vx: 0.0,
-        separation_vy: 0.0,
+        separation_vx: T::zero(),
+        separation_vy: T::zero(),
         omega1: inp.omega1,
         omega2: inp.omega2,
     }
@@ -153,40 +159,54 @@ fn solve_unguarded(inp: &Crash3Input, prof: &Profiles) -> ([f64; OUTPUT_LEN], St
     if validate(inp, prof).is_err() {
         return (out, Status::InvalidInput);
     }
-    // Vehicle 2's force comes from theta_2 = theta_e + π - theta in its own frame (§4).
-    let theta_2 = inp.theta_e + PI - inp.theta;
-    let alpha1 = wrap_angle(inp.theta_e - prof.face1.normal_angle());
-    let alpha2 = wrap_angle(theta_2 - prof.face2.normal_angle());
-    // One pair of sin_cos serves the energy method and both crush corrections:
-    // sin θ2 = -sin(θe - θ), cos θ2 = -cos(θe - θ).
     let trig = Trig::new(inp.theta, inp.theta_e);
-    let (sin_2, cos_2) = (-(trig.se * trig.ct - trig.ce * trig.st), -(trig.ce * trig.ct + trig.se * trig.st));
-    // One pass per profile serves both the centroid and the Campbell energy.
     let (int1, int2) = (crush::integrals(prof.depths1, prof.positions1), crush::integrals(prof.depths2, prof.positions2));
-    let (c1, c2) = (int1.centroid(), int2.centroid());
-    let (x1, y1) = prof.face1.to_body(c1.w, c1.c, inp.width1, inp.a1, inp.b1);
-    let (x2, y2) = prof.face2.to_body(c2.w, c2.c, inp.width2, inp.a2, inp.b2);
-    let factors = (
-        crush::direction_factor_from_cos(prof.face1.cos_alpha(trig.se, trig.ce)),
-        crush::direction_factor_from_cos(prof.face2.cos_alpha(sin_2, cos_2)),
-    );
-    let e0_1 = int1.campbell_energy(inp.A1, inp.B1);
-    let e0_2 = int2.campbell_energy(inp.A2, inp.B2);
-    // A face parallel to the force has no defined energy; the other vehicle's still has.
-    let energy1 = factors.0.map_or(f64::NAN, |f| e0_1 * f);
-    let energy2 = factors.1.map_or(f64::NAN, |f| e0_2 * f);
-    let crush_out = Crash3Crush { energy1, energy2, energy: energy1 + energy2, x1, y1, x2, y2, alpha1, alpha2 };
+    let (crush_out, [defined1, defined2]) = crush_part(inp, prof.face1, prof.face2, &int1, &int2, &trig, wrap_angle);
     out[..Crash3Crush::LEN].copy_from_slice(&crush_out.to_array());
-    if !(c1.area > 0.0 && c2.area > 0.0) {
+    if !(int1.area > 0.0 && int2.area > 0.0) {
         return (out, Status::ZeroCrushArea);
     }
-    if factors.0.is_none() || factors.1.is_none() {
+    if !(defined1 && defined2) {
         return (out, Status::ForceParallelToFace);
     }
     // `validate` above has checked every input of the energy method.
-    let (eo, status) = energy::solve_valid(&energy_input(inp, energy1 + energy2, x1, y1, x2, y2), Contact::Pinned, &trig);
+    let c = &crush_out;
+    let (eo, status) = energy::solve_valid(&energy_input(inp, c.energy, c.x1, c.y1, c.x2, c.y2), Contact::Pinned, &trig);
     out[Crash3Crush::LEN..].copy_from_slice(&eo.to_array());
     (out, status)
+}
+
+/// The crush half of §4 + §6 for one sample or one lane group: energies, contact points and
+/// force angles, and whether each face's direction factor is defined (NaN energy if not).
+/// `wrap` brings the force angles into (-π, π].
+#[inline(always)]
+fn crush_part<T: Real>(
+    inp: &Crash3Input<T>,
+    face1: Face,
+    face2: Face,
+    int1: &Integrals<T>,
+    int2: &Integrals<T>,
+    trig: &Trig<T>,
+    wrap: impl Fn(T) -> T,
+) -> (Crash3Crush<T>, [T::Mask; 2]) {
+    // Vehicle 2's force comes from theta_2 = theta_e + π - theta in its own frame (§4).
+    let theta_2 = inp.theta_e + PI - inp.theta;
+    let alpha1 = wrap(inp.theta_e - face1.normal_angle());
+    let alpha2 = wrap(theta_2 - face2.normal_angle());
+    // One pair of sin_cos serves the energy method and both crush corrections:
+    // sin θ2 = -sin(θe - θ), cos θ2 = -cos(θe - θ).
+    let (sin_2, cos_2) = (-(trig.se * trig.ct - trig.ce * trig.st), -(trig.ce * trig.ct + trig.se * trig.st));
+    // One pass per profile serves both the centroid and the Campbell energy.
+    let (c1, c2) = (int1.centroid(), int2.centroid());
+    let (x1, y1) = face1.to_body(c1.w, c1.c, inp.width1, inp.a1, inp.b1);
+    let (x2, y2) = face2.to_body(c2.w, c2.c, inp.width2, inp.a2, inp.b2);
+    let (f1, defined1) = crush::direction_factor_lanes(face1.cos_alpha(trig.se, trig.ce));
+    let (f2, defined2) = crush::direction_factor_lanes(face2.cos_alpha(sin_2, cos_2));
+    // A face parallel to the force has no defined energy; the other vehicle's still has.
+    let nan = T::splat(f64::NAN);
+    let energy1 = T::select(defined1, int1.campbell_energy(inp.A1, inp.B1) * f1, nan);
+    let energy2 = T::select(defined2, int2.campbell_energy(inp.A2, inp.B2) * f2, nan);
+    (Crash3Crush { energy1, energy2, energy: energy1 + energy2, x1, y1, x2, y2, alpha1, alpha2 }, [defined1, defined2])
 }
 
 /// Profile columns of a crash3 batch.
@@ -214,7 +234,120 @@ impl<'a> ProfileCols<'a> {
     }
 }
 
-/// The batch kernel: sample `i` of the input columns and profile columns, solved by [`solve`].
-pub fn kernel<'a>(cols: &'a [Col<'a>; Crash3Input::LEN], prof: &'a ProfileCols<'a>) -> impl Fn(usize) -> ([f64; OUTPUT_LEN], Status) + Sync + 'a {
-    move |i| solve(&Crash3Input::from_array(&batch::row(cols, i)), &prof.at(i))
+/// The batch kernel over the input columns in [`Crash3Input::NAMES`] order and the profile
+/// columns: [`solve`] per sample, and [`crush_part`] + the energy method on lane groups.
+#[derive(Clone, Copy)]
+pub struct Kernel<'a> {
+    cols: &'a [Col<'a>; Crash3Input::LEN],
+    prof: &'a ProfileCols<'a>,
+}
+
+impl batch::Kernel<OUTPUT_LEN> for Kernel<'_> {
+    const LANES: bool = true;
+
+    #[inline(always)]
+    fn sample(&self, i: usize) -> ([f64; OUTPUT_LEN], Status) {
+        solve(&Crash3Input::from_array(&batch::row(self.cols, i)), &self.prof.at(i))
+    }
+
+    #[inline(always)]
+    fn group(&self, i: usize) -> Group<OUTPUT_LEN> {
+        let p = self.prof;
+        let inp = Crash3Input::from_array(&batch::row_lanes(self.cols, i));
+        let width = p.depths1.width();
+        let (mut valid, same_width) = (scalars_obviously_valid(&inp), width >= 2 && [p.positions1.width(), p.depths2.width(), p.positions2.width()] == [width; 3]);
+        if !same_width {
+            valid = F64x8::mask(false); // every lane to `solve`, which names the rule broken
+        }
+        let n = if same_width { width } else { 0 };
+        let (int1, valid) = LanePoints::integrals(&p.depths1, &p.positions1, i, n, valid);
+        let (int2, valid) = LanePoints::integrals(&p.depths2, &p.positions2, i, n, valid);
+        let trig = Trig::new(inp.theta, inp.theta_e);
+        let theta_2 = inp.theta_e + PI - inp.theta;
+        let valid = valid & wraps_small(inp.theta_e - p.face1.normal_angle()) & wraps_small(theta_2 - p.face2.normal_angle());
+        let (crush_out, [defined1, defined2]) = crush_part(&inp, p.face1, p.face2, &int1, &int2, &trig, wrap_small);
+        let c = &crush_out;
+        let singular = trig.singular();
+        let eo = energy::without_speeds(energy::physics(&energy_input(&inp, c.energy, c.x1, c.y1, c.x2, c.y2), Contact::Pinned, &trig), singular);
+
+        // The status rules of `solve_unguarded` and `energy::solve_valid`, lane by lane.
+        let zero_area = !(int1.area.gt(F64x8::zero()) & int2.area.gt(F64x8::zero()));
+        let parallel = !zero_area & !(defined1 & defined2);
+        let solved = !zero_area & !parallel;
+        let negative = eo.v1.lt(F64x8::zero()) | eo.v2.lt(F64x8::zero());
+        let nan = F64x8::splat(f64::NAN);
+        let mut out = [nan; OUTPUT_LEN];
+        out[..Crash3Crush::LEN].copy_from_slice(&crush_out.to_array());
+        for (o, e) in out[Crash3Crush::LEN..].iter_mut().zip(eo.to_array()) {
+            *o = F64x8::select(solved, e, nan);
+        }
+        // The overflow guard: full results all finite, flagged ones never infinite.
+        let (mut finite, mut no_inf) = (F64x8::mask(true), F64x8::mask(true));
+        for o in &out {
+            finite = finite & o.is_finite();
+            no_inf = no_inf & (o.is_finite() | o.is_nan());
+        }
+        let full = solved & !singular;
+        let mut status = [Status::Ok as u8; LANES];
+        for (l, s) in status.iter_mut().enumerate() {
+            *s = if zero_area.get(l) {
+                Status::ZeroCrushArea
+            } else if parallel.get(l) {
+                Status::ForceParallelToFace
+            } else if singular.get(l) {
+                Status::SingularHeading
+            } else if negative.get(l) {
+                Status::NegativeSpeed
+            } else {
+                Status::Ok
+            } as u8;
+        }
+        Group { out, done: valid & ((full & finite) | (!full & no_inf)), status }
+    }
+}
+
+/// The profiles of the lane group at sample `i`, `n` points each. Visiting the points also
+/// narrows `valid` to the lanes whose profile passes `crush::validate_profile` (depths in
+/// [0, inf), positions finite and increasing), so the points are gathered once.
+struct LanePoints<'a> {
+    depths: &'a ProfileCol<'a>,
+    positions: &'a ProfileCol<'a>,
+    i: usize,
+    n: usize,
+    valid: Cell<M64x8>,
+    previous: Cell<F64x8>,
+}
+
+impl Points<F64x8> for LanePoints<'_> {
+    #[inline(always)]
+    fn count(&self) -> usize {
+        self.n
+    }
+    #[inline(always)]
+    fn point(&self, j: usize) -> (F64x8, F64x8) {
+        let (c, w) = (self.depths.lanes(self.i, j), self.positions.lanes(self.i, j));
+        let mut valid = self.valid.get() & c.ge(F64x8::zero()) & c.lt(F64x8::splat(f64::INFINITY)) & w.is_finite();
+        if j > 0 {
+            valid = valid & w.gt(self.previous.get());
+        }
+        self.valid.set(valid);
+        self.previous.set(w);
+        (c, w)
+    }
+}
+
+impl LanePoints<'_> {
+    /// The integrals, and `valid` narrowed to the lanes with valid profiles.
+    #[inline(always)]
+    fn integrals(depths: &ProfileCol, positions: &ProfileCol, i: usize, n: usize, valid: M64x8) -> (Integrals<F64x8>, M64x8) {
+        let p = LanePoints { depths, positions, i, n, valid: Cell::new(valid), previous: Cell::new(F64x8::zero()) };
+        let int = crush::integrals_of(&p);
+        (int, p.valid.get())
+    }
+}
+
+/// The batch kernel for `cols` in [`Crash3Input::NAMES`] order and the profile columns.
+/// Drive it with [`batch::run`] or [`batch::run_into`].
+pub fn kernel<'a>(cols: &'a [Col<'a>; Crash3Input::LEN], prof: &'a ProfileCols<'a>) -> Kernel<'a> {
+    Kernel { cols, prof }
 }

@@ -3,8 +3,9 @@
 //! A profile is `n ≥ 2` depths `C_j ≥ 0` at strictly increasing positions `w_j` along the damaged
 //! face, linear between points. All routines work on slices of any length.
 
-use crate::fastmath;
 use crate::batch::{self, Col, ProfileCol};
+use crate::fastmath;
+use crate::lanes::Real;
 use crate::status::{self, check, Invalid, Status};
 
 /// |cos α| below this makes the 1 + tan² α correction explode: flagged, not computed (§6).
@@ -45,7 +46,7 @@ impl Face {
     /// cos α for a force coming from angle θ (given as sin θ, cos θ) relative to this face's
     /// normal: the normals are multiples of 90°, so no trig call is needed.
     #[inline(always)]
-    pub fn cos_alpha(self, sin: f64, cos: f64) -> f64 {
+    pub fn cos_alpha<T: Real>(self, sin: T, cos: T) -> T {
         match self {
             Face::Front => cos,
             Face::Right => -sin,
@@ -57,8 +58,8 @@ impl Face {
     /// Body-frame (x, y) of the face point at width coordinate `w` and depth `c` (§6), for a
     /// vehicle of width `width`, CG-to-front `a` and CG-to-rear `b`.
     #[inline]
-    pub fn to_body(self, w: f64, c: f64, width: f64, a: f64, b: f64) -> (f64, f64) {
-        let half = 0.5 * width;
+    pub fn to_body<T: Real>(self, w: T, c: T, width: T, a: T, b: T) -> (T, T) {
+        let half = width * 0.5;
         match self {
             Face::Front => (-half + w, a - c),
             Face::Right => (half - c, a - w),
@@ -121,16 +122,16 @@ pub fn validate_stiffness(a_arg: &'static str, b_arg: &'static str, a: f64, b: f
 
 /// The integrals of a piecewise-linear profile that §6 needs, in one pass.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Integrals {
+pub struct Integrals<T = f64> {
     /// ∫ c dw = Σ Δa_j (m²)
-    pub area: f64,
+    pub area: T,
     /// ∫ c²/2 dw = Σ (C_j² + C_j C_{j+1} + C_{j+1}²) Δw_j / 6 (m³); also the depth moment
     /// whose ratio to the area is the centroid depth P_c
-    pub half_square: f64,
+    pub half_square: T,
     /// Σ Δw_j (m)
-    pub width: f64,
+    pub width: T,
     /// ∫ w c dw = Σ wp_j Δa_j (m³)
-    pub moment_w: f64,
+    pub moment_w: T,
 }
 
 /// One pass over the strips. ∫ c²/2 dw = Σ (C_j² + C_j C_{j+1} + C_{j+1}²) Δw_j / 6, and
@@ -138,34 +139,64 @@ pub struct Integrals {
 /// times its area, with the division cancelled, so zero-area strips give 0 by themselves).
 #[inline]
 pub fn integrals(depths: &[f64], positions: &[f64]) -> Integrals {
-    let (mut area, mut second, mut width, mut moment_w) = (0.0, 0.0, 0.0, 0.0);
-    for j in 0..depths.len().saturating_sub(1) {
-        let (c0, c1) = (depths[j], depths[j + 1]);
-        let (w0, dw) = (positions[j], positions[j + 1] - positions[j]);
-        let da = 0.5 * (c0 + c1) * dw;
+    integrals_of(&(depths, positions))
+}
+
+/// The points of a profile: one sample's (depths, positions) slices, or the profiles of a
+/// lane group point by point ([`crate::crash3`]).
+pub trait Points<T> {
+    /// number of points
+    fn count(&self) -> usize;
+    /// (C_j, w_j)
+    fn point(&self, j: usize) -> (T, T);
+}
+
+impl Points<f64> for (&[f64], &[f64]) {
+    #[inline(always)]
+    fn count(&self) -> usize {
+        self.0.len()
+    }
+    #[inline(always)]
+    fn point(&self, j: usize) -> (f64, f64) {
+        (self.0[j], self.1[j])
+    }
+}
+
+/// [`integrals`] of any [`Points`], visiting each point once, in order.
+#[inline(always)]
+pub fn integrals_of<T: Real>(p: &impl Points<T>) -> Integrals<T> {
+    let zero = T::zero();
+    let (mut area, mut second, mut width, mut moment_w) = (zero, zero, zero, zero);
+    if p.count() == 0 {
+        return Integrals { area, half_square: second, width, moment_w };
+    }
+    let (mut c0, mut w0) = p.point(0);
+    for j in 1..p.count() {
+        let (c1, w1) = p.point(j);
+        let dw = w1 - w0;
+        let da = (c0 + c1) * 0.5 * dw;
         area += da;
         second += (c0 * c0 + c0 * c1 + c1 * c1) * dw;
         width += dw;
-        moment_w += da * w0 + dw * dw * (c0 + 2.0 * c1) / 6.0;
+        moment_w += da * w0 + dw * dw * (c0 + c1 * 2.0) / 6.0;
+        (c0, w0) = (c1, w1);
     }
     Integrals { area, half_square: second / 6.0, width, moment_w }
 }
 
-impl Integrals {
+impl<T: Real> Integrals<T> {
     /// Campbell crush energy E_0 = ∫ (A c + B c²/2 + G) dw with G = A²/(2B) (§6).
     #[inline]
-    pub fn campbell_energy(&self, a: f64, b: f64) -> f64 {
-        a * self.area + b * self.half_square + a * a / (2.0 * b) * self.width
+    pub fn campbell_energy(&self, a: T, b: T) -> T {
+        a * self.area + b * self.half_square + a * a / (b * 2.0) * self.width
     }
 
     /// Centroid of the crush area; NaN coordinates for zero area (§6).
     #[inline]
-    pub fn centroid(&self) -> Centroid {
-        if self.area > 0.0 {
-            Centroid { w: self.moment_w / self.area, c: self.half_square / self.area, area: self.area }
-        } else {
-            Centroid { w: f64::NAN, c: f64::NAN, area: self.area }
-        }
+    pub fn centroid(&self) -> Centroid<T> {
+        let some = self.area.gt(T::zero());
+        let nan = T::splat(f64::NAN);
+        Centroid { w: T::select(some, self.moment_w / self.area, nan), c: T::select(some, self.half_square / self.area, nan), area: self.area }
     }
 }
 
@@ -186,18 +217,25 @@ pub fn direction_factor(alpha: f64) -> Option<f64> {
 /// [`direction_factor`] from cos α.
 #[inline(always)]
 pub fn direction_factor_from_cos(c: f64) -> Option<f64> {
-    if c.abs() >= COS_ALPHA_MIN { Some(1.0 / (c * c)) } else { None }
+    let (f, defined) = direction_factor_lanes(c);
+    if defined { Some(f) } else { None }
+}
+
+/// [`direction_factor_from_cos`] as (1/cos² α, whether it is defined), for lane groups.
+#[inline(always)]
+pub fn direction_factor_lanes<T: Real>(c: T) -> (T, T::Mask) {
+    ((c * c).rdiv(1.0), c.abs().ge(T::splat(COS_ALPHA_MIN)))
 }
 
 /// Centroid of the crush area (§6).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Centroid {
+pub struct Centroid<T = f64> {
     /// width coordinate P_w (m)
-    pub w: f64,
+    pub w: T,
     /// depth coordinate P_c (m)
-    pub c: f64,
+    pub c: T,
     /// crush area Σ Δa_j (m²)
-    pub area: f64,
+    pub area: T,
 }
 
 /// Centroid of the crush area; `w` and `c` are NaN when the area is zero (§6).

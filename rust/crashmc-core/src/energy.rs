@@ -1,9 +1,10 @@
 //! The generalized CRASH3 energy method (MODEL.md §4): dissipated energy and force direction
 //! in; ΔV, impulse and (given the approach angle) pre- and post-impact speeds out.
 
+use crate::batch::{self, Col, Group};
 use crate::geometry::{collision_matrix, cross, from_direction, perp, rotate, Vec2};
-use crate::fastmath;
-use crate::batch::{self, Col};
+use crate::lanes::{F64x8, Real, LANES};
+use num_traits::Zero;
 use crate::status::{check, Invalid, Status};
 
 /// |sin theta| below this leaves the pre-impact speeds undetermined (§4, §10).
@@ -80,36 +81,43 @@ pub fn validate(inp: &EnergyInput, contact: Contact) -> Result<(), Invalid> {
 
 /// Branch-light test that [`validate`] would pass (see `momentum::obviously_valid`).
 #[inline(always)]
-fn obviously_valid(inp: &EnergyInput, contact: Contact) -> bool {
-    let mut finite = true;
+fn obviously_valid<T: Real>(inp: &EnergyInput<T>, contact: Contact) -> T::Mask {
+    let mut finite = T::mask(true);
     for v in inp.to_array() {
-        finite &= v.is_finite();
+        finite = finite & v.is_finite();
     }
+    let zero = T::zero();
     let e_ok = match contact {
-        Contact::Pinned => (inp.e >= 0.0) & (inp.e < 1.0),
-        Contact::Sideswipe => true,
+        Contact::Pinned => inp.e.ge(zero) & inp.e.lt(T::one()),
+        Contact::Sideswipe => T::mask(true),
     };
-    finite & e_ok & (inp.m1 > 0.0) & (inp.m2 > 0.0) & (inp.k1 > 0.0) & (inp.k2 > 0.0) & (inp.energy >= 0.0)
+    finite & e_ok & inp.m1.gt(zero) & inp.m2.gt(zero) & inp.k1.gt(zero) & inp.k2.gt(zero) & inp.energy.ge(zero)
 }
 
 /// sin and cos of the two angles of a sample, computed once and shared with callers that
 /// need them too (crash3's force-angle corrections).
 #[derive(Clone, Copy, Debug)]
-pub struct Trig {
+pub struct Trig<T = f64> {
     /// sin theta, cos theta
-    pub st: f64,
-    pub ct: f64,
+    pub st: T,
+    pub ct: T,
     /// sin theta_e, cos theta_e
-    pub se: f64,
-    pub ce: f64,
+    pub se: T,
+    pub ce: T,
 }
 
-impl Trig {
+impl<T: Real> Trig<T> {
     #[inline(always)]
-    pub fn new(theta: f64, theta_e: f64) -> Self {
-        let (st, ct) = fastmath::sin_cos(theta);
-        let (se, ce) = fastmath::sin_cos(theta_e);
+    pub fn new(theta: T, theta_e: T) -> Self {
+        let (st, ct) = theta.sin_cos();
+        let (se, ce) = theta_e.sin_cos();
         Trig { st, ct, se, ce }
+    }
+
+    /// |sin theta| is too small to recover the pre-impact speeds (§4, §10).
+    #[inline(always)]
+    pub(crate) fn singular(&self) -> T::Mask {
+        !self.st.abs().ge(T::splat(SIN_THETA_MIN))
     }
 }
 
@@ -129,6 +137,34 @@ pub fn solve(inp: &EnergyInput, contact: Contact) -> (EnergyOutput, Status) {
 /// energy outputs in one pass).
 #[inline]
 pub fn solve_valid(inp: &EnergyInput, contact: Contact, trig: &Trig) -> (EnergyOutput, Status) {
+    let out = physics(inp, contact, trig);
+    if trig.singular() {
+        return (without_speeds(out, true), Status::SingularHeading);
+    }
+    let status = if out.v1 < 0.0 || out.v2 < 0.0 { Status::NegativeSpeed } else { Status::Ok };
+    (out, status)
+}
+
+/// `out` with the outputs that need the pre-impact speeds set to NaN where `singular`.
+#[inline(always)]
+pub(crate) fn without_speeds<T: Real>(out: EnergyOutput<T>, singular: T::Mask) -> EnergyOutput<T> {
+    let nan = T::splat(f64::NAN);
+    let keep = |x| T::select(singular, nan, x);
+    EnergyOutput {
+        v1: keep(out.v1),
+        v2: keep(out.v2),
+        v1x_after: keep(out.v1x_after),
+        v1y_after: keep(out.v1y_after),
+        v2x_after: keep(out.v2x_after),
+        v2y_after: keep(out.v2y_after),
+        ..out
+    }
+}
+
+/// The arithmetic of §4 for one sample or one lane group, every output computed (the
+/// pre-impact speeds also where [`Trig::singular`] leaves them undetermined).
+#[inline(always)]
+pub(crate) fn physics<T: Real>(inp: &EnergyInput<T>, contact: Contact, trig: &Trig<T>) -> EnergyOutput<T> {
     let (i1, i2) = (inp.m1 * inp.k1 * inp.k1, inp.m2 * inp.k2 * inp.k2);
     let Trig { st, ct, se, ce } = *trig;
     let f = from_direction(se, ce);
@@ -144,13 +180,13 @@ pub fn solve_valid(inp: &EnergyInput, contact: Contact, trig: &Trig) -> (EnergyO
 
     let (s_before, s_after, sep) = match contact {
         Contact::Pinned => {
-            let s_before = (2.0 * inp.energy / (m_eff * (1.0 - inp.e * inp.e))).sqrt();
+            let s_before = (inp.energy * 2.0 / (m_eff * (inp.e * inp.e).rsub(1.0))).sqrt();
             (s_before, -inp.e * s_before, f * (inp.e * s_before))
         }
         Contact::Sideswipe => {
             let sep = Vec2::new(inp.separation_vx, inp.separation_vy);
             let s_after = -f.dot(&sep);
-            ((2.0 * inp.energy / m_eff + s_after * s_after).sqrt(), s_after, sep)
+            ((inp.energy * 2.0 / m_eff + s_after * s_after).sqrt(), s_after, sep)
         }
     };
     let p = m_eff * (s_before - s_after);
@@ -160,21 +196,33 @@ pub fn solve_valid(inp: &EnergyInput, contact: Contact, trig: &Trig) -> (EnergyO
     let dw1 = cross(&r1, &j) / i1;
     let dw2 = -cross(&r2, &j) / i2;
 
-    let mut out = EnergyOutput {
+    // V1 - V2 = u_before - omega1 perp(r1) + omega2 perp(r2) = (v2 sin θ, v1 - v2 cos θ).
+    let q = u - perp(&r1) * inp.omega1 + perp(&r2) * inp.omega2;
+    let v2 = q.x / st;
+    let v1 = q.y + v2 * ct;
+    let v1a = Vec2::new(T::zero(), v1) + j / inp.m1;
+    let v2a = Vec2::new(-st, ct) * v2 - j / inp.m2;
+    EnergyOutput {
+        v1,
+        v2,
+        v1x_after: v1a.x,
+        v1y_after: v1a.y,
+        v2x_after: v2a.x,
+        v2y_after: v2a.y,
+        omega1_after: inp.omega1 + dw1,
+        omega2_after: inp.omega2 + dw2,
         delta_v1: p / inp.m1,
         delta_v2: p / inp.m2,
         delta_v1p: p / meq1,
         delta_v2p: p / meq2,
-        delta_v1_omega: (1.0 - gamma1) * p / meq1,
-        delta_v2_omega: (1.0 - gamma2) * p / meq2,
+        delta_v1_omega: gamma1.rsub(1.0) * p / meq1,
+        delta_v2_omega: gamma2.rsub(1.0) * p / meq2,
         closing_speed_before: s_before,
         closing_speed_after: s_after,
         closing_vx: u.x,
         closing_vy: u.y,
         separation_vx: sep.x,
         separation_vy: sep.y,
-        omega1_after: inp.omega1 + dw1,
-        omega2_after: inp.omega2 + dw2,
         h1,
         h2,
         gamma1,
@@ -183,32 +231,56 @@ pub fn solve_valid(inp: &EnergyInput, contact: Contact, trig: &Trig) -> (EnergyO
         impulse: p,
         pdof_x: inp.theta_e - core::f64::consts::FRAC_PI_2,
         energy_loss: inp.energy,
-        ..EnergyOutput::nan()
-    };
-    if !(st.abs() >= SIN_THETA_MIN) {
-        return (out, Status::SingularHeading);
     }
-    // V1 - V2 = u_before - omega1 perp(r1) + omega2 perp(r2) = (v2 sin θ, v1 - v2 cos θ).
-    let q = u - perp(&r1) * inp.omega1 + perp(&r2) * inp.omega2;
-    let v2 = q.x / st;
-    let v1 = q.y + v2 * ct;
-    let v1a = Vec2::new(0.0, v1) + j / inp.m1;
-    let v2a = Vec2::new(-st, ct) * v2 - j / inp.m2;
-    out.v1 = v1;
-    out.v2 = v2;
-    out.v1x_after = v1a.x;
-    out.v1y_after = v1a.y;
-    out.v2x_after = v2a.x;
-    out.v2y_after = v2a.y;
-    let status = if v1 < 0.0 || v2 < 0.0 { Status::NegativeSpeed } else { Status::Ok };
-    (out, status)
 }
 
-/// The batch kernel: sample `i` of input columns in [`EnergyInput::NAMES`] order, solved by
-/// [`solve`]. Drive it with [`batch::run`] or [`batch::run_into`].
-pub fn kernel<'a>(cols: &'a [Col<'a>; EnergyInput::LEN], contact: Contact) -> impl Fn(usize) -> ([f64; EnergyOutput::LEN], Status) + Sync + 'a {
-    move |i| {
-        let (o, s) = solve(&EnergyInput::from_array(&batch::row(cols, i)), contact);
+/// The batch kernel over input columns in [`EnergyInput::NAMES`] order: [`solve`] per
+/// sample, and [`physics`] on lane groups.
+#[derive(Clone, Copy)]
+pub struct Kernel<'a> {
+    cols: &'a [Col<'a>; EnergyInput::LEN],
+    contact: Contact,
+}
+
+impl batch::Kernel<{ EnergyOutput::LEN }> for Kernel<'_> {
+    const LANES: bool = true;
+
+    #[inline(always)]
+    fn sample(&self, i: usize) -> ([f64; EnergyOutput::LEN], Status) {
+        let (o, s) = solve(&EnergyInput::from_array(&batch::row(self.cols, i)), self.contact);
         (o.to_array(), s)
     }
+
+    #[inline(always)]
+    fn group(&self, i: usize) -> Group<{ EnergyOutput::LEN }> {
+        let inp = EnergyInput::from_array(&batch::row_lanes(self.cols, i));
+        let trig = Trig::new(inp.theta, inp.theta_e);
+        // The status rules of `solve_valid`, lane by lane; invalid lanes go to `solve`.
+        let valid = obviously_valid(&inp, self.contact);
+        let singular = trig.singular();
+        let out = without_speeds(physics(&inp, self.contact, &trig), singular);
+        let negative = out.v1.lt(F64x8::zero()) | out.v2.lt(F64x8::zero());
+        let out = out.to_array();
+        // The overflow guard: full results all finite, singular ones never infinite.
+        let (mut finite, mut no_inf) = (F64x8::mask(true), F64x8::mask(true));
+        for o in &out {
+            finite = finite & o.is_finite();
+            no_inf = no_inf & (o.is_finite() | o.is_nan());
+        }
+        let mut status = [Status::Ok as u8; LANES];
+        for (l, s) in status.iter_mut().enumerate() {
+            if singular.get(l) {
+                *s = Status::SingularHeading as u8;
+            } else if negative.get(l) {
+                *s = Status::NegativeSpeed as u8;
+            }
+        }
+        Group { out, done: valid & ((!singular & finite) | (singular & no_inf)), status }
+    }
+}
+
+/// The batch kernel for `cols` in [`EnergyInput::NAMES`] order. Drive it with [`batch::run`]
+/// or [`batch::run_into`].
+pub fn kernel<'a>(cols: &'a [Col<'a>; EnergyInput::LEN], contact: Contact) -> Kernel<'a> {
+    Kernel { cols, contact }
 }

@@ -14,6 +14,7 @@
 // The constants are kept exactly as fdlibm prints them, digits beyond f64 included.
 #![allow(clippy::excessive_precision)]
 
+use crate::lanes::Real;
 use core::f64::consts::{FRAC_2_PI, FRAC_PI_2, FRAC_PI_4, PI};
 
 // π/2 in three parts of 33 significant bits each (fdlibm's pio2_1, pio2_2, pio2_3): k·part
@@ -28,7 +29,7 @@ const TO_INT: f64 = 6_755_399_441_055_744.0;
 const REDUCE_MAX: f64 = 1_647_099.0; // < 2^20 · π/2
 
 #[inline(always)]
-fn kernel_sin(x: f64) -> f64 {
+fn kernel_sin<T: Real>(x: T) -> T {
     const S1: f64 = -1.666_666_666_666_663_243_48e-01;
     const S2: f64 = 8.333_333_333_322_489_461_24e-03;
     const S3: f64 = -1.984_126_982_985_794_931_34e-04;
@@ -37,12 +38,12 @@ fn kernel_sin(x: f64) -> f64 {
     const S6: f64 = 1.589_690_995_211_550_102_21e-10;
     let z = x * x;
     let w = z * z;
-    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
-    x + z * x * (S1 + z * r)
+    let r = (z * (z * S4 + S3) + S2) + z * w * (z * S6 + S5);
+    x + z * x * (z * r + S1)
 }
 
 #[inline(always)]
-fn kernel_cos(x: f64) -> f64 {
+fn kernel_cos<T: Real>(x: T) -> T {
     const C1: f64 = 4.166_666_666_666_660_190_37e-02;
     const C2: f64 = -1.388_888_888_887_410_957_49e-03;
     const C3: f64 = 2.480_158_728_947_672_941_78e-05;
@@ -51,32 +52,45 @@ fn kernel_cos(x: f64) -> f64 {
     const C6: f64 = -1.135_964_755_778_819_482_65e-11;
     let z = x * x;
     let w = z * z;
-    let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
-    let hz = 0.5 * z;
-    let w = 1.0 - hz;
-    w + (((1.0 - w) - hz) + z * r)
+    let r = z * (z * (z * C3 + C2) + C1) + w * w * (z * (z * C6 + C5) + C4);
+    let hz = z * 0.5;
+    let w = hz.rsub(1.0);
+    w + ((w.rsub(1.0) - hz) + z * r)
+}
+
+/// Whether [`sin_cos_reduced`] covers `x`: finite and |x| < 2^20 · π/2.
+#[inline(always)]
+pub fn reducible<T: Real>(x: T) -> T::Mask {
+    x.abs().lt(T::splat(REDUCE_MAX))
+}
+
+/// (sin x, cos x) by the three-part reduction, branch-free; exact for the [`reducible`] `x`.
+#[inline(always)]
+pub fn sin_cos_reduced<T: Real>(x: T) -> (T, T) {
+    // t = 1.5·2^52 + k exactly, so the low bits of t's significand are k mod 4 (also for k < 0).
+    let t = x * FRAC_2_PI + TO_INT;
+    let kf = t - TO_INT;
+    let r = (((x - kf * PIO2_1) - kf * PIO2_2) - kf * PIO2_3) - kf * PIO2_3T;
+    let (s, c) = (kernel_sin(r), kernel_cos(r));
+    // Quadrant k mod 4 = 0: (s, c), 1: (c, -s), 2: (-s, -c), 3: (-c, s).
+    let (odd, high) = (t.bit(0), t.bit(1));
+    let (sin, cos) = (T::select(odd, c, s), T::select(odd, s, c));
+    let flip_cos = (odd & !high) | (high & !odd);
+    (T::select(high, -sin, sin), T::select(flip_cos, -cos, cos))
 }
 
 /// (sin x, cos x).
 #[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if !(x.abs() < REDUCE_MAX) {
+    if !reducible(x) {
         return x.sin_cos(); // huge or non-finite: the system library
     }
-    let kf = (x * FRAC_2_PI + TO_INT) - TO_INT;
-    let r = (((x - kf * PIO2_1) - kf * PIO2_2) - kf * PIO2_3) - kf * PIO2_3T;
-    let (s, c) = (kernel_sin(r), kernel_cos(r));
-    match (kf as i64) & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    sin_cos_reduced(x)
 }
 
-/// atan(t) for 0 ≤ t ≤ 1 (fdlibm's atan on its first two reduction intervals).
+/// atan(t) for 0 ≤ t ≤ 1 (fdlibm's atan on its first two reduction intervals), branch-free.
 #[inline(always)]
-fn atan_unit(t: f64) -> f64 {
+fn atan_unit<T: Real>(t: T) -> T {
     const ATAN_HI: [f64; 2] = [4.636_476_090_008_060_935_15e-01, FRAC_PI_4];
     const ATAN_LO: [f64; 2] = [2.269_877_745_296_168_709_24e-17, 3.061_616_997_868_383_017_93e-17];
     const AT: [f64; 11] = [
@@ -94,41 +108,47 @@ fn atan_unit(t: f64) -> f64 {
     ];
     // t < 7/16: the polynomial directly; else atan(t) = atan(1/2) + atan((2t-1)/(2+t)) below
     // 11/16, or π/4 + atan((t-1)/(t+1)) up to 1.
-    let (x, id) = if t < 0.4375 {
-        (t, None)
-    } else if t < 0.6875 {
-        ((2.0 * t - 1.0) / (2.0 + t), Some(0))
-    } else {
-        ((t - 1.0) / (t + 1.0), Some(1))
-    };
+    let direct = t.lt(T::splat(0.4375));
+    let half = t.lt(T::splat(0.6875));
+    let num = T::select(half, t * 2.0 - 1.0, t - 1.0);
+    let den = T::select(half, t + 2.0, t + 1.0);
+    let x = T::select(direct, t, num / den);
     let z = x * x;
     let w = z * z;
-    let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
-    let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
-    match id {
-        None => x - x * (s1 + s2),
-        Some(i) => ATAN_HI[i] - ((x * (s1 + s2) - ATAN_LO[i]) - x),
-    }
+    let s1 = z * (w * (w * (w * (w * (w * AT[10] + AT[8]) + AT[6]) + AT[4]) + AT[2]) + AT[0]);
+    let s2 = w * (w * (w * (w * (w * AT[9] + AT[7]) + AT[5]) + AT[3]) + AT[1]);
+    let hi = T::select(half, T::splat(ATAN_HI[0]), T::splat(ATAN_HI[1]));
+    let lo = T::select(half, T::splat(ATAN_LO[0]), T::splat(ATAN_LO[1]));
+    T::select(direct, x - x * (s1 + s2), hi - ((x * (s1 + s2) - lo) - x))
+}
+
+/// Whether [`atan2_core`] covers (y, x): both nonzero and finite, ratio within 10^18 (beyond,
+/// atan's tail matters and the library answers).
+#[inline(always)]
+pub fn atan2_in_core<T: Real>(y: T, x: T) -> T::Mask {
+    let (ay, ax) = (y.abs(), x.abs());
+    let max = T::splat(f64::MAX);
+    ay.gt(T::zero()) & ax.gt(T::zero()) & ay.lt(max) & ax.lt(max) & ay.le(ax * 1.0e18) & ax.le(ay * 1.0e18)
+}
+
+/// atan2(y, x) for the arguments [`atan2_in_core`] accepts, branch-free.
+#[inline(always)]
+pub fn atan2_core<T: Real>(y: T, x: T) -> T {
+    let (ay, ax) = (y.abs(), x.abs());
+    let swap = ay.gt(ax);
+    let a = atan_unit(T::select(swap, ax, ay) / T::select(swap, ay, ax));
+    let a = T::select(swap, a.rsub(FRAC_PI_2), a);
+    let a = T::select(x.lt(T::zero()), a.rsub(PI), a);
+    T::select(y.lt(T::zero()), -a, a)
 }
 
 /// atan2(y, x) in (-π, π], as the system library defines it.
 #[inline(always)]
 pub fn atan2(y: f64, x: f64) -> f64 {
-    let (ay, ax) = (y.abs(), x.abs());
-    // Zeros, infinities, NaN and ratios beyond 2^60 (where atan's tail matters): the library.
-    if !(ay > 0.0 && ax > 0.0 && ay < f64::MAX && ax < f64::MAX) || ay > ax * 1.0e18 || ax > ay * 1.0e18 {
+    if !atan2_in_core(y, x) {
         return y.atan2(x);
     }
-    let swap = ay > ax;
-    let t = if swap { ax / ay } else { ay / ax };
-    let mut a = atan_unit(t);
-    if swap {
-        a = FRAC_PI_2 - a;
-    }
-    if x < 0.0 {
-        a = PI - a;
-    }
-    if y < 0.0 { -a } else { a }
+    atan2_core(y, x)
 }
 
 #[cfg(test)]

@@ -29,6 +29,7 @@ pub mod crush;
 pub mod energy;
 pub mod fastmath;
 pub mod geometry;
+pub mod lanes;
 pub mod mc;
 pub mod momentum;
 pub mod nondim;

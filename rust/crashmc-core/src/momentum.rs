@@ -1,9 +1,10 @@
 //! Brach's planar impulse-momentum method (MODEL.md §3): pre-impact motion, geometry,
 //! restitution and an impulse ratio in; post-impact motion, ΔV, energy loss and PDOF out.
 
-use crate::geometry::{collision_matrix, cross, from_direction, kinetic_energy, point_velocity, rotate, Vec2};
-use crate::fastmath;
-use crate::batch::{self, Col};
+use crate::batch::{self, Col, Group};
+use crate::geometry::{collision_matrix, cross, from_direction, kinetic_energy, point_velocity, rotate, solve2, Vec2};
+use crate::lanes::{F64x8, Real, LANES};
+use num_traits::Zero;
 use crate::status::{check, Invalid, Status};
 
 /// Energy loss below `-ENERGY_RTOL * T_before` counts as energy created (§3); the slack
@@ -106,19 +107,19 @@ pub fn validate(inp: &MomentumInput, mode: RatioMode) -> Result<(), Invalid> {
 /// Branch-light test that [`validate`] would pass: the hot path evaluates every rule with
 /// non-short-circuit `&`, and only failing samples pay for the detailed walk.
 #[inline(always)]
-fn obviously_valid(inp: &MomentumInput, mode: RatioMode) -> bool {
+fn obviously_valid<T: Real>(inp: &MomentumInput<T>, mode: RatioMode) -> T::Mask {
     let a = inp.to_array();
-    let mut finite = true;
-    for v in &a[..MomentumInput::LEN - 1] {
-        finite &= v.is_finite();
+    let mut finite = T::mask(true);
+    for v in &a[..a.len() - 1] {
+        finite = finite & v.is_finite();
     }
-    let r = inp.ratio;
+    let (r, zero) = (inp.ratio, T::zero());
     let ratio_ok = match mode {
-        RatioMode::FractionOfCritical => (r >= 0.0) & (r <= 1.0),
+        RatioMode::FractionOfCritical => r.ge(zero) & r.le(T::one()),
         RatioMode::Absolute => r.is_finite(),
-        RatioMode::FrictionLimit => r >= 0.0,
+        RatioMode::FrictionLimit => r.ge(zero),
     };
-    finite & ratio_ok & (inp.m1 > 0.0) & (inp.m2 > 0.0) & (inp.k1 > 0.0) & (inp.k2 > 0.0) & (inp.e >= 0.0) & (inp.e <= 1.0)
+    finite & ratio_ok & inp.m1.gt(zero) & inp.m2.gt(zero) & inp.k1.gt(zero) & inp.k2.gt(zero) & inp.e.ge(zero) & inp.e.le(T::one())
 }
 
 /// Solves one sample (§3), with the §10 overflow guard. Never panics.
@@ -128,47 +129,80 @@ pub fn solve(inp: &MomentumInput, mode: RatioMode) -> (MomentumOutput, Status) {
     out.checked(status)
 }
 
+/// The quantities the status rules of §3 read.
+struct Verdict<T> {
+    un: T,
+    jn: T,
+    loss: T,
+    t_before: T,
+    t_after: T,
+}
+
+impl<T: Real> Verdict<T> {
+    /// Energies that overflow f64 (speeds of 1e154 m/s and up) decide nothing about physics:
+    /// that is the §10 overflow guard's INVALID_INPUT, not a non-physical impulse.
+    #[inline(always)]
+    fn energies_finite(&self) -> T::Mask {
+        self.t_before.is_finite() & self.t_after.is_finite()
+    }
+
+    /// A pushing impulse that creates no energy. Written `!(a & b)` by callers, which also
+    /// rejects NaN (e.g. mu0 undefined when Jc ⟂ n).
+    #[inline(always)]
+    fn physical(&self) -> T::Mask {
+        self.jn.gt(T::zero()) & self.loss.ge(self.t_before * -ENERGY_RTOL)
+    }
+}
+
 /// Solves one sample (§2-§3). Never panics; see [`Status`] for what each flag keeps.
 #[inline]
 fn solve_unguarded(inp: &MomentumInput, mode: RatioMode) -> (MomentumOutput, Status) {
     if !obviously_valid(inp, mode) && validate(inp, mode).is_err() {
         return (MomentumOutput::nan(), Status::InvalidInput);
     }
-    let mut out = MomentumOutput::nan();
+    let (out, v) = physics(inp, mode);
+    let kept = MomentumOutput { closing_vx: out.closing_vx, closing_vy: out.closing_vy, ..MomentumOutput::nan() };
+    if !(v.un < 0.0) {
+        return (kept, Status::SeparatingContact);
+    }
+    if !v.energies_finite() {
+        return (MomentumOutput::nan(), Status::InvalidInput);
+    }
+    if !v.physical() {
+        return (MomentumOutput { mu0: out.mu0, ..kept }, Status::NonPhysicalImpulse);
+    }
+    (out, Status::Ok)
+}
+
+/// The arithmetic of §2-§3 for one sample or one lane group, every output computed whatever
+/// the sample's status; [`solve_unguarded`] and [`Kernel::group`] apply the status rules.
+#[inline(always)]
+fn physics<T: Real>(inp: &MomentumInput<T>, mode: RatioMode) -> (MomentumOutput<T>, Verdict<T>) {
     let (i1, i2) = (inp.m1 * inp.k1 * inp.k1, inp.m2 * inp.k2 * inp.k2);
-    let (st, ct) = fastmath::sin_cos(inp.theta);
+    let (st, ct) = inp.theta.sin_cos();
     let r1 = Vec2::new(inp.x1, inp.y1);
     let r2 = rotate(st, ct, &Vec2::new(inp.x2, inp.y2));
-    let vel1 = Vec2::new(0.0, inp.v1);
+    let vel1 = Vec2::new(T::zero(), inp.v1);
     let vel2 = Vec2::new(-st, ct) * inp.v2;
     let u = point_velocity(&vel1, inp.omega1, &r1) - point_velocity(&vel2, inp.omega2, &r2);
-    out.closing_vx = u.x;
-    out.closing_vy = u.y;
 
-    let (sn, cn) = fastmath::sin_cos(inp.theta_n);
+    let (sn, cn) = inp.theta_n.sin_cos();
     let n = from_direction(sn, cn);
     let t = Vec2::new(cn, sn);
     let un = n.dot(&u);
-    if !(un < 0.0) {
-        return (out, Status::SeparatingContact);
-    }
     let ut = t.dot(&u);
     let k = collision_matrix(inp.m1, inp.m2, i1, i2, &r1, &r2);
-    let one_e = 1.0 + inp.e;
+    let one_e = inp.e + 1.0;
 
     // Critical impulse: also stops tangential sliding, K Jc = -(1+e) u_n n - u_t t.
-    // K is symmetric positive definite, so the closed-form 2x2 inverse exists.
-    let k_inv = k.try_inverse().unwrap_or(nalgebra::Matrix2::from_element(f64::NAN));
-    let jc = k_inv * (n * (-one_e * un) - t * ut);
+    // K is symmetric positive definite, so the 2x2 system has one solution.
+    let jc = solve2(&k, &(n * (-one_e * un) - t * ut));
     let mu0 = t.dot(&jc) / n.dot(&jc);
-    out.mu0 = mu0;
 
     let mu = match mode {
         RatioMode::FractionOfCritical => inp.ratio * mu0,
         RatioMode::Absolute => inp.ratio,
-        RatioMode::FrictionLimit => {
-            if mu0.abs() <= inp.ratio { mu0 } else { inp.ratio.copysign(mu0) }
-        }
+        RatioMode::FrictionLimit => T::select(mu0.abs().le(inp.ratio), mu0, inp.ratio.copysign(mu0)),
     };
     let d = n + t * mu;
     let jn = -one_e * un / n.dot(&(k * d));
@@ -182,49 +216,97 @@ fn solve_unguarded(inp: &MomentumInput, mode: RatioMode) -> (MomentumOutput, Sta
     let t_before = kinetic_energy(inp.m1, i1, &vel1, inp.omega1) + kinetic_energy(inp.m2, i2, &vel2, inp.omega2);
     let t_after = kinetic_energy(inp.m1, i1, &v1a, w1a) + kinetic_energy(inp.m2, i2, &v2a, w2a);
     let loss = t_before - t_after;
-    // Energies that overflow f64 (speeds of 1e154 m/s and up) decide nothing about physics:
-    // that is the §10 overflow guard's INVALID_INPUT, not a non-physical impulse.
-    if !(t_before.is_finite() && t_after.is_finite()) {
-        return (MomentumOutput::nan(), Status::InvalidInput);
-    }
-    // `!(a && b)` also rejects NaN (e.g. mu0 undefined when Jc ⟂ n).
-    if !(jn > 0.0 && loss >= -ENERGY_RTOL * t_before) {
-        return (out, Status::NonPhysicalImpulse);
-    }
     // J = J_n d with d = n + mu t and n ⟂ t unit vectors, so |J| = J_n |d|, |d| = sqrt(1 + mu²):
     // unlike j.norm(), this cannot underflow for tiny impulses (found by hypothesis).
-    let d_norm = match (1.0 + mu * mu).sqrt() {
-        x if x.is_finite() => x,
-        _ => mu.abs(),
-    };
+    let d_norm = (mu * mu + 1.0).sqrt();
+    let d_norm = T::select(d_norm.is_finite(), d_norm, mu.abs());
     let jmag = jn * d_norm;
     let jhat = d / d_norm;
-    out.v1x_after = v1a.x;
-    out.v1y_after = v1a.y;
-    out.v2x_after = v2a.x;
-    out.v2y_after = v2a.y;
-    out.omega1_after = w1a;
-    out.omega2_after = w2a;
-    out.delta_v1 = jmag / inp.m1;
-    out.delta_v2 = jmag / inp.m2;
-    out.energy_loss = loss;
-    out.pdof_x = fastmath::atan2(j.y, j.x);
-    out.closing_speed_before = -jhat.dot(&u);
-    out.closing_speed_after = -jhat.dot(&sep);
-    out.separation_vx = sep.x;
-    out.separation_vy = sep.y;
-    out.impulse_x = j.x;
-    out.impulse_y = j.y;
-    out.impulse_n = jn;
-    out.impulse_t = jn * mu;
-    (out, Status::Ok)
+    let out = MomentumOutput {
+        v1x_after: v1a.x,
+        v1y_after: v1a.y,
+        v2x_after: v2a.x,
+        v2y_after: v2a.y,
+        omega1_after: w1a,
+        omega2_after: w2a,
+        delta_v1: jmag / inp.m1,
+        delta_v2: jmag / inp.m2,
+        energy_loss: loss,
+        pdof_x: j.y.atan2(j.x),
+        mu0,
+        closing_speed_before: -jhat.dot(&u),
+        closing_speed_after: -jhat.dot(&sep),
+        closing_vx: u.x,
+        closing_vy: u.y,
+        separation_vx: sep.x,
+        separation_vy: sep.y,
+        impulse_x: j.x,
+        impulse_y: j.y,
+        impulse_n: jn,
+        impulse_t: jn * mu,
+    };
+    (out, Verdict { un, jn, loss, t_before, t_after })
 }
 
-/// The batch kernel: sample `i` of input columns in [`MomentumInput::NAMES`] order, solved by
-/// [`solve`]. Drive it with [`batch::run`] or [`batch::run_into`].
-pub fn kernel<'a>(cols: &'a [Col<'a>; MomentumInput::LEN], mode: RatioMode) -> impl Fn(usize) -> ([f64; MomentumOutput::LEN], Status) + Sync + 'a {
-    move |i| {
-        let (o, s) = solve(&MomentumInput::from_array(&batch::row(cols, i)), mode);
+/// The batch kernel over input columns in [`MomentumInput::NAMES`] order: [`solve`] per
+/// sample, and [`physics`] on lane groups whose samples all come out OK.
+#[derive(Clone, Copy)]
+pub struct Kernel<'a> {
+    cols: &'a [Col<'a>; MomentumInput::LEN],
+    mode: RatioMode,
+}
+
+impl batch::Kernel<{ MomentumOutput::LEN }> for Kernel<'_> {
+    const LANES: bool = true;
+
+    #[inline(always)]
+    fn sample(&self, i: usize) -> ([f64; MomentumOutput::LEN], Status) {
+        let (o, s) = solve(&MomentumInput::from_array(&batch::row(self.cols, i)), self.mode);
         (o.to_array(), s)
     }
+
+    #[inline(always)]
+    fn group(&self, i: usize) -> Group<{ MomentumOutput::LEN }> {
+        let inp = MomentumInput::from_array(&batch::row_lanes(self.cols, i));
+        let (out, v) = physics::<F64x8>(&inp, self.mode);
+        // The status rules of `solve_unguarded`, lane by lane. Invalid inputs and overflowed
+        // energies are left to the scalar `solve` (they need its error walk).
+        let valid = obviously_valid(&inp, self.mode) & v.energies_finite();
+        let colliding = v.un.lt(F64x8::zero());
+        let physical = v.physical();
+        let ok = valid & colliding & physical;
+        let separating = valid & !colliding;
+        let non_physical = valid & colliding & !physical;
+        let nan = F64x8::splat(f64::NAN);
+        let keep = |m, x| F64x8::select(m, x, nan);
+        let flagged = separating | non_physical;
+        let out = MomentumOutput {
+            closing_vx: keep(ok | flagged, out.closing_vx),
+            closing_vy: keep(ok | flagged, out.closing_vy),
+            mu0: keep(ok | non_physical, out.mu0),
+            ..MomentumOutput::from_array(&out.to_array().map(|x| keep(ok, x)))
+        }
+        .to_array();
+        // The overflow guard: OK lanes all finite, flagged lanes never infinite.
+        let (mut finite, mut no_inf) = (F64x8::mask(true), F64x8::mask(true));
+        for o in &out {
+            finite = finite & o.is_finite();
+            no_inf = no_inf & (o.is_finite() | o.is_nan());
+        }
+        let mut status = [Status::Ok as u8; LANES];
+        for (l, s) in status.iter_mut().enumerate() {
+            if separating.get(l) {
+                *s = Status::SeparatingContact as u8;
+            } else if non_physical.get(l) {
+                *s = Status::NonPhysicalImpulse as u8;
+            }
+        }
+        Group { out, done: (ok & finite) | (flagged & no_inf), status }
+    }
+}
+
+/// The batch kernel for `cols` in [`MomentumInput::NAMES`] order. Drive it with
+/// [`batch::run`] or [`batch::run_into`].
+pub fn kernel<'a>(cols: &'a [Col<'a>; MomentumInput::LEN], mode: RatioMode) -> Kernel<'a> {
+    Kernel { cols, mode }
 }

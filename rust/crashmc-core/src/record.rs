@@ -1,30 +1,34 @@
-//! `record!` declares a plain struct of `f64` fields together with its field names, so that the
+//! `record!` declares a plain struct of fields together with its field names, so that the
 //! batch drivers and the Python binding address fields by the one list of names defined here.
+//! A field is an `f64` by default, or any [`crate::lanes::Real`] (a lane group) for the
+//! generic kernels.
 
 macro_rules! record {
     ($(#[$meta:meta])* pub struct $name:ident { $($(#[$fmeta:meta])* $field:ident),* $(,)? }) => {
         $(#[$meta])*
         #[derive(Clone, Copy, Debug, PartialEq)]
         #[allow(non_snake_case)]
-        pub struct $name { $($(#[$fmeta])* pub $field: f64),* }
+        pub struct $name<T = f64> { $($(#[$fmeta])* pub $field: T),* }
 
-        impl $name {
+        impl<T: Copy> $name<T> {
+            /// The fields as an array, in field order.
+            #[inline(always)]
+            pub fn to_array(&self) -> [T; [$(stringify!($field)),*].len()] { [$(self.$field),*] }
+
+            /// Builds the record from an array in field order.
+            #[inline(always)]
+            #[allow(non_snake_case)]
+            pub fn from_array(a: &[T; [$(stringify!($field)),*].len()]) -> Self {
+                let [$($field),*] = *a;
+                Self { $($field),* }
+            }
+        }
+
+        impl $name<f64> {
             /// Field names, in declaration order (the column order of batch calls).
             pub const NAMES: [&'static str; [$(stringify!($field)),*].len()] = [$(stringify!($field)),*];
             /// Number of fields.
             pub const LEN: usize = Self::NAMES.len();
-
-            /// The fields as an array, in [`Self::NAMES`] order.
-            #[inline(always)]
-            pub fn to_array(&self) -> [f64; Self::LEN] { [$(self.$field),*] }
-
-            /// Builds the record from an array in [`Self::NAMES`] order.
-            #[inline(always)]
-            #[allow(non_snake_case)]
-            pub fn from_array(a: &[f64; Self::LEN]) -> Self {
-                let [$($field),*] = *a;
-                Self { $($field),* }
-            }
 
             /// Every field NaN: the output of an invalid sample (§10).
             #[inline(always)]

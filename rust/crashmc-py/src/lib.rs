@@ -9,7 +9,7 @@ mod mc;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use crashmc_core::batch::{self, Col, ProfileCol};
+use crashmc_core::batch::{self, Col, Kernel, ProfileCol};
 use crashmc_core::crash3::{self, Crash3Input, ProfileCols};
 use crashmc_core::crush::{self, Face};
 use crashmc_core::energy::{self, Contact, EnergyInput, EnergyOutput};
@@ -74,18 +74,15 @@ pub(crate) fn run_detached<T: Send>(py: Python<'_>, threads: Option<usize>, f: i
 /// run Python's signal handlers, so Ctrl-C stops a long batch within one slab (tens of ms).
 const SLAB: usize = 1 << 18;
 
-/// [`batch::run_into`] in slabs of [`SLAB`] samples, each with the GIL released, checking for
+/// [`batch::run_range_into`] in slabs of [`SLAB`] samples, each with the GIL released, checking for
 /// signals (KeyboardInterrupt) between them. Samples are independent, so the slabs change no bit.
-fn run_slabs<const O: usize, F>(py: Python<'_>, threads: Option<usize>, mut cols: [&mut [f64]; O], st: &mut [u8], kernel: &F) -> PyResult<()>
-where
-    F: Fn(usize) -> ([f64; O], Status) + Sync + Send,
-{
+fn run_slabs<const O: usize, K: Kernel<O>>(py: Python<'_>, threads: Option<usize>, mut cols: [&mut [f64]; O], st: &mut [u8], kernel: &K) -> PyResult<()> {
     let n = st.len();
     let mut start = 0;
     while start < n {
         let end = n.min(start + SLAB);
         let slab = cols.each_mut().map(|c| &mut c[start..end]);
-        run_detached(py, threads, || batch::run_into(slab, &mut st[start..end], |i| kernel(start + i)))?;
+        run_detached(py, threads, || batch::run_range_into(start, slab, &mut st[start..end], kernel))?;
         py.check_signals()?;
         start = end;
     }
@@ -101,22 +98,19 @@ type Out<'py> = (Vec<Bound<'py, PyArray1<f64>>>, Bound<'py, PyArray1<u8>>);
 /// touch page faults of fresh memory; fills them with `kernel` with the GIL released; and for
 /// an invalid one-sample call adds the rule it breaks (from `why`).
 #[allow(clippy::too_many_arguments)]
-fn run_model<'py, const O: usize, F>(
+fn run_model<'py, const O: usize, K: Kernel<O>>(
     py: Python<'py>,
     n: usize,
     threads: Option<usize>,
     names: impl IntoIterator<Item = &'static str>,
-    kernel: F,
+    kernel: K,
     why: impl FnOnce() -> Result<(), Invalid>,
     out: Option<Out<'py>>,
-) -> PyResult<BatchResult<'py>>
-where
-    F: Fn(usize) -> ([f64; O], Status) + Sync + Send,
-{
+) -> PyResult<BatchResult<'py>> {
     let (arrays, status) = match out {
         Some((arrays, status)) if arrays.len() == O => (arrays, status),
         Some((arrays, _)) => return Err(PyValueError::new_err(format!("out: expected {O} output arrays, got {}", arrays.len()))),
-        // SAFETY: `run_into` writes every element of every column before Python can see them;
+        // SAFETY: `run_range_into` writes every element of every column before Python can see them;
         // on error the arrays are dropped unseen.
         None => ((0..O).map(|_| unsafe { PyArray1::<f64>::new(py, n, false) }).collect(), unsafe { PyArray1::<u8>::new(py, n, false) }),
     };
@@ -313,6 +307,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ENERGY_RTOL", momentum::ENERGY_RTOL)?;
     m.add("COS_ALPHA_MIN", crush::COS_ALPHA_MIN)?;
     m.add("CHUNK", batch::CHUNK)?;
+    m.add("ISA", batch::isa().name())?;
     m.add_function(wrap_pyfunction!(py_momentum, m)?)?;
     m.add_function(wrap_pyfunction!(py_energy, m)?)?;
     m.add_function(wrap_pyfunction!(py_crash3, m)?)?;

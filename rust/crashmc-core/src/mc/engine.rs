@@ -7,7 +7,8 @@ use rayon::prelude::*;
 
 use super::accum::{Accumulator, BlockSums};
 use super::dist::{normal, Dist, Rng};
-use crate::crash3::{self, Crash3Input, Profiles};
+use crate::batch::{self, Col, Kernel, ProfileCol};
+use crate::crash3::{self, Crash3Input, ProfileCols, Profiles};
 use crate::crush::Face;
 use crate::energy::{self, Contact, EnergyInput, EnergyOutput};
 use crate::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
@@ -153,18 +154,24 @@ pub struct Study {
 
 /// Reusable per-thread buffers.
 struct Scratch {
+    /// one sample's profiles (the scalar path: pilot, nominal, kept samples)
     profiles: Vec<Vec<f64>>,
     sums: BlockSums,
-    /// tracked outputs of a tile of samples, output-major ([`STATS_TILE`] values each)
-    tile: Vec<f64>,
+    /// a tile's inputs, input-major ([`TILE`] values each; constants are not stored)
+    inputs: Vec<f64>,
+    /// a tile's profiles, sample-major (`TILE` rows each); constant ones hold one row
+    tile_profiles: Vec<Vec<f64>>,
+    /// a tile's outputs, output-major (`TILE` values each)
+    outputs: Vec<f64>,
+    status: [u8; TILE],
     /// whether each sample of the tile enters the statistics (its status is accepted)
-    accepted: [bool; STATS_TILE],
+    accepted: [bool; TILE],
 }
 
-/// Samples solved before their tracked outputs are folded into the statistics one output at
-/// a time: a tight loop per output instead of a call per value. Each output still sees its
-/// values in sample order, so the statistics are the same bits as value-by-value pushes.
-const STATS_TILE: usize = 256;
+/// Samples drawn, then solved by the batch kernels (eight lanes at a time), then folded into
+/// the statistics one output at a time. Samples are drawn in order from the block's stream
+/// and each output sees its values in sample order, so a tile changes no bit of the result.
+const TILE: usize = 256;
 
 fn splitmix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
@@ -256,8 +263,85 @@ impl Study {
         Scratch {
             profiles: self.profiles.iter().map(ProfileSpec::nominal).collect(),
             sums: BlockSums::new(self.tracked.len()),
-            tile: vec![f64::NAN; self.tracked.len() * STATS_TILE],
-            accepted: [false; STATS_TILE],
+            inputs: vec![0.0; MAX_IN * TILE],
+            tile_profiles: self.profiles.iter().map(|p| if p.is_const() { p.nominal() } else { vec![0.0; p.mean.len() * TILE] }).collect(),
+            outputs: vec![f64::NAN; MAX_OUT * TILE],
+            status: [0; TILE],
+            accepted: [false; TILE],
+        }
+    }
+
+    /// Draws sample `j` of a tile into the tile buffers: the same draws, in the same order,
+    /// as [`Self::sample_into`].
+    #[inline]
+    fn sample_tile(&self, rng: &mut Rng, j: usize, sc: &mut Scratch) {
+        for &k in &self.random_scalars {
+            sc.inputs[k * TILE + j] = self.scalars[k].sample(rng);
+        }
+        for p in &self.pairs {
+            let (a, b) = self.draw_pair(p, rng);
+            sc.inputs[p.a * TILE + j] = a;
+            sc.inputs[p.b * TILE + j] = b;
+        }
+        for (spec, buf) in self.profiles.iter().zip(sc.tile_profiles.iter_mut()) {
+            if !spec.is_const() {
+                let w = spec.mean.len();
+                spec.sample(rng, &mut buf[j * w..(j + 1) * w]);
+            }
+        }
+    }
+
+    #[inline]
+    fn draw_pair(&self, p: &PairSpec, rng: &mut Rng) -> (f64, f64) {
+        let (z1, z2) = (normal(rng), normal(rng));
+        let z2c = p.rho * z1 + (1.0 - p.rho * p.rho).max(0.0).sqrt() * z2;
+        p.map(p.first.from_normal(z1), p.second.from_normal(z2c))
+    }
+
+    /// Input columns of the first `m` samples of a tile: constants broadcast.
+    fn tile_columns<'a, const N: usize>(&'a self, inputs: &'a [f64], m: usize) -> [Col<'a>; N] {
+        core::array::from_fn(|k| match &self.scalars[k] {
+            Dist::Const(v) if !self.pairs.iter().any(|p| p.a == k || p.b == k) => Col::broadcast(v),
+            _ => Col::per_sample(&inputs[k * TILE..k * TILE + m]),
+        })
+    }
+
+    /// Solves the first `m` samples of a tile into `sc.outputs` and `sc.status` (what
+    /// [`Self::solve`] gives sample by sample, bit for bit).
+    fn solve_tile(&self, m: usize, sc: &mut Scratch) {
+        fn run<const O: usize, K: Kernel<O>>(kernel: K, m: usize, outputs: &mut [f64], status: &mut [u8]) {
+            let mut it = outputs.chunks_exact_mut(TILE);
+            let cols: [&mut [f64]; O] = core::array::from_fn(|_| it.next().map_or(&mut [][..], |c| &mut c[..m]));
+            batch::run_serial_into(cols, &mut status[..m], &kernel);
+        }
+        let (inputs, outputs, status) = (&sc.inputs, &mut sc.outputs, &mut sc.status);
+        match self.model {
+            Model::Momentum(mode) => {
+                let cols = self.tile_columns::<{ MomentumInput::LEN }>(inputs, m);
+                run(momentum::kernel(&cols, mode), m, outputs, status);
+            }
+            Model::Energy(contact) => {
+                let cols = self.tile_columns::<{ EnergyInput::LEN }>(inputs, m);
+                run(energy::kernel(&cols, contact), m, outputs, status);
+            }
+            Model::Crash3 { face1, face2 } => {
+                let cols = self.tile_columns::<{ Crash3Input::LEN }>(inputs, m);
+                let p = &sc.tile_profiles;
+                let prof_col = |k: usize| {
+                    let w = self.profiles[k].mean.len();
+                    if self.profiles[k].is_const() { ProfileCol::Const(&p[k]) } else { ProfileCol::new(&p[k][..m * w], m, w) }
+                };
+                let prof = ProfileCols { depths1: prof_col(0), positions1: prof_col(1), face1, depths2: prof_col(2), positions2: prof_col(3), face2 };
+                run(crash3::kernel(&cols, &prof), m, outputs, status);
+                // barrier equivalent speeds from each vehicle's own crush energy, as `solve`:
+                // energy1, energy2 are the first outputs, m1, m2 the first inputs
+                let (e, bes) = outputs.split_at_mut(crash3::OUTPUT_LEN * TILE);
+                for v in 0..2 {
+                    for j in 0..m {
+                        bes[v * TILE + j] = (2.0 * e[v * TILE + j] / cols[v].at(j)).sqrt();
+                    }
+                }
+            }
         }
     }
 
@@ -280,9 +364,7 @@ impl Study {
             row[k] = self.scalars[k].sample(rng);
         }
         for p in &self.pairs {
-            let (z1, z2) = (normal(rng), normal(rng));
-            let z2c = p.rho * z1 + (1.0 - p.rho * p.rho).max(0.0).sqrt() * z2;
-            let (a, b) = p.map(p.first.from_normal(z1), p.second.from_normal(z2c));
+            let (a, b) = self.draw_pair(p, rng);
             row[p.a] = a;
             row[p.b] = b;
         }
@@ -385,22 +467,20 @@ impl Study {
 
     fn run_block(&self, b: u64, acc: &mut Accumulator, sc: &mut Scratch) {
         let mut rng = self.block_rng(b);
-        let (mut row, mut out) = (self.constant_row(), [f64::NAN; MAX_OUT]);
         let len = self.block_len(b);
         let mut start = 0;
         while start < len {
-            let m = STATS_TILE.min(len - start);
+            let m = TILE.min(len - start);
             for j in 0..m {
-                self.sample_into(&mut rng, &mut row, &mut sc.profiles);
-                let s = self.solve(&row, &sc.profiles, &mut out);
-                acc.status_counts[s as usize] += 1;
-                sc.accepted[j] = self.accept[s as usize];
-                for (c, &t) in self.tracked.iter().enumerate() {
-                    sc.tile[c * STATS_TILE + j] = out[t];
-                }
+                self.sample_tile(&mut rng, j, sc);
             }
-            for (c, values) in sc.tile.chunks_exact(STATS_TILE).enumerate() {
-                acc.push_tile(c, &values[..m], &sc.accepted[..m], &mut sc.sums);
+            self.solve_tile(m, sc);
+            for (a, &s) in sc.accepted.iter_mut().zip(&sc.status[..m]) {
+                acc.status_counts[s as usize] += 1;
+                *a = self.accept[s as usize];
+            }
+            for (c, &t) in self.tracked.iter().enumerate() {
+                acc.push_tile(c, &sc.outputs[t * TILE..t * TILE + m], &sc.accepted[..m], &mut sc.sums);
             }
             start += m;
         }
