@@ -1,17 +1,18 @@
 //! criterion benchmarks of the per-sample kernels and the batch driver (cargo bench).
 //!
 //! Run: `cargo bench --bench kernels` (from the repository root). Each kernel is timed on a
-//! fixed pool of realistic samples so that branch prediction sees real variety; `mc` times one
-//! 16384-sample block of the illustrative crash3 study on one thread.
+//! fixed pool of realistic samples so that branch prediction sees real variety: `kernel/*` the
+//! scalar solve, `lanes/*` the 8-lane batch kernels on each instruction set, `batch/*` the
+//! parallel driver, `mc/*` blocks of the illustrative crash3 study.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use crashmc_core::batch::{self, Col};
-use crashmc_core::crash3::{self, Crash3Input, Profiles};
+use crashmc_core::batch::{self, Col, Isa, ProfileCol};
+use crashmc_core::crash3::{self, Crash3Input, ProfileCols, Profiles};
 use crashmc_core::crush::{self, Face};
-use crashmc_core::energy::{self, Contact};
-use crashmc_core::momentum::{self, MomentumInput, RatioMode};
+use crashmc_core::energy::{self, Contact, EnergyInput, EnergyOutput};
+use crashmc_core::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
 
 #[path = "inputs.rs"]
 mod inputs;
@@ -41,14 +42,7 @@ fn kernels(c: &mut Criterion) {
             }
         })
     });
-    let cp: Vec<Crash3Input> = ep
-        .iter()
-        .map(|e| Crash3Input {
-            m1: e.m1, m2: e.m2, k1: e.k1, k2: e.k2, width1: 1.8, a1: 1.9, b1: 2.6, width2: 1.75, a2: 1.7, b2: 2.4,
-            A1: 5.2e4, B1: 1.1e6, A2: 4e4, B2: 8.5e5, theta_e: 0.25, theta: -2.6 + 0.2 * e.theta_e, e: e.e,
-            omega1: 0.0, omega2: 0.0,
-        })
-        .collect();
+    let cp: Vec<Crash3Input> = ep.iter().map(|e| Crash3Input::from_array(&crash3_row(e))).collect();
     g.bench_function("crash3_6pt", |b| {
         b.iter(|| {
             for (s, &k) in cp.iter().zip(&scales) {
@@ -59,6 +53,11 @@ fn kernels(c: &mut Criterion) {
         })
     });
     g.finish();
+}
+
+/// The crash3 inputs of the benchmarks, from an energy-pool sample.
+fn crash3_row(e: &EnergyInput) -> [f64; Crash3Input::LEN] {
+    [e.m1, e.m2, e.k1, e.k2, 1.8, 1.9, 2.6, 1.75, 1.7, 2.4, 5.2e4, 1.1e6, 4e4, 8.5e5, 0.25, -2.6 + 0.2 * e.theta_e, e.e, 0.0, 0.0]
 }
 
 fn batch_driver(c: &mut Criterion) {
@@ -89,6 +88,51 @@ fn batch_driver(c: &mut Criterion) {
     g.finish();
 }
 
+/// One thread, 64 Ki samples into reused buffers (cache-resident inputs), per instruction set:
+/// what the 8-lane kernels gain over the scalar solve of `kernel/*` and across AVX-512, AVX2
+/// and the x86-64 baseline (the same bits on each).
+fn lanes(c: &mut Criterion) {
+    let n = 1 << 16;
+    let mp = momentum_pool();
+    let ep = energy_pool();
+    let mcols: Vec<Vec<f64>> = (0..MomentumInput::LEN).map(|k| (0..n).map(|i| mp[i % POOL].to_array()[k]).collect()).collect();
+    let ecols: Vec<Vec<f64>> = (0..EnergyInput::LEN).map(|k| (0..n).map(|i| ep[i % POOL].to_array()[k]).collect()).collect();
+    let ccols: Vec<Vec<f64>> = (0..Crash3Input::LEN).map(|k| (0..n).map(|i| crash3_row(&ep[i % POOL])[k]).collect()).collect();
+    let depths: Vec<f64> = (0..n).flat_map(|i| DEPTHS.map(|d| d * (0.5 + (i % POOL) as f64 / POOL as f64))).collect();
+    let mrefs: [Col; MomentumInput::LEN] = core::array::from_fn(|k| Col::per_sample(&mcols[k]));
+    let erefs: [Col; EnergyInput::LEN] = core::array::from_fn(|k| Col::per_sample(&ecols[k]));
+    let crefs: [Col; Crash3Input::LEN] = core::array::from_fn(|k| Col::per_sample(&ccols[k]));
+    let prof = ProfileCols {
+        depths1: ProfileCol::new(&depths, n, 6),
+        positions1: ProfileCol::Const(&POSITIONS),
+        face1: Face::Front,
+        depths2: ProfileCol::Const(&DEPTHS),
+        positions2: ProfileCol::Const(&POSITIONS),
+        face2: Face::Front,
+    };
+    let mut out: Vec<Vec<f64>> = (0..crash3::OUTPUT_LEN).map(|_| vec![0.0; n]).collect();
+    let mut status = vec![0u8; n];
+    let mut g = c.benchmark_group("lanes");
+    g.throughput(Throughput::Elements(n as u64));
+    for isa in Isa::ALL.into_iter().filter(|i| i.supported()) {
+        macro_rules! case {
+            ($name:literal, $o:expr, $kernel:expr) => {
+                g.bench_function(format!("{}_{}", $name, isa.name()), |b| {
+                    b.iter(|| {
+                        let mut it = out.iter_mut();
+                        let cols: [&mut [f64]; $o] = core::array::from_fn(|_| it.next().map(|v| v.as_mut_slice()).unwrap_or_default());
+                        batch::install(Some(1), || batch::run_isa_into(isa, cols, &mut status, &$kernel)).unwrap()
+                    })
+                });
+            };
+        }
+        case!("momentum", MomentumOutput::LEN, momentum::kernel(&mrefs, RatioMode::FractionOfCritical));
+        case!("energy", EnergyOutput::LEN, energy::kernel(&erefs, Contact::Pinned));
+        case!("crash3", crash3::OUTPUT_LEN, crash3::kernel(&crefs, &prof));
+    }
+    g.finish();
+}
+
 fn mc_block(c: &mut Criterion) {
     let study = example_study(1 << 20);
     let mut g = c.benchmark_group("mc");
@@ -105,5 +149,5 @@ fn mc_block(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, kernels, batch_driver, mc_block);
+criterion_group!(benches, kernels, lanes, batch_driver, mc_block);
 criterion_main!(benches);

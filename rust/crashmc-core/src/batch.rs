@@ -205,8 +205,13 @@ pub fn run_range_into<const O: usize, K: Kernel<O>>(start: usize, columns: [&mut
 pub fn run_isa<const O: usize, K: Kernel<O>>(isa: Isa, n: usize, kernel: K) -> BatchOutput<O> {
     let mut columns: [Vec<f64>; O] = core::array::from_fn(|_| vec![0.0; n]);
     let mut status = vec![0u8; n];
-    run_range_into_isa(isa, 0, columns.each_mut().map(|c| c.as_mut_slice()), &mut status, &kernel);
+    run_isa_into(isa, columns.each_mut().map(|c| c.as_mut_slice()), &mut status, &kernel);
     BatchOutput { columns, status }
+}
+
+/// [`run_into`] with the lane kernels compiled for `isa` (see [`run_isa`]).
+pub fn run_isa_into<const O: usize, K: Kernel<O>>(isa: Isa, columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
+    run_range_into_isa(isa, 0, columns, status, kernel)
 }
 
 /// [`run_into`] on the calling thread only, for callers that parallelize at a coarser grain
