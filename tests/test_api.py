@@ -261,3 +261,41 @@ def test_out_is_checked_and_named():
     # An output buffer that is also an input: refused, never overwritten while it is read.
     with pytest.raises(ValueError, match="out: "):
         crashmc.momentum(**dict(s, v1=r.delta_v1), out=r)
+
+
+@pytest.mark.parametrize("fn", ["momentum", "energy", "crash3", "nondimensional"])
+def test_outputs_selects_fields_with_the_bits_of_a_full_call(fn):
+    """outputs= returns just the named fields (the rest None), equal to the full call's, and
+    combines with out= and scalar calls."""
+    s = random_momentum_inputs(np.random.default_rng(8), 2001)
+    geo = {k: s[k] for k in ("m1", "m2", "k1", "k2", "x1", "y1", "x2", "y2", "theta")}
+    c3 = {k: v for k, v in CRASH3_KW.items() if k not in ("m1", "theta_e")}
+    call = {
+        "momentum": lambda **kw: crashmc.momentum(**s, **kw),
+        "energy": lambda **kw: crashmc.energy(**geo, energy=s["v1"] ** 2 * 400, theta_e=s["theta_n"], e=s["e"] * 0.9, **kw),
+        "crash3": lambda **kw: crashmc.crash3(*PROFILE, *PROFILE, **c3, m1=s["m1"], theta_e=s["theta_n"] * 0.3, **kw),
+        "nondimensional": lambda **kw: crashmc.nondimensional(s["m2"] / s["m1"], s["k1"], s["k2"], s["e"], **kw),
+    }[fn]
+    full = call()
+    names = [f for f in full.to_dict() if f != "status"]
+    pick = [names[-1], names[0]]  # any order; returned in field order
+    part = call(outputs=pick)
+    assert list(part.to_dict()) == [names[0], names[-1], "status"]
+    assert all(getattr(part, f) is None for f in names[1:-1])
+    for f in pick + ["status"]:
+        assert np.array_equal(getattr(part, f), getattr(full, f), equal_nan=True), f
+    assert call(outputs=[]).to_dict().keys() == {"status"}
+    assert call(outputs=names[0]).to_dict().keys() == {names[0], "status"}
+    # out= of the same selection is filled again; of another selection, refused.
+    again = call(outputs=pick, out=part)
+    assert again is part and np.array_equal(part.status, full.status)
+    with pytest.raises(crashmc.InputError, match="same outputs= selection"):
+        call(outputs=pick[:1], out=part)
+    with pytest.raises(crashmc.InputError, match="same outputs= selection"):
+        call(out=part)
+    with pytest.raises(crashmc.InputError, match=f"outputs has no output 'speed'; the outputs are {names[0]}, "):
+        call(outputs=["speed"])
+    if fn == "momentum":
+        i = int(np.flatnonzero(full.status == 0)[0])
+        one = crashmc.momentum(**{k: float(v[i]) for k, v in s.items()}, outputs=["delta_v1"])
+        assert one.delta_v1 == full.delta_v1[i] and one.delta_v2 is None and one.status == 0

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import numbers
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Optional
 
@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 from crashmc.errors import InputError
 from crashmc.status import Status
 
-__all__ = ["ArrayLike", "Prepared", "Profile", "as_float_array", "as_profile", "finish", "out_buffers", "prepare", "threads_arg"]
+__all__ = ["ArrayLike", "Prepared", "Profile", "as_float_array", "as_profile", "finish", "out_buffers", "output_indices", "prepare", "solve", "threads_arg"]
 
 
 def as_float_array(name: str, value: Any) -> np.ndarray:
@@ -176,23 +176,57 @@ def _extreme_arguments(values: Mapping[str, Any]) -> str:
     return ", ".join(k for k, v in values.items() if extreme(v)) or "inputs"
 
 
-def out_buffers(out: Any, cls: type, prep: Prepared) -> Optional[tuple[list[np.ndarray], np.ndarray]]:
+def output_indices(outputs: Optional[Sequence[str]], cls: type) -> Optional[list[int]]:
+    """The core's view of an ``outputs=`` argument: the sorted indices of the wanted fields of
+    ``cls`` (its fields but ``status``, in the core's output order). None: every output."""
+    if outputs is None:
+        return None
+    if isinstance(outputs, str):
+        outputs = [outputs]
+    names = [f.name for f in dataclasses.fields(cls) if f.name != "status"]
+    wanted = set()
+    for o in outputs:
+        if o not in names:
+            raise InputError("outputs", f"has no output {o!r}; the outputs are {', '.join(names)}", show_value=False)
+        wanted.add(names.index(o))
+    return sorted(wanted)
+
+
+def out_buffers(out: Any, cls: type, prep: Prepared, selected: Optional[list[int]] = None) -> Optional[tuple[list[np.ndarray], np.ndarray]]:
     """The core's view of an ``out=`` argument: a result record of type ``cls`` from an earlier
-    call of the same shape, whose arrays are filled again in place (no fresh memory, so no
-    first-touch page faults). None when ``out`` is None."""
+    call of the same shape and the same ``outputs=`` selection, whose arrays are filled again
+    in place (no fresh memory, so no first-touch page faults). None when ``out`` is None."""
     if out is None:
         return None
     if prep.scalar:
         raise InputError("out", "is for batch calls (array arguments), not scalar ones", show_value=False)
     if not isinstance(out, cls):
         raise TypeError(f"out must be a {cls.__name__} from an earlier call, got {type(out).__name__}")
+    names = [f.name for f in dataclasses.fields(cls)]
+    present = [i for i, n in enumerate(names[:-1]) if getattr(out, n) is not None]
+    if present != (list(range(len(names) - 1)) if selected is None else selected):
+        raise InputError("out", "must come from a call with the same outputs= selection", show_value=False)
     views = []
-    for f in dataclasses.fields(cls):
-        a = getattr(out, f.name)
-        dtype = np.uint8 if f.name == "status" else np.float64
+    for f in names:
+        a = getattr(out, f)
+        if a is None:
+            continue
+        dtype = np.uint8 if f == "status" else np.float64
         if not (isinstance(a, np.ndarray) and a.dtype == dtype and a.shape == prep.shape
                 and a.flags.c_contiguous and a.flags.writeable):
-            raise InputError("out", f"{f.name} must be a writeable C-contiguous {np.dtype(dtype)} array of "
+            raise InputError("out", f"{f} must be a writeable C-contiguous {np.dtype(dtype)} array of "
                                     f"shape {prep.shape}", show_value=False)
         views.append(a.reshape(-1))
     return views[:-1], views[-1]
+
+
+def solve(cls: type, prep: Prepared, out: Any, outputs: Optional[Sequence[str]], core: Callable[..., Any]) -> Any:
+    """Runs a batch solver: ``core(buffers, selected)`` calls the Rust function with the
+    ``out=`` buffers and the ``outputs=`` indices; the result is ``out`` filled again, or a new
+    ``cls`` whose unselected fields are None."""
+    selected = output_indices(outputs, cls)
+    buffers = out_buffers(out, cls, prep, selected)
+    cols, status = finish(prep, core(buffers, selected))
+    if buffers:
+        return out
+    return cls(**{f.name: cols.get(f.name) for f in dataclasses.fields(cls) if f.name != "status"}, status=status)

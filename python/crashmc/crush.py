@@ -9,11 +9,12 @@ vehicles of :func:`crash3` may use different n.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Optional
 
 
 from crashmc import _core
-from crashmc._arrays import ArrayLike, Prepared, as_float_array, as_profile, finish, out_buffers, pair_profiles, prepare, threads_arg
+from crashmc._arrays import ArrayLike, Prepared, as_float_array, as_profile, finish, pair_profiles, prepare, solve, threads_arg
 from crashmc.errors import InputError
 from crashmc.results import Centroid, ContactPoint, Crash3Result, Stiffness
 
@@ -113,6 +114,7 @@ def crash3(
     theta_e: ArrayLike, theta: Optional[ArrayLike] = None, theta_e2: Optional[ArrayLike] = None,
     e: ArrayLike = 0.0, omega1: ArrayLike = 0.0, omega2: ArrayLike = 0.0,
     threads: Optional[int] = None, out: Optional[Crash3Result] = None,
+    outputs: Optional[Sequence[str]] = None,
 ) -> Crash3Result:
     """The energy method driven from two crush profiles (MODEL.md §4 + §6).
 
@@ -124,8 +126,8 @@ def crash3(
 
     The approach angle is given either as ``theta`` (vehicle 2's heading, rad) or as vehicle
     2's own force direction ``theta_e2`` (theta = theta_e + π - theta_e2). Vehicle sizes:
-    ``width_i`` W_L, CG-to-front ``a_i``, CG-to-rear ``b_i`` (m). ``threads`` and ``out`` as
-    :func:`crashmc.momentum`.
+    ``width_i`` W_L, CG-to-front ``a_i``, CG-to-rear ``b_i`` (m). ``threads``, ``out`` and
+    ``outputs`` as :func:`crashmc.momentum`.
     """
     if (theta is None) == (theta_e2 is None):
         raise InputError("theta/theta_e2", "give exactly one: vehicle 2's heading or its own force direction", show_value=False)
@@ -137,8 +139,7 @@ def crash3(
                 A1=A1, B1=B1, A2=A2, B2=B2, theta_e=theta_e, theta=theta, e=e, omega1=omega1, omega2=omega2)
     prep = prepare(args, (d1, p1, d2, p2))
     s = prep.shape
-    buffers = out_buffers(out, Crash3Result, prep)
-    raw = _core.crash3(prep.columns, d1.block(s), p1.block(s), _face("face1", face1),
-                       d2.block(s), p2.block(s), _face("face2", face2), prep.n, threads_arg(threads), buffers)
-    cols, status = finish(prep, raw)
-    return out if buffers else Crash3Result(**cols, status=status)
+    f1, f2 = _face("face1", face1), _face("face2", face2)
+    return solve(Crash3Result, prep, out, outputs,
+                 lambda b, sel: _core.crash3(prep.columns, d1.block(s), p1.block(s), f1, d2.block(s), p2.block(s), f2,
+                                             prep.n, threads_arg(threads), b, sel))

@@ -6,12 +6,13 @@ Angles are radians, counter-clockwise positive, in vehicle 1's impact frame (MOD
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Optional
 
 import numpy as np
 
 from crashmc import _core
-from crashmc._arrays import ArrayLike, as_float_array, finish, out_buffers, prepare, threads_arg
+from crashmc._arrays import ArrayLike, as_float_array, prepare, solve, threads_arg
 from crashmc.errors import InputError
 from crashmc.results import EnergyResult, MomentumResult, NondimResult
 
@@ -27,6 +28,7 @@ def momentum(
     theta_n: ArrayLike, e: ArrayLike = 0.0,
     mu_frac: Optional[ArrayLike] = None, mu: Optional[ArrayLike] = None, mu_max: Optional[ArrayLike] = None,
     threads: Optional[int] = None, out: Optional[MomentumResult] = None,
+    outputs: Optional[Sequence[str]] = None,
 ) -> MomentumResult:
     """Brach's planar impulse-momentum method (MODEL.md §2-§3).
 
@@ -38,7 +40,9 @@ def momentum(
     ``mu_frac`` in [0, 1] (fraction of the critical ratio mu0; default 1, no sliding),
     ``mu`` (absolute, signed) or ``mu_max`` (friction limit: mu0 clipped to ±mu_max).
     ``threads``: rayon threads (None: all cores). ``out``: a result of an earlier call of the
-    same shape to fill again in place (and return), instead of new arrays.
+    same shape to fill again in place (and return), instead of new arrays. ``outputs``: the
+    names of the fields to return (default: all); the others are None and cost no memory,
+    which is most of a large batch's time (every field is still computed).
 
     Returns a :class:`MomentumResult`; see :class:`crashmc.Status` for the flags.
     """
@@ -52,9 +56,8 @@ def momentum(
                 omega1=omega1, omega2=omega2, theta_n=theta_n, e=e, ratio=ratio)
     prep = prepare(args)
     prep.values[mode] = prep.values.pop("ratio")
-    buffers = out_buffers(out, MomentumResult, prep)
-    cols, status = finish(prep, _core.momentum(prep.columns, prep.n, mode, threads_arg(threads), buffers))
-    return out if buffers else MomentumResult(**cols, status=status)
+    return solve(MomentumResult, prep, out, outputs,
+                 lambda b, sel: _core.momentum(prep.columns, prep.n, mode, threads_arg(threads), b, sel))
 
 
 def energy(
@@ -66,6 +69,7 @@ def energy(
     separation_vx: Optional[ArrayLike] = None, separation_vy: Optional[ArrayLike] = None,
     omega1: ArrayLike = 0.0, omega2: ArrayLike = 0.0,
     threads: Optional[int] = None, out: Optional[EnergyResult] = None,
+    outputs: Optional[Sequence[str]] = None,
 ) -> EnergyResult:
     """The generalized CRASH3 energy method (MODEL.md §4).
 
@@ -76,7 +80,7 @@ def energy(
     impact) instead makes it a sideswipe (sliding), and then ``e`` must stay 0 since the
     separation velocity already holds the rebound. Known pre-impact yaw rates
     ``omega1, omega2`` (rad/s) enter the speed recovery. Other parameters (``threads``,
-    ``out``) as :func:`momentum`.
+    ``out``, ``outputs``) as :func:`momentum`.
 
     Returns an :class:`EnergyResult`; pre-impact speeds ``v1, v2`` are NaN where the heading is
     singular (|sin theta| tiny) while ΔV stays valid.
@@ -94,9 +98,8 @@ def energy(
                 separation_vy=0.0 if separation_vy is None else separation_vy,
                 omega1=omega1, omega2=omega2)
     prep = prepare(args)
-    buffers = out_buffers(out, EnergyResult, prep)
-    cols, status = finish(prep, _core.energy(prep.columns, prep.n, sideswipe, threads_arg(threads), buffers))
-    return out if buffers else EnergyResult(**cols, status=status)
+    return solve(EnergyResult, prep, out, outputs,
+                 lambda b, sel: _core.energy(prep.columns, prep.n, sideswipe, threads_arg(threads), b, sel))
 
 
 def nondimensional(
@@ -104,6 +107,7 @@ def nondimensional(
     sigma1: ArrayLike = 0.0,
     *,
     threads: Optional[int] = None, out: Optional[NondimResult] = None,
+    outputs: Optional[Sequence[str]] = None,
 ) -> NondimResult:
     """The non-dimensional impact model and its energy partition (MODEL.md §8).
 
@@ -111,8 +115,8 @@ def nondimensional(
     ``sigma1``: vehicle 1's P velocity along the force before impact, in units of the closing
     speed (vehicle 2's is sigma1 + 1; the default 0 has vehicle 1's P at rest along f).
     Velocities are in units of s_before, masses of m1, energies of m1 s_before².
+    ``threads``, ``out``, ``outputs`` as :func:`momentum`.
     """
     prep = prepare(dict(m2_over_m1=m2_over_m1, hbar1=hbar1, hbar2=hbar2, e=e, sigma1=sigma1))
-    buffers = out_buffers(out, NondimResult, prep)
-    cols, status = finish(prep, _core.nondimensional(prep.columns, prep.n, threads_arg(threads), buffers))
-    return out if buffers else NondimResult(**cols, status=status)
+    return solve(NondimResult, prep, out, outputs,
+                 lambda b, sel: _core.nondimensional(prep.columns, prep.n, threads_arg(threads), b, sel))

@@ -2,6 +2,7 @@
 
 Every field is in SI units (m/s, rad, rad/s, J, kg, m, N s). ``status`` holds
 :class:`crashmc.Status` codes; fields that a sample's status makes meaningless are NaN.
+Fields left out by a call's ``outputs=`` selection are None.
 The field lists equal the Rust core's output columns (checked by the test suite).
 """
 
@@ -21,8 +22,9 @@ class _Result:
     __slots__ = ()
 
     def to_dict(self) -> dict[str, Any]:
-        """All fields by name (the status included)."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}  # type: ignore[arg-type]
+        """All fields by name (the status included), but those an ``outputs=`` selection left
+        out (None)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None}  # type: ignore[arg-type]
 
     @property
     def valid(self) -> Any:

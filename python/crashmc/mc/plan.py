@@ -127,26 +127,30 @@ class Plan:
         """Solve samples with the vectorized batch API: (tracked output columns, status)."""
         import crashmc
 
+        # Only the tracked outputs are stored (outputs=): the rest would be memory traffic.
+        wanted = [o for o in self.outputs if o not in ("bes1", "bes2")]
         if self.model == "crash3":
             f1, f2 = self.mode.split("/")
             kw = {k: v for k, v in scalars.items()}
+            wanted += [f"energy{i}" for i in (1, 2) if f"bes{i}" in self.outputs]
             r = crashmc.crash3(profiles["depths1"], profiles["positions1"], profiles["depths2"], profiles["positions2"],
-                               face1=f1, face2=f2, threads=threads, **kw)
+                               face1=f1, face2=f2, threads=threads, outputs=wanted, **kw)
             cols = r.to_dict()
             with np.errstate(invalid="ignore", divide="ignore"):
-                cols["bes1"] = np.sqrt(2 * cols["energy1"] / scalars["m1"])
-                cols["bes2"] = np.sqrt(2 * cols["energy2"] / scalars["m2"])
+                for i, m in ((1, "m1"), (2, "m2")):
+                    if f"bes{i}" in self.outputs:
+                        cols[f"bes{i}"] = np.sqrt(2 * cols[f"energy{i}"] / scalars[m])
         elif self.model == "energy":
             kw = {k: v for k, v in scalars.items() if not k.startswith("separation")}
             if self.mode == "sideswipe":
                 kw.pop("e")
                 kw.update(separation_vx=scalars["separation_vx"], separation_vy=scalars["separation_vy"])
             geo = {k: kw.pop(k) for k in ("m1", "m2", "k1", "k2", "x1", "y1", "x2", "y2", "theta")}
-            cols = crashmc.energy(**geo, **kw, threads=threads).to_dict()
+            cols = crashmc.energy(**geo, **kw, threads=threads, outputs=wanted).to_dict()
         else:
             kw = dict(scalars)
             kw[self.mode] = kw.pop("ratio")
-            cols = crashmc.momentum(**kw, threads=threads).to_dict()
+            cols = crashmc.momentum(**kw, threads=threads, outputs=wanted).to_dict()
         return [np.ascontiguousarray(cols[o], dtype=np.float64) for o in self.outputs], np.asarray(cols["status"], dtype=np.uint8)
 
 

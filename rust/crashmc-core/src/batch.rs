@@ -192,10 +192,12 @@ pub fn run_into<const O: usize, K: Kernel<O>>(columns: [&mut [f64]; O], status: 
 /// Runs `kernel` for samples `start .. start + status.len()`, in parallel chunks of [`CHUNK`]
 /// on the current rayon pool (see [`install`]), writing output column `k` of sample
 /// `start + j` to `columns[k][j]`. Every element of every output slice is written, so the
-/// caller may pass recycled memory (the Python binding passes numpy buffers).
+/// caller may pass recycled memory (the Python binding passes numpy buffers). An empty
+/// column is an output the caller does not want: it is computed (the others need it) but
+/// never stored, which saves its memory traffic.
 ///
 /// # Panics
-/// If a column's length differs from `status.len()`.
+/// If a column is neither empty nor of length `status.len()`.
 pub fn run_range_into<const O: usize, K: Kernel<O>>(start: usize, columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
     run_range_into_isa(isa(), start, columns, status, kernel)
 }
@@ -217,7 +219,7 @@ pub fn run_isa_into<const O: usize, K: Kernel<O>>(isa: Isa, columns: [&mut [f64]
 /// [`run_into`] on the calling thread only, for callers that parallelize at a coarser grain
 /// (the Monte Carlo engine solves its tiles of samples with it).
 pub fn run_serial_into<const O: usize, K: Kernel<O>>(columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
-    assert!(columns.iter().all(|c| c.len() == status.len()), "output columns must have one value per sample");
+    assert!(columns.iter().all(|c| c.len() == status.len() || c.is_empty()), "output columns must have one value per sample, or none");
     let mut cols = columns;
     if K::LANES {
         fill_lanes(isa(), kernel, 0, &mut cols, status)
@@ -229,7 +231,7 @@ pub fn run_serial_into<const O: usize, K: Kernel<O>>(columns: [&mut [f64]; O], s
 fn run_range_into_isa<const O: usize, K: Kernel<O>>(isa: Isa, start: usize, columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
     let isa = if isa.supported() { isa } else { Isa::Baseline };
     let n = status.len();
-    assert!(columns.iter().all(|c| c.len() == n), "output columns must have one value per sample");
+    assert!(columns.iter().all(|c| c.len() == n || c.is_empty()), "output columns must have one value per sample, or none");
     let fill = |first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]| {
         if K::LANES {
             fill_lanes(isa, kernel, first, cols, st)
@@ -264,7 +266,7 @@ fn fill_tiles<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut
             *row = vals;
             st[t0 + j] = code as u8;
         }
-        for (k, col) in cols.iter_mut().enumerate() {
+        for (k, col) in cols.iter_mut().enumerate().filter(|(_, c)| !c.is_empty()) {
             for (dst, row) in col[t0..t0 + m].iter_mut().zip(&tile[..m]) {
                 *dst = row[k];
             }
@@ -356,14 +358,14 @@ fn fill_lanes_generic<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, co
     while j + LANES <= len {
         let g = kernel.group(first + j);
         if F64x8::all(g.done) {
-            for (col, v) in cols.iter_mut().zip(&g.out) {
+            for (col, v) in cols.iter_mut().zip(&g.out).filter(|(c, _)| !c.is_empty()) {
                 v.store(&mut col[j..]);
             }
             st[j..j + LANES].copy_from_slice(&g.status);
         } else {
             for l in 0..LANES {
                 if g.done.get(l) {
-                    for (col, v) in cols.iter_mut().zip(&g.out) {
+                    for (col, v) in cols.iter_mut().zip(&g.out).filter(|(c, _)| !c.is_empty()) {
                         col[j + l] = v.0[l];
                     }
                     st[j + l] = g.status[l];
@@ -382,7 +384,7 @@ fn fill_lanes_generic<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, co
 #[inline(always)]
 fn write_sample<const O: usize, K: Kernel<O>>(kernel: &K, i: usize, cols: &mut [&mut [f64]; O], st: &mut [u8], at: usize) {
     let (v, s) = kernel.sample(i);
-    for (col, x) in cols.iter_mut().zip(v) {
+    for (col, x) in cols.iter_mut().zip(v).filter(|(c, _)| !c.is_empty()) {
         col[at] = x;
     }
     st[at] = s as u8;

@@ -6,7 +6,7 @@ use crashmc_core::batch::{self, Col, Isa, Kernel, ProfileCol};
 use crashmc_core::crash3::{self, Crash3Input, ProfileCols};
 use crashmc_core::crush::Face;
 use crashmc_core::energy::{self, Contact, EnergyInput};
-use crashmc_core::momentum::{self, MomentumInput, RatioMode};
+use crashmc_core::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
 
 struct Lcg(u64);
 
@@ -162,6 +162,30 @@ fn crash3_lanes_equal_scalar() {
             assert!((0..n).all(|i| scalar(i).1 == 1));
         } else {
             check(n, kernel, scalar, &format!("crash3 {faces:?}"));
+        }
+    }
+}
+
+#[test]
+fn empty_output_columns_are_skipped_and_change_nothing_else() {
+    let n = 5_003;
+    let cols = columns(n, &mut Lcg(9), momentum_row);
+    let refs = col_refs::<{ MomentumInput::LEN }>(&cols);
+    let kernel = momentum::kernel(&refs, RatioMode::FractionOfCritical);
+    let full = batch::install(Some(2), || batch::run(n, kernel)).unwrap();
+    for isa in Isa::ALL.into_iter().filter(|i| i.supported()) {
+        let mut kept: Vec<Vec<f64>> = (0..MomentumOutput::LEN).map(|k| if k % 4 == 1 { vec![f64::NAN; n] } else { Vec::new() }).collect();
+        let mut status = vec![0u8; n];
+        let mut it = kept.iter_mut();
+        let outs: [&mut [f64]; MomentumOutput::LEN] = core::array::from_fn(|_| it.next().map(|v| v.as_mut_slice()).unwrap_or_default());
+        batch::install(Some(2), || batch::run_isa_into(isa, outs, &mut status, &kernel)).unwrap();
+        assert_eq!(status, full.status);
+        for (k, col) in kept.iter().enumerate() {
+            if k % 4 == 1 {
+                assert!(col.iter().zip(&full.columns[k]).all(|(a, b)| a.to_bits() == b.to_bits()), "{isa:?} column {k}");
+            } else {
+                assert!(col.is_empty());
+            }
         }
     }
 }

@@ -81,7 +81,7 @@ fn run_slabs<const O: usize, K: Kernel<O>>(py: Python<'_>, threads: Option<usize
     let mut start = 0;
     while start < n {
         let end = n.min(start + SLAB);
-        let slab = cols.each_mut().map(|c| &mut c[start..end]);
+        let slab = cols.each_mut().map(|c| if c.is_empty() { &mut [][..] } else { &mut c[start..end] });
         run_detached(py, threads, || batch::run_range_into(start, slab, &mut st[start..end], kernel))?;
         py.check_signals()?;
         start = end;
@@ -106,13 +106,21 @@ fn run_model<'py, const O: usize, K: Kernel<O>>(
     kernel: K,
     why: impl FnOnce() -> Result<(), Invalid>,
     out: Option<Out<'py>>,
+    outputs: Option<Vec<usize>>,
 ) -> PyResult<BatchResult<'py>> {
+    // `outputs`: the indices of the wanted output columns (None: all). The others are
+    // computed but never stored.
+    let mut wanted = [outputs.is_none(); O];
+    for k in outputs.unwrap_or_default() {
+        *wanted.get_mut(k).ok_or_else(|| PyValueError::new_err(format!("outputs: index {k} is out of range (< {O})")))? = true;
+    }
+    let count = wanted.iter().filter(|w| **w).count();
     let (arrays, status) = match out {
-        Some((arrays, status)) if arrays.len() == O => (arrays, status),
-        Some((arrays, _)) => return Err(PyValueError::new_err(format!("out: expected {O} output arrays, got {}", arrays.len()))),
-        // SAFETY: `run_range_into` writes every element of every column before Python can see them;
-        // on error the arrays are dropped unseen.
-        None => ((0..O).map(|_| unsafe { PyArray1::<f64>::new(py, n, false) }).collect(), unsafe { PyArray1::<u8>::new(py, n, false) }),
+        Some((arrays, status)) if arrays.len() == count => (arrays, status),
+        Some((arrays, _)) => return Err(PyValueError::new_err(format!("out: expected {count} output arrays, got {}", arrays.len()))),
+        // SAFETY: `run_range_into` writes every element of every column before Python can
+        // see them; on error the arrays are dropped unseen.
+        None => ((0..count).map(|_| unsafe { PyArray1::<f64>::new(py, n, false) }).collect(), unsafe { PyArray1::<u8>::new(py, n, false) }),
     };
     let invalid_single = {
         // Borrow checks refuse read-only buffers, one buffer given twice, and a buffer that is
@@ -120,7 +128,7 @@ fn run_model<'py, const O: usize, K: Kernel<O>>(
         let bad = |e: String| PyValueError::new_err(format!("out: {e}"));
         let mut rw = arrays.iter().map(|a| a.try_readwrite().map_err(|e| bad(e.to_string()))).collect::<PyResult<Vec<PyReadwriteArray1<'py, f64>>>>()?;
         let mut st_rw = status.try_readwrite().map_err(|e| bad(e.to_string()))?;
-        let mut cols_vec = Vec::with_capacity(O);
+        let mut cols_vec = Vec::with_capacity(count);
         for a in rw.iter_mut() {
             cols_vec.push(a.as_slice_mut().map_err(|_| bad("arrays must be C-contiguous".into()))?);
         }
@@ -129,12 +137,12 @@ fn run_model<'py, const O: usize, K: Kernel<O>>(
             return Err(bad(format!("arrays must have {n} values")));
         }
         let mut it = cols_vec.into_iter();
-        let cols: [&mut [f64]; O] = core::array::from_fn(|_| it.next().unwrap_or_default());
+        let cols: [&mut [f64]; O] = core::array::from_fn(|k| if wanted[k] { it.next().unwrap_or_default() } else { &mut [][..] });
         run_slabs(py, threads, cols, st, &kernel)?;
         n == 1 && st[0] == Status::InvalidInput as u8
     };
     let dict = PyDict::new(py);
-    for (name, arr) in names.into_iter().zip(arrays) {
+    for (name, arr) in names.into_iter().zip(wanted).filter(|(_, w)| *w).map(|(name, _)| name).zip(arrays) {
         dict.set_item(name, arr)?;
     }
     // An invalid sample whose inputs pass validation overflowed f64 (§10 overflow guard).
@@ -153,29 +161,31 @@ fn ratio_mode(s: &str) -> PyResult<RatioMode> {
 
 /// Momentum method (MODEL.md §3) over columns in `MOMENTUM_INPUTS` order.
 #[pyfunction(name = "momentum")]
-#[pyo3(signature = (columns, n, ratio_mode, threads=None, out=None))]
-fn py_momentum<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, ratio_mode: &str, threads: Option<usize>, out: Option<Out<'py>>) -> PyResult<BatchResult<'py>> {
+#[pyo3(signature = (columns, n, ratio_mode, threads=None, out=None, outputs=None))]
+#[allow(clippy::too_many_arguments)]
+fn py_momentum<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, ratio_mode: &str, threads: Option<usize>, out: Option<Out<'py>>, outputs: Option<Vec<usize>>) -> PyResult<BatchResult<'py>> {
     let mode = self::ratio_mode(ratio_mode)?;
     let cols = self::columns(&columns, &MomentumInput::NAMES, n)?;
     run_model(py, n, threads, MomentumOutput::NAMES, momentum::kernel(&cols, mode), || {
         momentum::validate(&MomentumInput::from_array(&batch::row(&cols, 0)), mode)
-    }, out)
+    }, out, outputs)
 }
 
 /// Energy method (MODEL.md §4) over columns in `ENERGY_INPUTS` order.
 #[pyfunction(name = "energy")]
-#[pyo3(signature = (columns, n, sideswipe, threads=None, out=None))]
-fn py_energy<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, sideswipe: bool, threads: Option<usize>, out: Option<Out<'py>>) -> PyResult<BatchResult<'py>> {
+#[pyo3(signature = (columns, n, sideswipe, threads=None, out=None, outputs=None))]
+#[allow(clippy::too_many_arguments)]
+fn py_energy<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, sideswipe: bool, threads: Option<usize>, out: Option<Out<'py>>, outputs: Option<Vec<usize>>) -> PyResult<BatchResult<'py>> {
     let contact = if sideswipe { Contact::Sideswipe } else { Contact::Pinned };
     let cols = self::columns(&columns, &EnergyInput::NAMES, n)?;
     run_model(py, n, threads, EnergyOutput::NAMES, energy::kernel(&cols, contact), || {
         energy::validate(&EnergyInput::from_array(&batch::row(&cols, 0)), contact)
-    }, out)
+    }, out, outputs)
 }
 
 /// Energy method from two crush profiles (MODEL.md §4 + §6); profiles are (1 or n, points).
 #[pyfunction(name = "crash3")]
-#[pyo3(signature = (columns, depths1, positions1, face1, depths2, positions2, face2, n, threads=None, out=None))]
+#[pyo3(signature = (columns, depths1, positions1, face1, depths2, positions2, face2, n, threads=None, out=None, outputs=None))]
 #[allow(clippy::too_many_arguments)]
 fn py_crash3<'py>(
     py: Python<'py>,
@@ -189,6 +199,7 @@ fn py_crash3<'py>(
     n: usize,
     threads: Option<usize>,
     out: Option<Out<'py>>,
+    outputs: Option<Vec<usize>>,
 ) -> PyResult<BatchResult<'py>> {
     let cols = self::columns(&columns, &Crash3Input::NAMES, n)?;
     let prof = ProfileCols {
@@ -201,15 +212,15 @@ fn py_crash3<'py>(
     };
     run_model(py, n, threads, crash3::output_names(), crash3::kernel(&cols, &prof), || {
         crash3::validate(&Crash3Input::from_array(&batch::row(&cols, 0)), &prof.at(0))
-    }, out)
+    }, out, outputs)
 }
 
 /// Non-dimensional model (MODEL.md §8) over columns in `NONDIM_INPUTS` order.
 #[pyfunction(name = "nondimensional")]
-#[pyo3(signature = (columns, n, threads=None, out=None))]
-fn py_nondimensional<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, threads: Option<usize>, out: Option<Out<'py>>) -> PyResult<BatchResult<'py>> {
+#[pyo3(signature = (columns, n, threads=None, out=None, outputs=None))]
+fn py_nondimensional<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1<'py, f64>>, n: usize, threads: Option<usize>, out: Option<Out<'py>>, outputs: Option<Vec<usize>>) -> PyResult<BatchResult<'py>> {
     let cols = self::columns(&columns, &NondimInput::NAMES, n)?;
-    run_model(py, n, threads, NondimOutput::NAMES, nondim::kernel(&cols), || nondim::validate(&NondimInput::from_array(&batch::row(&cols, 0))), out)
+    run_model(py, n, threads, NondimOutput::NAMES, nondim::kernel(&cols), || nondim::validate(&NondimInput::from_array(&batch::row(&cols, 0))), out, outputs)
 }
 
 /// Crush energy (MODEL.md §6); `columns` = [A, B, alpha].
@@ -228,7 +239,7 @@ fn py_crush_energy<'py>(
     run_model(py, n, threads, ["energy"], crush::energy_kernel(d, p, &cols), || {
         let [a, b, alpha] = batch::row(&cols, 0);
         crush::validate_energy(d.at(0), p.at(0), a, b, alpha)
-    }, None)
+    }, None, None)
 }
 
 /// Crush centroid (MODEL.md §6): columns w, c, area.
@@ -238,7 +249,7 @@ fn py_crush_centroid<'py>(py: Python<'py>, depths: PyReadonlyArray2<'py, f64>, p
     let (d, p) = (profile(&depths, "depths", n)?, profile(&positions, "positions", n)?);
     run_model(py, n, threads, ["w", "c", "area"], crush::centroid_kernel(d, p), || {
         crush::validate_profile("depths", "positions", d.at(0), p.at(0))
-    }, None)
+    }, None, None)
 }
 
 /// Contact point in the body frame (MODEL.md §6); `columns` = [width, a, b].
@@ -259,7 +270,7 @@ fn py_contact_point<'py>(
     run_model(py, n, threads, ["x", "y"], crush::contact_point_kernel(d, p, face, &cols), || {
         let [w, a, b] = batch::row(&cols, 0);
         crush::validate_dimensions(w, a, b).and_then(|_| crush::validate_profile("depths", "positions", d.at(0), p.at(0)))
-    }, None)
+    }, None, None)
 }
 
 /// Stiffness from a barrier line (MODEL.md §7); `columns` = [mass, b0, b1, width].
@@ -270,7 +281,7 @@ fn py_stiffness_from_barrier<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1
     run_model(py, n, None, ["A", "B", "G"], stiffness::barrier_kernel(&cols), || {
         let [m, b0, b1, w] = batch::row(&cols, 0);
         stiffness::from_barrier(m, b0, b1, w).map(|_| ())
-    }, None)
+    }, None, None)
 }
 
 /// Stiffness from a crash-energy line (MODEL.md §7); `columns` = [d0, d1].
@@ -281,7 +292,7 @@ fn py_stiffness_from_energy_line<'py>(py: Python<'py>, columns: Vec<PyReadonlyAr
     run_model(py, n, None, ["A", "B", "G"], stiffness::energy_line_kernel(&cols), || {
         let [d0, d1] = batch::row(&cols, 0);
         stiffness::from_energy_line(d0, d1).map(|_| ())
-    }, None)
+    }, None, None)
 }
 
 /// Threads a call with `threads` would use (None: the global pool).
