@@ -4,7 +4,9 @@
     python benches/bench_batch.py --sizes 1e6 --repeat 5
 
 Prints samples/s for crashmc's batch API on 1 and 2 threads (and on 2 threads refilling an
-earlier result with ``out=``, which saves the first-touch page faults of fresh arrays), for the numpy-vectorized
+earlier result with ``out=``, which saves the first-touch page faults of fresh arrays; and
+that with ``outputs=`` four ΔV/speed fields, which also saves the memory traffic of the
+other fields: the numpy baseline still computes all of them), for the numpy-vectorized
 implementation of the same equations (benches/numpy_baseline.py) and for the scalar
 reference loop (crashmc.reference, timed on a subset), with the ratios, and the process's
 peak RSS of one 2-thread call per kernel and size (a fresh child process each). Timings are
@@ -52,6 +54,9 @@ def best(fn, repeat: int) -> float:
 
 
 GEO = ("m1", "m2", "k1", "k2", "x1", "y1", "x2", "y2", "theta")
+#: the outputs= selection of the "sel" column: what a ΔV study keeps
+SELECTION = {"momentum": ["delta_v1", "delta_v2", "energy_loss", "pdof_x"], "energy": ["delta_v1", "delta_v2", "v1", "v2"],
+             "crash3": ["delta_v1", "delta_v2", "v1", "v2"]}
 
 
 def cases(s: dict):
@@ -61,13 +66,13 @@ def cases(s: dict):
     c3 = dict(m1=s["m1"], m2=s["m2"], k1=s["k1"], k2=s["k2"], width1=1.8, a1=1.9, width2=1.75, a2=1.7,
               A1=5.2e4, B1=1.1e6, A2=4e4, B2=8.5e5, theta_e=0.3 * s["theta_e"], theta=-2.6, e=s["e"])
     return {
-        "momentum": (lambda t, out=None: crashmc.momentum(**{k: v for k, v in mom.items() if k != "mu_frac"}, mu_frac=mom["mu_frac"], threads=t, out=out),
+        "momentum": (lambda t, out=None, outputs=None: crashmc.momentum(**{k: v for k, v in mom.items() if k != "mu_frac"}, mu_frac=mom["mu_frac"], threads=t, out=out, outputs=outputs),
                      lambda: nb.momentum(**mom),
                      lambda i: reference.momentum(**{k: float(v[i]) for k, v in mom.items()})),
-        "energy": (lambda t, out=None: crashmc.energy(**{k: v for k, v in en.items() if k not in GEO}, **{k: en[k] for k in GEO}, threads=t, out=out),
+        "energy": (lambda t, out=None, outputs=None: crashmc.energy(**{k: v for k, v in en.items() if k not in GEO}, **{k: en[k] for k in GEO}, threads=t, out=out, outputs=outputs),
                    lambda: nb.energy(**en),
                    lambda i: reference.energy(**{k: float(v[i]) for k, v in en.items()})),
-        "crash3": (lambda t, out=None: crashmc.crash3(d1, PROFILE_W, PROFILE_D, PROFILE_W, b1=2.6, b2=2.4, **c3, threads=t, out=out),
+        "crash3": (lambda t, out=None, outputs=None: crashmc.crash3(d1, PROFILE_W, PROFILE_D, PROFILE_W, b1=2.6, b2=2.4, **c3, threads=t, out=out, outputs=outputs),
                    lambda: nb.crash3(d1, PROFILE_W, PROFILE_D, PROFILE_W, **c3),
                    lambda i: reference.crash3(depths1=list(d1[i]), positions1=list(PROFILE_W), face1="front",
                                               depths2=list(PROFILE_D), positions2=list(PROFILE_W), face2="front",
@@ -101,9 +106,10 @@ def main() -> None:
     args = ap.parse_args()
     if args.rss_child:
         return rss_child(args.rss_child[0], int(float(args.rss_child[1])))
-    print(f"crashmc {crashmc.__version__}, numpy {np.__version__}, {crashmc._core.thread_count()} threads available")
-    print(f"{'kernel':9s} {'n':>9s} {'1 thread':>11s} {'2 threads':>11s} {'2t, out=':>11s} {'numpy':>11s} {'python':>11s} "
-          f"{'1t/numpy':>9s} {'2t/numpy':>9s} {'out/numpy':>9s} {'2t/1t':>6s} {'2t/python':>10s} {'peak MiB':>9s}   (samples/s)")
+    print(f"crashmc {crashmc.__version__}, numpy {np.__version__}, {crashmc._core.thread_count()} threads available, "
+          f"lane kernels on {crashmc._core.ISA}")
+    print(f"{'kernel':9s} {'n':>9s} {'1 thread':>11s} {'2 threads':>11s} {'2t, out=':>11s} {'2t, sel':>11s} {'numpy':>11s} {'python':>11s} "
+          f"{'1t/numpy':>9s} {'2t/numpy':>9s} {'out/numpy':>9s} {'sel/numpy':>9s} {'2t/1t':>6s} {'2t/python':>10s} {'peak MiB':>9s}   (samples/s)")
     ref_rate = {}
     for size in args.sizes:
         n = int(size)
@@ -113,6 +119,8 @@ def main() -> None:
             t2 = best(lambda: rust(2), args.repeat)
             reuse = rust(2)
             t2o = best(lambda: rust(2, out=reuse), args.repeat)  # noqa: B023 - called at once
+            reuse = rust(2, outputs=SELECTION[name])
+            t2s = best(lambda: rust(2, out=reuse, outputs=SELECTION[name]), args.repeat)  # noqa: B023
             del reuse
             tn = best(numpy_fn, args.repeat)
             if name not in ref_rate:
@@ -121,12 +129,13 @@ def main() -> None:
                 for i in range(m):
                     ref_fn(i)
                 ref_rate[name] = m / (time.perf_counter() - t0)
-            r1, r2, r2o, rn, rp = n / t1, n / t2, n / t2o, n / tn, ref_rate[name]
+            r1, r2, r2o, r2s, rn, rp = n / t1, n / t2, n / t2o, n / t2s, n / tn, ref_rate[name]
             peak = "" if args.no_rss else f"{_child_peak(name, n):9.0f}"
-            print(f"{name:9s} {n:9.0e} {r1:11.3e} {r2:11.3e} {r2o:11.3e} {rn:11.3e} {rp:11.3e} "
-                  f"{r1 / rn:9.1f} {r2 / rn:9.1f} {r2o / rn:9.1f} {r2 / r1:6.2f} {r2 / rp:10.0f} {peak}")
+            print(f"{name:9s} {n:9.0e} {r1:11.3e} {r2:11.3e} {r2o:11.3e} {r2s:11.3e} {rn:11.3e} {rp:11.3e} "
+                  f"{r1 / rn:9.1f} {r2 / rn:9.1f} {r2o / rn:9.1f} {r2s / rn:9.1f} {r2 / r1:6.2f} {r2 / rp:10.0f} {peak}")
         del s
     print("peak MiB: VmHWM of a fresh process that builds the inputs and makes one 2-thread call")
+    print(f"sel: outputs= {SELECTION} refilled with out=")
 
 
 def _child_peak(name: str, n: int) -> float:
