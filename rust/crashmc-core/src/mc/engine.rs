@@ -171,7 +171,9 @@ struct Scratch {
 /// Samples drawn, then solved by the batch kernels (eight lanes at a time), then folded into
 /// the statistics one output at a time. Samples are drawn in order from the block's stream
 /// and each output sees its values in sample order, so a tile changes no bit of the result.
-const TILE: usize = 256;
+/// 128: the tile buffers (~60 KB) stay in L2 beside the histograms; measured against 32, 64
+/// and 256 with `cargo bench --bench kernels -- mc/` (256 was 15% slower on 2 threads).
+const TILE: usize = 128;
 
 fn splitmix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
