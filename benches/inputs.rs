@@ -2,7 +2,8 @@
 //! of realistic samples and the illustrative crash3 Monte Carlo study.
 #![allow(dead_code)]
 
-use crashmc_core::crash3::Crash3Input;
+use crashmc_core::batch::ProfileCol;
+use crashmc_core::crash3::{Crash3Input, ProfileCols};
 use crashmc_core::crush::Face;
 use crashmc_core::energy::EnergyInput;
 use crashmc_core::mc::{Dist, Model, PairMap, PairSpec, ProfileSpec, Study};
@@ -81,3 +82,26 @@ pub fn example_study(n: u64) -> Study {
         .expect("a valid study")
 }
 
+
+/// The crash3 inputs of the benchmarks, from an energy-pool sample.
+pub fn crash3_row(e: &EnergyInput) -> [f64; Crash3Input::LEN] {
+    [e.m1, e.m2, e.k1, e.k2, 1.8, 1.9, 2.6, 1.75, 1.7, 2.4, 5.2e4, 1.1e6, 4e4, 8.5e5, 0.25, -2.6 + 0.2 * e.theta_e, e.e, 0.0, 0.0]
+}
+
+/// Per-sample depths1 for `n` crash3 samples (DEPTHS scaled by 0.5 .. 1.5 over the pool).
+pub fn crash3_depths(n: usize) -> Vec<f64> {
+    (0..n).flat_map(|i| DEPTHS.map(|d| d * (0.5 + (i % POOL) as f64 / POOL as f64))).collect()
+}
+
+/// The benchmarks' crash3 profiles: `depths` (from [`crash3_depths`]) on vehicle 1, DEPTHS on
+/// vehicle 2, both fronts at POSITIONS.
+pub fn crash3_profiles(depths: &[f64], n: usize) -> ProfileCols<'_> {
+    ProfileCols {
+        depths1: ProfileCol::new(depths, n, 6),
+        positions1: ProfileCol::Const(&POSITIONS),
+        face1: Face::Front,
+        depths2: ProfileCol::Const(&DEPTHS),
+        positions2: ProfileCol::Const(&POSITIONS),
+        face2: Face::Front,
+    }
+}

@@ -8,15 +8,15 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use crashmc_core::batch::{self, Col, Isa, ProfileCol};
-use crashmc_core::crash3::{self, Crash3Input, ProfileCols, Profiles};
+use crashmc_core::batch::{self, Col, Isa};
+use crashmc_core::crash3::{self, Crash3Input, Profiles};
 use crashmc_core::crush::{self, Face};
 use crashmc_core::energy::{self, Contact, EnergyInput, EnergyOutput};
 use crashmc_core::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
 
 #[path = "inputs.rs"]
 mod inputs;
-use inputs::{energy_pool, example_study, momentum_pool, DEPTHS, POOL, POSITIONS};
+use inputs::{crash3_depths, crash3_profiles, crash3_row, energy_pool, example_study, momentum_pool, DEPTHS, POOL, POSITIONS};
 
 fn kernels(c: &mut Criterion) {
     let mut g = c.benchmark_group("kernel");
@@ -53,11 +53,6 @@ fn kernels(c: &mut Criterion) {
         })
     });
     g.finish();
-}
-
-/// The crash3 inputs of the benchmarks, from an energy-pool sample.
-fn crash3_row(e: &EnergyInput) -> [f64; Crash3Input::LEN] {
-    [e.m1, e.m2, e.k1, e.k2, 1.8, 1.9, 2.6, 1.75, 1.7, 2.4, 5.2e4, 1.1e6, 4e4, 8.5e5, 0.25, -2.6 + 0.2 * e.theta_e, e.e, 0.0, 0.0]
 }
 
 fn batch_driver(c: &mut Criterion) {
@@ -98,18 +93,11 @@ fn lanes(c: &mut Criterion) {
     let mcols: Vec<Vec<f64>> = (0..MomentumInput::LEN).map(|k| (0..n).map(|i| mp[i % POOL].to_array()[k]).collect()).collect();
     let ecols: Vec<Vec<f64>> = (0..EnergyInput::LEN).map(|k| (0..n).map(|i| ep[i % POOL].to_array()[k]).collect()).collect();
     let ccols: Vec<Vec<f64>> = (0..Crash3Input::LEN).map(|k| (0..n).map(|i| crash3_row(&ep[i % POOL])[k]).collect()).collect();
-    let depths: Vec<f64> = (0..n).flat_map(|i| DEPTHS.map(|d| d * (0.5 + (i % POOL) as f64 / POOL as f64))).collect();
+    let depths = crash3_depths(n);
     let mrefs: [Col; MomentumInput::LEN] = core::array::from_fn(|k| Col::per_sample(&mcols[k]));
     let erefs: [Col; EnergyInput::LEN] = core::array::from_fn(|k| Col::per_sample(&ecols[k]));
     let crefs: [Col; Crash3Input::LEN] = core::array::from_fn(|k| Col::per_sample(&ccols[k]));
-    let prof = ProfileCols {
-        depths1: ProfileCol::new(&depths, n, 6),
-        positions1: ProfileCol::Const(&POSITIONS),
-        face1: Face::Front,
-        depths2: ProfileCol::Const(&DEPTHS),
-        positions2: ProfileCol::Const(&POSITIONS),
-        face2: Face::Front,
-    };
+    let prof = crash3_profiles(&depths, n);
     let mut out: Vec<Vec<f64>> = (0..crash3::OUTPUT_LEN).map(|_| vec![0.0; n]).collect();
     let mut status = vec![0u8; n];
     let mut g = c.benchmark_group("lanes");

@@ -282,11 +282,7 @@ impl batch::Kernel<OUTPUT_LEN> for Kernel<'_> {
             *o = F64x8::select(solved, e, nan);
         }
         // The overflow guard: full results all finite, flagged ones never infinite.
-        let (mut finite, mut no_inf) = (F64x8::mask(true), F64x8::mask(true));
-        for o in &out {
-            finite = finite & o.is_finite();
-            no_inf = no_inf & (o.is_finite() | o.is_nan());
-        }
+        let (finite, no_inf) = status::overflow_masks(&out);
         let full = solved & !singular;
         let mut status = [Status::Ok as u8; LANES];
         for (l, s) in status.iter_mut().enumerate() {

@@ -5,7 +5,7 @@ use crate::batch::{self, Col, Group};
 use crate::geometry::{collision_matrix, cross, from_direction, perp, rotate, Vec2};
 use crate::lanes::{F64x8, Real, LANES};
 use num_traits::Zero;
-use crate::status::{check, Invalid, Status};
+use crate::status::{self, check, Invalid, Status};
 
 /// |sin theta| below this leaves the pre-impact speeds undetermined (§4, §10).
 pub const SIN_THETA_MIN: f64 = 1e-9;
@@ -262,11 +262,7 @@ impl batch::Kernel<{ EnergyOutput::LEN }> for Kernel<'_> {
         let negative = out.v1.lt(F64x8::zero()) | out.v2.lt(F64x8::zero());
         let out = out.to_array();
         // The overflow guard: full results all finite, singular ones never infinite.
-        let (mut finite, mut no_inf) = (F64x8::mask(true), F64x8::mask(true));
-        for o in &out {
-            finite = finite & o.is_finite();
-            no_inf = no_inf & (o.is_finite() | o.is_nan());
-        }
+        let (finite, no_inf) = status::overflow_masks(&out);
         let mut status = [Status::Ok as u8; LANES];
         for (l, s) in status.iter_mut().enumerate() {
             if singular.get(l) {

@@ -5,7 +5,7 @@ use crate::batch::{self, Col, Group};
 use crate::geometry::{collision_matrix, cross, from_direction, kinetic_energy, point_velocity, rotate, solve2, Vec2};
 use crate::lanes::{F64x8, Real, LANES};
 use num_traits::Zero;
-use crate::status::{check, Invalid, Status};
+use crate::status::{self, check, Invalid, Status};
 
 /// Energy loss below `-ENERGY_RTOL * T_before` counts as energy created (§3); the slack
 /// absorbs round-off for the energy-conserving limit e = 1, mu = 0.
@@ -288,11 +288,7 @@ impl batch::Kernel<{ MomentumOutput::LEN }> for Kernel<'_> {
         }
         .to_array();
         // The overflow guard: OK lanes all finite, flagged lanes never infinite.
-        let (mut finite, mut no_inf) = (F64x8::mask(true), F64x8::mask(true));
-        for o in &out {
-            finite = finite & o.is_finite();
-            no_inf = no_inf & (o.is_finite() | o.is_nan());
-        }
+        let (finite, no_inf) = status::overflow_masks(&out);
         let mut status = [Status::Ok as u8; LANES];
         for (l, s) in status.iter_mut().enumerate() {
             if separating.get(l) {

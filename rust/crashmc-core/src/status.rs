@@ -62,6 +62,20 @@ impl Status {
     }
 }
 
+/// The lane form of [`overflow_guard`]'s tests over a lane group's outputs: (the lanes whose
+/// outputs are all finite, which a full result needs; the lanes with no infinite output,
+/// which a flagged result needs).
+#[inline(always)]
+pub fn overflow_masks(out: &[crate::lanes::F64x8]) -> (crate::lanes::M64x8, crate::lanes::M64x8) {
+    use crate::lanes::{F64x8, Real};
+    let (mut finite, mut no_inf) = (F64x8::mask(true), F64x8::mask(true));
+    for o in out {
+        finite = finite & o.is_finite();
+        no_inf = no_inf & (o.is_finite() | o.is_nan());
+    }
+    (finite, no_inf)
+}
+
 /// The rule an overflowed sample breaks, for scalar calls' errors (see [`overflow_guard`]).
 pub const OVERFLOW_RULE: &str = "too large or too close to 0: a result overflows float64 arithmetic";
 
