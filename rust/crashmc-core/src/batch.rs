@@ -178,10 +178,7 @@ where
 /// Runs `kernel` for every sample `i < n` and gathers the results column-wise into newly
 /// allocated vectors. See [`run_into`].
 pub fn run<const O: usize, K: Kernel<O>>(n: usize, kernel: K) -> BatchOutput<O> {
-    let mut columns: [Vec<f64>; O] = core::array::from_fn(|_| vec![0.0; n]);
-    let mut status = vec![0u8; n];
-    run_into(columns.each_mut().map(|c| c.as_mut_slice()), &mut status, kernel);
-    BatchOutput { columns, status }
+    run_isa(isa(), n, kernel)
 }
 
 /// Runs `kernel` for every sample `i < status.len()`: see [`run_range_into`] with `start` 0.
@@ -219,36 +216,39 @@ pub fn run_isa_into<const O: usize, K: Kernel<O>>(isa: Isa, columns: [&mut [f64]
 /// [`run_into`] on the calling thread only, for callers that parallelize at a coarser grain
 /// (the Monte Carlo engine solves its tiles of samples with it).
 pub fn run_serial_into<const O: usize, K: Kernel<O>>(columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
-    assert!(columns.iter().all(|c| c.len() == status.len() || c.is_empty()), "output columns must have one value per sample, or none");
+    check_columns(&columns, status.len());
     let mut cols = columns;
+    fill(isa(), kernel, 0, &mut cols, status)
+}
+
+fn check_columns<const O: usize>(columns: &[&mut [f64]; O], n: usize) {
+    assert!(columns.iter().all(|c| c.len() == n || c.is_empty()), "output columns must have one value per sample, or none");
+}
+
+/// Solves samples `first .. first + st.len()` into `cols` on this thread: lane groups for a
+/// kernel that has them, tiles of one-sample calls otherwise.
+fn fill<const O: usize, K: Kernel<O>>(isa: Isa, kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]) {
     if K::LANES {
-        fill_lanes(isa(), kernel, 0, &mut cols, status)
+        fill_lanes(isa, kernel, first, cols, st)
     } else {
-        fill_tiles(kernel, 0, &mut cols, status)
+        fill_tiles(kernel, first, cols, st)
     }
 }
 
 fn run_range_into_isa<const O: usize, K: Kernel<O>>(isa: Isa, start: usize, columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
     let isa = if isa.supported() { isa } else { Isa::Baseline };
     let n = status.len();
-    assert!(columns.iter().all(|c| c.len() == n || c.is_empty()), "output columns must have one value per sample, or none");
-    let fill = |first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]| {
-        if K::LANES {
-            fill_lanes(isa, kernel, first, cols, st)
-        } else {
-            fill_tiles(kernel, first, cols, st)
-        }
-    };
+    check_columns(&columns, n);
     if n <= CHUNK {
         let mut cols = columns;
-        fill(start, &mut cols, status);
+        fill(isa, kernel, start, &mut cols, status);
     } else {
         let mut col_chunks = columns.map(|c| c.chunks_mut(CHUNK));
         let tasks: Vec<([&mut [f64]; O], &mut [u8])> = status
             .chunks_mut(CHUNK)
             .map(|st| (col_chunks.each_mut().map(|it| it.next().unwrap_or_default()), st))
             .collect();
-        tasks.into_par_iter().enumerate().for_each(|(c, (mut cols, st))| fill(start + c * CHUNK, &mut cols, st));
+        tasks.into_par_iter().enumerate().for_each(|(c, (mut cols, st))| fill(isa, kernel, start + c * CHUNK, &mut cols, st));
     }
 }
 
