@@ -154,8 +154,6 @@ pub struct Study {
 
 /// Reusable per-thread buffers.
 struct Scratch {
-    /// one sample's profiles (the scalar path: pilot, nominal, kept samples)
-    profiles: Vec<Vec<f64>>,
     sums: BlockSums,
     /// a tile's inputs, input-major ([`TILE`] values each; constants are not stored)
     inputs: Vec<f64>,
@@ -164,8 +162,6 @@ struct Scratch {
     /// a tile's outputs, output-major (`TILE` values each)
     outputs: Vec<f64>,
     status: [u8; TILE],
-    /// whether each sample of the tile enters the statistics (its status is accepted)
-    accepted: [bool; TILE],
 }
 
 /// Samples drawn, then solved by the batch kernels (eight lanes at a time), then folded into
@@ -263,18 +259,16 @@ impl Study {
 
     fn scratch(&self) -> Scratch {
         Scratch {
-            profiles: self.profiles.iter().map(ProfileSpec::nominal).collect(),
             sums: BlockSums::new(self.tracked.len()),
             inputs: vec![0.0; MAX_IN * TILE],
             tile_profiles: self.profiles.iter().map(|p| if p.is_const() { p.nominal() } else { vec![0.0; p.mean.len() * TILE] }).collect(),
             outputs: vec![f64::NAN; MAX_OUT * TILE],
             status: [0; TILE],
-            accepted: [false; TILE],
         }
     }
 
-    /// Draws sample `j` of a tile into the tile buffers: the same draws, in the same order,
-    /// as [`Self::sample_into`].
+    /// Draws sample `j` of a tile into the tile buffers (fixed consumption order: random
+    /// scalars in input order, pairs, profiles; constants consume nothing).
     #[inline]
     fn sample_tile(&self, rng: &mut Rng, j: usize, sc: &mut Scratch) {
         for &k in &self.random_scalars {
@@ -286,10 +280,37 @@ impl Study {
             sc.inputs[p.b * TILE + j] = b;
         }
         for (spec, buf) in self.profiles.iter().zip(sc.tile_profiles.iter_mut()) {
+            // constant profiles were filled by `scratch`
             if !spec.is_const() {
                 let w = spec.mean.len();
                 spec.sample(rng, &mut buf[j * w..(j + 1) * w]);
             }
+        }
+    }
+
+    /// Draws and solves block `b` a tile at a time, handing each tile (its first `m` samples
+    /// in `sc`) to `f`: the one place where a block's samples come from, so the run, the pilot
+    /// and the kept samples see the same draws.
+    fn run_tiles(&self, b: u64, sc: &mut Scratch, mut f: impl FnMut(&Scratch, usize)) {
+        let mut rng = self.block_rng(b);
+        let len = self.block_len(b);
+        let mut start = 0;
+        while start < len {
+            let m = TILE.min(len - start);
+            for j in 0..m {
+                self.sample_tile(&mut rng, j, sc);
+            }
+            self.solve_tile(m, sc);
+            f(sc, m);
+            start += m;
+        }
+    }
+
+    /// The value every sample has for input `k` when it is a constant (not drawn).
+    fn constant(&self, k: usize) -> Option<&f64> {
+        match &self.scalars[k] {
+            Dist::Const(v) if !self.pairs.iter().any(|p| p.a == k || p.b == k) => Some(v),
+            _ => None,
         }
     }
 
@@ -302,9 +323,9 @@ impl Study {
 
     /// Input columns of the first `m` samples of a tile: constants broadcast.
     fn tile_columns<'a, const N: usize>(&'a self, inputs: &'a [f64], m: usize) -> [Col<'a>; N] {
-        core::array::from_fn(|k| match &self.scalars[k] {
-            Dist::Const(v) if !self.pairs.iter().any(|p| p.a == k || p.b == k) => Col::broadcast(v),
-            _ => Col::per_sample(&inputs[k * TILE..k * TILE + m]),
+        core::array::from_fn(|k| match self.constant(k) {
+            Some(v) => Col::broadcast(v),
+            None => Col::per_sample(&inputs[k * TILE..k * TILE + m]),
         })
     }
 
@@ -343,37 +364,6 @@ impl Study {
                         bes[v * TILE + j] = (2.0 * e[v * TILE + j] / cols[v].at(j)).sqrt();
                     }
                 }
-            }
-        }
-    }
-
-    /// A row with every constant input in place (the rest is drawn per sample).
-    fn constant_row(&self) -> [f64; MAX_IN] {
-        let mut row = [0.0; MAX_IN];
-        for (r, d) in row.iter_mut().zip(&self.scalars) {
-            if let Dist::Const(v) = d {
-                *r = *v;
-            }
-        }
-        row
-    }
-
-    /// Draws one sample's inputs into a [`Self::constant_row`] (fixed consumption order:
-    /// random scalars in input order, pairs, profiles; constants consume nothing).
-    #[inline]
-    fn sample_into(&self, rng: &mut Rng, row: &mut [f64; MAX_IN], profiles: &mut [Vec<f64>]) {
-        for &k in &self.random_scalars {
-            row[k] = self.scalars[k].sample(rng);
-        }
-        for p in &self.pairs {
-            let (a, b) = self.draw_pair(p, rng);
-            row[p.a] = a;
-            row[p.b] = b;
-        }
-        for (spec, buf) in self.profiles.iter().zip(profiles.iter_mut()) {
-            // constant profiles were filled by `scratch` and consume no random numbers
-            if !spec.is_const() {
-                spec.sample(rng, buf);
             }
         }
     }
@@ -436,21 +426,18 @@ impl Study {
     fn pilot_ranges(&self) -> Vec<(f64, f64)> {
         let k = self.tracked.len();
         let (mut lo, mut hi) = (vec![f64::INFINITY; k], vec![f64::NEG_INFINITY; k]);
-        let mut rng = self.block_rng(0);
         let mut sc = self.scratch();
-        let (mut row, mut out) = (self.constant_row(), [f64::NAN; MAX_OUT]);
-        for _ in 0..self.block_len(0) {
-            self.sample_into(&mut rng, &mut row, &mut sc.profiles);
-            let s = self.solve(&row, &sc.profiles, &mut out);
-            if self.accept[s as usize] {
-                for (j, &t) in self.tracked.iter().enumerate() {
-                    if out[t].is_finite() {
-                        lo[j] = lo[j].min(out[t]);
-                        hi[j] = hi[j].max(out[t]);
+        self.run_tiles(0, &mut sc, |sc, m| {
+            for j in (0..m).filter(|&j| self.accept[sc.status[j] as usize]) {
+                for (c, &t) in self.tracked.iter().enumerate() {
+                    let v = sc.outputs[t * TILE + j];
+                    if v.is_finite() {
+                        lo[c] = lo[c].min(v);
+                        hi[c] = hi[c].max(v);
                     }
                 }
             }
-        }
+        });
         (0..k)
             .map(|j| {
                 if !(lo[j] <= hi[j]) {
@@ -468,26 +455,22 @@ impl Study {
     }
 
     fn run_block(&self, b: u64, acc: &mut Accumulator, sc: &mut Scratch) {
-        let mut rng = self.block_rng(b);
-        let len = self.block_len(b);
-        let mut start = 0;
-        while start < len {
-            let m = TILE.min(len - start);
-            for j in 0..m {
-                self.sample_tile(&mut rng, j, sc);
-            }
-            self.solve_tile(m, sc);
-            for (a, &s) in sc.accepted.iter_mut().zip(&sc.status[..m]) {
+        // `run_tiles` lends the tile read-only; the block's partial sums are moved out meanwhile
+        // (an empty BlockSums allocates nothing).
+        let mut sums = core::mem::replace(&mut sc.sums, BlockSums::new(0));
+        let mut accepted = [false; TILE];
+        self.run_tiles(b, sc, |sc, m| {
+            for (a, &s) in accepted.iter_mut().zip(&sc.status[..m]) {
                 acc.status_counts[s as usize] += 1;
                 *a = self.accept[s as usize];
             }
             for (c, &t) in self.tracked.iter().enumerate() {
-                acc.push_tile(c, &sc.outputs[t * TILE..t * TILE + m], &sc.accepted[..m], &mut sc.sums);
+                acc.push_tile(c, &sc.outputs[t * TILE..t * TILE + m], &accepted[..m], &mut sums);
             }
-            start += m;
-        }
-        acc.n += len as u64;
-        acc.end_block(&mut sc.sums);
+        });
+        acc.n += self.block_len(b) as u64;
+        acc.end_block(&mut sums);
+        sc.sums = sums;
     }
 
     /// Runs blocks `blocks` (clipped to the study) on the current rayon pool. Memory is one
@@ -533,24 +516,23 @@ impl Study {
             status: Vec::with_capacity(k),
         };
         let mut sc = self.scratch();
-        let (mut row, mut out) = (self.constant_row(), [f64::NAN; MAX_OUT]);
         let mut b = 0;
         while s.status.len() < k {
-            let mut rng = self.block_rng(b);
-            for _ in 0..self.block_len(b).min(k - s.status.len()) {
-                self.sample_into(&mut rng, &mut row, &mut sc.profiles);
-                let st = self.solve(&row, &sc.profiles, &mut out);
-                for (col, v) in s.inputs.iter_mut().zip(row) {
-                    col.push(v);
+            self.run_tiles(b, &mut sc, |sc, m| {
+                for j in 0..m.min(k - s.status.len()) {
+                    for (i, col) in s.inputs.iter_mut().enumerate() {
+                        col.push(self.constant(i).copied().unwrap_or(sc.inputs[i * TILE + j]));
+                    }
+                    for ((col, spec), p) in s.profiles.iter_mut().zip(&self.profiles).zip(&sc.tile_profiles) {
+                        let w = spec.mean.len();
+                        col.extend_from_slice(if spec.is_const() { p } else { &p[j * w..(j + 1) * w] });
+                    }
+                    for (o, col) in s.outputs.iter_mut().enumerate() {
+                        col.push(sc.outputs[o * TILE + j]);
+                    }
+                    s.status.push(sc.status[j]);
                 }
-                for (col, p) in s.profiles.iter_mut().zip(&sc.profiles) {
-                    col.extend_from_slice(p);
-                }
-                for (col, v) in s.outputs.iter_mut().zip(out) {
-                    col.push(v);
-                }
-                s.status.push(st as u8);
-            }
+            });
             b += 1;
         }
         s
