@@ -57,7 +57,6 @@ pub trait Real:
     /// `a` where `m`, else `b`.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
     fn all(m: Self::Mask) -> bool;
-    fn any(m: Self::Mask) -> bool;
     fn mask(v: bool) -> Self::Mask;
     /// (sin x, cos x), as [`crate::fastmath::sin_cos`].
     fn sin_cos(self) -> (Self, Self);
@@ -129,10 +128,6 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn all(m: bool) -> bool {
-        m
-    }
-    #[inline(always)]
-    fn any(m: bool) -> bool {
         m
     }
     #[inline(always)]
@@ -354,10 +349,6 @@ impl Real for F64x8 {
         m.0.iter().fold(u64::MAX, |a, w| a & w) != 0
     }
     #[inline(always)]
-    fn any(m: M64x8) -> bool {
-        m.0.iter().fold(0, |a, w| a | w) != 0
-    }
-    #[inline(always)]
     fn mask(v: bool) -> M64x8 {
         M64x8::splat(v)
     }
@@ -427,10 +418,10 @@ mod tests {
     fn select_and_masks() {
         let a = F64x8([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);
         let m = a.gt(F64x8::splat(4.5));
-        assert!(!F64x8::all(m) && F64x8::any(m));
+        assert!(!F64x8::all(m) && !F64x8::all(!m));
         let s = F64x8::select(m, a, -a);
         assert_eq!(s.0, [-1.0, -2.0, -3.0, -4.0, 5.0, 6.0, 7.0, 8.0]);
-        assert!(F64x8::all(!m | m) && !F64x8::any(m & !m));
+        assert!(F64x8::all(!m | m) && F64x8::all(!(m & !m)));
         assert_eq!(F64x8::splat(-0.0).bit(63), F64x8::mask(true));
     }
 }
