@@ -6,6 +6,8 @@
 //! partition of the blocks into calls, threads or machines gives the same bits.
 
 use super::exact::{take, ExactSum};
+use crate::batch::{isa, Isa};
+use crate::lanes::LANES;
 use crate::status::Status;
 
 const MAGIC: &[u8; 8] = b"CMCACC01";
@@ -44,17 +46,100 @@ pub struct Accumulator {
 }
 
 /// Per-block f64 partial sums, folded into the exact sums once per block (cheap and, within
-/// a block, in a fixed order).
+/// a block, in a fixed order). Each output keeps [`LANES`] partial sums: value `i` of a
+/// [`Accumulator::push_tile`] call goes to lane `i mod LANES`, so the loop runs in vector
+/// lanes and the bits depend on positions only, never on the instruction set.
 #[derive(Clone, Debug, Default)]
 pub struct BlockSums {
-    s1: Vec<f64>,
-    s2: Vec<f64>,
+    s1: Vec<[f64; LANES]>,
+    s2: Vec<[f64; LANES]>,
 }
 
 impl BlockSums {
     pub fn new(k: usize) -> Self {
-        BlockSums { s1: vec![0.0; k], s2: vec![0.0; k] }
+        BlockSums { s1: vec![[0.0; LANES]; k], s2: vec![[0.0; LANES]; k] }
     }
+}
+
+/// Bin codes beside the histogram's own 0..bins.
+const SKIP: usize = usize::MAX;
+const UNDER: usize = usize::MAX - 1;
+const OVER: usize = usize::MAX - 2;
+
+/// The state [`Accumulator::push_tile`] updates.
+struct Tally<'a> {
+    shift: f64,
+    lo: f64,
+    scale: f64,
+    bins: f64,
+    s1: [f64; LANES],
+    s2: [f64; LANES],
+    min: [f64; LANES],
+    max: [f64; LANES],
+    count: [u64; LANES],
+    under: u64,
+    over: u64,
+    hist: &'a mut [u64],
+}
+
+impl Tally<'_> {
+    /// Value `i` in lane `i mod LANES`: the sums, count, min and max in lanes, then the
+    /// histogram increments (a scatter, so one by one). The state lives in locals for the
+    /// loop (as fields behind `&mut self`, every histogram store would force them to memory).
+    #[inline(always)]
+    fn push_all(&mut self, values: &[f64], accepted: &[bool]) {
+        let (shift, lo, scale, bins) = (self.shift, self.lo, self.scale, self.bins);
+        let (mut s1, mut s2, mut min, mut max, mut count) = (self.s1, self.s2, self.min, self.max, self.count);
+        let (mut under, mut over) = (self.under, self.over);
+        let hist = &mut *self.hist;
+        let n = values.len().min(accepted.len());
+        for start in (0..n).step_by(LANES) {
+            // A fixed-width group (the tail padded with skipped lanes) so that the loop runs
+            // in vector lanes.
+            let (mut v, mut a) = ([0.0; LANES], [false; LANES]);
+            let len = LANES.min(n - start);
+            v[..len].copy_from_slice(&values[start..start + len]);
+            a[..len].copy_from_slice(&accepted[start..start + len]);
+            let mut bin = [SKIP; LANES];
+            for l in 0..LANES {
+                let x = v[l];
+                let ok = a[l] & x.is_finite();
+                let d = if ok { x - shift } else { 0.0 };
+                s1[l] += d;
+                s2[l] += d * d;
+                count[l] += u64::from(ok);
+                min[l] = if ok { min[l].min(x) } else { min[l] };
+                max[l] = if ok { max[l].max(x) } else { max[l] };
+                let pos = (x - lo) * scale;
+                bin[l] = if !ok { SKIP } else if pos < 0.0 { UNDER } else if pos < bins { pos as usize } else { OVER };
+            }
+            for b in bin {
+                match b {
+                    SKIP => {}
+                    UNDER => under += 1,
+                    OVER => over += 1,
+                    b => {
+                        if let Some(h) = hist.get_mut(b) {
+                            *h += 1;
+                        }
+                    }
+                }
+            }
+        }
+        (self.s1, self.s2, self.min, self.max, self.count, self.under, self.over) = (s1, s2, min, max, count, under, over);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx")]
+unsafe fn push_all_avx512(t: &mut Tally, values: &[f64], accepted: &[bool]) {
+    t.push_all(values, accepted)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx")]
+unsafe fn push_all_avx2(t: &mut Tally, values: &[f64], accepted: &[bool]) {
+    t.push_all(values, accepted)
 }
 
 impl Accumulator {
@@ -75,45 +160,49 @@ impl Accumulator {
         Accumulator { n: 0, status_counts: [0; Status::ALL.len()], outputs, shifts, ranges, bins, scale }
     }
 
-    /// Records every accepted finite value of `values` (in order) for output `k`: partial
-    /// sums about the shift, count, min, max and histogram bin, with the output's state held
-    /// in registers for the loop.
-    #[inline]
+    /// Records every accepted finite value of `values` for output `k`: partial sums about
+    /// the shift (value `i` in lane `i mod LANES` of `sums`), count, min, max and histogram
+    /// bin. The same bits on every instruction set.
     pub fn push_tile(&mut self, k: usize, values: &[f64], accepted: &[bool], sums: &mut BlockSums) {
-        let (shift, lo, scale, bins) = (self.shifts[k], self.ranges[k].0, self.scale[k], self.bins as f64);
         let o = &mut self.outputs[k];
-        let (mut s1, mut s2) = (sums.s1[k], sums.s2[k]);
-        let (mut count, mut under, mut over, mut min, mut max) = (o.count, o.under, o.over, o.min, o.max);
-        for (&x, &ok) in values.iter().zip(accepted) {
-            if !(ok && x.is_finite()) {
-                continue;
-            }
-            let d = x - shift;
-            s1 += d;
-            s2 += d * d;
-            count += 1;
-            min = min.min(x);
-            max = max.max(x);
-            let pos = (x - lo) * scale;
-            if pos < 0.0 {
-                under += 1;
-            } else if pos >= bins {
-                over += 1;
-            } else {
-                o.hist[pos as usize] += 1;
-            }
+        let mut t = Tally {
+            shift: self.shifts[k],
+            lo: self.ranges[k].0,
+            scale: self.scale[k],
+            bins: self.bins as f64,
+            s1: sums.s1[k],
+            s2: sums.s2[k],
+            min: [o.min; LANES],
+            max: [o.max; LANES],
+            count: [0; LANES],
+            under: o.under,
+            over: o.over,
+            hist: &mut o.hist,
+        };
+        match isa() {
+            // SAFETY: `batch::isa` only returns instruction sets this CPU has.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { push_all_avx512(&mut t, values, accepted) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { push_all_avx2(&mut t, values, accepted) },
+            _ => t.push_all(values, accepted),
         }
-        (sums.s1[k], sums.s2[k]) = (s1, s2);
-        (o.count, o.under, o.over, o.min, o.max) = (count, under, over, min, max);
+        (sums.s1[k], sums.s2[k]) = (t.s1, t.s2);
+        let (min, max, count, under, over) = (t.min, t.max, t.count, t.under, t.over);
+        o.min = min.into_iter().fold(o.min, f64::min);
+        o.max = max.into_iter().fold(o.max, f64::max);
+        o.count += count.iter().sum::<u64>();
+        (o.under, o.over) = (under, over);
     }
 
     /// Folds a block's partial sums into the exact sums and clears them.
     pub fn end_block(&mut self, sums: &mut BlockSums) {
         for (k, o) in self.outputs.iter_mut().enumerate() {
-            o.sum1.add(sums.s1[k]);
-            o.sum2.add(sums.s2[k]);
-            sums.s1[k] = 0.0;
-            sums.s2[k] = 0.0;
+            for (s1, s2) in sums.s1[k].iter_mut().zip(sums.s2[k].iter_mut()) {
+                o.sum1.add(*s1);
+                o.sum2.add(*s2);
+                (*s1, *s2) = (0.0, 0.0);
+            }
         }
     }
 

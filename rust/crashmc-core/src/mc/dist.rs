@@ -1,10 +1,5 @@
-//! Input distributions for Monte Carlo studies, their samplers and copula transforms.
-
-use rand::RngExt;
-use rand_distr::{Distribution, StandardNormal};
-use rand_xoshiro::Xoshiro256PlusPlus;
-
-pub type Rng = Xoshiro256PlusPlus;
+//! Input distributions for Monte Carlo studies: inverse CDFs and copula transforms (the
+//! draws they map come from [`super::stream`]).
 
 /// A scalar input's distribution. Parameters are checked by [`Dist::validate`].
 #[derive(Clone, Debug, PartialEq)]
@@ -119,15 +114,10 @@ impl Dist {
         }
     }
 
-    /// Draws one value. The number of random numbers consumed depends only on the variant.
-    #[inline]
-    pub fn sample(&self, rng: &mut Rng) -> f64 {
-        match self {
-            Dist::Const(v) => *v,
-            Dist::Normal { mean, sd } => mean + sd * normal(rng),
-            Dist::LogNormal { mu, sigma } => (mu + sigma * normal(rng)).exp(),
-            _ => self.quantile(uniform(rng)),
-        }
+    /// True when a sample is drawn from one standard normal ([`Self::from_normal`]); the
+    /// other variants draw one uniform ([`Self::quantile`]).
+    pub fn draws_normal(&self) -> bool {
+        matches!(self, Dist::Normal { .. } | Dist::LogNormal { .. })
     }
 
     /// The value at standard-normal score `z` (Gaussian copula): quantile(Φ(z)), computed
@@ -187,17 +177,6 @@ impl Dist {
         };
         (mean + sd * x.clamp(a, b)).clamp(lo, hi)
     }
-}
-
-#[inline(always)]
-pub fn normal(rng: &mut Rng) -> f64 {
-    StandardNormal.sample(rng)
-}
-
-/// Uniform in [0, 1) with 53 random bits.
-#[inline(always)]
-pub fn uniform(rng: &mut Rng) -> f64 {
-    rng.random::<f64>()
 }
 
 /// Standard normal CDF Φ(x) = erfc(-x/√2)/2.

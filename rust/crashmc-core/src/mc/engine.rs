@@ -2,11 +2,11 @@
 
 use core::ops::Range;
 
-use rand::SeedableRng;
 use rayon::prelude::*;
 
 use super::accum::{Accumulator, BlockSums};
-use super::dist::{normal, Dist, Rng};
+use super::dist::Dist;
+use super::stream::{fill_normals, fill_uniforms, splitmix64, LaneRng};
 use crate::batch::{self, Col, Kernel, ProfileCol};
 use crate::crash3::{self, Crash3Input, ProfileCols, Profiles};
 use crate::crush::Face;
@@ -120,12 +120,33 @@ impl ProfileSpec {
         self.mean.iter().map(|&m| if self.clip_zero { m.max(0.0) } else { m }).collect()
     }
 
-    #[inline]
-    fn sample(&self, rng: &mut Rng, out: &mut [f64]) {
-        let offset = if self.offset_sd > 0.0 { self.offset_sd * normal(rng) } else { 0.0 };
-        for ((o, &m), &s) in out.iter_mut().zip(&self.mean).zip(&self.sd) {
-            let v = m + offset + if s > 0.0 { s * normal(rng) } else { 0.0 };
-            *o = if self.clip_zero { v.max(0.0) } else { v };
+    /// Standard normals one sample of the profile draws: the offset's, then one per point
+    /// with a spread.
+    fn normals(&self) -> usize {
+        usize::from(self.offset_sd > 0.0) + self.sd.iter().filter(|&&s| s > 0.0).count()
+    }
+
+    /// Fills the tile's profiles (sample-major, `mean.len()` values a row) from its normal
+    /// columns `z` ([`TILE`] values each, in [`Self::normals`] order).
+    fn fill_tile(&self, z: &[f64], buf: &mut [f64]) {
+        let w = self.mean.len();
+        let mut cols = z.chunks_exact(TILE);
+        let offsets = if self.offset_sd > 0.0 { cols.next() } else { None };
+        for (j, row) in buf.chunks_exact_mut(w).enumerate() {
+            let offset = offsets.map_or(0.0, |z| self.offset_sd * z[j]);
+            for (v, &m) in row.iter_mut().zip(&self.mean) {
+                *v = m + offset;
+            }
+        }
+        for (p, &s) in self.sd.iter().enumerate().filter(|(_, &s)| s > 0.0) {
+            for (row, &z) in buf.chunks_exact_mut(w).zip(cols.next().unwrap_or(&[])) {
+                row[p] += s * z;
+            }
+        }
+        if self.clip_zero {
+            for v in buf.iter_mut() {
+                *v = v.max(0.0);
+            }
         }
     }
 }
@@ -150,6 +171,9 @@ pub struct Study {
     ranges: Vec<(f64, f64)>,
     /// indices of the scalar inputs that are not constants (the only ones drawn per sample)
     random_scalars: Vec<usize>,
+    /// standard normals and uniforms one sample draws
+    normals: usize,
+    uniforms: usize,
 }
 
 /// Reusable per-thread buffers.
@@ -162,21 +186,20 @@ struct Scratch {
     /// a tile's outputs, output-major (`TILE` values each)
     outputs: Vec<f64>,
     status: [u8; TILE],
+    /// the tile's draws: [`TILE`] standard normals (uniforms) per column, one column per draw
+    /// of a sample in [`Study::sample_tile`]'s order
+    z: Vec<f64>,
+    u: Vec<f64>,
 }
 
-/// Samples drawn, then solved by the batch kernels (eight lanes at a time), then folded into
-/// the statistics one output at a time. Samples are drawn in order from the block's stream
-/// and each output sees its values in sample order, so a tile changes no bit of the result.
+/// Samples are drawn a tile at a time (a column of draws per random quantity, eight lanes at
+/// a time), solved by the batch kernels, then folded into the statistics one output at a
+/// time. Every block starts a tile at its first sample and the draws fill whole tiles, so the
+/// result depends on the seed and the block index only.
 /// 128: the tile buffers (~60 KB) stay in L2 beside the histograms; measured against 32, 64
 /// and 256 with `cargo bench --bench kernels -- mc/` (256 was 15% slower on 2 threads).
+/// A multiple of [`super::stream::NORMAL_CHUNK`].
 const TILE: usize = 128;
-
-fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
 
 /// Raw samples of a study: inputs by column, profiles row-major, outputs by column.
 #[derive(Clone, Debug, Default)]
@@ -233,8 +256,12 @@ impl Study {
         if block_size == 0 || bins == 0 {
             return Err("block_size and bins must be > 0".into());
         }
+        let random_scalars: Vec<usize> = (0..scalars.len()).filter(|&k| !scalars[k].is_const()).collect();
+        let normal_scalars = random_scalars.iter().filter(|&&k| scalars[k].draws_normal()).count();
+        let normals = normal_scalars + 2 * pairs.len() + profiles.iter().map(ProfileSpec::normals).sum::<usize>();
+        let uniforms = random_scalars.len() - normal_scalars;
         let mut study = Study {
-            random_scalars: (0..scalars.len()).filter(|&k| !scalars[k].is_const()).collect(),
+            random_scalars, normals, uniforms,
             model, scalars, pairs, profiles, tracked, accept, seed, n, block_size, bins,
             shifts: Vec::new(), ranges: Vec::new(),
         };
@@ -252,9 +279,9 @@ impl Study {
         (self.n.saturating_sub(start)).min(self.block_size as u64) as usize
     }
 
-    /// The generator of block `b`: a function of (seed, b) only.
-    pub fn block_rng(&self, b: u64) -> Rng {
-        Rng::seed_from_u64(splitmix64(splitmix64(self.seed) ^ b))
+    /// The random stream of block `b`: a function of (seed, b) only.
+    pub fn block_stream(&self, b: u64) -> LaneRng {
+        LaneRng::new(splitmix64(splitmix64(self.seed) ^ b))
     }
 
     fn scratch(&self) -> Scratch {
@@ -264,26 +291,51 @@ impl Study {
             tile_profiles: self.profiles.iter().map(|p| if p.is_const() { p.nominal() } else { vec![0.0; p.mean.len() * TILE] }).collect(),
             outputs: vec![f64::NAN; MAX_OUT * TILE],
             status: [0; TILE],
+            z: vec![0.0; self.normals * TILE],
+            u: vec![0.0; self.uniforms * TILE],
         }
     }
 
-    /// Draws sample `j` of a tile into the tile buffers (fixed consumption order: random
-    /// scalars in input order, pairs, profiles; constants consume nothing).
-    #[inline]
-    fn sample_tile(&self, rng: &mut Rng, j: usize, sc: &mut Scratch) {
+    /// Draws a whole tile: all its normals, then all its uniforms, from the block's stream;
+    /// then, column by column, random scalars in input order (a normal or a uniform each),
+    /// pairs (two normals), profiles (their [`ProfileSpec::normals`]). Constants draw nothing.
+    fn sample_tile(&self, rng: &mut LaneRng, sc: &mut Scratch) {
+        fill_normals(rng, &mut sc.z);
+        fill_uniforms(rng, &mut sc.u);
+        let (inputs, z, u) = (&mut sc.inputs, &sc.z, &sc.u);
+        // The next `k` columns of a draw buffer.
+        fn take<'a>(buf: &'a [f64], at: &mut usize, k: usize) -> &'a [f64] {
+            let cols = &buf[*at * TILE..(*at + k) * TILE];
+            *at += k;
+            cols
+        }
+        let (mut zi, mut ui) = (0, 0);
         for &k in &self.random_scalars {
-            sc.inputs[k * TILE + j] = self.scalars[k].sample(rng);
+            let dst = &mut inputs[k * TILE..(k + 1) * TILE];
+            let d = &self.scalars[k];
+            if d.draws_normal() {
+                for (x, &z) in dst.iter_mut().zip(take(z, &mut zi, 1)) {
+                    *x = d.from_normal(z);
+                }
+            } else {
+                for (x, &u) in dst.iter_mut().zip(take(u, &mut ui, 1)) {
+                    *x = d.quantile(u);
+                }
+            }
         }
         for p in &self.pairs {
-            let (a, b) = self.draw_pair(p, rng);
-            sc.inputs[p.a * TILE + j] = a;
-            sc.inputs[p.b * TILE + j] = b;
+            let (z1, z2) = take(z, &mut zi, 2).split_at(TILE);
+            let rho_c = (1.0 - p.rho * p.rho).max(0.0).sqrt();
+            for (j, (&z1, &z2)) in z1.iter().zip(z2).enumerate() {
+                let (a, b) = p.map(p.first.from_normal(z1), p.second.from_normal(p.rho * z1 + rho_c * z2));
+                inputs[p.a * TILE + j] = a;
+                inputs[p.b * TILE + j] = b;
+            }
         }
         for (spec, buf) in self.profiles.iter().zip(sc.tile_profiles.iter_mut()) {
             // constant profiles were filled by `scratch`
             if !spec.is_const() {
-                let w = spec.mean.len();
-                spec.sample(rng, &mut buf[j * w..(j + 1) * w]);
+                spec.fill_tile(take(z, &mut zi, spec.normals()), buf);
             }
         }
     }
@@ -292,14 +344,12 @@ impl Study {
     /// in `sc`) to `f`: the one place where a block's samples come from, so the run, the pilot
     /// and the kept samples see the same draws.
     fn run_tiles(&self, b: u64, sc: &mut Scratch, mut f: impl FnMut(&Scratch, usize)) {
-        let mut rng = self.block_rng(b);
+        let mut rng = self.block_stream(b);
         let len = self.block_len(b);
         let mut start = 0;
         while start < len {
             let m = TILE.min(len - start);
-            for j in 0..m {
-                self.sample_tile(&mut rng, j, sc);
-            }
+            self.sample_tile(&mut rng, sc);
             self.solve_tile(m, sc);
             f(sc, m);
             start += m;
@@ -312,13 +362,6 @@ impl Study {
             Dist::Const(v) if !self.pairs.iter().any(|p| p.a == k || p.b == k) => Some(v),
             _ => None,
         }
-    }
-
-    #[inline]
-    fn draw_pair(&self, p: &PairSpec, rng: &mut Rng) -> (f64, f64) {
-        let (z1, z2) = (normal(rng), normal(rng));
-        let z2c = p.rho * z1 + (1.0 - p.rho * p.rho).max(0.0).sqrt() * z2;
-        p.map(p.first.from_normal(z1), p.second.from_normal(z2c))
     }
 
     /// Input columns of the first `m` samples of a tile: constants broadcast.
