@@ -61,11 +61,6 @@ impl BlockSums {
     }
 }
 
-/// Bin codes beside the histogram's own 0..bins.
-const SKIP: usize = usize::MAX;
-const UNDER: usize = usize::MAX - 1;
-const OVER: usize = usize::MAX - 2;
-
 /// The state [`Accumulator::push_tile`] updates.
 struct Tally<'a> {
     shift: f64,
@@ -100,7 +95,9 @@ impl Tally<'_> {
             let len = LANES.min(n - start);
             v[..len].copy_from_slice(&values[start..start + len]);
             a[..len].copy_from_slice(&accepted[start..start + len]);
-            let mut bin = [SKIP; LANES];
+            // Per lane: the bin and an increment of 1 inside the range, else bin 0 and 0, so
+            // that the scatter below has no branch.
+            let (mut bin, mut inc, mut below, mut above) = ([0usize; LANES], [0u64; LANES], [0u64; LANES], [0u64; LANES]);
             for l in 0..LANES {
                 let x = v[l];
                 let ok = a[l] & x.is_finite();
@@ -111,18 +108,17 @@ impl Tally<'_> {
                 min[l] = if ok { min[l].min(x) } else { min[l] };
                 max[l] = if ok { max[l].max(x) } else { max[l] };
                 let pos = (x - lo) * scale;
-                bin[l] = if !ok { SKIP } else if pos < 0.0 { UNDER } else if pos < bins { pos as usize } else { OVER };
+                let inside = ok & (pos >= 0.0) & (pos < bins);
+                below[l] = u64::from(ok & (pos < 0.0));
+                above[l] = u64::from(ok & (pos >= bins));
+                inc[l] = u64::from(inside);
+                bin[l] = if inside { pos as usize } else { 0 };
             }
-            for b in bin {
-                match b {
-                    SKIP => {}
-                    UNDER => under += 1,
-                    OVER => over += 1,
-                    b => {
-                        if let Some(h) = hist.get_mut(b) {
-                            *h += 1;
-                        }
-                    }
+            under += below.iter().sum::<u64>();
+            over += above.iter().sum::<u64>();
+            for (&b, &i) in bin.iter().zip(&inc) {
+                if let Some(h) = hist.get_mut(b) {
+                    *h += i;
                 }
             }
         }

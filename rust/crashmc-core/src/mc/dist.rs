@@ -136,6 +136,32 @@ impl Dist {
         }
     }
 
+    /// [`Self::from_normal`] of every score in `z`, into `out`. The common normal case is
+    /// one vectorizable loop (the variant is matched once, not per value).
+    #[inline(always)]
+    pub fn from_normal_into(&self, z: &[f64], out: &mut [f64]) {
+        match *self {
+            Dist::Normal { mean, sd } => {
+                for (o, &z) in out.iter_mut().zip(z) {
+                    *o = mean + sd * z;
+                }
+            }
+            _ => {
+                for (o, &z) in out.iter_mut().zip(z) {
+                    *o = self.from_normal(z);
+                }
+            }
+        }
+    }
+
+    /// [`Self::quantile`] of every `u`, into `out`.
+    #[inline(always)]
+    pub fn quantile_into(&self, u: &[f64], out: &mut [f64]) {
+        for (o, &u) in out.iter_mut().zip(u) {
+            *o = self.quantile(u);
+        }
+    }
+
     /// Inverse CDF at u in [0, 1).
     #[inline]
     pub fn quantile(&self, u: f64) -> f64 {

@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use super::accum::{Accumulator, BlockSums};
 use super::dist::Dist;
 use super::stream::{fill_normals, fill_uniforms, splitmix64, LaneRng};
-use crate::batch::{self, Col, Kernel, ProfileCol};
+use crate::batch::{self, isa, Col, Isa, Kernel, ProfileCol};
 use crate::crash3::{self, Crash3Input, ProfileCols, Profiles};
 use crate::crush::Face;
 use crate::energy::{self, Contact, EnergyInput, EnergyOutput};
@@ -84,6 +84,29 @@ impl PairSpec {
             PairMap::EnergyLine => (p0 * p1, p1 * p1),
         }
     }
+
+    /// [`Self::map`] in place over two columns (the map matched once per column).
+    #[inline(always)]
+    fn map_into(&self, first: &mut [f64], second: &mut [f64]) {
+        fn each(a: &mut [f64], b: &mut [f64], f: impl Fn(f64, f64) -> (f64, f64)) {
+            for (a, b) in a.iter_mut().zip(b.iter_mut()) {
+                (*a, *b) = f(*a, *b);
+            }
+        }
+        match self.map {
+            PairMap::Identity => {}
+            PairMap::Barrier { .. } => each(first, second, |p0, p1| self.map(p0, p1)),
+            PairMap::EnergyLine => each(first, second, |p0, p1| self.map(p0, p1)),
+        }
+    }
+}
+
+/// Columns `a` and `b` (different) of an input-major tile buffer.
+fn two_columns(inputs: &mut [f64], a: usize, b: usize) -> (&mut [f64], &mut [f64]) {
+    let (lo, hi) = (a.min(b), a.max(b));
+    let (head, tail) = inputs.split_at_mut(hi * TILE);
+    let (x, y) = (&mut head[lo * TILE..(lo + 1) * TILE], &mut tail[..TILE]);
+    if a < b { (x, y) } else { (y, x) }
 }
 
 /// A sampled vector input (crush profile): point j = mean_j + sd_j z_j + offset_sd z_0.
@@ -128,6 +151,7 @@ impl ProfileSpec {
 
     /// Fills the tile's profiles (sample-major, `mean.len()` values a row) from its normal
     /// columns `z` ([`TILE`] values each, in [`Self::normals`] order).
+    #[inline(always)]
     fn fill_tile(&self, z: &[f64], buf: &mut [f64]) {
         let w = self.mean.len();
         let mut cols = z.chunks_exact(TILE);
@@ -174,6 +198,9 @@ pub struct Study {
     /// standard normals and uniforms one sample draws
     normals: usize,
     uniforms: usize,
+    /// output columns the statistics need stored: the tracked ones, and for crash3 the crush
+    /// energies the barrier equivalent speeds are computed from
+    stored: Vec<bool>,
 }
 
 /// Reusable per-thread buffers.
@@ -260,8 +287,15 @@ impl Study {
         let normal_scalars = random_scalars.iter().filter(|&&k| scalars[k].draws_normal()).count();
         let normals = normal_scalars + 2 * pairs.len() + profiles.iter().map(ProfileSpec::normals).sum::<usize>();
         let uniforms = random_scalars.len() - normal_scalars;
+        let mut stored = vec![false; n_out];
+        for &k in &tracked {
+            stored[k] = true;
+        }
+        if let Model::Crash3 { .. } = model {
+            (stored[0], stored[1]) = (true, true); // energy1, energy2
+        }
         let mut study = Study {
-            random_scalars, normals, uniforms,
+            random_scalars, normals, uniforms, stored,
             model, scalars, pairs, profiles, tracked, accept, seed, n, block_size, bins,
             shifts: Vec::new(), ranges: Vec::new(),
         };
@@ -300,6 +334,30 @@ impl Study {
     /// then, column by column, random scalars in input order (a normal or a uniform each),
     /// pairs (two normals), profiles (their [`ProfileSpec::normals`]). Constants draw nothing.
     fn sample_tile(&self, rng: &mut LaneRng, sc: &mut Scratch) {
+        match isa() {
+            // SAFETY: `batch::isa` only returns instruction sets this CPU has.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { self.sample_tile_avx512(rng, sc) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.sample_tile_avx2(rng, sc) },
+            _ => self.sample_tile_generic(rng, sc),
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx")]
+    unsafe fn sample_tile_avx512(&self, rng: &mut LaneRng, sc: &mut Scratch) {
+        self.sample_tile_generic(rng, sc)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx")]
+    unsafe fn sample_tile_avx2(&self, rng: &mut LaneRng, sc: &mut Scratch) {
+        self.sample_tile_generic(rng, sc)
+    }
+
+    #[inline(always)]
+    fn sample_tile_generic(&self, rng: &mut LaneRng, sc: &mut Scratch) {
         fill_normals(rng, &mut sc.z);
         fill_uniforms(rng, &mut sc.u);
         let (inputs, z, u) = (&mut sc.inputs, &sc.z, &sc.u);
@@ -314,23 +372,22 @@ impl Study {
             let dst = &mut inputs[k * TILE..(k + 1) * TILE];
             let d = &self.scalars[k];
             if d.draws_normal() {
-                for (x, &z) in dst.iter_mut().zip(take(z, &mut zi, 1)) {
-                    *x = d.from_normal(z);
-                }
+                d.from_normal_into(take(z, &mut zi, 1), dst);
             } else {
-                for (x, &u) in dst.iter_mut().zip(take(u, &mut ui, 1)) {
-                    *x = d.quantile(u);
-                }
+                d.quantile_into(take(u, &mut ui, 1), dst);
             }
         }
         for p in &self.pairs {
             let (z1, z2) = take(z, &mut zi, 2).split_at(TILE);
             let rho_c = (1.0 - p.rho * p.rho).max(0.0).sqrt();
-            for (j, (&z1, &z2)) in z1.iter().zip(z2).enumerate() {
-                let (a, b) = p.map(p.first.from_normal(z1), p.second.from_normal(p.rho * z1 + rho_c * z2));
-                inputs[p.a * TILE + j] = a;
-                inputs[p.b * TILE + j] = b;
+            let mut z2c = [0.0; TILE];
+            for ((c, &z1), &z2) in z2c.iter_mut().zip(z1).zip(z2) {
+                *c = p.rho * z1 + rho_c * z2;
             }
+            let (a, b) = two_columns(inputs, p.a, p.b);
+            p.first.from_normal_into(z1, a);
+            p.second.from_normal_into(&z2c, b);
+            p.map_into(a, b);
         }
         for (spec, buf) in self.profiles.iter().zip(sc.tile_profiles.iter_mut()) {
             // constant profiles were filled by `scratch`
@@ -343,14 +400,16 @@ impl Study {
     /// Draws and solves block `b` a tile at a time, handing each tile (its first `m` samples
     /// in `sc`) to `f`: the one place where a block's samples come from, so the run, the pilot
     /// and the kept samples see the same draws.
-    fn run_tiles(&self, b: u64, sc: &mut Scratch, mut f: impl FnMut(&Scratch, usize)) {
+    /// With `all_outputs` false only the tracked outputs are stored (the others are solved
+    /// but not written).
+    fn run_tiles(&self, b: u64, sc: &mut Scratch, all_outputs: bool, mut f: impl FnMut(&Scratch, usize)) {
         let mut rng = self.block_stream(b);
         let len = self.block_len(b);
         let mut start = 0;
         while start < len {
             let m = TILE.min(len - start);
             self.sample_tile(&mut rng, sc);
-            self.solve_tile(m, sc);
+            self.solve_tile(m, sc, all_outputs);
             f(sc, m);
             start += m;
         }
@@ -373,22 +432,25 @@ impl Study {
     }
 
     /// Solves the first `m` samples of a tile into `sc.outputs` and `sc.status` (what
-    /// [`Self::solve`] gives sample by sample, bit for bit).
-    fn solve_tile(&self, m: usize, sc: &mut Scratch) {
-        fn run<const O: usize, K: Kernel<O>>(kernel: K, m: usize, outputs: &mut [f64], status: &mut [u8]) {
-            let mut it = outputs.chunks_exact_mut(TILE);
-            let cols: [&mut [f64]; O] = core::array::from_fn(|_| it.next().map_or(&mut [][..], |c| &mut c[..m]));
+    /// [`Self::solve`] gives sample by sample, bit for bit): every output column, or with
+    /// `all` false only those the statistics read.
+    fn solve_tile(&self, m: usize, sc: &mut Scratch, all: bool) {
+        let stored = |k: usize| all || self.stored.get(k).copied().unwrap_or(false);
+        fn run<const O: usize, K: Kernel<O>>(kernel: K, m: usize, outputs: &mut [f64], status: &mut [u8], stored: impl Fn(usize) -> bool) {
+            let mut it = outputs.chunks_exact_mut(TILE).enumerate();
+            // An empty column is skipped by the driver.
+            let cols: [&mut [f64]; O] = core::array::from_fn(|_| it.next().map_or(&mut [][..], |(k, c)| if stored(k) { &mut c[..m] } else { &mut [][..] }));
             batch::run_serial_into(cols, &mut status[..m], &kernel);
         }
         let (inputs, outputs, status) = (&sc.inputs, &mut sc.outputs, &mut sc.status);
         match self.model {
             Model::Momentum(mode) => {
                 let cols = self.tile_columns::<{ MomentumInput::LEN }>(inputs, m);
-                run(momentum::kernel(&cols, mode), m, outputs, status);
+                run(momentum::kernel(&cols, mode), m, outputs, status, stored);
             }
             Model::Energy(contact) => {
                 let cols = self.tile_columns::<{ EnergyInput::LEN }>(inputs, m);
-                run(energy::kernel(&cols, contact), m, outputs, status);
+                run(energy::kernel(&cols, contact), m, outputs, status, stored);
             }
             Model::Crash3 { face1, face2 } => {
                 let cols = self.tile_columns::<{ Crash3Input::LEN }>(inputs, m);
@@ -398,7 +460,7 @@ impl Study {
                     if self.profiles[k].is_const() { ProfileCol::Const(&p[k]) } else { ProfileCol::new(&p[k][..m * w], m, w) }
                 };
                 let prof = ProfileCols { depths1: prof_col(0), positions1: prof_col(1), face1, depths2: prof_col(2), positions2: prof_col(3), face2 };
-                run(crash3::kernel(&cols, &prof), m, outputs, status);
+                run(crash3::kernel(&cols, &prof), m, outputs, status, stored);
                 // barrier equivalent speeds from each vehicle's own crush energy, as `solve`:
                 // energy1, energy2 are the first outputs, m1, m2 the first inputs
                 let (e, bes) = outputs.split_at_mut(crash3::OUTPUT_LEN * TILE);
@@ -470,7 +532,7 @@ impl Study {
         let k = self.tracked.len();
         let (mut lo, mut hi) = (vec![f64::INFINITY; k], vec![f64::NEG_INFINITY; k]);
         let mut sc = self.scratch();
-        self.run_tiles(0, &mut sc, |sc, m| {
+        self.run_tiles(0, &mut sc, false, |sc, m| {
             for j in (0..m).filter(|&j| self.accept[sc.status[j] as usize]) {
                 for (c, &t) in self.tracked.iter().enumerate() {
                     let v = sc.outputs[t * TILE + j];
@@ -502,7 +564,7 @@ impl Study {
         // (an empty BlockSums allocates nothing).
         let mut sums = core::mem::replace(&mut sc.sums, BlockSums::new(0));
         let mut accepted = [false; TILE];
-        self.run_tiles(b, sc, |sc, m| {
+        self.run_tiles(b, sc, false, |sc, m| {
             for (a, &s) in accepted.iter_mut().zip(&sc.status[..m]) {
                 acc.status_counts[s as usize] += 1;
                 *a = self.accept[s as usize];
@@ -561,7 +623,7 @@ impl Study {
         let mut sc = self.scratch();
         let mut b = 0;
         while s.status.len() < k {
-            self.run_tiles(b, &mut sc, |sc, m| {
+            self.run_tiles(b, &mut sc, true, |sc, m| {
                 for j in 0..m.min(k - s.status.len()) {
                     for (i, col) in s.inputs.iter_mut().enumerate() {
                         col.push(self.constant(i).copied().unwrap_or(sc.inputs[i * TILE + j]));
