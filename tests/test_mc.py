@@ -73,6 +73,30 @@ def test_kept_samples_are_the_run_draws_and_equal_the_batch_solver():
     assert len(frame) == 3000 and "depths1[5]" in frame and "delta_v1" in frame
 
 
+@pytest.mark.parametrize("outputs", [None, ("bes1", "delta_v2", "bes2")])
+def test_statistics_equal_numpy_over_every_kept_sample(outputs):
+    """The fused statistics (lane partial sums, histogram scatter, outputs stored only when
+    tracked: bes without energy1/energy2 tracked) against numpy over the same samples:
+    counts, min and max exactly, moments to rounding, histogram counts exactly."""
+    n = 20_000  # two blocks, the second partial, and a partial last tile
+    r = mc.run("crash3", example_inputs(), n=n, seed=4, keep=n, block_size=16_384, outputs=outputs)
+    s = r.samples
+    ok = s["status"] == crashmc.Status.OK
+    assert 0 < ok.sum() < n
+    for o in r.outputs:
+        x = s[o][ok & np.isfinite(s[o])]
+        assert r.count(o) == x.size, o
+        assert r.min(o) == x.min() and r.max(o) == x.max(), o
+        assert r.mean(o) == pytest.approx(x.mean(), rel=1e-12, abs=1e-12), o
+        assert r.std(o) == pytest.approx(x.std(ddof=1), rel=1e-9), o
+        counts, edges = r.histogram(o)
+        # the engine's bin of x: floor((x - lo) * (bins / (hi - lo))), the same IEEE steps
+        pos = (x - edges[0]) * (len(counts) / (edges[-1] - edges[0]))
+        inside = (pos >= 0) & (pos < len(counts))
+        np.testing.assert_array_equal(counts, np.bincount(pos[inside].astype(np.int64), minlength=len(counts)))
+        assert r.histogram_outside(o) == ((pos < 0).sum(), (pos >= len(counts)).sum()), o
+
+
 def test_zero_variance_study_equals_the_deterministic_solve():
     inputs = {k: (v.mean if isinstance(v, mc.Profile) else v) for k, v in example_inputs().items() if not isinstance(k, tuple)}
     const = {}

@@ -92,9 +92,14 @@ impl Tally<'_> {
             // A fixed-width group (the tail padded with skipped lanes) so that the loop runs
             // in vector lanes.
             let (mut v, mut a) = ([0.0; LANES], [false; LANES]);
-            let len = LANES.min(n - start);
-            v[..len].copy_from_slice(&values[start..start + len]);
-            a[..len].copy_from_slice(&accepted[start..start + len]);
+            if start + LANES <= n {
+                // fixed-size copies (a variable-length one is a memmove call)
+                v.copy_from_slice(&values[start..start + LANES]);
+                a.copy_from_slice(&accepted[start..start + LANES]);
+            } else {
+                v[..n - start].copy_from_slice(&values[start..n]);
+                a[..n - start].copy_from_slice(&accepted[start..n]);
+            }
             // Per lane: the bin and an increment of 1 inside the range, else bin 0 and 0, so
             // that the scatter below has no branch.
             let (mut bin, mut inc, mut below, mut above) = ([0usize; LANES], [0u64; LANES], [0u64; LANES], [0u64; LANES]);

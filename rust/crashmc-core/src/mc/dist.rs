@@ -1,6 +1,8 @@
 //! Input distributions for Monte Carlo studies: inverse CDFs and copula transforms (the
 //! draws they map come from [`super::stream`]).
 
+use crate::lanes::LANES;
+
 /// A scalar input's distribution. Parameters are checked by [`Dist::validate`].
 #[derive(Clone, Debug, PartialEq)]
 pub enum Dist {
@@ -154,9 +156,26 @@ impl Dist {
         }
     }
 
-    /// [`Self::quantile`] of every `u`, into `out`.
+    /// [`Self::quantile`] of every `u`, into `out`; the truncated normal's Φ⁻¹ in lanes.
     #[inline(always)]
     pub fn quantile_into(&self, u: &[f64], out: &mut [f64]) {
+        let n = u.len().min(out.len());
+        let out = &mut out[..n];
+        if let Dist::TruncatedNormal { mean, sd, lo, hi, cdf } = *self {
+            // `quantile_split(u, false, _)` in three passes: the window's probability, its
+            // normal score, the clamped value.
+            let TnCdf { a, b, pa, pb, qa, qb } = cdf;
+            let upper = a > 0.0;
+            for (o, &u) in out.iter_mut().zip(u) {
+                *o = if upper { qa - u * (qa - qb) } else { pa + u * (pb - pa) };
+            }
+            phi_inv_in_place(out);
+            for o in out.iter_mut() {
+                let x = if upper { -*o } else { *o };
+                *o = (mean + sd * x.clamp(a, b)).clamp(lo, hi);
+            }
+            return;
+        }
         for (o, &u) in out.iter_mut().zip(u) {
             *o = self.quantile(u);
         }
@@ -194,6 +213,7 @@ impl Dist {
     fn quantile_split(&self, u: f64, upper: bool, uc: f64) -> f64 {
         let Dist::TruncatedNormal { mean, sd, lo, hi, cdf } = *self else { return f64::NAN };
         let TnCdf { a, b, pa, pb, qa, qb } = cdf;
+        // (`quantile_into` repeats the `upper == false` case in lanes.)
         let x = if a > 0.0 || (upper && b > 0.0 && a > -b) {
             // Upper tail: work with survival functions Q(x) = Φ(-x).
             let q = if upper { qb + uc * (qa - qb) } else { qa - u * (qa - qb) };
@@ -217,6 +237,49 @@ fn phi_upper(x: f64) -> f64 {
     phi(-x)
 }
 
+/// |p - 1/2| up to which [`phi_inv`] is one rational function of p - 1/2.
+const PHI_INV_CENTRAL: f64 = 0.425;
+
+/// AS 241's central rational approximation at q = p - 1/2, |q| <= [`PHI_INV_CENTRAL`].
+#[inline(always)]
+#[allow(clippy::excessive_precision)]
+fn phi_inv_central(q: f64) -> f64 {
+    let r = 0.180625 - q * q;
+    q * (((((((2509.0809287301226727 * r + 33430.575583588128105) * r + 67265.770927008700853) * r
+        + 45921.953931549871457) * r + 13731.693765509461125) * r + 1971.5909503065514427) * r
+        + 133.14166789178437745) * r + 3.387132872796366608)
+        / (((((((5226.495278852545925 * r + 28729.085735721942674) * r + 39307.89580009271061) * r
+            + 21213.794301586595867) * r + 5394.1960214247511077) * r + 687.1870074920579083) * r
+            + 42.313330701600911252) * r + 1.0)
+}
+
+/// [`phi_inv`] of every value of `p`, in place, eight at a time: the central formula for
+/// all lanes (one vector pass), then [`phi_inv`] itself for the lanes outside it. The same
+/// bits as the scalar function.
+#[inline(always)]
+pub fn phi_inv_in_place(p: &mut [f64]) {
+    let mut groups = p.chunks_exact_mut(LANES);
+    for g in &mut groups {
+        let (mut x, mut central) = ([0.0; LANES], true);
+        for l in 0..LANES {
+            let q = g[l] - 0.5;
+            x[l] = phi_inv_central(q);
+            central &= q.abs() <= PHI_INV_CENTRAL; // false for NaN
+        }
+        if !central {
+            for (x, &p) in x.iter_mut().zip(g.iter()) {
+                if !((p - 0.5).abs() <= PHI_INV_CENTRAL) {
+                    *x = phi_inv(p);
+                }
+            }
+        }
+        g.copy_from_slice(&x);
+    }
+    for v in groups.into_remainder() {
+        *v = phi_inv(*v);
+    }
+}
+
 /// Standard normal quantile Φ⁻¹(p), Wichura's AS 241 (PPND16, relative error ~1e-16).
 // The coefficients are kept exactly as published, digits beyond f64 included.
 #[allow(clippy::excessive_precision)]
@@ -228,14 +291,8 @@ pub fn phi_inv(p: f64) -> f64 {
         return if p == 1.0 { f64::INFINITY } else { f64::NAN };
     }
     let q = p - 0.5;
-    if q.abs() <= 0.425 {
-        let r = 0.180625 - q * q;
-        return q * (((((((2509.0809287301226727 * r + 33430.575583588128105) * r + 67265.770927008700853) * r
-            + 45921.953931549871457) * r + 13731.693765509461125) * r + 1971.5909503065514427) * r
-            + 133.14166789178437745) * r + 3.387132872796366608)
-            / (((((((5226.495278852545925 * r + 28729.085735721942674) * r + 39307.89580009271061) * r
-                + 21213.794301586595867) * r + 5394.1960214247511077) * r + 687.1870074920579083) * r
-                + 42.313330701600911252) * r + 1.0);
+    if q.abs() <= PHI_INV_CENTRAL {
+        return phi_inv_central(q);
     }
     let mut r = if q < 0.0 { p } else { 1.0 - p };
     r = (-r.ln()).sqrt();
@@ -284,6 +341,39 @@ mod tests {
         assert!(d.quantile(0.5) < 8.2); // the density falls steeply: the median sits near lo
         let z = Dist::truncated_normal(10.0, 2.0, 9.0, 14.0);
         assert!((z.from_normal(0.0) - z.quantile(0.5)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn column_transforms_equal_the_scalar_ones_bit_for_bit() {
+        // windows below, around and above the mean (the upper-tail form), and one far out
+        let dists = [
+            Dist::truncated_normal(0.10, 0.05, 0.0, 0.3),
+            Dist::truncated_normal(0.0, 1.0, -0.1, 0.2),
+            Dist::truncated_normal(0.0, 1.0, 1.5, 6.0),
+            Dist::truncated_normal(0.0, 1.0, 8.0, 9.0),
+            Dist::truncated_normal(0.0, 1.0, -9.0, -7.5),
+            Dist::Normal { mean: 2.0, sd: 0.5 },
+            Dist::Triangular { lo: 1.0, mode: 2.0, hi: 5.0 },
+        ];
+        // 0, 1 - 2^-52, the central cut-offs and a spread, not a multiple of the lane width
+        let mut u: Vec<f64> = (0..1003).map(|i| (i as f64 * 0.618_033_988_749_895) % 1.0).collect();
+        u.extend([0.0, 1.0 - f64::EPSILON, 0.075, 0.925, 0.5]);
+        for d in &dists {
+            let mut out = vec![0.0; u.len()];
+            d.quantile_into(&u, &mut out);
+            for (&u, &o) in u.iter().zip(&out) {
+                assert_eq!(o.to_bits(), d.quantile(u).to_bits(), "{d:?} at u = {u}");
+            }
+            let z: Vec<f64> = u.iter().map(|&u| 8.0 * u - 4.0).collect();
+            d.from_normal_into(&z, &mut out);
+            for (&z, &o) in z.iter().zip(&out) {
+                assert_eq!(o.to_bits(), d.from_normal(z).to_bits(), "{d:?} at z = {z}");
+            }
+        }
+        let mut p = vec![0.3, f64::NAN, 0.0, 1.0, 1e-300, 0.999, 0.5, 0.2, 0.9];
+        let want: Vec<u64> = p.iter().map(|&p| phi_inv(p).to_bits()).collect();
+        phi_inv_in_place(&mut p);
+        assert_eq!(p.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), want);
     }
 
     #[test]
