@@ -114,7 +114,10 @@ def run_local(plan, study, *, threads: Optional[int], progress: bool, checkpoint
     path = Path(checkpoint) if checkpoint is not None else None
     if path is not None and path.exists():
         acc, start = _load_checkpoint(path, plan, study)
-    per_call = blocks_per_call or max(1, 4 * _core.thread_count(threads))
+    # 16 blocks a thread per call (~0.1 s here): each call's fold starts fresh per-thread
+    # accumulators (12 outputs x 8192 bins to zero and merge), so fewer, longer calls; Ctrl-C,
+    # the progress bar and checkpoints still act within a fraction of a second.
+    per_call = blocks_per_call or max(1, 16 * _core.thread_count(threads))
     bar = None
     if progress:
         from tqdm.auto import tqdm

@@ -321,7 +321,7 @@ pub fn isa() -> Isa {
         let wanted = std::env::var("CRASHMC_ISA").ok();
         Isa::ALL
             .into_iter()
-            .filter(|i| wanted.as_deref().map_or(true, |w| w == i.name()))
+            .filter(|i| wanted.as_deref().is_none_or(|w| w == i.name()))
             .find(|i| i.supported())
             .unwrap_or(Isa::Baseline)
     })
