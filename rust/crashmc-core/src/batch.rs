@@ -327,6 +327,35 @@ pub fn isa() -> Isa {
     })
 }
 
+/// Runs a block compiled for the instruction set `$isa` (one this CPU supports): the block
+/// becomes the body of three functions, two with `#[target_feature]` for AVX-512 and AVX2 and
+/// one plain, so that its lane loops (inlined into it) vectorize for the set that runs.
+/// Closures do not take on target features, hence a macro; its functions cannot use the
+/// caller's generics (the generic lane driver below spells its three functions out).
+///
+///     with_isa!(isa; rng: &mut LaneRng = rng, out: &mut [f64] = out => { fill(rng, out) })
+macro_rules! with_isa {
+    ($isa:expr; $($arg:ident: $ty:ty = $val:expr),+ => $body:block) => {{
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx")]
+        unsafe fn avx512($($arg: $ty),*) $body
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,avx")]
+        unsafe fn avx2($($arg: $ty),*) $body
+        #[inline(always)]
+        fn baseline($($arg: $ty),*) $body
+        match $isa {
+            // SAFETY: the caller passes an instruction set this CPU supports.
+            #[cfg(target_arch = "x86_64")]
+            $crate::batch::Isa::Avx512 => unsafe { avx512($($val),*) },
+            #[cfg(target_arch = "x86_64")]
+            $crate::batch::Isa::Avx2 => unsafe { avx2($($val),*) },
+            _ => baseline($($val),*),
+        }
+    }};
+}
+pub(crate) use with_isa;
+
 /// Lane kernels: groups of [`LANES`] samples, compiled for the [`isa`] of this CPU.
 fn fill_lanes<const O: usize, K: Kernel<O>>(isa: Isa, kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]) {
     match isa {

@@ -6,7 +6,7 @@
 //! partition of the blocks into calls, threads or machines gives the same bits.
 
 use super::exact::{take, ExactSum};
-use crate::batch::{isa, Isa};
+use crate::batch::{isa, with_isa};
 use crate::lanes::LANES;
 use crate::status::Status;
 
@@ -131,18 +131,6 @@ impl Tally<'_> {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx")]
-unsafe fn push_all_avx512(t: &mut Tally, values: &[f64], accepted: &[bool]) {
-    t.push_all(values, accepted)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,avx")]
-unsafe fn push_all_avx2(t: &mut Tally, values: &[f64], accepted: &[bool]) {
-    t.push_all(values, accepted)
-}
-
 impl Accumulator {
     pub fn new(shifts: Vec<f64>, ranges: Vec<(f64, f64)>, bins: usize) -> Self {
         let outputs = (0..shifts.len())
@@ -180,14 +168,9 @@ impl Accumulator {
             over: o.over,
             hist: &mut o.hist,
         };
-        match isa() {
-            // SAFETY: `batch::isa` only returns instruction sets this CPU has.
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { push_all_avx512(&mut t, values, accepted) },
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { push_all_avx2(&mut t, values, accepted) },
-            _ => t.push_all(values, accepted),
-        }
+        with_isa!(isa(); t: &mut Tally = &mut t, values: &[f64] = values, accepted: &[bool] = accepted => {
+            t.push_all(values, accepted)
+        });
         (sums.s1[k], sums.s2[k]) = (t.s1, t.s2);
         let (min, max, count, under, over) = (t.min, t.max, t.count, t.under, t.over);
         o.min = min.into_iter().fold(o.min, f64::min);

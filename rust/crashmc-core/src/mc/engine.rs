@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use super::accum::{Accumulator, BlockSums};
 use super::dist::Dist;
 use super::stream::{fill_normals, fill_uniforms, splitmix64, LaneRng};
-use crate::batch::{self, isa, Col, Isa, Kernel, ProfileCol};
+use crate::batch::{self, isa, with_isa, Col, Kernel, ProfileCol};
 use crate::crash3::{self, Crash3Input, ProfileCols, Profiles};
 use crate::crush::Face;
 use crate::energy::{self, Contact, EnergyInput, EnergyOutput};
@@ -334,26 +334,9 @@ impl Study {
     /// then, column by column, random scalars in input order (a normal or a uniform each),
     /// pairs (two normals), profiles (their [`ProfileSpec::normals`]). Constants draw nothing.
     fn sample_tile(&self, rng: &mut LaneRng, sc: &mut Scratch) {
-        match isa() {
-            // SAFETY: `batch::isa` only returns instruction sets this CPU has.
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { self.sample_tile_avx512(rng, sc) },
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { self.sample_tile_avx2(rng, sc) },
-            _ => self.sample_tile_generic(rng, sc),
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx")]
-    unsafe fn sample_tile_avx512(&self, rng: &mut LaneRng, sc: &mut Scratch) {
-        self.sample_tile_generic(rng, sc)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,avx")]
-    unsafe fn sample_tile_avx2(&self, rng: &mut LaneRng, sc: &mut Scratch) {
-        self.sample_tile_generic(rng, sc)
+        with_isa!(isa(); study: &Study = self, rng: &mut LaneRng = rng, sc: &mut Scratch = sc => {
+            study.sample_tile_generic(rng, sc)
+        })
     }
 
     #[inline(always)]

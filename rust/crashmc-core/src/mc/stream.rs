@@ -10,7 +10,7 @@
 //! Lane `l` of a stream keyed `key` is `Xoshiro256PlusPlus::seed_from_u64(splitmix64(key + l))`
 //! of `rand_xoshiro` (the test below checks it against that crate).
 
-use crate::batch::{isa, Isa};
+use crate::batch::{isa, with_isa, Isa};
 use crate::fastmath::sin_cos_reduced;
 use crate::lanes::{F64x8, LANES};
 
@@ -140,30 +140,6 @@ fn uniforms_generic(rng: &mut LaneRng, out: &mut [f64]) {
     *rng = r;
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx")]
-unsafe fn normals_avx512(rng: &mut LaneRng, out: &mut [f64]) {
-    normals_generic(rng, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,avx")]
-unsafe fn normals_avx2(rng: &mut LaneRng, out: &mut [f64]) {
-    normals_generic(rng, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx")]
-unsafe fn uniforms_avx512(rng: &mut LaneRng, out: &mut [f64]) {
-    uniforms_generic(rng, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,avx")]
-unsafe fn uniforms_avx2(rng: &mut LaneRng, out: &mut [f64]) {
-    uniforms_generic(rng, out)
-}
-
 /// Fills `out` with standard normals (Box–Muller), [`NORMAL_CHUNK`] at a time: value
 /// `16 g + l` is lane `l`'s cosine half of its `g`-th pair, `16 g + 8 + l` its sine half. A
 /// remainder shorter than a chunk is left untouched (callers size `out` in whole chunks).
@@ -174,14 +150,8 @@ pub fn fill_normals(rng: &mut LaneRng, out: &mut [f64]) {
 /// [`fill_normals`] on a given instruction set (which this CPU must support, see
 /// [`Isa::supported`]); every set gives the same bits.
 pub fn fill_normals_isa(isa: Isa, rng: &mut LaneRng, out: &mut [f64]) {
-    match isa {
-        // SAFETY: `isa` is one this CPU supports (`batch::isa` only returns those).
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 if isa.supported() => unsafe { normals_avx512(rng, out) },
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 if isa.supported() => unsafe { normals_avx2(rng, out) },
-        _ => normals_generic(rng, out),
-    }
+    let isa = if isa.supported() { isa } else { Isa::Baseline };
+    with_isa!(isa; rng: &mut LaneRng = rng, out: &mut [f64] = out => { normals_generic(rng, out) })
 }
 
 /// Fills `out` with uniforms on [0, 1) (52 random bits each), one word per value, [`LANES`]
@@ -193,14 +163,8 @@ pub fn fill_uniforms(rng: &mut LaneRng, out: &mut [f64]) {
 
 /// [`fill_uniforms`] on a given instruction set.
 pub fn fill_uniforms_isa(isa: Isa, rng: &mut LaneRng, out: &mut [f64]) {
-    match isa {
-        // SAFETY: as in `fill_normals_isa`.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 if isa.supported() => unsafe { uniforms_avx512(rng, out) },
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 if isa.supported() => unsafe { uniforms_avx2(rng, out) },
-        _ => uniforms_generic(rng, out),
-    }
+    let isa = if isa.supported() { isa } else { Isa::Baseline };
+    with_isa!(isa; rng: &mut LaneRng = rng, out: &mut [f64] = out => { uniforms_generic(rng, out) })
 }
 
 #[cfg(test)]
