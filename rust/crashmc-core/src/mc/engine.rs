@@ -154,6 +154,9 @@ impl ProfileSpec {
     #[inline(always)]
     fn fill_tile(&self, z: &[f64], buf: &mut [f64]) {
         let w = self.mean.len();
+        if w == 0 {
+            return; // nothing to fill (and rows of width 0 cannot be chunked)
+        }
         let mut cols = z.chunks_exact(TILE);
         let offsets = if self.offset_sd > 0.0 { cols.next() } else { None };
         for (j, row) in buf.chunks_exact_mut(w).enumerate() {
