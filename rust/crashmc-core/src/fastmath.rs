@@ -28,8 +28,9 @@ const TO_INT: f64 = 6_755_399_441_055_744.0;
 /// Largest |x| reduced here.
 const REDUCE_MAX: f64 = 1_647_099.0; // < 2^20 · π/2
 
+/// sin on |x| <= π/4 (fdlibm's __kernel_sin with no tail).
 #[inline(always)]
-fn kernel_sin<T: Real>(x: T) -> T {
+pub(crate) fn kernel_sin<T: Real>(x: T) -> T {
     const S1: f64 = -1.666_666_666_666_663_243_48e-01;
     const S2: f64 = 8.333_333_333_322_489_461_24e-03;
     const S3: f64 = -1.984_126_982_985_794_931_34e-04;
@@ -42,8 +43,9 @@ fn kernel_sin<T: Real>(x: T) -> T {
     x + z * x * (z * r + S1)
 }
 
+/// cos on |x| <= π/4 (fdlibm's __kernel_cos with no tail).
 #[inline(always)]
-fn kernel_cos<T: Real>(x: T) -> T {
+pub(crate) fn kernel_cos<T: Real>(x: T) -> T {
     const C1: f64 = 4.166_666_666_666_660_190_37e-02;
     const C2: f64 = -1.388_888_888_887_410_957_49e-03;
     const C3: f64 = 2.480_158_728_947_672_941_78e-05;

@@ -11,7 +11,7 @@
 //! of `rand_xoshiro` (the test below checks it against that crate).
 
 use crate::batch::{isa, with_isa, Isa};
-use crate::fastmath::sin_cos_reduced;
+use crate::fastmath::{kernel_cos, kernel_sin};
 use crate::lanes::{F64x8, LANES};
 
 /// Normals come in pairs of lane groups (Box–Muller's cos and sin halves).
@@ -111,18 +111,26 @@ fn normals_generic(rng: &mut LaneRng, out: &mut [f64]) {
     let mut r = rng.clone();
     for chunk in out.chunks_exact_mut(NORMAL_CHUNK) {
         let (a, b) = (r.next(), r.next());
-        let (mut radius, mut angle) = ([0.0; LANES], [0.0; LANES]);
+        let (mut radius, mut half_angle, mut quadrant) = ([0.0; LANES], [0.0; LANES], [0u64; LANES]);
         for l in 0..LANES {
-            // u in (0, 1] (never 0, so the log is finite: |z| < 8.6); angle in [-π, π).
+            // u in (0, 1] (never 0, so the log is finite: |z| < 8.6)
             let u = 2.0 - one_to_two(a[l]);
             radius[l] = (-2.0 * ln_normal(u)).sqrt();
-            angle[l] = (one_to_two(b[l]) - 1.5) * core::f64::consts::TAU;
+            // The angle q π/2 + t, uniform on a turn: the quadrant q from the top two bits,
+            // t in [-π/4, π/4) from the next 52, so that sin and cos need no reduction.
+            quadrant[l] = b[l] >> 62;
+            half_angle[l] = (one_to_two(b[l] << 2) - 1.5) * core::f64::consts::FRAC_PI_2;
         }
-        let (sin, cos) = sin_cos_reduced(F64x8(angle));
+        let t = F64x8(half_angle);
+        let (s, c) = (kernel_sin(t), kernel_cos(t));
         let (lo, hi) = chunk.split_at_mut(LANES);
         for l in 0..LANES {
-            lo[l] = radius[l] * cos.0[l];
-            hi[l] = radius[l] * sin.0[l];
+            // (cos, sin) of q π/2 + t: q = 0 (c, s), 1 (-s, c), 2 (-c, -s), 3 (s, -c)
+            let (odd, high) = (quadrant[l] & 1, quadrant[l] >> 1);
+            let (cos, sin) = if odd == 1 { (s.0[l], c.0[l]) } else { (c.0[l], s.0[l]) };
+            let flip = |v: f64, m: u64| f64::from_bits(v.to_bits() ^ (m << 63));
+            lo[l] = radius[l] * flip(cos, odd ^ high);
+            hi[l] = radius[l] * flip(sin, high);
         }
     }
     *rng = r;
