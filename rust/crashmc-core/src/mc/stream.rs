@@ -111,7 +111,7 @@ fn normals_generic(rng: &mut LaneRng, out: &mut [f64]) {
     let mut r = rng.clone();
     for chunk in out.chunks_exact_mut(NORMAL_CHUNK) {
         let (a, b) = (r.next(), r.next());
-        let (mut radius, mut half_angle, mut quadrant) = ([0.0; LANES], [0.0; LANES], [0u64; LANES]);
+        let (mut radius, mut offset, mut quadrant) = ([0.0; LANES], [0.0; LANES], [0u64; LANES]);
         for l in 0..LANES {
             // u in (0, 1] (never 0, so the log is finite: |z| < 8.6)
             let u = 2.0 - one_to_two(a[l]);
@@ -119,9 +119,9 @@ fn normals_generic(rng: &mut LaneRng, out: &mut [f64]) {
             // The angle q π/2 + t, uniform on a turn: the quadrant q from the top two bits,
             // t in [-π/4, π/4) from the next 52, so that sin and cos need no reduction.
             quadrant[l] = b[l] >> 62;
-            half_angle[l] = (one_to_two(b[l] << 2) - 1.5) * core::f64::consts::FRAC_PI_2;
+            offset[l] = (one_to_two(b[l] << 2) - 1.5) * core::f64::consts::FRAC_PI_2;
         }
-        let t = F64x8(half_angle);
+        let t = F64x8(offset);
         let (s, c) = (kernel_sin(t), kernel_cos(t));
         let (lo, hi) = chunk.split_at_mut(LANES);
         for l in 0..LANES {
@@ -155,8 +155,8 @@ pub fn fill_normals(rng: &mut LaneRng, out: &mut [f64]) {
     fill_normals_isa(isa(), rng, out)
 }
 
-/// [`fill_normals`] on a given instruction set (which this CPU must support, see
-/// [`Isa::supported`]); every set gives the same bits.
+/// [`fill_normals`] on a given instruction set (one this CPU lacks runs as the baseline);
+/// every set gives the same bits.
 pub fn fill_normals_isa(isa: Isa, rng: &mut LaneRng, out: &mut [f64]) {
     let isa = if isa.supported() { isa } else { Isa::Baseline };
     with_isa!(isa; rng: &mut LaneRng = rng, out: &mut [f64] = out => { normals_generic(rng, out) })
@@ -169,7 +169,7 @@ pub fn fill_uniforms(rng: &mut LaneRng, out: &mut [f64]) {
     fill_uniforms_isa(isa(), rng, out)
 }
 
-/// [`fill_uniforms`] on a given instruction set.
+/// [`fill_uniforms`] on a given instruction set (as [`fill_normals_isa`]).
 pub fn fill_uniforms_isa(isa: Isa, rng: &mut LaneRng, out: &mut [f64]) {
     let isa = if isa.supported() { isa } else { Isa::Baseline };
     with_isa!(isa; rng: &mut LaneRng = rng, out: &mut [f64] = out => { uniforms_generic(rng, out) })
