@@ -333,7 +333,9 @@ pub fn isa() -> Isa {
 /// Closures do not take on target features, hence a macro; its functions cannot use the
 /// caller's generics (the generic lane driver below spells its three functions out).
 ///
-///     with_isa!(isa; rng: &mut LaneRng = rng, out: &mut [f64] = out => { fill(rng, out) })
+/// ```text
+/// with_isa!(isa; rng: &mut LaneRng = rng, out: &mut [f64] = out => { fill(rng, out) })
+/// ```
 macro_rules! with_isa {
     ($isa:expr; $($arg:ident: $ty:ty = $val:expr),+ => $body:block) => {{
         #[cfg(target_arch = "x86_64")]
