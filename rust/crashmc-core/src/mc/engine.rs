@@ -93,6 +93,8 @@ impl PairSpec {
                 (*a, *b) = f(*a, *b);
             }
         }
+        // One arm per variant, each calling `map`: inside an arm the variant is known, so the
+        // inlined `map` loses its match and the formulas stay in `map` alone.
         match self.map {
             PairMap::Identity => {}
             PairMap::Barrier { .. } => each(first, second, |p0, p1| self.map(p0, p1)),

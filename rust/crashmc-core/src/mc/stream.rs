@@ -228,7 +228,7 @@ mod tests {
         }
     }
 
-    /// Φ by the engine's own erfc-based CDF, for the goodness-of-fit checks.
+    /// Kolmogorov–Smirnov distance between the sample `x` and the distribution `cdf`.
     fn ks_distance(mut x: Vec<f64>, cdf: impl Fn(f64) -> f64) -> f64 {
         x.sort_by(f64::total_cmp);
         let n = x.len() as f64;
