@@ -4,7 +4,7 @@
 
 use crate::batch::{self, Col, Group, ProfileCol};
 use crate::crush::{self, Face, Integrals, Points};
-use crate::lanes::{F64x8, M64x8, Real, LANES};
+use crate::lanes::{F64x8, M64x8, Real};
 use num_traits::Zero;
 use crate::energy::{self, Contact, EnergyInput, EnergyOutput, Trig};
 use crate::status::{self, check, Invalid, Status};
@@ -89,16 +89,12 @@ fn wrap_small<T: Real>(a: T) -> T {
 /// short-circuit walk alone.
 #[inline(always)]
 fn scalars_obviously_valid<T: Real>(inp: &Crash3Input<T>) -> T::Mask {
-    let mut finite = T::mask(true);
-    for v in inp.to_array() {
-        finite = finite & v.is_finite();
-    }
-    let positive = [inp.m1, inp.m2, inp.k1, inp.k2, inp.width1, inp.a1, inp.b1, inp.width2, inp.a2, inp.b2, inp.B1, inp.B2];
-    let mut ok = finite & inp.e.ge(T::zero()) & inp.e.lt(T::one());
-    for v in positive {
-        ok = ok & v.gt(T::zero());
-    }
-    ok
+    let finite = inp.fold(T::mask(true), |m, v| m & v.is_finite());
+    // Straight-line: a loop over an array of lane groups vectorizes across the array.
+    let p = |v: T| v.gt(T::zero());
+    finite & inp.e.ge(T::zero()) & inp.e.lt(T::one())
+        & p(inp.m1) & p(inp.m2) & p(inp.k1) & p(inp.k2) & p(inp.width1) & p(inp.a1) & p(inp.b1)
+        & p(inp.width2) & p(inp.a2) & p(inp.b2) & p(inp.B1) & p(inp.B2)
 }
 
 /// Checks the crush-specific inputs (the energy method checks the rest).
@@ -278,26 +274,16 @@ impl batch::Kernel<OUTPUT_LEN> for Kernel<'_> {
         let nan = F64x8::splat(f64::NAN);
         let mut out = [nan; OUTPUT_LEN];
         out[..Crash3Crush::LEN].copy_from_slice(&crush_out.to_array());
-        for (o, e) in out[Crash3Crush::LEN..].iter_mut().zip(eo.to_array()) {
-            *o = F64x8::select(solved, e, nan);
-        }
+        out[Crash3Crush::LEN..].copy_from_slice(&eo.map(|e| F64x8::select(solved, e, nan)).to_array());
         // The overflow guard: full results all finite, flagged ones never infinite.
         let (finite, no_inf) = status::overflow_masks(&out);
         let full = solved & !singular;
-        let mut status = [Status::Ok as u8; LANES];
-        for (l, s) in status.iter_mut().enumerate() {
-            *s = if zero_area.get(l) {
-                Status::ZeroCrushArea
-            } else if parallel.get(l) {
-                Status::ForceParallelToFace
-            } else if singular.get(l) {
-                Status::SingularHeading
-            } else if negative.get(l) {
-                Status::NegativeSpeed
-            } else {
-                Status::Ok
-            } as u8;
-        }
+        let status = status::lane_codes(&[
+            (zero_area, Status::ZeroCrushArea),
+            (parallel, Status::ForceParallelToFace),
+            (singular, Status::SingularHeading),
+            (negative, Status::NegativeSpeed),
+        ]);
         Group { out, done: valid & ((full & finite) | (!full & no_inf)), status }
     }
 }

@@ -166,7 +166,9 @@ impl Points<f64> for (&[f64], &[f64]) {
 #[inline(always)]
 pub fn integrals_of<T: Real>(p: &impl Points<T>) -> Integrals<T> {
     let zero = T::zero();
-    let (mut area, mut second, mut width, mut moment_w) = (zero, zero, zero, zero);
+    // `moment_w` = Σ Δa_j w_j + `tri` / 6: the sixths divided once, after the loop (a
+    // division per strip kept the divider busy for a tenth of the crash3 lane kernel).
+    let (mut area, mut second, mut width, mut moment_w, mut tri) = (zero, zero, zero, zero, zero);
     if p.count() == 0 {
         return Integrals { area, half_square: second, width, moment_w };
     }
@@ -178,10 +180,11 @@ pub fn integrals_of<T: Real>(p: &impl Points<T>) -> Integrals<T> {
         area += da;
         second += (c0 * c0 + c0 * c1 + c1 * c1) * dw;
         width += dw;
-        moment_w += da * w0 + dw * dw * (c0 + c1 * 2.0) / 6.0;
+        moment_w += da * w0;
+        tri += dw * dw * (c0 + c1 * 2.0);
         (c0, w0) = (c1, w1);
     }
-    Integrals { area, half_square: second / 6.0, width, moment_w }
+    Integrals { area, half_square: second / 6.0, width, moment_w: moment_w + tri / 6.0 }
 }
 
 impl<T: Real> Integrals<T> {

@@ -3,7 +3,7 @@
 
 use crate::batch::{self, Col, Group};
 use crate::geometry::{collision_matrix, cross, from_direction, perp, rotate, Vec2};
-use crate::lanes::{F64x8, Real, LANES};
+use crate::lanes::{F64x8, Real};
 use num_traits::Zero;
 use crate::status::{self, check, Invalid, Status};
 
@@ -82,10 +82,7 @@ pub fn validate(inp: &EnergyInput, contact: Contact) -> Result<(), Invalid> {
 /// Branch-light test that [`validate`] would pass (see `momentum::obviously_valid`).
 #[inline(always)]
 fn obviously_valid<T: Real>(inp: &EnergyInput<T>, contact: Contact) -> T::Mask {
-    let mut finite = T::mask(true);
-    for v in inp.to_array() {
-        finite = finite & v.is_finite();
-    }
+    let finite = inp.fold(T::mask(true), |m, v| m & v.is_finite());
     let zero = T::zero();
     let e_ok = match contact {
         Contact::Pinned => inp.e.ge(zero) & inp.e.lt(T::one()),
@@ -263,14 +260,7 @@ impl batch::Kernel<{ EnergyOutput::LEN }> for Kernel<'_> {
         let out = out.to_array();
         // The overflow guard: full results all finite, singular ones never infinite.
         let (finite, no_inf) = status::overflow_masks(&out);
-        let mut status = [Status::Ok as u8; LANES];
-        for (l, s) in status.iter_mut().enumerate() {
-            if singular.get(l) {
-                *s = Status::SingularHeading as u8;
-            } else if negative.get(l) {
-                *s = Status::NegativeSpeed as u8;
-            }
-        }
+        let status = status::lane_codes(&[(singular, Status::SingularHeading), (negative, Status::NegativeSpeed)]);
         Group { out, done: valid & ((!singular & finite) | (singular & no_inf)), status }
     }
 }

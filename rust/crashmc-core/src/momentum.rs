@@ -3,7 +3,7 @@
 
 use crate::batch::{self, Col, Group};
 use crate::geometry::{collision_matrix, cross, from_direction, kinetic_energy, point_velocity, rotate, solve2, Vec2};
-use crate::lanes::{F64x8, Real, LANES};
+use crate::lanes::{F64x8, Real};
 use num_traits::Zero;
 use crate::status::{self, check, Invalid, Status};
 
@@ -108,11 +108,8 @@ pub fn validate(inp: &MomentumInput, mode: RatioMode) -> Result<(), Invalid> {
 /// non-short-circuit `&`, and only failing samples pay for the detailed walk.
 #[inline(always)]
 fn obviously_valid<T: Real>(inp: &MomentumInput<T>, mode: RatioMode) -> T::Mask {
-    let a = inp.to_array();
-    let mut finite = T::mask(true);
-    for v in &a[..a.len() - 1] {
-        finite = finite & v.is_finite();
-    }
+    // every input but the ratio (checked by mode below) finite
+    let finite = MomentumInput { ratio: T::zero(), ..*inp }.fold(T::mask(true), |m, v| m & v.is_finite());
     let (r, zero) = (inp.ratio, T::zero());
     let ratio_ok = match mode {
         RatioMode::FractionOfCritical => r.ge(zero) & r.le(T::one()),
@@ -284,19 +281,12 @@ impl batch::Kernel<{ MomentumOutput::LEN }> for Kernel<'_> {
             closing_vx: keep(ok | flagged, out.closing_vx),
             closing_vy: keep(ok | flagged, out.closing_vy),
             mu0: keep(ok | non_physical, out.mu0),
-            ..MomentumOutput::from_array(&out.to_array().map(|x| keep(ok, x)))
+            ..out.map(|x| keep(ok, x))
         }
         .to_array();
         // The overflow guard: OK lanes all finite, flagged lanes never infinite.
         let (finite, no_inf) = status::overflow_masks(&out);
-        let mut status = [Status::Ok as u8; LANES];
-        for (l, s) in status.iter_mut().enumerate() {
-            if separating.get(l) {
-                *s = Status::SeparatingContact as u8;
-            } else if non_physical.get(l) {
-                *s = Status::NonPhysicalImpulse as u8;
-            }
-        }
+        let status = status::lane_codes(&[(separating, Status::SeparatingContact), (non_physical, Status::NonPhysicalImpulse)]);
         Group { out, done: (ok & finite) | (flagged & no_inf), status }
     }
 }

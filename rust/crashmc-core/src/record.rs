@@ -22,6 +22,22 @@ macro_rules! record {
                 let [$($field),*] = *a;
                 Self { $($field),* }
             }
+
+            /// `f` applied to every field. Straight-line code, one call per field: a loop
+            /// over `to_array()` of lane groups let LLVM vectorize across the fields, with
+            /// gathers and scatters.
+            #[inline(always)]
+            pub fn map(self, f: impl Fn(T) -> T) -> Self {
+                Self { $($field: f(self.$field)),* }
+            }
+
+            /// `f` folded over the fields in order, straight-line like [`Self::map`].
+            #[inline(always)]
+            pub fn fold<A>(&self, init: A, f: impl Fn(A, T) -> A) -> A {
+                let acc = init;
+                $(let acc = f(acc, self.$field);)*
+                acc
+            }
         }
 
         impl $name<f64> {

@@ -1,5 +1,7 @@
 //! Per-sample status codes and input-validation errors (MODEL.md §10).
 
+use crate::lanes::{F64x8, M64x8, LANES};
+
 /// Outcome of one sample. Stored as `u8` in batch results.
 ///
 /// `Ok` and `NegativeSpeed` carry a full result; `SingularHeading` keeps everything that does
@@ -66,14 +68,28 @@ impl Status {
 /// outputs are all finite, which a full result needs; the lanes with no infinite output,
 /// which a flagged result needs).
 #[inline(always)]
-pub fn overflow_masks(out: &[crate::lanes::F64x8]) -> (crate::lanes::M64x8, crate::lanes::M64x8) {
-    use crate::lanes::{F64x8, Real};
+pub fn overflow_masks(out: &[F64x8]) -> (M64x8, M64x8) {
+    use crate::lanes::Real;
     let (mut finite, mut no_inf) = (F64x8::mask(true), F64x8::mask(true));
     for o in out {
         finite = finite & o.is_finite();
         no_inf = no_inf & (o.is_finite() | o.is_nan());
     }
     (finite, no_inf)
+}
+
+/// The status code of each lane of a group: that of the first rule whose mask holds in the
+/// lane, else [`Status::Ok`]. Blends, not a branch per lane (callgrind and perf put the
+/// branchy form at an eighth of the crash3 lane kernel).
+#[inline(always)]
+pub fn lane_codes(rules: &[(M64x8, Status)]) -> [u8; LANES] {
+    let mut code = [Status::Ok as u64; LANES];
+    for &(m, s) in rules.iter().rev() {
+        for l in 0..LANES {
+            code[l] = (m.0[l] & s as u64) | (!m.0[l] & code[l]);
+        }
+    }
+    code.map(|c| c as u8)
 }
 
 /// The rule an overflowed sample breaks, for scalar calls' errors (see [`overflow_guard`]).
