@@ -78,11 +78,15 @@ pub fn row<const N: usize>(cols: &[Col; N], i: usize) -> [f64; N] {
 }
 
 /// A column of crush profiles: one profile for all samples, or one row of `width` points per
-/// sample in a row-major buffer.
+/// sample in a row-major buffer, or (the Monte Carlo tiles) the same rows beside a
+/// point-major copy, from which a lane group's point is one vector load instead of a
+/// strided gather.
 #[derive(Clone, Copy, Debug)]
 pub enum ProfileCol<'a> {
     Const(&'a [f64]),
     Rows { data: &'a [f64], width: usize },
+    /// `rows` row-major as in `Rows`; point `j` of sample `i` also at `points[j * stride + i]`
+    Points { rows: &'a [f64], points: &'a [f64], width: usize, stride: usize },
 }
 
 impl<'a> ProfileCol<'a> {
@@ -95,7 +99,7 @@ impl<'a> ProfileCol<'a> {
     pub fn at(&self, i: usize) -> &'a [f64] {
         match *self {
             ProfileCol::Const(p) => p,
-            ProfileCol::Rows { data, width } => &data[i * width..(i + 1) * width],
+            ProfileCol::Rows { data: rows, width } | ProfileCol::Points { rows, width, .. } => &rows[i * width..(i + 1) * width],
         }
     }
 
@@ -103,7 +107,7 @@ impl<'a> ProfileCol<'a> {
     pub fn width(&self) -> usize {
         match *self {
             ProfileCol::Const(p) => p.len(),
-            ProfileCol::Rows { width, .. } => width,
+            ProfileCol::Rows { width, .. } | ProfileCol::Points { width, .. } => width,
         }
     }
 
@@ -119,6 +123,7 @@ impl<'a> ProfileCol<'a> {
                 }
                 F64x8(r)
             }
+            ProfileCol::Points { points, stride, .. } => F64x8::load(&points[j * stride + i..]),
         }
     }
 }

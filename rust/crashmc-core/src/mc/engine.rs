@@ -151,30 +151,40 @@ impl ProfileSpec {
         usize::from(self.offset_sd > 0.0) + self.sd.iter().filter(|&&s| s > 0.0).count()
     }
 
-    /// Fills the tile's profiles (sample-major, `mean.len()` values a row) from its normal
-    /// columns `z` ([`TILE`] values each, in [`Self::normals`] order).
+    /// Fills the tile's profiles from its normal columns `z` ([`TILE`] values each, in
+    /// [`Self::normals`] order): point-major in `points` (`TILE` values per point, computed a
+    /// column at a time), then the same values sample-major in `rows`.
     #[inline(always)]
-    fn fill_tile(&self, z: &[f64], buf: &mut [f64]) {
+    fn fill_tile(&self, z: &[f64], points: &mut [f64], rows: &mut [f64]) {
         let w = self.mean.len();
         if w == 0 {
             return; // nothing to fill (and rows of width 0 cannot be chunked)
         }
         let mut cols = z.chunks_exact(TILE);
         let offsets = if self.offset_sd > 0.0 { cols.next() } else { None };
-        for (j, row) in buf.chunks_exact_mut(w).enumerate() {
-            let offset = offsets.map_or(0.0, |z| self.offset_sd * z[j]);
-            for (v, &m) in row.iter_mut().zip(&self.mean) {
-                *v = m + offset;
+        for ((col, &m), &s) in points.chunks_exact_mut(TILE).zip(&self.mean).zip(&self.sd) {
+            match offsets {
+                Some(o) => {
+                    for (v, &z0) in col.iter_mut().zip(o) {
+                        *v = m + self.offset_sd * z0;
+                    }
+                }
+                None => col.fill(m + 0.0),
+            }
+            if s > 0.0 {
+                for (v, &z) in col.iter_mut().zip(cols.next().unwrap_or(&[])) {
+                    *v += s * z;
+                }
+            }
+            if self.clip_zero {
+                for v in col.iter_mut() {
+                    *v = v.max(0.0);
+                }
             }
         }
-        for (p, &s) in self.sd.iter().enumerate().filter(|(_, &s)| s > 0.0) {
-            for (row, &z) in buf.chunks_exact_mut(w).zip(cols.next().unwrap_or(&[])) {
-                row[p] += s * z;
-            }
-        }
-        if self.clip_zero {
-            for v in buf.iter_mut() {
-                *v = v.max(0.0);
+        for (i, row) in rows.chunks_exact_mut(w).enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = points[j * TILE + i];
             }
         }
     }
@@ -215,6 +225,8 @@ struct Scratch {
     inputs: Vec<f64>,
     /// a tile's profiles, sample-major (`TILE` rows each); constant ones hold one row
     tile_profiles: Vec<Vec<f64>>,
+    /// the random profiles again, point-major (`TILE` values per point; empty if constant)
+    tile_points: Vec<Vec<f64>>,
     /// a tile's outputs, output-major (`TILE` values each)
     outputs: Vec<f64>,
     status: [u8; TILE],
@@ -328,6 +340,7 @@ impl Study {
             sums: BlockSums::new(self.tracked.len()),
             inputs: vec![0.0; MAX_IN * TILE],
             tile_profiles: self.profiles.iter().map(|p| if p.is_const() { p.nominal() } else { vec![0.0; p.mean.len() * TILE] }).collect(),
+            tile_points: self.profiles.iter().map(|p| if p.is_const() { Vec::new() } else { vec![0.0; p.mean.len() * TILE] }).collect(),
             outputs: vec![f64::NAN; MAX_OUT * TILE],
             status: [0; TILE],
             z: vec![0.0; self.normals * TILE],
@@ -377,10 +390,10 @@ impl Study {
             p.second.from_normal_into(&z2c, b);
             p.map_into(a, b);
         }
-        for (spec, buf) in self.profiles.iter().zip(sc.tile_profiles.iter_mut()) {
+        for ((spec, rows), points) in self.profiles.iter().zip(sc.tile_profiles.iter_mut()).zip(sc.tile_points.iter_mut()) {
             // constant profiles were filled by `scratch`
             if !spec.is_const() {
-                spec.fill_tile(take(z, &mut zi, spec.normals()), buf);
+                spec.fill_tile(take(z, &mut zi, spec.normals()), points, rows);
             }
         }
     }
@@ -442,10 +455,14 @@ impl Study {
             }
             Model::Crash3 { face1, face2 } => {
                 let cols = self.tile_columns::<{ Crash3Input::LEN }>(inputs, m);
-                let p = &sc.tile_profiles;
+                let (p, pts) = (&sc.tile_profiles, &sc.tile_points);
                 let prof_col = |k: usize| {
                     let w = self.profiles[k].mean.len();
-                    if self.profiles[k].is_const() { ProfileCol::Const(&p[k]) } else { ProfileCol::new(&p[k][..m * w], m, w) }
+                    if self.profiles[k].is_const() {
+                        ProfileCol::Const(&p[k])
+                    } else {
+                        ProfileCol::Points { rows: &p[k][..m * w], points: &pts[k], width: w, stride: TILE }
+                    }
                 };
                 let prof = ProfileCols { depths1: prof_col(0), positions1: prof_col(1), face1, depths2: prof_col(2), positions2: prof_col(3), face2 };
                 run(crash3::kernel(&cols, &prof), m, outputs, status, stored);
