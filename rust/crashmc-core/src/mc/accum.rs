@@ -78,31 +78,29 @@ struct Tally<'a> {
 }
 
 impl Tally<'_> {
-    /// Value `i` in lane `i mod LANES`: the sums, count, min and max in lanes, then the
-    /// histogram increments (a scatter, so one by one). The state lives in locals for the
-    /// loop (as fields behind `&mut self`, every histogram store would force them to memory).
+    /// Value `i` in lane `i mod LANES`: the sums, count, min, max and under/overflow counts
+    /// in lanes, then the histogram increments (a scatter, so one by one). The state lives in
+    /// locals for the loop (as fields behind `&mut self`, every histogram store would force
+    /// them to memory).
     #[inline(always)]
     fn push_all(&mut self, values: &[f64], accepted: &[bool]) {
         let (shift, lo, scale, bins) = (self.shift, self.lo, self.scale, self.bins);
         let (mut s1, mut s2, mut min, mut max, mut count) = (self.s1, self.s2, self.min, self.max, self.count);
-        let (mut under, mut over) = (self.under, self.over);
+        let (mut below, mut above) = ([0u64; LANES], [0u64; LANES]);
         let hist = &mut *self.hist;
         let n = values.len().min(accepted.len());
         for start in (0..n).step_by(LANES) {
-            // A fixed-width group (the tail padded with skipped lanes) so that the loop runs
-            // in vector lanes.
+            // A fixed-width group, the tail padded with skipped lanes, filled without a
+            // variable-length copy (a memcpy call in the loop kept the state in memory).
             let (mut v, mut a) = ([0.0; LANES], [false; LANES]);
-            if start + LANES <= n {
-                // fixed-size copies (a variable-length one is a memmove call)
-                v.copy_from_slice(&values[start..start + LANES]);
-                a.copy_from_slice(&accepted[start..start + LANES]);
-            } else {
-                v[..n - start].copy_from_slice(&values[start..n]);
-                a[..n - start].copy_from_slice(&accepted[start..n]);
+            for l in 0..LANES {
+                if start + l < n {
+                    (v[l], a[l]) = (values[start + l], accepted[start + l]);
+                }
             }
             // Per lane: the bin and an increment of 1 inside the range, else bin 0 and 0, so
             // that the scatter below has no branch.
-            let (mut bin, mut inc, mut below, mut above) = ([0usize; LANES], [0u64; LANES], [0u64; LANES], [0u64; LANES]);
+            let (mut bin, mut inc) = ([0usize; LANES], [0u64; LANES]);
             for l in 0..LANES {
                 let x = v[l];
                 let ok = a[l] & x.is_finite();
@@ -114,20 +112,22 @@ impl Tally<'_> {
                 max[l] = if ok { max[l].max(x) } else { max[l] };
                 let pos = (x - lo) * scale;
                 let inside = ok & (pos >= 0.0) & (pos < bins);
-                below[l] = u64::from(ok & (pos < 0.0));
-                above[l] = u64::from(ok & (pos >= bins));
+                below[l] += u64::from(ok & (pos < 0.0));
+                above[l] += u64::from(ok & (pos >= bins));
                 inc[l] = u64::from(inside);
-                bin[l] = if inside { pos as usize } else { 0 };
+                // Through i32, which converts in vector lanes (an f64 to usize conversion
+                // does not): inside the range 0 <= pos < bins <= 2^24.
+                bin[l] = if inside { pos as i32 as usize } else { 0 };
             }
-            under += below.iter().sum::<u64>();
-            over += above.iter().sum::<u64>();
             for (&b, &i) in bin.iter().zip(&inc) {
                 if let Some(h) = hist.get_mut(b) {
                     *h += i;
                 }
             }
         }
-        (self.s1, self.s2, self.min, self.max, self.count, self.under, self.over) = (s1, s2, min, max, count, under, over);
+        self.under += below.iter().sum::<u64>();
+        self.over += above.iter().sum::<u64>();
+        (self.s1, self.s2, self.min, self.max, self.count) = (s1, s2, min, max, count);
     }
 }
 

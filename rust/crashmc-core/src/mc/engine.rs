@@ -300,6 +300,9 @@ impl Study {
         if block_size == 0 || bins == 0 {
             return Err("block_size and bins must be > 0".into());
         }
+        if bins > 1 << 24 {
+            return Err("bins must be at most 2^24".into()); // the statistics bin through i32
+        }
         let random_scalars: Vec<usize> = (0..scalars.len()).filter(|&k| !scalars[k].is_const()).collect();
         let normal_scalars = random_scalars.iter().filter(|&&k| scalars[k].draws_normal()).count();
         let normals = normal_scalars + 2 * pairs.len() + profiles.iter().map(ProfileSpec::normals).sum::<usize>();
