@@ -308,7 +308,9 @@ impl Points<F64x8> for LanePoints<'_> {
     #[inline(always)]
     fn point(&self, j: usize) -> (F64x8, F64x8) {
         let (c, w) = (self.depths.lanes(self.i, j), self.positions.lanes(self.i, j));
-        let mut valid = self.valid.get() & c.ge(F64x8::zero()) & c.lt(F64x8::splat(f64::INFINITY)) & w.is_finite();
+        // 0 <= c < inf as (c >= 0) & (c / 2 < inf), the same test: LLVM folds the plain pair into
+        // a floating-point class test that it scalarizes, lane by lane in integer registers.
+        let mut valid = self.valid.get() & c.ge(F64x8::zero()) & (c * 0.5).lt(F64x8::splat(f64::INFINITY)) & w.is_finite();
         if j > 0 {
             valid = valid & w.gt(self.previous.get());
         }
