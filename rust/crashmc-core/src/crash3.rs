@@ -89,7 +89,7 @@ fn wrap_small<T: Real>(a: T) -> T {
 /// short-circuit walk alone.
 #[inline(always)]
 fn scalars_obviously_valid<T: Real>(inp: &Crash3Input<T>) -> T::Mask {
-    let finite = inp.fold(T::mask(true), |m, v| m & v.is_finite());
+    let finite = inp.all_finite();
     // Straight-line: a loop over an array of lane groups vectorizes across the array.
     let p = |v: T| v.gt(T::zero());
     finite & inp.e.ge(T::zero()) & inp.e.lt(T::one())

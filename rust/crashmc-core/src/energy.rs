@@ -82,7 +82,7 @@ pub fn validate(inp: &EnergyInput, contact: Contact) -> Result<(), Invalid> {
 /// Branch-light test that [`validate`] would pass (see `momentum::obviously_valid`).
 #[inline(always)]
 fn obviously_valid<T: Real>(inp: &EnergyInput<T>, contact: Contact) -> T::Mask {
-    let finite = inp.fold(T::mask(true), |m, v| m & v.is_finite());
+    let finite = inp.all_finite();
     let zero = T::zero();
     let e_ok = match contact {
         Contact::Pinned => inp.e.ge(zero) & inp.e.lt(T::one()),

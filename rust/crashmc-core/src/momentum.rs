@@ -109,7 +109,7 @@ pub fn validate(inp: &MomentumInput, mode: RatioMode) -> Result<(), Invalid> {
 #[inline(always)]
 fn obviously_valid<T: Real>(inp: &MomentumInput<T>, mode: RatioMode) -> T::Mask {
     // every input but the ratio (checked by mode below) finite
-    let finite = MomentumInput { ratio: T::zero(), ..*inp }.fold(T::mask(true), |m, v| m & v.is_finite());
+    let finite = MomentumInput { ratio: T::zero(), ..*inp }.all_finite();
     let (r, zero) = (inp.ratio, T::zero());
     let ratio_ok = match mode {
         RatioMode::FractionOfCritical => r.ge(zero) & r.le(T::one()),

@@ -40,6 +40,17 @@ macro_rules! record {
             }
         }
 
+        impl<T: crate::lanes::Real> $name<T> {
+            /// Where every field is finite, tested as Σ v·0 ≥ 0: v·0 is ±0 for a finite v and
+            /// NaN for ±inf or NaN. Arithmetic, not a chain of class tests: for lane groups
+            /// LLVM rebuilt that chain's masks lane by lane (perf put it at an eighth of the
+            /// crash3 lane kernel).
+            #[inline(always)]
+            pub fn all_finite(&self) -> T::Mask {
+                self.fold(T::zero(), |s, v| s + v * 0.0).ge(T::zero())
+            }
+        }
+
         impl $name<f64> {
             /// Field names, in declaration order (the column order of batch calls).
             pub const NAMES: [&'static str; [$(stringify!($field)),*].len()] = [$(stringify!($field)),*];

@@ -339,9 +339,16 @@ impl Study {
     }
 
     fn scratch(&self) -> Scratch {
+        // Constant inputs are written once here, a full column each, and never redrawn.
+        let mut inputs = vec![0.0; MAX_IN * TILE];
+        for (k, col) in inputs.chunks_exact_mut(TILE).enumerate().take(self.scalars.len()) {
+            if let Some(&v) = self.constant(k) {
+                col.fill(v);
+            }
+        }
         Scratch {
             sums: BlockSums::new(self.tracked.len()),
-            inputs: vec![0.0; MAX_IN * TILE],
+            inputs,
             tile_profiles: self.profiles.iter().map(|p| if p.is_const() { p.nominal() } else { vec![0.0; p.mean.len() * TILE] }).collect(),
             tile_points: self.profiles.iter().map(|p| if p.is_const() { Vec::new() } else { vec![0.0; p.mean.len() * TILE] }).collect(),
             outputs: vec![f64::NAN; MAX_OUT * TILE],
@@ -427,12 +434,11 @@ impl Study {
         }
     }
 
-    /// Input columns of the first `m` samples of a tile: constants broadcast.
+    /// Input columns of the first `m` samples of a tile. Constants too are full columns
+    /// (filled by [`Self::scratch`]): one kind of column, so the lane kernels load every input
+    /// the same way (a broadcast column's branch made LLVM rebuild masks lane by lane).
     fn tile_columns<'a, const N: usize>(&'a self, inputs: &'a [f64], m: usize) -> [Col<'a>; N] {
-        core::array::from_fn(|k| match self.constant(k) {
-            Some(v) => Col::broadcast(v),
-            None => Col::per_sample(&inputs[k * TILE..k * TILE + m]),
-        })
+        core::array::from_fn(|k| Col::per_sample(&inputs[k * TILE..k * TILE + m]))
     }
 
     /// Solves the first `m` samples of a tile into `sc.outputs` and `sc.status` (what
