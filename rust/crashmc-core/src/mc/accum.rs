@@ -12,6 +12,9 @@ use crate::status::Status;
 
 const MAGIC: &[u8; 8] = b"CMCACC01";
 
+const TWO_52: f64 = 4_503_599_627_370_496.0;
+const SIGNIFICAND: u64 = (1 << 52) - 1;
+
 fn checked_sum(mut it: impl Iterator<Item = u64>) -> Option<u64> {
     it.try_fold(0u64, |a, c| a.checked_add(c))
 }
@@ -115,9 +118,13 @@ impl Tally<'_> {
                 below[l] += u64::from(ok & (pos < 0.0));
                 above[l] += u64::from(ok & (pos >= bins));
                 inc[l] = u64::from(inside);
-                // Through i32, which converts in vector lanes (an f64 to usize conversion
-                // does not): inside the range 0 <= pos < bins <= 2^24.
-                bin[l] = if inside { pos as i32 as usize } else { 0 };
+                // floor(pos) in lane arithmetic (a float-to-integer `as` is a saturating
+                // conversion, scalar lane by lane): adding 2^52 to 0 <= pos < 2^52 rounds it
+                // to the integer in the low significand bits, less one where it rounded up
+                // (wrapping: lanes outside the range compute garbage, then take bin 0).
+                let t = pos + TWO_52;
+                let up = u64::from(t - TWO_52 > pos);
+                bin[l] = if inside { (t.to_bits() & SIGNIFICAND).wrapping_sub(up) as usize } else { 0 };
             }
             for (&b, &i) in bin.iter().zip(&inc) {
                 if let Some(h) = hist.get_mut(b) {
@@ -350,5 +357,64 @@ impl Accumulator {
         acc.scale = ranges.iter().map(|(lo, hi)| bins as f64 / (hi - lo)).collect();
         acc.ranges = ranges;
         Ok(acc)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bin of every value is floor((x - lo) · bins / (hi - lo)), exact at the bin edges,
+    /// on every instruction set; out-of-range, rejected and non-finite values are counted
+    /// where they belong.
+    #[test]
+    fn values_fall_in_the_floor_bin_edges_included() {
+        let bins = 1 << 12;
+        let (lo, hi) = (-3.0, 5.0);
+        let width = (hi - lo) / bins as f64;
+        let mut values = vec![lo, hi, -3.5, 5.5, f64::NAN, f64::INFINITY, 1e300, -1e300, 0.0, -0.0];
+        let mut st = 7u64;
+        for k in 0..5000 {
+            // exact edges, values just either side of them, and random values
+            let edge = lo + (k % bins) as f64 * width;
+            values.extend([edge, edge.next_down(), edge.next_up()]);
+            st = st.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            values.push(lo - 1.0 + 10.0 * (st >> 11) as f64 / (1u64 << 53) as f64);
+        }
+        let accepted: Vec<bool> = (0..values.len()).map(|i| i % 17 != 3).collect();
+        let mut expected = vec![0u64; bins];
+        let (mut under, mut over, mut count) = (0, 0, 0);
+        for (&x, &a) in values.iter().zip(&accepted) {
+            if !(a && x.is_finite()) {
+                continue;
+            }
+            count += 1;
+            let pos = (x - lo) * (bins as f64 / (hi - lo));
+            match pos {
+                p if p < 0.0 => under += 1,
+                p if p >= bins as f64 => over += 1,
+                p => expected[p.floor() as usize] += 1,
+            }
+        }
+        for isa in crate::batch::Isa::ALL.into_iter().filter(|i| i.supported()) {
+            let mut acc = Accumulator::new(vec![0.0], vec![(lo, hi)], bins);
+            let mut sums = BlockSums::new(1);
+            // in tiles of an odd length, so that tails are padded too
+            for (v, a) in values.chunks(125).zip(accepted.chunks(125)) {
+                let o = &mut acc.outputs[0];
+                let mut t = Tally {
+                    shift: 0.0, lo, scale: acc.scale[0], bins: bins as f64,
+                    s1: [0.0; LANES], s2: [0.0; LANES], min: [o.min; LANES], max: [o.max; LANES], count: [0; LANES],
+                    under: o.under, over: o.over, hist: &mut o.hist,
+                };
+                with_isa!(isa; t: &mut Tally = &mut t, v: &[f64] = v, a: &[bool] = a => { t.push_all(v, a) });
+                o.count += t.count.iter().sum::<u64>();
+                (o.under, o.over) = (t.under, t.over);
+            }
+            acc.end_block(&mut sums);
+            let o = &acc.outputs[0];
+            assert_eq!((o.count, o.under, o.over), (count, under, over), "{isa:?}");
+            assert!(o.hist == expected, "{isa:?}: histograms differ");
+        }
     }
 }

@@ -301,7 +301,7 @@ impl Study {
             return Err("block_size and bins must be > 0".into());
         }
         if bins > 1 << 24 {
-            return Err("bins must be at most 2^24".into()); // the statistics bin through i32
+            return Err("bins must be at most 2^24".into());
         }
         let random_scalars: Vec<usize> = (0..scalars.len()).filter(|&k| !scalars[k].is_const()).collect();
         let normal_scalars = random_scalars.iter().filter(|&&k| scalars[k].draws_normal()).count();
