@@ -182,9 +182,10 @@ impl ProfileSpec {
                 }
             }
         }
-        for (i, row) in rows.chunks_exact_mut(w).enumerate() {
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = points[j * TILE + i];
+        // Point by point: contiguous loads, stores w apart, no index checks.
+        for (j, col) in points.chunks_exact(TILE).enumerate() {
+            for (v, &x) in rows[j..].iter_mut().step_by(w).zip(col) {
+                *v = x;
             }
         }
     }
@@ -479,8 +480,9 @@ impl Study {
                 // energy1, energy2 are the first outputs, m1, m2 the first inputs
                 let (e, bes) = outputs.split_at_mut(crash3::OUTPUT_LEN * TILE);
                 for v in 0..2 {
-                    for j in 0..m {
-                        bes[v * TILE + j] = (2.0 * e[v * TILE + j] / cols[v].at(j)).sqrt();
+                    let (energy, mass) = (&e[v * TILE..v * TILE + m], &inputs[v * TILE..v * TILE + m]);
+                    for ((b, &e), &m) in bes[v * TILE..].iter_mut().zip(energy).zip(mass) {
+                        *b = (2.0 * e / m).sqrt();
                     }
                 }
             }
