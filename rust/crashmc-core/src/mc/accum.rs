@@ -111,8 +111,9 @@ impl Tally<'_> {
                 s1[l] += d;
                 s2[l] += d * d;
                 count[l] += u64::from(ok);
-                min[l] = if ok { min[l].min(x) } else { min[l] };
-                max[l] = if ok { max[l].max(x) } else { max[l] };
+                // plain compares: x is finite where ok (f64::min's NaN rule costs a blend)
+                min[l] = if ok & (x < min[l]) { x } else { min[l] };
+                max[l] = if ok & (x > max[l]) { x } else { max[l] };
                 let pos = (x - lo) * scale;
                 let inside = ok & (pos >= 0.0) & (pos < bins);
                 below[l] += u64::from(ok & (pos < 0.0));
