@@ -95,7 +95,7 @@ pub fn crash3_depths(n: usize) -> Vec<f64> {
 
 /// The benchmarks' crash3 profiles: `depths` (from [`crash3_depths`]) on vehicle 1, DEPTHS on
 /// vehicle 2, both fronts at POSITIONS.
-pub fn crash3_profiles(depths: &[f64], n: usize) -> ProfileCols<'_> {
+pub fn crash3_profiles(depths: &[f64], n: usize) -> ProfileCols<ProfileCol<'_>> {
     ProfileCols {
         depths1: ProfileCol::new(depths, n, 6),
         positions1: ProfileCol::Const(&POSITIONS),

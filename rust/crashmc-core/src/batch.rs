@@ -78,15 +78,11 @@ pub fn row<const N: usize>(cols: &[Col; N], i: usize) -> [f64; N] {
 }
 
 /// A column of crush profiles: one profile for all samples, or one row of `width` points per
-/// sample in a row-major buffer, or (the Monte Carlo tiles) the same rows beside a
-/// point-major copy, from which a lane group's point is one vector load instead of a
-/// strided gather.
+/// sample in a row-major buffer.
 #[derive(Clone, Copy, Debug)]
 pub enum ProfileCol<'a> {
     Const(&'a [f64]),
     Rows { data: &'a [f64], width: usize },
-    /// `rows` row-major as in `Rows`; point `j` of sample `i` also at `points[j * stride + i]`
-    Points { rows: &'a [f64], points: &'a [f64], width: usize, stride: usize },
 }
 
 impl<'a> ProfileCol<'a> {
@@ -99,21 +95,32 @@ impl<'a> ProfileCol<'a> {
     pub fn at(&self, i: usize) -> &'a [f64] {
         match *self {
             ProfileCol::Const(p) => p,
-            ProfileCol::Rows { data: rows, width } | ProfileCol::Points { rows, width, .. } => &rows[i * width..(i + 1) * width],
+            ProfileCol::Rows { data, width } => &data[i * width..(i + 1) * width],
         }
     }
+}
 
+/// What the crash3 kernel reads of a column of crush profiles: the number of points, point
+/// `j` of a lane group, and one sample's whole profile.
+pub trait ProfileColumn: Sync {
     /// Points per profile.
-    pub fn width(&self) -> usize {
+    fn width(&self) -> usize;
+    /// Point `j` of the profiles of samples `i .. i + LANES`.
+    fn lanes(&self, i: usize, j: usize) -> F64x8;
+    /// `f` of sample `i`'s profile.
+    fn with_row<R>(&self, i: usize, f: impl FnOnce(&[f64]) -> R) -> R;
+}
+
+impl ProfileColumn for ProfileCol<'_> {
+    fn width(&self) -> usize {
         match *self {
             ProfileCol::Const(p) => p.len(),
-            ProfileCol::Rows { width, .. } | ProfileCol::Points { width, .. } => width,
+            ProfileCol::Rows { width, .. } => width,
         }
     }
 
-    /// Point `j` of the profiles of samples `i .. i + LANES`.
     #[inline(always)]
-    pub fn lanes(&self, i: usize, j: usize) -> F64x8 {
+    fn lanes(&self, i: usize, j: usize) -> F64x8 {
         match *self {
             ProfileCol::Const(p) => F64x8::splat(p[j]),
             ProfileCol::Rows { data, width } => {
@@ -123,7 +130,56 @@ impl<'a> ProfileCol<'a> {
                 }
                 F64x8(r)
             }
-            ProfileCol::Points { points, stride, .. } => F64x8::load(&points[j * stride + i..]),
+        }
+    }
+
+    #[inline(always)]
+    fn with_row<R>(&self, i: usize, f: impl FnOnce(&[f64]) -> R) -> R {
+        f(self.at(i))
+    }
+}
+
+/// A column of crush profiles stored point-major, as the Monte Carlo tiles hold them: point
+/// `j` of sample `i` at `data[j * stride + i]`, so a lane group's point is one vector load
+/// (row-major rows need a strided gather). Or one profile for all samples.
+#[derive(Clone, Copy, Debug)]
+pub enum PointCol<'a> {
+    Const(&'a [f64]),
+    Points { data: &'a [f64], width: usize, stride: usize },
+}
+
+impl ProfileColumn for PointCol<'_> {
+    fn width(&self) -> usize {
+        match *self {
+            PointCol::Const(p) => p.len(),
+            PointCol::Points { width, .. } => width,
+        }
+    }
+
+    #[inline(always)]
+    fn lanes(&self, i: usize, j: usize) -> F64x8 {
+        match *self {
+            PointCol::Const(p) => F64x8::splat(p[j]),
+            PointCol::Points { data, stride, .. } => F64x8::load(&data[j * stride + i..]),
+        }
+    }
+
+    /// Gathers the row (a scalar fallback, rare): on the stack up to 16 points.
+    fn with_row<R>(&self, i: usize, f: impl FnOnce(&[f64]) -> R) -> R {
+        match *self {
+            PointCol::Const(p) => f(p),
+            PointCol::Points { data, width, stride } => {
+                let point = |j: usize| data[j * stride + i];
+                let mut small = [0.0; 16];
+                if width <= small.len() {
+                    for (j, v) in small[..width].iter_mut().enumerate() {
+                        *v = point(j);
+                    }
+                    f(&small[..width])
+                } else {
+                    f(&(0..width).map(point).collect::<Vec<_>>())
+                }
+            }
         }
     }
 }

@@ -2,7 +2,7 @@
 //! vehicle's Campbell energy with its own force-angle correction, the crush centroids as the
 //! contact points, then [`crate::energy::solve`] on the total energy.
 
-use crate::batch::{self, Col, Group, ProfileCol};
+use crate::batch::{self, Col, Group, ProfileCol, ProfileColumn};
 use crate::crush::{self, Face, Integrals, Points};
 use crate::lanes::{F64x8, M64x8, Real};
 use num_traits::Zero;
@@ -205,18 +205,19 @@ fn crush_part<T: Real>(
     (Crash3Crush { energy1, energy2, energy: energy1 + energy2, x1, y1, x2, y2, alpha1, alpha2 }, [defined1, defined2])
 }
 
-/// Profile columns of a crash3 batch.
+/// Profile columns of a crash3 batch: row-major [`ProfileCol`]s, or any other
+/// [`ProfileColumn`] (the Monte Carlo tiles' point-major [`batch::PointCol`]).
 #[derive(Clone, Copy, Debug)]
-pub struct ProfileCols<'a> {
-    pub depths1: ProfileCol<'a>,
-    pub positions1: ProfileCol<'a>,
+pub struct ProfileCols<P> {
+    pub depths1: P,
+    pub positions1: P,
     pub face1: Face,
-    pub depths2: ProfileCol<'a>,
-    pub positions2: ProfileCol<'a>,
+    pub depths2: P,
+    pub positions2: P,
     pub face2: Face,
 }
 
-impl<'a> ProfileCols<'a> {
+impl<'a> ProfileCols<ProfileCol<'a>> {
     #[inline(always)]
     pub fn at(&self, i: usize) -> Profiles<'a> {
         Profiles {
@@ -233,17 +234,26 @@ impl<'a> ProfileCols<'a> {
 /// The batch kernel over the input columns in [`Crash3Input::NAMES`] order and the profile
 /// columns: [`solve`] per sample, and [`crush_part`] + the energy method on lane groups.
 #[derive(Clone, Copy)]
-pub struct Kernel<'a> {
+pub struct Kernel<'a, P> {
     cols: &'a [Col<'a>; Crash3Input::LEN],
-    prof: &'a ProfileCols<'a>,
+    prof: &'a ProfileCols<P>,
 }
 
-impl batch::Kernel<OUTPUT_LEN> for Kernel<'_> {
+impl<P: ProfileColumn> batch::Kernel<OUTPUT_LEN> for Kernel<'_, P> {
     const LANES: bool = true;
 
     #[inline(always)]
     fn sample(&self, i: usize) -> ([f64; OUTPUT_LEN], Status) {
-        solve(&Crash3Input::from_array(&batch::row(self.cols, i)), &self.prof.at(i))
+        let (inp, p) = (Crash3Input::from_array(&batch::row(self.cols, i)), self.prof);
+        p.depths1.with_row(i, |depths1| {
+            p.positions1.with_row(i, |positions1| {
+                p.depths2.with_row(i, |depths2| {
+                    p.positions2.with_row(i, |positions2| {
+                        solve(&inp, &Profiles { depths1, positions1, face1: p.face1, depths2, positions2, face2: p.face2 })
+                    })
+                })
+            })
+        })
     }
 
     #[inline(always)]
@@ -291,16 +301,16 @@ impl batch::Kernel<OUTPUT_LEN> for Kernel<'_> {
 /// The profiles of the lane group at sample `i`, `n` points each. Visiting the points also
 /// narrows `valid` to the lanes whose profile passes `crush::validate_profile` (depths in
 /// [0, inf), positions finite and increasing), so the points are gathered once.
-struct LanePoints<'a> {
-    depths: &'a ProfileCol<'a>,
-    positions: &'a ProfileCol<'a>,
+struct LanePoints<'a, P> {
+    depths: &'a P,
+    positions: &'a P,
     i: usize,
     n: usize,
     valid: Cell<M64x8>,
     previous: Cell<F64x8>,
 }
 
-impl Points<F64x8> for LanePoints<'_> {
+impl<P: ProfileColumn> Points<F64x8> for LanePoints<'_, P> {
     #[inline(always)]
     fn count(&self) -> usize {
         self.n
@@ -320,10 +330,10 @@ impl Points<F64x8> for LanePoints<'_> {
     }
 }
 
-impl LanePoints<'_> {
+impl<'a, P: ProfileColumn> LanePoints<'a, P> {
     /// The integrals, and `valid` narrowed to the lanes with valid profiles.
     #[inline(always)]
-    fn integrals(depths: &ProfileCol, positions: &ProfileCol, i: usize, n: usize, valid: M64x8) -> (Integrals<F64x8>, M64x8) {
+    fn integrals(depths: &'a P, positions: &'a P, i: usize, n: usize, valid: M64x8) -> (Integrals<F64x8>, M64x8) {
         let p = LanePoints { depths, positions, i, n, valid: Cell::new(valid), previous: Cell::new(F64x8::zero()) };
         let int = crush::integrals_of(&p);
         (int, p.valid.get())
@@ -332,6 +342,6 @@ impl LanePoints<'_> {
 
 /// The batch kernel for `cols` in [`Crash3Input::NAMES`] order and the profile columns.
 /// Drive it with [`batch::run`] or [`batch::run_into`].
-pub fn kernel<'a>(cols: &'a [Col<'a>; Crash3Input::LEN], prof: &'a ProfileCols<'a>) -> Kernel<'a> {
+pub fn kernel<'a, P: ProfileColumn>(cols: &'a [Col<'a>; Crash3Input::LEN], prof: &'a ProfileCols<P>) -> Kernel<'a, P> {
     Kernel { cols, prof }
 }

@@ -85,8 +85,8 @@ pub fn overflow_masks(out: &[F64x8]) -> (M64x8, M64x8) {
 pub fn lane_codes(rules: &[(M64x8, Status)]) -> [u8; LANES] {
     let mut code = [Status::Ok as u64; LANES];
     for &(m, s) in rules.iter().rev() {
-        for l in 0..LANES {
-            code[l] = (m.0[l] & s as u64) | (!m.0[l] & code[l]);
+        for (c, &m) in code.iter_mut().zip(&m.0) {
+            *c = (m & s as u64) | (!m & *c);
         }
     }
     code.map(|c| c as u8)

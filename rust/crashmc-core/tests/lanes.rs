@@ -2,7 +2,7 @@
 //! exactly the scalar `solve` of each sample: outputs bit for bit and status, for ordinary
 //! samples and for every kind of odd one mixed into the same lane groups.
 
-use crashmc_core::batch::{self, Col, Isa, Kernel, ProfileCol};
+use crashmc_core::batch::{self, Col, Isa, Kernel, PointCol, ProfileCol};
 use crashmc_core::crash3::{self, Crash3Input, ProfileCols};
 use crashmc_core::crush::Face;
 use crashmc_core::energy::{self, Contact, EnergyInput};
@@ -163,6 +163,50 @@ fn crash3_lanes_equal_scalar() {
         } else {
             check(n, kernel, scalar, &format!("crash3 {faces:?}"));
         }
+    }
+}
+
+/// The Monte Carlo tiles' point-major profiles (a vector load per lane group's point, rows
+/// gathered for the scalar fallback, on the stack up to 16 points and on the heap beyond)
+/// give exactly the row-major answers.
+#[test]
+fn crash3_point_major_profiles_equal_row_major() {
+    let n = 4_001;
+    let mut rng = Lcg(11);
+    let cols = columns(n, &mut rng, |r| {
+        [
+            r.range(800.0, 2500.0), r.range(800.0, 2500.0), r.range(1.0, 1.6), r.range(1.0, 1.6),
+            r.range(1.6, 2.0), r.range(1.5, 2.0), r.range(2.4, 2.8), r.range(1.6, 2.0), r.range(1.5, 2.0), r.range(2.4, 2.8),
+            r.range(3e4, 6e4), r.range(5e5, 1.5e6), r.range(3e4, 6e4), r.range(5e5, 1.5e6),
+            r.range(-3.5, 3.5), r.range(-3.2, 3.2), r.range(0.0, 0.3), 0.0, r.range(-0.5, 0.5),
+        ]
+    });
+    let refs = col_refs::<{ Crash3Input::LEN }>(&cols);
+    for width in [2, 6, 20] {
+        let depths: Vec<f64> = (0..n * width)
+            .map(|_| match rng.next() {
+                x if x < 0.004 => f64::NAN,
+                x if x < 0.008 => -0.1,
+                x if x < 0.05 => 0.0,
+                _ => rng.range(0.0, 0.5),
+            })
+            .collect();
+        let positions: Vec<f64> = (0..width).map(|j| 1.7 * j as f64 / (width - 1) as f64).collect();
+        let shared: Vec<f64> = (0..width).map(|j| 0.1 + 0.05 * (j % 3) as f64).collect();
+        let point_major: Vec<f64> = (0..width).flat_map(|j| depths.iter().skip(j).step_by(width).copied()).collect();
+        let rows = ProfileCols {
+            depths1: ProfileCol::new(&depths, n, width), positions1: ProfileCol::Const(&positions), face1: Face::Front,
+            depths2: ProfileCol::Const(&shared), positions2: ProfileCol::Const(&positions), face2: Face::Right,
+        };
+        let points = ProfileCols {
+            depths1: PointCol::Points { data: &point_major, width, stride: n }, positions1: PointCol::Const(&positions), face1: Face::Front,
+            depths2: PointCol::Const(&shared), positions2: PointCol::Const(&positions), face2: Face::Right,
+        };
+        let scalar = |i| {
+            let (o, s) = crash3::solve(&Crash3Input::from_array(&batch::row(&refs, i)), &rows.at(i));
+            (o, s as u8)
+        };
+        check(n, crash3::kernel(&refs, &points), scalar, &format!("crash3 point-major, {width} points"));
     }
 }
 

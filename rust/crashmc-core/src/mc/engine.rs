@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use super::accum::{Accumulator, BlockSums};
 use super::dist::Dist;
 use super::stream::{fill_normals, fill_uniforms, splitmix64, LaneRng};
-use crate::batch::{self, isa, with_isa, Col, Kernel, ProfileCol};
+use crate::batch::{self, isa, with_isa, Col, Kernel, PointCol};
 use crate::crash3::{self, Crash3Input, ProfileCols, Profiles};
 use crate::crush::Face;
 use crate::energy::{self, Contact, EnergyInput, EnergyOutput};
@@ -152,10 +152,9 @@ impl ProfileSpec {
     }
 
     /// Fills the tile's profiles from its normal columns `z` ([`TILE`] values each, in
-    /// [`Self::normals`] order): point-major in `points` (`TILE` values per point, computed a
-    /// column at a time), then the same values sample-major in `rows`.
+    /// [`Self::normals`] order), point-major (`TILE` values per point, a column at a time).
     #[inline(always)]
-    fn fill_tile(&self, z: &[f64], points: &mut [f64], rows: &mut [f64]) {
+    fn fill_tile(&self, z: &[f64], points: &mut [f64]) {
         let w = self.mean.len();
         if w == 0 {
             return; // nothing to fill (and rows of width 0 cannot be chunked)
@@ -180,12 +179,6 @@ impl ProfileSpec {
                 for v in col.iter_mut() {
                     *v = v.max(0.0);
                 }
-            }
-        }
-        // Point by point: contiguous loads, stores w apart, no index checks.
-        for (j, col) in points.chunks_exact(TILE).enumerate() {
-            for (v, &x) in rows[j..].iter_mut().step_by(w).zip(col) {
-                *v = x;
             }
         }
     }
@@ -224,10 +217,8 @@ struct Scratch {
     sums: BlockSums,
     /// a tile's inputs, input-major ([`TILE`] values each; constants are not stored)
     inputs: Vec<f64>,
-    /// a tile's profiles, sample-major (`TILE` rows each); constant ones hold one row
+    /// a tile's profiles: point-major (`TILE` values per point), or one row if constant
     tile_profiles: Vec<Vec<f64>>,
-    /// the random profiles again, point-major (`TILE` values per point; empty if constant)
-    tile_points: Vec<Vec<f64>>,
     /// a tile's outputs, output-major (`TILE` values each)
     outputs: Vec<f64>,
     status: [u8; TILE],
@@ -351,7 +342,6 @@ impl Study {
             sums: BlockSums::new(self.tracked.len()),
             inputs,
             tile_profiles: self.profiles.iter().map(|p| if p.is_const() { p.nominal() } else { vec![0.0; p.mean.len() * TILE] }).collect(),
-            tile_points: self.profiles.iter().map(|p| if p.is_const() { Vec::new() } else { vec![0.0; p.mean.len() * TILE] }).collect(),
             outputs: vec![f64::NAN; MAX_OUT * TILE],
             status: [0; TILE],
             z: vec![0.0; self.normals * TILE],
@@ -401,10 +391,10 @@ impl Study {
             p.second.from_normal_into(&z2c, b);
             p.map_into(a, b);
         }
-        for ((spec, rows), points) in self.profiles.iter().zip(sc.tile_profiles.iter_mut()).zip(sc.tile_points.iter_mut()) {
+        for (spec, points) in self.profiles.iter().zip(sc.tile_profiles.iter_mut()) {
             // constant profiles were filled by `scratch`
             if !spec.is_const() {
-                spec.fill_tile(take(z, &mut zi, spec.normals()), points, rows);
+                spec.fill_tile(take(z, &mut zi, spec.normals()), points);
             }
         }
     }
@@ -465,14 +455,10 @@ impl Study {
             }
             Model::Crash3 { face1, face2 } => {
                 let cols = self.tile_columns::<{ Crash3Input::LEN }>(inputs, m);
-                let (p, pts) = (&sc.tile_profiles, &sc.tile_points);
+                let p = &sc.tile_profiles;
                 let prof_col = |k: usize| {
-                    let w = self.profiles[k].mean.len();
-                    if self.profiles[k].is_const() {
-                        ProfileCol::Const(&p[k])
-                    } else {
-                        ProfileCol::Points { rows: &p[k][..m * w], points: &pts[k], width: w, stride: TILE }
-                    }
+                    let width = self.profiles[k].mean.len();
+                    if self.profiles[k].is_const() { PointCol::Const(&p[k]) } else { PointCol::Points { data: &p[k], width, stride: TILE } }
                 };
                 let prof = ProfileCols { depths1: prof_col(0), positions1: prof_col(1), face1, depths2: prof_col(2), positions2: prof_col(3), face2 };
                 run(crash3::kernel(&cols, &prof), m, outputs, status, stored);
@@ -645,8 +631,11 @@ impl Study {
                         col.push(self.constant(i).copied().unwrap_or(sc.inputs[i * TILE + j]));
                     }
                     for ((col, spec), p) in s.profiles.iter_mut().zip(&self.profiles).zip(&sc.tile_profiles) {
-                        let w = spec.mean.len();
-                        col.extend_from_slice(if spec.is_const() { p } else { &p[j * w..(j + 1) * w] });
+                        if spec.is_const() {
+                            col.extend_from_slice(p);
+                        } else {
+                            col.extend(p.iter().skip(j).step_by(TILE)); // point-major in the tile
+                        }
                     }
                     for (o, col) in s.outputs.iter_mut().enumerate() {
                         col.push(sc.outputs[o * TILE + j]);
