@@ -112,18 +112,20 @@ fn energy_lanes_equal_scalar() {
     }
 }
 
+fn crash3_row(r: &mut Lcg) -> [f64; Crash3Input::LEN] {
+    [
+        r.range(800.0, 2500.0), r.range(800.0, 2500.0), r.range(1.0, 1.6), r.range(1.0, 1.6),
+        r.range(1.6, 2.0), r.range(1.5, 2.0), r.range(2.4, 2.8), r.range(1.6, 2.0), r.range(1.5, 2.0), r.range(2.4, 2.8),
+        r.range(3e4, 6e4), r.range(5e5, 1.5e6), r.range(3e4, 6e4), r.range(5e5, 1.5e6),
+        r.range(-3.5, 3.5), r.range(-3.2, 3.2), r.range(0.0, 0.3), 0.0, r.range(-0.5, 0.5),
+    ]
+}
+
 #[test]
 fn crash3_lanes_equal_scalar() {
     let n = 10_007;
     let mut rng = Lcg(7);
-    let cols = columns(n, &mut rng, |r| {
-        [
-            r.range(800.0, 2500.0), r.range(800.0, 2500.0), r.range(1.0, 1.6), r.range(1.0, 1.6),
-            r.range(1.6, 2.0), r.range(1.5, 2.0), r.range(2.4, 2.8), r.range(1.6, 2.0), r.range(1.5, 2.0), r.range(2.4, 2.8),
-            r.range(3e4, 6e4), r.range(5e5, 1.5e6), r.range(3e4, 6e4), r.range(5e5, 1.5e6),
-            r.range(-3.5, 3.5), r.range(-3.2, 3.2), r.range(0.0, 0.3), 0.0, r.range(-0.5, 0.5),
-        ]
-    });
+    let cols = columns(n, &mut rng, crash3_row);
     let refs = col_refs::<{ Crash3Input::LEN }>(&cols);
     // Per-sample depths with zero, negative and NaN points now and then; shared positions.
     let width = 6;
@@ -173,14 +175,7 @@ fn crash3_lanes_equal_scalar() {
 fn crash3_point_major_profiles_equal_row_major() {
     let n = 4_001;
     let mut rng = Lcg(11);
-    let cols = columns(n, &mut rng, |r| {
-        [
-            r.range(800.0, 2500.0), r.range(800.0, 2500.0), r.range(1.0, 1.6), r.range(1.0, 1.6),
-            r.range(1.6, 2.0), r.range(1.5, 2.0), r.range(2.4, 2.8), r.range(1.6, 2.0), r.range(1.5, 2.0), r.range(2.4, 2.8),
-            r.range(3e4, 6e4), r.range(5e5, 1.5e6), r.range(3e4, 6e4), r.range(5e5, 1.5e6),
-            r.range(-3.5, 3.5), r.range(-3.2, 3.2), r.range(0.0, 0.3), 0.0, r.range(-0.5, 0.5),
-        ]
-    });
+    let cols = columns(n, &mut rng, crash3_row);
     let refs = col_refs::<{ Crash3Input::LEN }>(&cols);
     for width in [2, 6, 20] {
         let depths: Vec<f64> = (0..n * width)
