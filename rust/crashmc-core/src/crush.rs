@@ -166,8 +166,8 @@ impl Points<f64> for (&[f64], &[f64]) {
 #[inline(always)]
 pub fn integrals_of<T: Real>(p: &impl Points<T>) -> Integrals<T> {
     let zero = T::zero();
-    // `moment_w` = Σ Δa_j w_j + `tri` / 6: the sixths divided once, after the loop (a
-    // division per strip kept the divider busy for a tenth of the crash3 lane kernel).
+    // `moment_w` = Σ Δa_j w_j + `tri` / 6: the sixths divided once, after the loop (perf
+    // put the divide per strip at about a tenth of the crash3 lane kernel).
     let (mut area, mut second, mut width, mut moment_w, mut tri) = (zero, zero, zero, zero, zero);
     if p.count() == 0 {
         return Integrals { area, half_square: second, width, moment_w };

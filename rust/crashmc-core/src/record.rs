@@ -42,9 +42,9 @@ macro_rules! record {
 
         impl<T: crate::lanes::Real> $name<T> {
             /// Where every field is finite, tested as Σ v·0 ≥ 0: v·0 is ±0 for a finite v and
-            /// NaN for ±inf or NaN. Arithmetic, not a chain of class tests: for lane groups
-            /// LLVM rebuilt that chain's masks lane by lane (perf put it at an eighth of the
-            /// crash3 lane kernel).
+            /// NaN for ±inf or NaN. Arithmetic, not a chain of `is_finite` tests: for lane
+            /// groups LLVM rebuilt that chain's mask lane by lane (about 200 mask instructions
+            /// per crash3 lane group).
             #[inline(always)]
             pub fn all_finite(&self) -> T::Mask {
                 self.fold(T::zero(), |s, v| s + v * 0.0).ge(T::zero())

@@ -79,8 +79,8 @@ pub fn overflow_masks(out: &[F64x8]) -> (M64x8, M64x8) {
 }
 
 /// The status code of each lane of a group: that of the first rule whose mask holds in the
-/// lane, else [`Status::Ok`]. Blends, not a branch per lane (callgrind and perf put the
-/// branchy form at an eighth of the crash3 lane kernel).
+/// lane, else [`Status::Ok`]. Blends, not a branch per lane (0.5 % fewer instructions in
+/// the Monte Carlo run than the branches).
 #[inline(always)]
 pub fn lane_codes(rules: &[(M64x8, Status)]) -> [u8; LANES] {
     let mut code = [Status::Ok as u64; LANES];
