@@ -215,7 +215,7 @@ pub struct Study {
 /// Reusable per-thread buffers.
 struct Scratch {
     sums: BlockSums,
-    /// a tile's inputs, input-major ([`TILE`] values each; constants are not stored)
+    /// a tile's inputs, input-major ([`TILE`] values each; constants written once)
     inputs: Vec<f64>,
     /// a tile's profiles: point-major (`TILE` values per point), or one row if constant
     tile_profiles: Vec<Vec<f64>>,
@@ -427,7 +427,7 @@ impl Study {
 
     /// Input columns of the first `m` samples of a tile. Constants too are full columns
     /// (filled by [`Self::scratch`]): one kind of column, so the lane kernels load every input
-    /// the same way (a broadcast column's branch made LLVM rebuild masks lane by lane).
+    /// the same way, with no branch per column on its kind.
     fn tile_columns<'a, const N: usize>(&'a self, inputs: &'a [f64], m: usize) -> [Col<'a>; N] {
         core::array::from_fn(|k| Col::per_sample(&inputs[k * TILE..k * TILE + m]))
     }
