@@ -228,3 +228,29 @@ fn empty_output_columns_are_skipped_and_change_nothing_else() {
         }
     }
 }
+
+/// `all_finite` (Σ v·0 ≥ 0) is exactly "every field finite", for one sample and per lane,
+/// whichever field holds the odd value.
+#[test]
+fn all_finite_is_every_field_finite() {
+    use crashmc_core::lanes::{F64x8, LANES};
+    let mut rng = Lcg(13);
+    for round in 0..4000 {
+        let mut rows = [[0.0; EnergyInput::LEN]; LANES];
+        for (l, row) in rows.iter_mut().enumerate() {
+            for v in row.iter_mut() {
+                *v = rng.range(-1e3, 1e3) * [1.0, 1e300, 1e-300][(round + l) % 3];
+            }
+            if rng.next() < 0.6 {
+                row[(rng.next() * EnergyInput::LEN as f64) as usize] = ODD[(rng.next() * ODD.len() as f64) as usize];
+            }
+        }
+        let lanes: [F64x8; EnergyInput::LEN] = core::array::from_fn(|k| F64x8(core::array::from_fn(|l| rows[l][k])));
+        let mask = EnergyInput::from_array(&lanes).all_finite();
+        for (l, row) in rows.iter().enumerate() {
+            let want = row.iter().all(|v| v.is_finite());
+            assert_eq!(EnergyInput::from_array(row).all_finite(), want, "{row:?}");
+            assert_eq!(mask.get(l), want, "lane {l}: {row:?}");
+        }
+    }
+}
