@@ -6,7 +6,7 @@
 //! partition of the blocks into calls, threads or machines gives the same bits.
 
 use super::exact::{take, ExactSum};
-use crate::batch::{isa, with_isa};
+use crate::batch::{isa, with_isa, Isa};
 use crate::lanes::LANES;
 use crate::status::Status;
 
@@ -161,6 +161,13 @@ impl Accumulator {
     /// the shift (value `i` in lane `i mod LANES` of `sums`), count, min, max and histogram
     /// bin. The same bits on every instruction set.
     pub fn push_tile(&mut self, k: usize, values: &[f64], accepted: &[bool], sums: &mut BlockSums) {
+        self.push_tile_isa(isa(), k, values, accepted, sums)
+    }
+
+    /// [`Self::push_tile`] compiled for `isa` (one this CPU supports): for the tests that
+    /// compare instruction sets.
+    fn push_tile_isa(&mut self, isa: Isa, k: usize, values: &[f64], accepted: &[bool], sums: &mut BlockSums) {
+        let isa = if isa.supported() { isa } else { Isa::Baseline };
         let o = &mut self.outputs[k];
         let mut t = Tally {
             shift: self.shifts[k],
@@ -176,7 +183,7 @@ impl Accumulator {
             over: o.over,
             hist: &mut o.hist,
         };
-        with_isa!(isa(); t: &mut Tally = &mut t, values: &[f64] = values, accepted: &[bool] = accepted => {
+        with_isa!(isa; t: &mut Tally = &mut t, values: &[f64] = values, accepted: &[bool] = accepted => {
             t.push_all(values, accepted)
         });
         (sums.s1[k], sums.s2[k]) = (t.s1, t.s2);
@@ -402,15 +409,7 @@ mod tests {
             let mut sums = BlockSums::new(1);
             // in tiles of an odd length, so that tails are padded too
             for (v, a) in values.chunks(125).zip(accepted.chunks(125)) {
-                let o = &mut acc.outputs[0];
-                let mut t = Tally {
-                    shift: 0.0, lo, scale: acc.scale[0], bins: bins as f64,
-                    s1: [0.0; LANES], s2: [0.0; LANES], min: [o.min; LANES], max: [o.max; LANES], count: [0; LANES],
-                    under: o.under, over: o.over, hist: &mut o.hist,
-                };
-                with_isa!(isa; t: &mut Tally = &mut t, v: &[f64] = v, a: &[bool] = a => { t.push_all(v, a) });
-                o.count += t.count.iter().sum::<u64>();
-                (o.under, o.over) = (t.under, t.over);
+                acc.push_tile_isa(isa, 0, v, a, &mut sums);
             }
             acc.end_block(&mut sums);
             let o = &acc.outputs[0];
