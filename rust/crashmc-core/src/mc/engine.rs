@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use super::accum::{Accumulator, BlockSums};
 use super::dist::Dist;
-use super::stream::{fill_normals, fill_uniforms, splitmix64, LaneRng};
+use super::stream::{normals_generic, splitmix64, uniforms_generic, LaneRng};
 use crate::batch::{self, isa, with_isa, Col, Kernel, PointCol};
 use crate::crash3::{self, Crash3Input, ProfileCols, Profiles};
 use crate::crush::Face;
@@ -360,8 +360,9 @@ impl Study {
 
     #[inline(always)]
     fn sample_tile_generic(&self, rng: &mut LaneRng, sc: &mut Scratch) {
-        fill_normals(rng, &mut sc.z);
-        fill_uniforms(rng, &mut sc.u);
+        // this body is already compiled for the ISA (`sample_tile`): the fills inline into it
+        normals_generic(rng, &mut sc.z);
+        uniforms_generic(rng, &mut sc.u);
         let (inputs, z, u) = (&mut sc.inputs, &sc.z, &sc.u);
         // The next `k` columns of a draw buffer.
         fn take<'a>(buf: &'a [f64], at: &mut usize, k: usize) -> &'a [f64] {
@@ -628,7 +629,7 @@ impl Study {
             self.run_tiles(b, &mut sc, true, |sc, m| {
                 for j in 0..m.min(k - s.status.len()) {
                     for (i, col) in s.inputs.iter_mut().enumerate() {
-                        col.push(self.constant(i).copied().unwrap_or(sc.inputs[i * TILE + j]));
+                        col.push(sc.inputs[i * TILE + j]); // constants too: `scratch` wrote them
                     }
                     for ((col, spec), p) in s.profiles.iter_mut().zip(&self.profiles).zip(&sc.tile_profiles) {
                         if spec.is_const() {

@@ -105,8 +105,10 @@ fn ln_normal(x: f64) -> f64 {
     s * (hfsq + (t2 + t1)) + dk * LN2_LO - hfsq + f + dk * LN2_HI
 }
 
+/// [`fill_normals`]'s body, for callers already compiled for an instruction set (it inlines
+/// into them instead of dispatching again).
 #[inline(always)]
-fn normals_generic(rng: &mut LaneRng, out: &mut [f64]) {
+pub(crate) fn normals_generic(rng: &mut LaneRng, out: &mut [f64]) {
     // A local copy keeps the 32 state words in registers for the loop.
     let mut r = rng.clone();
     for chunk in out.chunks_exact_mut(NORMAL_CHUNK) {
@@ -136,8 +138,9 @@ fn normals_generic(rng: &mut LaneRng, out: &mut [f64]) {
     *rng = r;
 }
 
+/// [`fill_uniforms`]'s body, as [`normals_generic`].
 #[inline(always)]
-fn uniforms_generic(rng: &mut LaneRng, out: &mut [f64]) {
+pub(crate) fn uniforms_generic(rng: &mut LaneRng, out: &mut [f64]) {
     let mut r = rng.clone();
     for chunk in out.chunks_exact_mut(LANES) {
         let a = r.next();
