@@ -6,11 +6,13 @@
 //!     callgrind_annotate callgrind.out.<pid> | head -30
 //!
 //! Kernels: momentum, energy, crash3 (batch driver, one thread) and mc (the illustrative crash3
-//! study). Prints a checksum so that the work cannot be optimized away.
+//! study), normals (the Monte Carlo stream's standard normals) and accum (its statistics). Prints a checksum so that the work cannot be optimized away.
 
 use crashmc_core::batch::{self, Col};
 use crashmc_core::crash3::{self, Crash3Input};
 use crashmc_core::energy::{self, Contact, EnergyInput};
+use crashmc_core::mc::accum::{Accumulator, BlockSums};
+use crashmc_core::mc::stream::{self, LaneRng};
 use crashmc_core::momentum::{self, MomentumInput, RatioMode};
 
 #[path = "inputs.rs"]
@@ -51,7 +53,37 @@ fn main() {
             let acc = study.run(0..study.n_blocks());
             acc.mean(0)
         }
-        other => panic!("unknown kernel {other}: momentum, energy, crash3 or mc"),
+        "normals" => {
+            // the Monte Carlo stream's standard normals alone, a tile-sized buffer refilled
+            let mut rng = LaneRng::new(1);
+            let mut z = vec![0.0; 128];
+            let mut sum = 0.0;
+            for _ in 0..n.div_ceil(z.len()) {
+                stream::fill_normals(&mut rng, &mut z);
+                sum += z[0] + z[127]; // a serial sum of all 128 would cost more than drawing them
+            }
+            sum
+        }
+        "accum" => {
+            // the Monte Carlo statistics alone: 12 outputs of normal values, a tile at a time
+            let (k, tile) = (12, 128);
+            let mut rng = LaneRng::new(2);
+            let mut z = vec![0.0; k * tile];
+            let mut acc = Accumulator::new(vec![0.0; k], vec![(-4.0, 4.0); k], 8192);
+            let mut sums = BlockSums::new(k);
+            let accepted = vec![true; tile];
+            for t in 0..n.div_ceil(tile) {
+                if t % 64 == 0 {
+                    stream::fill_normals(&mut rng, &mut z); // fresh values now and then
+                }
+                for (c, col) in z.chunks_exact(tile).enumerate() {
+                    acc.push_tile(c, col, &accepted, &mut sums);
+                }
+            }
+            acc.end_block(&mut sums);
+            acc.mean(0)
+        }
+        other => panic!("unknown kernel {other}: momentum, energy, crash3, mc, normals or accum"),
     })
     .expect("a thread pool");
     println!("{kernel} {n}: checksum {checksum}");

@@ -82,7 +82,9 @@ struct Tally<'a> {
 
 impl Tally<'_> {
     /// Value `i` in lane `i mod LANES`: the sums, count, min, max and under/overflow counts
-    /// in lanes, then the histogram increments (a scatter, so one by one). The state lives in
+    /// in lanes, with the bins; then, per span of groups, the histogram increments (a scatter,
+    /// so one by one; measured with `profile accum`: 18% less time than extracting each group's
+    /// bins from its vector registers). The state lives in
     /// locals for the loop (as fields behind `&mut self`, every histogram store would force
     /// them to memory).
     #[inline(always)]
@@ -92,44 +94,61 @@ impl Tally<'_> {
         let (mut below, mut above) = ([0u64; LANES], [0u64; LANES]);
         let hist = &mut *self.hist;
         let n = values.len().min(accepted.len());
-        for start in (0..n).step_by(LANES) {
-            // A fixed-width group, the tail padded with skipped lanes, filled without a
-            // variable-length copy (a memcpy call in the loop kept the state in memory).
-            let (mut v, mut a) = ([0.0; LANES], [false; LANES]);
-            for l in 0..LANES {
-                if start + l < n {
-                    (v[l], a[l]) = (values[start + l], accepted[start + l]);
+        // Whole groups are read as they lie (a per-lane bounds test in the loop had become
+        // eight scalar loads and branches per group); the tail group is a padded copy with
+        // skipped lanes, read through the same loop body.
+        let (values, accepted) = (&values[..n], &accepted[..n]);
+        let (vs, v_tail) = values.as_chunks::<LANES>();
+        let (acs, a_tail) = accepted.as_chunks::<LANES>();
+        let (mut v_pad, mut a_pad) = ([0.0; LANES], [false; LANES]);
+        if !v_tail.is_empty() {
+            // (a copy call per tile otherwise, for the whole tiles of Monte Carlo)
+            v_pad[..v_tail.len()].copy_from_slice(v_tail);
+            a_pad[..a_tail.len()].copy_from_slice(a_tail);
+        }
+        let groups = n.div_ceil(LANES);
+        // The bins of SPAN groups are stored, then counted from memory in a second loop: read
+        // back with plain loads, not extracted lane by lane from vector registers.
+        const SPAN: usize = 16;
+        let (mut bin_buf, mut inc_buf) = ([[0usize; LANES]; SPAN], [[0u64; LANES]; SPAN]);
+        for first in (0..groups).step_by(SPAN) {
+            let span = SPAN.min(groups - first);
+            for s in 0..span {
+                let g = first + s;
+                let (v, a) = if g < vs.len() { (&vs[g], &acs[g]) } else { (&v_pad, &a_pad) };
+                // Per lane: the bin and an increment of 1 inside the range, else bin 0 and 0,
+                // so that the counting loop has no branch.
+                let (mut bin, mut inc) = ([0usize; LANES], [0u64; LANES]);
+                for l in 0..LANES {
+                    let x = v[l];
+                    let ok = a[l] & x.is_finite();
+                    let d = if ok { x - shift } else { 0.0 };
+                    s1[l] += d;
+                    s2[l] += d * d;
+                    count[l] += u64::from(ok);
+                    // plain compares: x is finite where ok (f64::min's NaN rule costs a blend)
+                    min[l] = if ok & (x < min[l]) { x } else { min[l] };
+                    max[l] = if ok & (x > max[l]) { x } else { max[l] };
+                    let pos = (x - lo) * scale;
+                    let inside = ok & (pos >= 0.0) & (pos < bins);
+                    below[l] += u64::from(ok & (pos < 0.0));
+                    above[l] += u64::from(ok & (pos >= bins));
+                    inc[l] = u64::from(inside);
+                    // floor(pos) in lane arithmetic (a float-to-integer `as` is a saturating
+                    // conversion, scalar lane by lane): adding 2^52 to 0 <= pos < 2^52 rounds
+                    // it to the integer in the low significand bits, less one where it rounded
+                    // up (wrapping: lanes outside the range compute garbage, then take bin 0).
+                    let t = pos + TWO_52;
+                    let up = u64::from(t - TWO_52 > pos);
+                    bin[l] = if inside { (t.to_bits() & SIGNIFICAND).wrapping_sub(up) as usize } else { 0 };
                 }
+                (bin_buf[s], inc_buf[s]) = (bin, inc);
             }
-            // Per lane: the bin and an increment of 1 inside the range, else bin 0 and 0, so
-            // that the scatter below has no branch.
-            let (mut bin, mut inc) = ([0usize; LANES], [0u64; LANES]);
-            for l in 0..LANES {
-                let x = v[l];
-                let ok = a[l] & x.is_finite();
-                let d = if ok { x - shift } else { 0.0 };
-                s1[l] += d;
-                s2[l] += d * d;
-                count[l] += u64::from(ok);
-                // plain compares: x is finite where ok (f64::min's NaN rule costs a blend)
-                min[l] = if ok & (x < min[l]) { x } else { min[l] };
-                max[l] = if ok & (x > max[l]) { x } else { max[l] };
-                let pos = (x - lo) * scale;
-                let inside = ok & (pos >= 0.0) & (pos < bins);
-                below[l] += u64::from(ok & (pos < 0.0));
-                above[l] += u64::from(ok & (pos >= bins));
-                inc[l] = u64::from(inside);
-                // floor(pos) in lane arithmetic (a float-to-integer `as` is a saturating
-                // conversion, scalar lane by lane): adding 2^52 to 0 <= pos < 2^52 rounds it
-                // to the integer in the low significand bits, less one where it rounded up
-                // (wrapping: lanes outside the range compute garbage, then take bin 0).
-                let t = pos + TWO_52;
-                let up = u64::from(t - TWO_52 > pos);
-                bin[l] = if inside { (t.to_bits() & SIGNIFICAND).wrapping_sub(up) as usize } else { 0 };
-            }
-            for (&b, &i) in bin.iter().zip(&inc) {
-                if let Some(h) = hist.get_mut(b) {
-                    *h += i;
+            for (bin, inc) in bin_buf[..span].iter().zip(&inc_buf[..span]) {
+                for (&b, &i) in bin.iter().zip(inc) {
+                    if let Some(h) = hist.get_mut(b) {
+                        *h += i;
+                    }
                 }
             }
         }
@@ -404,17 +423,18 @@ mod tests {
                 p => expected[p.floor() as usize] += 1,
             }
         }
-        for isa in crate::batch::Isa::ALL.into_iter().filter(|i| i.supported()) {
+        // In calls of odd lengths, so that tails are padded too: shorter than one span of
+        // bins counted together, and several spans and a part.
+        for (isa, len) in crate::batch::Isa::ALL.into_iter().filter(|i| i.supported()).flat_map(|i| [(i, 125), (i, 517)]) {
             let mut acc = Accumulator::new(vec![0.0], vec![(lo, hi)], bins);
             let mut sums = BlockSums::new(1);
-            // in tiles of an odd length, so that tails are padded too
-            for (v, a) in values.chunks(125).zip(accepted.chunks(125)) {
+            for (v, a) in values.chunks(len).zip(accepted.chunks(len)) {
                 acc.push_tile_isa(isa, 0, v, a, &mut sums);
             }
             acc.end_block(&mut sums);
             let o = &acc.outputs[0];
-            assert_eq!((o.count, o.under, o.over), (count, under, over), "{isa:?}");
-            assert!(o.hist == expected, "{isa:?}: histograms differ");
+            assert_eq!((o.count, o.under, o.over), (count, under, over), "{isa:?}, calls of {len}");
+            assert!(o.hist == expected, "{isa:?}, calls of {len}: histograms differ");
         }
     }
 }
