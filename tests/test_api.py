@@ -245,6 +245,29 @@ def test_out_fills_an_earlier_result_in_place(rng, fn):
         assert getattr(again, k) is kept[k]  # the very arrays of the first result
 
 
+@pytest.mark.parametrize("n, one_block", [(1000, True), (1 << 19, False)])
+def test_fresh_fields_of_small_batches_are_disjoint_rows_of_one_block(n, one_block):
+    """Below 2**19 samples the fresh fields are rows of one array (one huge-page allocation);
+    from 2**19 on, arrays of their own (keeping one never keeps the others). Either way they
+    never overlap: writing one field leaves every other as it was."""
+    s = random_momentum_inputs(np.random.default_rng(5), 4)
+    r = crashmc.momentum(**{k: np.resize(v, n) for k, v in s.items()})
+    fields = {k: v for k, v in r.to_dict().items() if k != "status"}
+    bases = {id(v.base) for v in fields.values()}
+    assert (len(bases) == 1 and next(iter(fields.values())).base is not None) == one_block
+    before = {k: v.copy() for k, v in fields.items()}
+    r.delta_v1[:] = 12345.0
+    for k, v in fields.items():
+        assert v.flags.c_contiguous and v.flags.writeable and v.shape == (n,)
+        if k != "delta_v1":
+            assert not np.shares_memory(v, r.delta_v1), k
+            assert np.array_equal(v, before[k], equal_nan=True), k
+    # A block row given twice as an out= buffer is refused like any other repeated buffer.
+    twice = dataclasses.replace(r, delta_v2=r.delta_v1)
+    with pytest.raises(ValueError, match="out: "):
+        crashmc.momentum(**{k: np.resize(v, n) for k, v in s.items()}, out=twice)
+
+
 def test_out_is_checked_and_named():
     s = random_momentum_inputs(np.random.default_rng(3), 10)
     r = crashmc.momentum(**s)

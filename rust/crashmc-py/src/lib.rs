@@ -18,7 +18,7 @@ use crashmc_core::nondim::{self, NondimInput, NondimOutput};
 use crashmc_core::stiffness;
 use crashmc_core::status::OVERFLOW_RULE;
 use crashmc_core::{Invalid, Status};
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyUntypedArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -93,8 +93,27 @@ fn run_slabs<const O: usize, K: Kernel<O>>(py: Python<'_>, threads: Option<usize
 /// status array, each with one value per sample.
 type Out<'py> = (Vec<Bound<'py, PyArray1<f64>>>, Bound<'py, PyArray1<u8>>);
 
-/// Allocates the output columns as numpy arrays (numpy backs large ones with huge pages, and
-/// Python owns them with no copy), or takes the caller's `out` buffers, which saves the first-
+/// Columns below this length are rows of one (count, n) array instead of arrays of their own.
+/// numpy backs an allocation of 4 MiB or more with transparent huge pages; smaller columns
+/// each take their own small pages, whose first-touch faults (thousands per call, each a trap
+/// on this VM) cost more than the kernels: one block of 10^5-sample columns doubled the
+/// 2-thread rate of fresh calls (`python benches/bench_batch.py --sizes 1e5`). Larger columns
+/// keep their own arrays, so that keeping one of them never keeps the others alive.
+const BLOCK_BELOW: usize = (4 << 20) / core::mem::size_of::<f64>();
+
+/// `count` fresh float64 columns of `n` values, unwritten (see [`BLOCK_BELOW`]).
+// SAFETY (the `new` calls): `run_range_into` writes every element of every column before
+// Python can see them; on error the arrays are dropped unseen.
+fn fresh_columns<'py>(py: Python<'py>, count: usize, n: usize) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
+    if n >= BLOCK_BELOW || count < 2 {
+        return Ok((0..count).map(|_| unsafe { PyArray1::<f64>::new(py, n, false) }).collect());
+    }
+    let block = unsafe { PyArray2::<f64>::new(py, [count, n], false) };
+    (0..count).map(|k| Ok(block.as_any().get_item(k)?.cast_into::<PyArray1<f64>>()?)).collect()
+}
+
+/// Allocates the output columns as numpy arrays ([`fresh_columns`]; Python owns them with no
+/// copy), or takes the caller's `out` buffers, which saves the first-
 /// touch page faults of fresh memory; fills them with `kernel` with the GIL released; and for
 /// an invalid one-sample call adds the rule it breaks (from `why`).
 #[allow(clippy::too_many_arguments)]
@@ -118,9 +137,7 @@ fn run_model<'py, const O: usize, K: Kernel<O>>(
     let (arrays, status) = match out {
         Some((arrays, status)) if arrays.len() == count => (arrays, status),
         Some((arrays, _)) => return Err(PyValueError::new_err(format!("out: expected {count} output arrays, got {}", arrays.len()))),
-        // SAFETY: `run_range_into` writes every element of every column before Python can
-        // see them; on error the arrays are dropped unseen.
-        None => ((0..count).map(|_| unsafe { PyArray1::<f64>::new(py, n, false) }).collect(), unsafe { PyArray1::<u8>::new(py, n, false) }),
+        None => (fresh_columns(py, count, n)?, unsafe { PyArray1::<u8>::new(py, n, false) }),
     };
     let invalid_single = {
         // Borrow checks refuse read-only buffers, one buffer given twice, and a buffer that is
