@@ -16,7 +16,14 @@ pub fn from_barrier(mass: f64, b0: f64, b1: f64, width: f64) -> Result<Stiffness
     check::non_negative("b0", b0)?;
     check::positive("b1", b1)?;
     check::positive("width", width)?;
-    Ok(Stiffness { a: mass * b0 * b1 / width, b: mass * b1 * b1 / width, g: mass * b0 * b0 / (2.0 * width) })
+    let (a, b) = barrier_ab(mass, b0, b1, width);
+    Ok(Stiffness { a, b, g: mass * b0 * b0 / (2.0 * width) })
+}
+
+/// (A, B) of [`from_barrier`], unchecked: also the Monte Carlo map of sampled (b0, b1).
+#[inline(always)]
+pub fn barrier_ab(mass: f64, b0: f64, b1: f64, width: f64) -> (f64, f64) {
+    (mass * b0 * b1 / width, mass * b1 * b1 / width)
 }
 
 /// From the crash-energy line "sqrt(2E/L) = d0 + d1 c": A = d0 d1, B = d1², G = d0²/2 (§7).
@@ -24,7 +31,14 @@ pub fn from_barrier(mass: f64, b0: f64, b1: f64, width: f64) -> Result<Stiffness
 pub fn from_energy_line(d0: f64, d1: f64) -> Result<Stiffness, Invalid> {
     check::non_negative("d0", d0)?;
     check::positive("d1", d1)?;
-    Ok(Stiffness { a: d0 * d1, b: d1 * d1, g: 0.5 * d0 * d0 })
+    let (a, b) = energy_line_ab(d0, d1);
+    Ok(Stiffness { a, b, g: 0.5 * d0 * d0 })
+}
+
+/// (A, B) of [`from_energy_line`], unchecked: also the Monte Carlo map of sampled (d0, d1).
+#[inline(always)]
+pub fn energy_line_ab(d0: f64, d1: f64) -> (f64, f64) {
+    (d0 * d1, d1 * d1)
 }
 
 #[inline(always)]

@@ -105,7 +105,8 @@ const BLOCK_BELOW: usize = (4 << 20) / core::mem::size_of::<f64>();
 // SAFETY (the `new` calls): `run_range_into` writes every element of every column before
 // Python can see them; on error the arrays are dropped unseen.
 fn fresh_columns<'py>(py: Python<'py>, count: usize, n: usize) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
-    if n >= BLOCK_BELOW || count < 2 {
+    if n == 0 || n >= BLOCK_BELOW || count < 2 {
+        // (empty rows of one block would share an address, which the borrow checks refuse)
         return Ok((0..count).map(|_| unsafe { PyArray1::<f64>::new(py, n, false) }).collect());
     }
     let block = unsafe { PyArray2::<f64>::new(py, [count, n], false) };

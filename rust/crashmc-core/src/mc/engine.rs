@@ -13,6 +13,7 @@ use crate::crush::Face;
 use crate::energy::{self, Contact, EnergyInput, EnergyOutput};
 use crate::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
 use crate::status::Status;
+use crate::stiffness;
 
 /// Largest input row (crash3) and output row (crash3 + derived BES) of any model.
 pub const MAX_IN: usize = Crash3Input::LEN;
@@ -80,8 +81,8 @@ impl PairSpec {
     fn map(&self, p0: f64, p1: f64) -> (f64, f64) {
         match self.map {
             PairMap::Identity => (p0, p1),
-            PairMap::Barrier { mass, width } => (mass * p0 * p1 / width, mass * p1 * p1 / width),
-            PairMap::EnergyLine => (p0 * p1, p1 * p1),
+            PairMap::Barrier { mass, width } => stiffness::barrier_ab(mass, p0, p1, width),
+            PairMap::EnergyLine => stiffness::energy_line_ab(p0, p1),
         }
     }
 
