@@ -446,50 +446,38 @@ unsafe fn fill_lanes_avx2<const O: usize, K: Kernel<O>>(kernel: &K, first: usize
 #[inline(always)]
 fn fill_lanes_generic<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]) {
     let len = st.len();
-    // The indices of the stored (non-empty) columns, found once: the groups then visit only
-    // those (testing all O columns for emptiness in every group cost more than the stores,
-    // when most are skipped, as in Monte Carlo tiles and `outputs=` selections).
-    let (mut stored, mut count) = ([0usize; O], 0);
-    for (k, c) in cols.iter().enumerate() {
-        if !c.is_empty() {
-            stored[count] = k;
-            count += 1;
-        }
-    }
-    let stored = &stored[..count];
     let mut j = 0;
     while j + LANES <= len {
         let g = kernel.group(first + j);
         if F64x8::all(g.done) {
-            for &k in stored {
-                g.out[k].store(&mut cols[k][j..]);
+            for (col, v) in cols.iter_mut().zip(&g.out).filter(|(c, _)| !c.is_empty()) {
+                v.store(&mut col[j..]);
             }
             st[j..j + LANES].copy_from_slice(&g.status);
         } else {
             for l in 0..LANES {
                 if g.done.get(l) {
-                    for &k in stored {
-                        cols[k][j + l] = g.out[k].0[l];
+                    for (col, v) in cols.iter_mut().zip(&g.out).filter(|(c, _)| !c.is_empty()) {
+                        col[j + l] = v.0[l];
                     }
                     st[j + l] = g.status[l];
                 } else {
-                    write_sample(kernel, first + j + l, cols, stored, st, j + l);
+                    write_sample(kernel, first + j + l, cols, st, j + l);
                 }
             }
         }
         j += LANES;
     }
     for r in j..len {
-        write_sample(kernel, first + r, cols, stored, st, r);
+        write_sample(kernel, first + r, cols, st, r);
     }
 }
 
-/// Solves sample `i` alone into row `at` of the `stored` columns.
 #[inline(always)]
-fn write_sample<const O: usize, K: Kernel<O>>(kernel: &K, i: usize, cols: &mut [&mut [f64]; O], stored: &[usize], st: &mut [u8], at: usize) {
+fn write_sample<const O: usize, K: Kernel<O>>(kernel: &K, i: usize, cols: &mut [&mut [f64]; O], st: &mut [u8], at: usize) {
     let (v, s) = kernel.sample(i);
-    for &k in stored {
-        cols[k][at] = v[k];
+    for (col, x) in cols.iter_mut().zip(v).filter(|(c, _)| !c.is_empty()) {
+        col[at] = x;
     }
     st[at] = s as u8;
 }
