@@ -210,19 +210,19 @@ pub trait Kernel<const O: usize>: Sync {
 
     fn sample(&self, i: usize) -> ([f64; O], Status);
 
-    /// Samples `i .. i + LANES`. The default runs [`Kernel::sample`] lane by lane.
+    /// Samples `i .. i + LANES`, written into `g` (the driver's one group, reused: a group
+    /// returned by value was moved with a `memcpy` call of `O` × 64 bytes per group). The
+    /// default runs [`Kernel::sample`] lane by lane.
     #[inline(always)]
-    fn group(&self, i: usize) -> Group<O> {
-        let mut out = [F64x8::splat(0.0); O];
-        let mut status = [0u8; LANES];
-        for (l, code) in status.iter_mut().enumerate() {
+    fn group(&self, i: usize, g: &mut Group<O>) {
+        for l in 0..LANES {
             let (v, s) = self.sample(i + l);
-            for (o, x) in out.iter_mut().zip(v) {
+            for (o, x) in g.out.iter_mut().zip(v) {
                 o.0[l] = x;
             }
-            *code = s as u8;
+            g.status[l] = s as u8;
         }
-        Group { out, done: M64x8::splat(true), status }
+        g.done = M64x8::splat(true);
     }
 }
 
@@ -447,8 +447,9 @@ unsafe fn fill_lanes_avx2<const O: usize, K: Kernel<O>>(kernel: &K, first: usize
 fn fill_lanes_generic<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]) {
     let len = st.len();
     let mut j = 0;
+    let mut g = Group { out: [F64x8::splat(0.0); O], done: M64x8::splat(false), status: [0; LANES] };
     while j + LANES <= len {
-        let g = kernel.group(first + j);
+        kernel.group(first + j, &mut g);
         if F64x8::all(g.done) {
             for (col, v) in cols.iter_mut().zip(&g.out).filter(|(c, _)| !c.is_empty()) {
                 v.store(&mut col[j..]);

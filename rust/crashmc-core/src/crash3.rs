@@ -257,7 +257,7 @@ impl<P: ProfileColumn> batch::Kernel<OUTPUT_LEN> for Kernel<'_, P> {
     }
 
     #[inline(always)]
-    fn group(&self, i: usize) -> Group<OUTPUT_LEN> {
+    fn group(&self, i: usize, g: &mut Group<OUTPUT_LEN>) {
         let p = self.prof;
         let inp = Crash3Input::from_array(&batch::row_lanes(self.cols, i));
         let width = p.depths1.width();
@@ -282,19 +282,19 @@ impl<P: ProfileColumn> batch::Kernel<OUTPUT_LEN> for Kernel<'_, P> {
         let solved = !zero_area & !parallel;
         let negative = eo.v1.lt(F64x8::zero()) | eo.v2.lt(F64x8::zero());
         let nan = F64x8::splat(f64::NAN);
-        let mut out = [nan; OUTPUT_LEN];
-        out[..Crash3Crush::LEN].copy_from_slice(&crush_out.to_array());
-        out[Crash3Crush::LEN..].copy_from_slice(&eo.map(|e| F64x8::select(solved, e, nan)).to_array());
+        let (crush_cols, energy_cols) = g.out.split_at_mut(Crash3Crush::LEN);
+        crush_out.write_to(crush_cols);
+        eo.map(|e| F64x8::select(solved, e, nan)).write_to(energy_cols);
         // The overflow guard: full results all finite, flagged ones never infinite.
-        let (finite, no_inf) = status::overflow_masks(&out);
+        let (finite, no_inf) = status::overflow_masks(&g.out);
         let full = solved & !singular;
-        let status = status::lane_codes(&[
+        g.status = status::lane_codes(&[
             (zero_area, Status::ZeroCrushArea),
             (parallel, Status::ForceParallelToFace),
             (singular, Status::SingularHeading),
             (negative, Status::NegativeSpeed),
         ]);
-        Group { out, done: valid & ((full & finite) | (!full & no_inf)), status }
+        g.done = valid & ((full & finite) | (!full & no_inf));
     }
 }
 

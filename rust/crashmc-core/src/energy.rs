@@ -249,7 +249,7 @@ impl batch::Kernel<{ EnergyOutput::LEN }> for Kernel<'_> {
     }
 
     #[inline(always)]
-    fn group(&self, i: usize) -> Group<{ EnergyOutput::LEN }> {
+    fn group(&self, i: usize, g: &mut Group<{ EnergyOutput::LEN }>) {
         let inp = EnergyInput::from_array(&batch::row_lanes(self.cols, i));
         let trig = Trig::new(inp.theta, inp.theta_e);
         // The status rules of `solve_valid`, lane by lane; invalid lanes go to `solve`.
@@ -257,11 +257,11 @@ impl batch::Kernel<{ EnergyOutput::LEN }> for Kernel<'_> {
         let singular = trig.singular();
         let out = without_speeds(physics(&inp, self.contact, &trig), singular);
         let negative = out.v1.lt(F64x8::zero()) | out.v2.lt(F64x8::zero());
-        let out = out.to_array();
+        out.write_to(&mut g.out);
         // The overflow guard: full results all finite, singular ones never infinite.
-        let (finite, no_inf) = status::overflow_masks(&out);
-        let status = status::lane_codes(&[(singular, Status::SingularHeading), (negative, Status::NegativeSpeed)]);
-        Group { out, done: valid & ((!singular & finite) | (singular & no_inf)), status }
+        let (finite, no_inf) = status::overflow_masks(&g.out);
+        g.status = status::lane_codes(&[(singular, Status::SingularHeading), (negative, Status::NegativeSpeed)]);
+        g.done = valid & ((!singular & finite) | (singular & no_inf));
     }
 }
 

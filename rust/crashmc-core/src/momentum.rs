@@ -263,7 +263,7 @@ impl batch::Kernel<{ MomentumOutput::LEN }> for Kernel<'_> {
     }
 
     #[inline(always)]
-    fn group(&self, i: usize) -> Group<{ MomentumOutput::LEN }> {
+    fn group(&self, i: usize, g: &mut Group<{ MomentumOutput::LEN }>) {
         let inp = MomentumInput::from_array(&batch::row_lanes(self.cols, i));
         let (out, v) = physics::<F64x8>(&inp, self.mode);
         // The status rules of `solve_unguarded`, lane by lane. Invalid inputs and overflowed
@@ -277,17 +277,17 @@ impl batch::Kernel<{ MomentumOutput::LEN }> for Kernel<'_> {
         let nan = F64x8::splat(f64::NAN);
         let keep = |m, x| F64x8::select(m, x, nan);
         let flagged = separating | non_physical;
-        let out = MomentumOutput {
+        MomentumOutput {
             closing_vx: keep(ok | flagged, out.closing_vx),
             closing_vy: keep(ok | flagged, out.closing_vy),
             mu0: keep(ok | non_physical, out.mu0),
             ..out.map(|x| keep(ok, x))
         }
-        .to_array();
+        .write_to(&mut g.out);
         // The overflow guard: OK lanes all finite, flagged lanes never infinite.
-        let (finite, no_inf) = status::overflow_masks(&out);
-        let status = status::lane_codes(&[(separating, Status::SeparatingContact), (non_physical, Status::NonPhysicalImpulse)]);
-        Group { out, done: (ok & finite) | (flagged & no_inf), status }
+        let (finite, no_inf) = status::overflow_masks(&g.out);
+        g.status = status::lane_codes(&[(separating, Status::SeparatingContact), (non_physical, Status::NonPhysicalImpulse)]);
+        g.done = (ok & finite) | (flagged & no_inf);
     }
 }
 

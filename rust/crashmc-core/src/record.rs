@@ -23,6 +23,16 @@ macro_rules! record {
                 Self { $($field),* }
             }
 
+            /// Stores the fields into the first slots of `out`, in field order, one store per
+            /// field (a copy of `to_array()` of lane groups is a `memcpy` call).
+            #[inline(always)]
+            pub fn write_to(&self, out: &mut [T]) {
+                let out = &mut out[..[$(stringify!($field)),*].len()];
+                let mut k = 0;
+                $(out[k] = self.$field; k += 1;)*
+                let _ = k; // (the last increment is unused)
+            }
+
             /// `f` applied to every field. Straight-line code, one call per field: a loop
             /// over `to_array()` of lane groups let LLVM vectorize across the fields, with
             /// gathers and scatters.
