@@ -5,8 +5,9 @@
 //!     valgrind --tool=callgrind target/release/examples/profile momentum 200000
 //!     callgrind_annotate callgrind.out.<pid> | head -30
 //!
-//! Kernels: momentum, energy, crash3 (batch driver, one thread) and mc (the illustrative crash3
-//! study), normals (the Monte Carlo stream's standard normals) and accum (its statistics). Prints a checksum so that the work cannot be optimized away.
+//! Kernels: momentum, energy, crash3 (batch driver, one thread), mc (the illustrative crash3
+//! study), normals (the Monte Carlo stream's standard normals) and accum (its statistics).
+//! Prints a checksum so that the work cannot be optimized away.
 
 use crashmc_core::batch::{self, Col};
 use crashmc_core::crash3::{self, Crash3Input};
