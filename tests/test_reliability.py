@@ -22,6 +22,7 @@ import pytest
 
 import crashmc
 from crashmc import cli, mc
+from crashmc.mc.engine import CHECKPOINT_MAGIC
 from crashmc.mc.example import example_inputs
 
 from test_mc import _fingerprint
@@ -130,7 +131,7 @@ def test_a_checkpointed_run_killed_with_sigkill_resumes_to_the_uninterrupted_res
     assert all(name.startswith("study.ckpt.") and name.endswith(".tmp") for name in leftovers), leftovers
 
 
-@pytest.mark.parametrize("damage", ["truncate", "flip", "garbage", "empty", "next_block"])
+@pytest.mark.parametrize("damage", ["truncate", "flip", "garbage", "empty", "next_block", "older"])
 def test_damaged_checkpoints_are_refused_not_trusted(tmp_path, damage):
     ck = tmp_path / "study.ckpt"
     n = 100_000
@@ -142,16 +143,21 @@ def test_damaged_checkpoints_are_refused_not_trusted(tmp_path, damage):
     elif damage == "flip":
         data[-9] ^= 0x40  # a histogram count
     elif damage == "garbage":
-        data[len(b"CRASHMC-CHECKPOINT-1\n"):] = os.urandom(len(data) - 21)
+        data[len(CHECKPOINT_MAGIC):] = os.urandom(len(data) - len(CHECKPOINT_MAGIC))
     elif damage == "empty":
         data = bytearray()
+    elif damage == "older":  # a file of the Box–Muller stream: its blocks cannot be continued
+        data[: len(CHECKPOINT_MAGIC)] = b"CRASHMC-CHECKPOINT-1\n"
     else:  # next_block no longer matches the samples merged
-        off = len(b"CRASHMC-CHECKPOINT-1\n") + 64
+        off = len(CHECKPOINT_MAGIC) + 64
         data[off:off + 8] = (3).to_bytes(8, "little")
     ck.write_bytes(bytes(data))
     with pytest.raises(crashmc.InputError, match="checkpoint") as exc:
         mc.run("momentum", _momentum_study(), n=n, seed=4, checkpoint=ck, block_size=4096)
-    assert "damaged" in str(exc.value) or "not a crashmc checkpoint" in str(exc.value) or "different study" in str(exc.value)
+    if damage == "older":
+        assert "older crashmc whose random stream differs" in str(exc.value)
+    else:
+        assert "damaged" in str(exc.value) or "not a crashmc checkpoint" in str(exc.value) or "different study" in str(exc.value)
 
 
 def _momentum_study():

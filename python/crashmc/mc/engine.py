@@ -23,7 +23,10 @@ import numpy as np
 from crashmc import _core
 from crashmc.errors import InputError
 
-CHECKPOINT_MAGIC = b"CRASHMC-CHECKPOINT-1\n"
+# The number names the random stream too: version 1 files were drawn with Box–Muller normals
+# (sessions 4–6), so their blocks cannot be continued by the ziggurat stream of version 2.
+CHECKPOINT_MAGIC = b"CRASHMC-CHECKPOINT-2\n"
+OLDER_CHECKPOINT_MAGICS = (b"CRASHMC-CHECKPOINT-1\n",)
 
 
 @contextmanager
@@ -56,6 +59,8 @@ def _load_checkpoint(path: Path, plan, study):
         data = path.read_bytes()
     except OSError as exc:
         raise InputError("checkpoint", f"cannot be read ({exc.strerror})", str(path)) from None
+    if data.startswith(OLDER_CHECKPOINT_MAGICS):
+        raise InputError("checkpoint", "was written by an older crashmc whose random stream differs; delete it to start the study over", str(path))
     if not data.startswith(CHECKPOINT_MAGIC):
         raise InputError("checkpoint", "is not a crashmc checkpoint file", str(path))
     body = data[len(CHECKPOINT_MAGIC):]

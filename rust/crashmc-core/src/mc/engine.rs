@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use super::accum::{Accumulator, BlockSums};
 use super::dist::Dist;
-use super::stream::{normals_generic, splitmix64, uniforms_generic, LaneRng};
+use super::stream::{normals_into, splitmix64, uniforms_generic, LaneRng};
 use crate::batch::{self, isa, with_isa, Col, Kernel, PointCol};
 use crate::crash3::{self, Crash3Input, ProfileCols, Profiles};
 use crate::crush::Face;
@@ -235,7 +235,7 @@ struct Scratch {
 /// result depends on the seed and the block index only.
 /// 128: the tile buffers (~60 KB) stay in L2 beside the histograms; measured against 32, 64
 /// and 256 with `cargo bench --bench kernels -- mc/` (256 was 15% slower on 2 threads).
-/// A multiple of [`super::stream::NORMAL_CHUNK`].
+/// A multiple of [`LANES`], so that every draw column is whole lane groups.
 const TILE: usize = 128;
 
 /// Raw samples of a study: inputs by column, profiles row-major, outputs by column.
@@ -354,15 +354,16 @@ impl Study {
     /// then, column by column, random scalars in input order (a normal or a uniform each),
     /// pairs (two normals), profiles (their [`ProfileSpec::normals`]). Constants draw nothing.
     fn sample_tile(&self, rng: &mut LaneRng, sc: &mut Scratch) {
-        with_isa!(isa(); study: &Study = self, rng: &mut LaneRng = rng, sc: &mut Scratch = sc => {
+        let isa = isa();
+        normals_into(isa, rng, &mut sc.z);
+        with_isa!(isa; study: &Study = self, rng: &mut LaneRng = rng, sc: &mut Scratch = sc => {
             study.sample_tile_generic(rng, sc)
         })
     }
 
     #[inline(always)]
     fn sample_tile_generic(&self, rng: &mut LaneRng, sc: &mut Scratch) {
-        // this body is already compiled for the ISA (`sample_tile`): the fills inline into it
-        normals_generic(rng, &mut sc.z);
+        // this body is already compiled for the ISA (`sample_tile`): the fill inlines into it
         uniforms_generic(rng, &mut sc.u);
         let (inputs, z, u) = (&mut sc.inputs, &sc.z, &sc.u);
         // The next `k` columns of a draw buffer.

@@ -3,7 +3,7 @@
 //! * [`dist`]: input distributions and the normal CDF / quantile;
 //! * [`exact`]: an exact (fixed-point) summation accumulator;
 //! * [`accum`]: mergeable streaming statistics (moments, min/max, fine histograms);
-//! * [`stream`]: the random stream (eight xoshiro256++ lanes, Box–Muller normals);
+//! * [`stream`]: the random stream (eight xoshiro256++ lanes, ziggurat normals);
 //! * [`engine`]: studies (model + input distributions) run over ranges of blocks.
 //!
 //! Reproducibility: block `b` draws from a generator seeded by `(seed, b)` only, and every
@@ -15,6 +15,7 @@ pub mod dist;
 pub mod engine;
 pub mod exact;
 pub mod stream;
+mod ziggurat_tables;
 
 pub use accum::Accumulator;
 pub use dist::Dist;
