@@ -1,12 +1,13 @@
 //! The Monte Carlo random stream: eight xoshiro256++ generators side by side, and the
 //! standard-normal and uniform draws made from them eight lanes at a time.
 //!
-//! Normals are rand_distr's ziggurat (Marsaglia and Tsang, 256 layers, its tables), drawn in
-//! lanes: every lane tries its layer test at once (two table gathers, one multiply, one
-//! compare), and the 1.5 % of draws that fail it are finished lane by lane from their own
-//! lane's generator, in a fixed order. One 64-bit word makes a normal 98.5 % of the time.
-//! Sessions 4–6 drew Box–Muller normals (a log, a square root, a sine and a cosine for each
-//! pair), which cost 2.7 ns a normal and were a third of a crash3 study's time.
+//! Normals are rand_distr's ziggurat algorithm (Marsaglia and Tsang) on 1024 layers (tables in
+//! `ziggurat_tables.rs`), drawn in lanes: every lane makes its first try at once (one 16-byte
+//! table load, one multiply, one compare), and the 0.43 % of tries that fail are finished lane
+//! by lane from their own lane's generator, in a fixed order. One 64-bit word makes a normal
+//! 99.57 % of the time. Sessions 4–6 drew Box–Muller normals (a log, a square root, a sine
+//! and a cosine for each pair), a third of a crash3 study's time; with AVX-512 these cost
+//! 1.3–1.7 ns a normal against Box–Muller's 2.5–2.9 in the same runs (`profile normals`).
 //!
 //! Every draw is a fixed sequence of integer and IEEE operations, the rare ones through
 //! `libm`, so every instruction set ([`Isa`]) gives the same bits.
@@ -181,13 +182,12 @@ fn first_tries_generic(rng: &mut LaneRng, out: &mut [f64], redo: &mut [u8]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx")]
 #[inline]
-fn table_pairs_avx512(words: &[f64]) -> (core::arch::x86_64::__m512d, core::arch::x86_64::__m512d) {
+fn table_pairs_avx512(words: &[f64; LANES]) -> (core::arch::x86_64::__m512d, core::arch::x86_64::__m512d) {
     use core::arch::x86_64::*;
-    // SAFETY: `words` holds 8 values; every pair read is X[i], X[i + 1] with i < 1024 of
-    // 1025 entries.
+    // SAFETY: every pair read is X[i], X[i + 1] with i < 1024 of 1025 entries.
     unsafe {
         // volatile, so that the words are read from memory and not extracted from a register
-        let word = |l: usize| core::ptr::read_volatile(words.as_ptr().add(l)).to_bits();
+        let word = |l: usize| core::ptr::read_volatile(&words[l]).to_bits();
         let pair = |l: usize| _mm_loadu_pd(ZIG_NORM_X.as_ptr().add(zig_layer(word(l))));
         // lanes 0, 2, 4, 6 in `even`, 1, 3, 5, 7 in `odd`: the unpacks then give lane order
         let even = _mm512_insertf64x2::<3>(_mm512_insertf64x2::<2>(_mm512_insertf64x2::<1>(_mm512_castpd128_pd512(pair(0)), pair(2)), pair(4)), pair(6));
@@ -196,14 +196,13 @@ fn table_pairs_avx512(words: &[f64]) -> (core::arch::x86_64::__m512d, core::arch
     }
 }
 
-/// [`first_tries_generic`] with AVX-512: one zmm register per state word, the two table
-/// lookups as gathers.
+/// [`first_tries_generic`] with AVX-512: one zmm register per state word.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx")]
 fn first_tries_avx512(rng: &mut LaneRng, out: &mut [f64], redo: &mut [u8]) {
     use core::arch::x86_64::*;
-    // SAFETY: every pointer below is in bounds: the state words are [u64; 8], each chunk
-    // holds 8 values, and the gathered indices are i and i + 1 with i <= 255 into 257 entries.
+    // SAFETY: every access below is in bounds: the state words are [u64; 8] and each chunk
+    // holds 8 values (the table reads are `table_pairs_avx512`'s).
     unsafe {
         let load = |w: &[u64; LANES]| _mm512_loadu_si512(w.as_ptr().cast());
         let [mut s0, mut s1, mut s2, mut s3] = [load(&rng.s[0]), load(&rng.s[1]), load(&rng.s[2]), load(&rng.s[3])];
@@ -220,7 +219,7 @@ fn first_tries_avx512(rng: &mut LaneRng, out: &mut [f64], redo: &mut [u8]) {
             s3 = _mm512_rol_epi64::<45>(s3);
             _mm512_storeu_si512(chunk.as_mut_ptr().cast(), w);
         }
-        for (chunk, m) in out.chunks_exact_mut(LANES).zip(redo.iter_mut()) {
+        for (chunk, m) in out.as_chunks_mut::<LANES>().0.iter_mut().zip(redo.iter_mut()) {
             let w = _mm512_loadu_si512(chunk.as_ptr().cast());
             let u = _mm512_sub_pd(_mm512_castsi512_pd(_mm512_or_si512(_mm512_srli_epi64::<12>(w), two)), three);
             let (xi, xn) = table_pairs_avx512(chunk);
@@ -242,11 +241,11 @@ fn first_tries_avx512(rng: &mut LaneRng, out: &mut [f64], redo: &mut [u8]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,avx")]
 #[inline]
-fn table_pairs_avx2(words: &[f64]) -> (core::arch::x86_64::__m256d, core::arch::x86_64::__m256d) {
+fn table_pairs_avx2(words: &[f64; LANES / 2]) -> (core::arch::x86_64::__m256d, core::arch::x86_64::__m256d) {
     use core::arch::x86_64::*;
-    // SAFETY: as in `table_pairs_avx512`, four words.
+    // SAFETY: as in `table_pairs_avx512`.
     unsafe {
-        let word = |l: usize| core::ptr::read_volatile(words.as_ptr().add(l)).to_bits();
+        let word = |l: usize| core::ptr::read_volatile(&words[l]).to_bits();
         let pair = |l: usize| _mm_loadu_pd(ZIG_NORM_X.as_ptr().add(zig_layer(word(l))));
         let even = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(pair(0)), pair(2));
         let odd = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(pair(1)), pair(3));
@@ -292,7 +291,7 @@ fn first_tries_avx2(rng: &mut LaneRng, out: &mut [f64], redo: &mut [u8]) {
         let abs = _mm256_castsi256_pd(_mm256_set1_epi64x(i64::MAX));
         for (chunk, m) in out.chunks_exact_mut(LANES).zip(redo.iter_mut()) {
             let mut mask = 0;
-            for (h, half) in chunk.chunks_exact_mut(H).enumerate() {
+            for (h, half) in chunk.as_chunks_mut::<H>().0.iter_mut().enumerate() {
                 let w = _mm256_loadu_si256(half.as_ptr().cast());
                 let u = _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(_mm256_srli_epi64::<12>(w), two)), three);
                 let (xi, xn) = table_pairs_avx2(half);
