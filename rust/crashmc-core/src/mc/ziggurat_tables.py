@@ -2,7 +2,9 @@
 (Marsaglia and Tsang 2000, "The Ziggurat Method for Generating Random Variables"), solved
 with mpmath at 50 digits and printed as the nearest doubles.
 
-    python ziggurat_tables.py > ziggurat_tables.rs
+    pip install mpmath && python ziggurat_tables.py > ziggurat_tables.rs
+
+(a maintainer's script: the build and the tests read only the .rs file it writes).
 
 With f(x) = exp(-x^2/2), R the base layer's right edge and V = R f(R) + int_R^inf f, the
 edges are X[0] = V / f(R) (the base's virtual width), X[1] = R, X[i+1] = f^-1(f(X[i]) + V /
