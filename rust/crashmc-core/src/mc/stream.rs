@@ -32,6 +32,20 @@ pub fn splitmix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// One xoshiro256++ step of one generator's four state words (Blackman and Vigna).
+#[inline(always)]
+fn xoshiro_step(s0: &mut u64, s1: &mut u64, s2: &mut u64, s3: &mut u64) -> u64 {
+    let r = s0.wrapping_add(*s3).rotate_left(23).wrapping_add(*s0);
+    let t = *s1 << 17;
+    *s2 ^= *s0;
+    *s3 ^= *s1;
+    *s1 ^= *s2;
+    *s0 ^= *s3;
+    *s2 ^= t;
+    *s3 = s3.rotate_left(45);
+    r
+}
+
 /// Eight xoshiro256++ states, word-major so that each step is four lane-wide operations.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct LaneRng {
@@ -59,14 +73,7 @@ impl LaneRng {
         let [s0, s1, s2, s3] = &mut self.s;
         let mut r = [0; LANES];
         for l in 0..LANES {
-            r[l] = s0[l].wrapping_add(s3[l]).rotate_left(23).wrapping_add(s0[l]);
-            let t = s1[l] << 17;
-            s2[l] ^= s0[l];
-            s3[l] ^= s1[l];
-            s1[l] ^= s2[l];
-            s0[l] ^= s3[l];
-            s2[l] ^= t;
-            s3[l] = s3[l].rotate_left(45);
+            r[l] = xoshiro_step(&mut s0[l], &mut s1[l], &mut s2[l], &mut s3[l]);
         }
         r
     }
@@ -104,15 +111,7 @@ impl LaneRng {
     /// One xoshiro256++ step of lane `l` alone (the ziggurat's rare re-draws).
     fn next_lane(&mut self, l: usize) -> u64 {
         let [s0, s1, s2, s3] = &mut self.s;
-        let r = s0[l].wrapping_add(s3[l]).rotate_left(23).wrapping_add(s0[l]);
-        let t = s1[l] << 17;
-        s2[l] ^= s0[l];
-        s3[l] ^= s1[l];
-        s1[l] ^= s2[l];
-        s0[l] ^= s3[l];
-        s2[l] ^= t;
-        s3[l] = s3[l].rotate_left(45);
-        r
+        xoshiro_step(&mut s0[l], &mut s1[l], &mut s2[l], &mut s3[l])
     }
 
     /// The rest of a ziggurat draw whose first word `bits` (lane `l`'s) failed the fast test:
