@@ -166,8 +166,8 @@ impl Points<f64> for (&[f64], &[f64]) {
 #[inline(always)]
 pub fn integrals_of<T: Real>(p: &impl Points<T>) -> Integrals<T> {
     let zero = T::zero();
-    // `moment_w` = Σ Δa_j w_j + `tri` / 6: the sixths divided once, after the loop (perf
-    // put the divide per strip at about a tenth of the crash3 lane kernel).
+    // `moment_w` = Σ Δa_j w_j + `tri` / 6: the sixths applied once, after the loop (perf
+    // put a divide per strip at about a tenth of the crash3 lane kernel).
     let (mut area, mut second, mut width, mut moment_w, mut tri) = (zero, zero, zero, zero, zero);
     if p.count() == 0 {
         return Integrals { area, half_square: second, width, moment_w };
@@ -184,7 +184,8 @@ pub fn integrals_of<T: Real>(p: &impl Points<T>) -> Integrals<T> {
         tri += dw * dw * (c0 + c1 * 2.0);
         (c0, w0) = (c1, w1);
     }
-    Integrals { area, half_square: second / 6.0, width, moment_w: moment_w + tri / 6.0 }
+    const SIXTH: f64 = 1.0 / 6.0;
+    Integrals { area, half_square: second * SIXTH, width, moment_w: moment_w + tri * SIXTH }
 }
 
 impl<T: Real> Integrals<T> {
@@ -199,7 +200,8 @@ impl<T: Real> Integrals<T> {
     pub fn centroid(&self) -> Centroid<T> {
         let some = self.area.gt(T::zero());
         let nan = T::splat(f64::NAN);
-        Centroid { w: T::select(some, self.moment_w / self.area, nan), c: T::select(some, self.half_square / self.area, nan), area: self.area }
+        let inv_area = self.area.rdiv(1.0); // one divide for both coordinates
+        Centroid { w: T::select(some, self.moment_w * inv_area, nan), c: T::select(some, self.half_square * inv_area, nan), area: self.area }
     }
 }
 

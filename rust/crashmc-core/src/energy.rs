@@ -2,7 +2,7 @@
 //! in; ΔV, impulse and (given the approach angle) pre- and post-impact speeds out.
 
 use crate::batch::{self, Col, Group};
-use crate::geometry::{collision_matrix, cross, from_direction, perp, rotate, Vec2};
+use crate::geometry::{collision_matrix, cross, from_direction, perp, rotate, InverseMasses, Vec2};
 use crate::lanes::{F64x8, Real};
 use num_traits::Zero;
 use crate::status::{self, check, Invalid, Status};
@@ -163,6 +163,7 @@ pub(crate) fn without_speeds<T: Real>(out: EnergyOutput<T>, singular: T::Mask) -
 #[inline(always)]
 pub(crate) fn physics<T: Real>(inp: &EnergyInput<T>, contact: Contact, trig: &Trig<T>) -> EnergyOutput<T> {
     let (i1, i2) = (inp.m1 * inp.k1 * inp.k1, inp.m2 * inp.k2 * inp.k2);
+    let inv = InverseMasses::new(inp.m1, inp.m2, i1, i2);
     let Trig { st, ct, se, ce } = *trig;
     let f = from_direction(se, ce);
     let r1 = Vec2::new(inp.x1, inp.y1);
@@ -172,8 +173,10 @@ pub(crate) fn physics<T: Real>(inp: &EnergyInput<T>, contact: Contact, trig: &Tr
     let h2 = -cross(&r2, &f);
     let gamma1 = inp.k1 * inp.k1 / (inp.k1 * inp.k1 + h1 * h1);
     let gamma2 = inp.k2 * inp.k2 / (inp.k2 * inp.k2 + h2 * h2);
-    let (meq1, meq2) = (gamma1 * inp.m1, gamma2 * inp.m2);
-    let m_eff = meq1 * meq2 / (meq1 + meq2);
+    // 1/M_eq,i = 1/(gamma_i m_i) = 1/m_i + h_i²/I_i, and M_eff = 1/(1/M_eq,1 + 1/M_eq,2) (§4):
+    // multiplies where the ratios would each cost a divide.
+    let (inv_meq1, inv_meq2) = (inv.m1 + h1 * h1 * inv.i1, inv.m2 + h2 * h2 * inv.i2);
+    let m_eff = (inv_meq1 + inv_meq2).rdiv(1.0);
 
     let (s_before, s_after, sep) = match contact {
         Contact::Pinned => {
@@ -188,17 +191,18 @@ pub(crate) fn physics<T: Real>(inp: &EnergyInput<T>, contact: Contact, trig: &Tr
     };
     let p = m_eff * (s_before - s_after);
     let j = f * p;
-    let k = collision_matrix(inp.m1, inp.m2, i1, i2, &r1, &r2);
+    let k = collision_matrix(&inv, &r1, &r2);
     let u = sep - k * j;
-    let dw1 = cross(&r1, &j) / i1;
-    let dw2 = -cross(&r2, &j) / i2;
+    let dw1 = cross(&r1, &j) * inv.i1;
+    let dw2 = -cross(&r2, &j) * inv.i2;
 
     // V1 - V2 = u_before - omega1 perp(r1) + omega2 perp(r2) = (v2 sin θ, v1 - v2 cos θ).
     let q = u - perp(&r1) * inp.omega1 + perp(&r2) * inp.omega2;
     let v2 = q.x / st;
     let v1 = q.y + v2 * ct;
-    let v1a = Vec2::new(T::zero(), v1) + j / inp.m1;
-    let v2a = Vec2::new(-st, ct) * v2 - j / inp.m2;
+    let v1a = Vec2::new(T::zero(), v1) + j * inv.m1;
+    let v2a = Vec2::new(-st, ct) * v2 - j * inv.m2;
+    let (delta_v1p, delta_v2p) = (p * inv_meq1, p * inv_meq2);
     EnergyOutput {
         v1,
         v2,
@@ -208,12 +212,12 @@ pub(crate) fn physics<T: Real>(inp: &EnergyInput<T>, contact: Contact, trig: &Tr
         v2y_after: v2a.y,
         omega1_after: inp.omega1 + dw1,
         omega2_after: inp.omega2 + dw2,
-        delta_v1: p / inp.m1,
-        delta_v2: p / inp.m2,
-        delta_v1p: p / meq1,
-        delta_v2p: p / meq2,
-        delta_v1_omega: gamma1.rsub(1.0) * p / meq1,
-        delta_v2_omega: gamma2.rsub(1.0) * p / meq2,
+        delta_v1: p * inv.m1,
+        delta_v2: p * inv.m2,
+        delta_v1p,
+        delta_v2p,
+        delta_v1_omega: gamma1.rsub(1.0) * delta_v1p,
+        delta_v2_omega: gamma2.rsub(1.0) * delta_v2p,
         closing_speed_before: s_before,
         closing_speed_after: s_after,
         closing_vx: u.x,

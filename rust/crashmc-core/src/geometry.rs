@@ -38,12 +38,30 @@ pub fn point_velocity<T: Real>(v: &Vec2<T>, omega: T, r: &Vec2<T>) -> Vec2<T> {
     v + perp(r) * omega
 }
 
+/// 1/m1, 1/m2, 1/I1, 1/I2 of a sample, computed once: every later division by a mass or a
+/// moment of inertia is a multiply (a lane group's divide costs about 16 cycles here, its
+/// multiply half of one; `profile mc`).
+#[derive(Clone, Copy, Debug)]
+pub struct InverseMasses<T> {
+    pub m1: T,
+    pub m2: T,
+    pub i1: T,
+    pub i2: T,
+}
+
+impl<T: Real> InverseMasses<T> {
+    #[inline(always)]
+    pub fn new(m1: T, m2: T, i1: T, i2: T) -> Self {
+        InverseMasses { m1: m1.rdiv(1.0), m2: m2.rdiv(1.0), i1: i1.rdiv(1.0), i2: i2.rdiv(1.0) }
+    }
+}
+
 /// The collision matrix K = (1/m1 + 1/m2) 1 + perp(r1)perp(r1)ᵀ/I1 + perp(r2)perp(r2)ᵀ/I2 (§2).
 #[inline(always)]
-pub fn collision_matrix<T: Real>(m1: T, m2: T, i1: T, i2: T, r1: &Vec2<T>, r2: &Vec2<T>) -> Mat2<T> {
+pub fn collision_matrix<T: Real>(inv: &InverseMasses<T>, r1: &Vec2<T>, r2: &Vec2<T>) -> Mat2<T> {
     let p1 = perp(r1);
     let p2 = perp(r2);
-    Mat2::identity() * (m1.rdiv(1.0) + m2.rdiv(1.0)) + p1 * p1.transpose() / i1 + p2 * p2.transpose() / i2
+    Mat2::identity() * (inv.m1 + inv.m2) + p1 * p1.transpose() * inv.i1 + p2 * p2.transpose() * inv.i2
 }
 
 /// Solves K x = b for a 2x2 K by Cramer's rule (K is symmetric positive definite here, §2).

@@ -2,7 +2,7 @@
 //! restitution and an impulse ratio in; post-impact motion, ΔV, energy loss and PDOF out.
 
 use crate::batch::{self, Col, Group};
-use crate::geometry::{collision_matrix, cross, from_direction, kinetic_energy, point_velocity, rotate, solve2, Vec2};
+use crate::geometry::{collision_matrix, cross, from_direction, kinetic_energy, point_velocity, rotate, solve2, InverseMasses, Vec2};
 use crate::lanes::{F64x8, Real};
 use num_traits::Zero;
 use crate::status::{self, check, Invalid, Status};
@@ -188,7 +188,8 @@ fn physics<T: Real>(inp: &MomentumInput<T>, mode: RatioMode) -> (MomentumOutput<
     let t = Vec2::new(cn, sn);
     let un = n.dot(&u);
     let ut = t.dot(&u);
-    let k = collision_matrix(inp.m1, inp.m2, i1, i2, &r1, &r2);
+    let inv = InverseMasses::new(inp.m1, inp.m2, i1, i2);
+    let k = collision_matrix(&inv, &r1, &r2);
     let one_e = inp.e + 1.0;
 
     // Critical impulse: also stops tangential sliding, K Jc = -(1+e) u_n n - u_t t.
@@ -205,10 +206,10 @@ fn physics<T: Real>(inp: &MomentumInput<T>, mode: RatioMode) -> (MomentumOutput<
     let jn = -one_e * un / n.dot(&(k * d));
     let j = d * jn;
 
-    let v1a = vel1 + j / inp.m1;
-    let v2a = vel2 - j / inp.m2;
-    let w1a = inp.omega1 + cross(&r1, &j) / i1;
-    let w2a = inp.omega2 - cross(&r2, &j) / i2;
+    let v1a = vel1 + j * inv.m1;
+    let v2a = vel2 - j * inv.m2;
+    let w1a = inp.omega1 + cross(&r1, &j) * inv.i1;
+    let w2a = inp.omega2 - cross(&r2, &j) * inv.i2;
     let sep = u + k * j;
     let t_before = kinetic_energy(inp.m1, i1, &vel1, inp.omega1) + kinetic_energy(inp.m2, i2, &vel2, inp.omega2);
     let t_after = kinetic_energy(inp.m1, i1, &v1a, w1a) + kinetic_energy(inp.m2, i2, &v2a, w2a);
@@ -226,8 +227,8 @@ fn physics<T: Real>(inp: &MomentumInput<T>, mode: RatioMode) -> (MomentumOutput<
         v2y_after: v2a.y,
         omega1_after: w1a,
         omega2_after: w2a,
-        delta_v1: jmag / inp.m1,
-        delta_v2: jmag / inp.m2,
+        delta_v1: jmag * inv.m1,
+        delta_v2: jmag * inv.m2,
         energy_loss: loss,
         pdof_x: j.y.atan2(j.x),
         mu0,
