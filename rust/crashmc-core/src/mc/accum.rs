@@ -48,19 +48,38 @@ pub struct Accumulator {
     scale: Vec<f64>,
 }
 
-/// Per-block f64 partial sums, folded into the exact sums once per block (cheap and, within
-/// a block, in a fixed order). Each output keeps [`LANES`] partial sums: value `i` of a
-/// [`Accumulator::push_tile`] call goes to lane `i mod LANES`, so the loop runs in vector
-/// lanes and the bits depend on positions only, never on the instruction set.
+/// Per-block partial statistics, folded into the accumulator once per block (cheap and, within
+/// a block, in a fixed order). Each output keeps [`LANES`] partial sums, minima, maxima and
+/// counts: value `i` of a [`Accumulator::push_tile`] call goes to lane `i mod LANES`, so the
+/// loop runs in vector lanes and the bits depend on positions only, never on the instruction
+/// set. (Folding the lanes' minima and maxima per call instead, a chain of NaN-aware scalar
+/// compares, was 4% of a study in `perf`.)
 #[derive(Clone, Debug, Default)]
-pub struct BlockSums {
-    s1: Vec<[f64; LANES]>,
-    s2: Vec<[f64; LANES]>,
+pub struct BlockSums(Vec<LaneStats>);
+
+/// One output's partial statistics in a block, lane by lane.
+#[derive(Clone, Copy, Debug)]
+struct LaneStats {
+    s1: [f64; LANES],
+    s2: [f64; LANES],
+    min: [f64; LANES],
+    max: [f64; LANES],
+    count: [u64; LANES],
+}
+
+impl LaneStats {
+    const EMPTY: LaneStats = LaneStats {
+        s1: [0.0; LANES],
+        s2: [0.0; LANES],
+        min: [f64::INFINITY; LANES],
+        max: [f64::NEG_INFINITY; LANES],
+        count: [0; LANES],
+    };
 }
 
 impl BlockSums {
     pub fn new(k: usize) -> Self {
-        BlockSums { s1: vec![[0.0; LANES]; k], s2: vec![[0.0; LANES]; k] }
+        BlockSums(vec![LaneStats::EMPTY; k])
     }
 }
 
@@ -70,11 +89,7 @@ struct Tally<'a> {
     lo: f64,
     scale: f64,
     bins: f64,
-    s1: [f64; LANES],
-    s2: [f64; LANES],
-    min: [f64; LANES],
-    max: [f64; LANES],
-    count: [u64; LANES],
+    lanes: LaneStats,
     under: u64,
     over: u64,
     hist: &'a mut [u64],
@@ -90,7 +105,7 @@ impl Tally<'_> {
     #[inline(always)]
     fn push_all(&mut self, values: &[f64], accepted: &[bool]) {
         let (shift, lo, scale, bins) = (self.shift, self.lo, self.scale, self.bins);
-        let (mut s1, mut s2, mut min, mut max, mut count) = (self.s1, self.s2, self.min, self.max, self.count);
+        let LaneStats { mut s1, mut s2, mut min, mut max, mut count } = self.lanes;
         let (mut below, mut above) = ([0u64; LANES], [0u64; LANES]);
         let hist = &mut *self.hist;
         let n = values.len().min(accepted.len());
@@ -154,7 +169,7 @@ impl Tally<'_> {
         }
         self.under += below.iter().sum::<u64>();
         self.over += above.iter().sum::<u64>();
-        (self.s1, self.s2, self.min, self.max, self.count) = (s1, s2, min, max, count);
+        self.lanes = LaneStats { s1, s2, min, max, count };
     }
 }
 
@@ -177,8 +192,9 @@ impl Accumulator {
     }
 
     /// Records every accepted finite value of `values` for output `k`: partial sums about
-    /// the shift (value `i` in lane `i mod LANES` of `sums`), count, min, max and histogram
-    /// bin. The same bits on every instruction set.
+    /// the shift, count, min and max in `sums` (value `i` in lane `i mod LANES`; they reach
+    /// the accumulator at [`Self::end_block`]), the histogram bin and under/overflow counts
+    /// here. The same bits on every instruction set.
     pub fn push_tile(&mut self, k: usize, values: &[f64], accepted: &[bool], sums: &mut BlockSums) {
         self.push_tile_isa(isa(), k, values, accepted, sums)
     }
@@ -193,11 +209,7 @@ impl Accumulator {
             lo: self.ranges[k].0,
             scale: self.scale[k],
             bins: self.bins as f64,
-            s1: sums.s1[k],
-            s2: sums.s2[k],
-            min: [o.min; LANES],
-            max: [o.max; LANES],
-            count: [0; LANES],
+            lanes: sums.0[k],
             under: o.under,
             over: o.over,
             hist: &mut o.hist,
@@ -205,22 +217,21 @@ impl Accumulator {
         with_isa!(isa; t: &mut Tally = &mut t, values: &[f64] = values, accepted: &[bool] = accepted => {
             t.push_all(values, accepted)
         });
-        (sums.s1[k], sums.s2[k]) = (t.s1, t.s2);
-        let (min, max, count, under, over) = (t.min, t.max, t.count, t.under, t.over);
-        o.min = min.into_iter().fold(o.min, f64::min);
-        o.max = max.into_iter().fold(o.max, f64::max);
-        o.count += count.iter().sum::<u64>();
-        (o.under, o.over) = (under, over);
+        sums.0[k] = t.lanes;
+        (o.under, o.over) = (t.under, t.over);
     }
 
-    /// Folds a block's partial sums into the exact sums and clears them.
+    /// Folds a block's partial statistics into the accumulator (sums exactly) and clears them.
     pub fn end_block(&mut self, sums: &mut BlockSums) {
-        for (k, o) in self.outputs.iter_mut().enumerate() {
-            for (s1, s2) in sums.s1[k].iter_mut().zip(sums.s2[k].iter_mut()) {
+        for (o, lanes) in self.outputs.iter_mut().zip(sums.0.iter_mut()) {
+            for (s1, s2) in lanes.s1.iter().zip(&lanes.s2) {
                 o.sum1.add(*s1);
                 o.sum2.add(*s2);
-                (*s1, *s2) = (0.0, 0.0);
             }
+            o.min = lanes.min.into_iter().fold(o.min, f64::min);
+            o.max = lanes.max.into_iter().fold(o.max, f64::max);
+            o.count += lanes.count.iter().sum::<u64>();
+            *lanes = LaneStats::EMPTY;
         }
     }
 

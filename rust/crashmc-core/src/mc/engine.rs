@@ -19,6 +19,13 @@ use crate::stiffness;
 pub const MAX_IN: usize = Crash3Input::LEN;
 pub const MAX_OUT: usize = crash3::OUTPUT_LEN + 2;
 
+/// Barrier equivalent speed sqrt(2 E / m) (m/s) of a vehicle of mass `m` (kg) whose crush
+/// absorbed `energy` (J).
+#[inline(always)]
+fn bes(energy: f64, m: f64) -> f64 {
+    (2.0 * energy / m).sqrt()
+}
+
 /// The model a study samples.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Model {
@@ -467,13 +474,17 @@ impl Study {
                 run(crash3::kernel(&cols, &prof), m, outputs, status, stored);
                 // barrier equivalent speeds from each vehicle's own crush energy, as `solve`:
                 // energy1, energy2 are the first outputs, m1, m2 the first inputs
-                let (e, bes) = outputs.split_at_mut(crash3::OUTPUT_LEN * TILE);
-                for v in 0..2 {
-                    let (energy, mass) = (&e[v * TILE..v * TILE + m], &inputs[v * TILE..v * TILE + m]);
-                    for ((b, &e), &m) in bes[v * TILE..].iter_mut().zip(energy).zip(mass) {
-                        *b = (2.0 * e / m).sqrt();
+                let (e, speeds) = outputs.split_at_mut(crash3::OUTPUT_LEN * TILE);
+                // in vector lanes (a divide and a square root each; baseline code ran them two
+                // at a time, 4.5% of a study in `perf`)
+                with_isa!(isa(); e: &[f64] = e, inputs: &[f64] = inputs, speeds: &mut [f64] = speeds, m: usize = m => {
+                    for v in 0..2 {
+                        let (energy, mass) = (&e[v * TILE..v * TILE + m], &inputs[v * TILE..v * TILE + m]);
+                        for ((b, &e), &m) in speeds[v * TILE..].iter_mut().zip(energy).zip(mass) {
+                            *b = bes(e, m);
+                        }
                     }
-                }
+                });
             }
         }
     }
@@ -509,8 +520,8 @@ impl Study {
                 let (o, s) = crash3::solve(&inp, &prof);
                 out[..crash3::OUTPUT_LEN].copy_from_slice(&o);
                 // barrier equivalent speeds from each vehicle's own crush energy
-                out[crash3::OUTPUT_LEN] = (2.0 * o[0] / inp.m1).sqrt();
-                out[crash3::OUTPUT_LEN + 1] = (2.0 * o[1] / inp.m2).sqrt();
+                out[crash3::OUTPUT_LEN] = bes(o[0], inp.m1);
+                out[crash3::OUTPUT_LEN + 1] = bes(o[1], inp.m2);
                 s
             }
         }
