@@ -23,7 +23,9 @@ pub fn from_barrier(mass: f64, b0: f64, b1: f64, width: f64) -> Result<Stiffness
 /// (A, B) of [`from_barrier`], unchecked: also the Monte Carlo map of sampled (b0, b1).
 #[inline(always)]
 pub fn barrier_ab(mass: f64, b0: f64, b1: f64, width: f64) -> (f64, f64) {
-    (mass * b0 * b1 / width, mass * b1 * b1 / width)
+    // m / L first: a constant of a Monte Carlo pair, so its one divide leaves the sample loop
+    let per_width = mass / width;
+    (per_width * b0 * b1, per_width * b1 * b1)
 }
 
 /// From the crash-energy line "sqrt(2E/L) = d0 + d1 c": A = d0 d1, B = d1², G = d0²/2 (§7).

@@ -258,24 +258,27 @@ fn phi_inv_central(q: f64) -> f64 {
 /// bits as the scalar function.
 #[inline(always)]
 pub fn phi_inv_in_place(p: &mut [f64]) {
-    let mut groups = p.chunks_exact_mut(LANES);
-    for g in &mut groups {
+    let (groups, rest) = p.as_chunks_mut::<LANES>();
+    for g in groups {
         let (mut x, mut central) = ([0.0; LANES], true);
         for l in 0..LANES {
             let q = g[l] - 0.5;
             x[l] = phi_inv_central(q);
             central &= q.abs() <= PHI_INV_CENTRAL; // false for NaN
         }
+        // The lanes outside are patched in place after the vector store: patching `x` first
+        // made the store a wide reload of narrow writes, a failed store forward per group.
+        let p = *g;
+        *g = x;
         if !central {
-            for (x, &p) in x.iter_mut().zip(g.iter()) {
+            for (v, &p) in g.iter_mut().zip(&p) {
                 if !((p - 0.5).abs() <= PHI_INV_CENTRAL) {
-                    *x = phi_inv(p);
+                    *v = phi_inv(p);
                 }
             }
         }
-        g.copy_from_slice(&x);
     }
-    for v in groups.into_remainder() {
+    for v in rest {
         *v = phi_inv(*v);
     }
 }
