@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import crashmc
@@ -106,8 +106,15 @@ def energy_scales(s, r):
 
 
 def check_energy_sample(res, i, s, want):
-    assert res["status"][i] == want["status"]
     speed = energy_scales(s, want)
+    speed_scale = speed / max(abs(math.sin(s["theta"])), 1e-3)  # the tolerance of v1, v2 below
+    if res["status"][i] != want["status"]:
+        # A recovered speed of zero up to round-off is negative on one side and not on the
+        # other (found by hypothesis: v1 = -1.4e-17 against 0.0): that flag is a knife edge,
+        # not a disagreement, so long as the speeds themselves agree (checked below).
+        pair = {int(res["status"][i]), int(want["status"])}
+        assert pair == {int(crashmc.Status.OK), int(crashmc.Status.NEGATIVE_SPEED)}, (res["status"][i], want["status"])
+        assert min(want["v1"], want["v2"]) >= -RTOL * speed_scale, "a clearly negative speed must be flagged"
     for name, value in want.items():
         if name == "status":
             continue
@@ -131,6 +138,8 @@ def check_energy_sample(res, i, s, want):
 
 @SETTINGS
 @given(batch_of(**ENERGY))
+@example(batch=dict(m1=[300.0], m2=[300.0], k1=[1.0], k2=[1.0], x1=[0.0], y1=[0.0], x2=[-0.296875], y2=[0.0],
+                    theta=[1.3614829162219795], energy=[0.0], theta_e=[0.0], e=[0.0], omega1=[0.0], omega2=[1.25]))
 def test_energy_pinned_matches_reference(batch):
     res = crashmc.energy(**{k: np.array(v) for k, v in batch.items() if k in GEOMETRY},
                          energy=np.array(batch["energy"]), theta_e=np.array(batch["theta_e"]),
