@@ -218,7 +218,13 @@ pub struct Study {
     /// output columns the statistics need stored: the tracked ones, and for crash3 the crush
     /// energies the barrier equivalent speeds are computed from
     stored: Vec<bool>,
+    /// block 0's statistics, from the pilot's own solves (so a run does not solve it again)
+    block0: Option<Accumulator>,
 }
+
+/// The pilot keeps block 0's tracked outputs for [`Study::run`] up to this many values
+/// (16 MiB); a larger block is solved again instead.
+const PILOT_KEEP_MAX: usize = 1 << 21;
 
 /// Reusable per-thread buffers.
 struct Scratch {
@@ -244,6 +250,12 @@ struct Scratch {
 /// and 256 with `cargo bench --bench kernels -- mc/` (256 was 15% slower on 2 threads).
 /// A multiple of [`LANES`], so that every draw column is whole lane groups.
 const TILE: usize = 128;
+
+/// Block 0 as the pilot solved it: statuses, and per tile the tracked outputs output-major.
+struct Pilot {
+    status: Vec<u8>,
+    outputs: Vec<f64>,
+}
 
 /// Raw samples of a study: inputs by column, profiles row-major, outputs by column.
 #[derive(Clone, Debug, Default)]
@@ -317,10 +329,12 @@ impl Study {
         let mut study = Study {
             random_scalars, normals, uniforms, stored,
             model, scalars, pairs, profiles, tracked, accept, seed, n, block_size, bins,
-            shifts: Vec::new(), ranges: Vec::new(),
+            shifts: Vec::new(), ranges: Vec::new(), block0: None,
         };
         study.shifts = study.nominal();
-        study.ranges = study.pilot_ranges();
+        let (ranges, pilot) = study.pilot();
+        study.ranges = ranges;
+        study.block0 = pilot.map(|p| study.block0_from(&p));
         Ok(study)
     }
 
@@ -544,9 +558,19 @@ impl Study {
         self.tracked.iter().map(|&k| if out[k].is_finite() { out[k] } else { 0.0 }).collect()
     }
 
-    fn pilot_ranges(&self) -> Vec<(f64, f64)> {
+    /// Solves block 0 for the histogram ranges: each tracked output's pilot [min, max] widened
+    /// by half its span on either side. Also returns block 0's statuses and tracked outputs
+    /// (output-major, tile by tile), when they are small enough to keep.
+    fn pilot(&self) -> (Vec<(f64, f64)>, Option<Pilot>) {
         let k = self.tracked.len();
         let (mut lo, mut hi) = (vec![f64::INFINITY; k], vec![f64::NEG_INFINITY; k]);
+        let len = self.block_len(0);
+        let keep = len.saturating_mul(k.max(1)) <= PILOT_KEEP_MAX;
+        let mut kept = Pilot { status: Vec::new(), outputs: Vec::new() };
+        if keep {
+            kept.status.reserve(len);
+            kept.outputs.reserve(len * k);
+        }
         let mut sc = self.scratch();
         self.run_tiles(0, &mut sc, false, |sc, m| {
             for j in (0..m).filter(|&j| self.accept[sc.status[j] as usize]) {
@@ -558,8 +582,14 @@ impl Study {
                     }
                 }
             }
+            if keep {
+                kept.status.extend_from_slice(&sc.status[..m]);
+                for &t in &self.tracked {
+                    kept.outputs.extend_from_slice(&sc.outputs[t * TILE..t * TILE + m]);
+                }
+            }
         });
-        (0..k)
+        let ranges = (0..k)
             .map(|j| {
                 if !(lo[j] <= hi[j]) {
                     return (-1.0, 1.0); // no pilot value: any range will do
@@ -568,7 +598,40 @@ impl Study {
                 let pad = if span > 0.0 { 0.5 * span } else { 1e-6 * lo[j].abs().max(1e-300) };
                 (lo[j] - pad, hi[j] + pad)
             })
-            .collect()
+            .collect();
+        (ranges, keep.then_some(kept))
+    }
+
+    /// Block 0's statistics from the pilot's solves: the tiles folded as [`Self::run_block`]
+    /// folds them, so the same bits.
+    fn block0_from(&self, pilot: &Pilot) -> Accumulator {
+        let mut acc = self.empty_accumulator();
+        let mut sums = BlockSums::new(self.tracked.len());
+        let k = self.tracked.len();
+        let mut at = 0;
+        for status in pilot.status.chunks(TILE) {
+            let m = status.len();
+            let outputs = &pilot.outputs[at * k..(at + m) * k];
+            self.fold_tile(&mut acc, &mut sums, status, |c| &outputs[c * m..(c + 1) * m]);
+            at += m;
+        }
+        acc.n += self.block_len(0) as u64;
+        acc.end_block(&mut sums);
+        acc
+    }
+
+    /// Adds a tile's samples to `acc`: statuses counted, then each tracked output `c`
+    /// (`output(c)`, one value per sample) for the accepted samples.
+    #[inline(always)]
+    fn fold_tile<'a>(&self, acc: &mut Accumulator, sums: &mut BlockSums, status: &[u8], output: impl Fn(usize) -> &'a [f64]) {
+        let mut accepted = [false; TILE];
+        for (a, &s) in accepted.iter_mut().zip(status) {
+            acc.status_counts[s as usize] += 1;
+            *a = self.accept[s as usize];
+        }
+        for c in 0..self.tracked.len() {
+            acc.push_tile(c, output(c), &accepted[..status.len()], sums);
+        }
     }
 
     pub fn empty_accumulator(&self) -> Accumulator {
@@ -579,15 +642,9 @@ impl Study {
         // `run_tiles` lends the tile read-only; the block's partial sums are moved out meanwhile
         // (an empty BlockSums allocates nothing).
         let mut sums = core::mem::replace(&mut sc.sums, BlockSums::new(0));
-        let mut accepted = [false; TILE];
         self.run_tiles(b, sc, false, |sc, m| {
-            for (a, &s) in accepted.iter_mut().zip(&sc.status[..m]) {
-                acc.status_counts[s as usize] += 1;
-                *a = self.accept[s as usize];
-            }
-            for (c, &t) in self.tracked.iter().enumerate() {
-                acc.push_tile(c, &sc.outputs[t * TILE..t * TILE + m], &accepted[..m], &mut sums);
-            }
+            let t = &self.tracked;
+            self.fold_tile(acc, &mut sums, &sc.status[..m], |c| &sc.outputs[t[c] * TILE..t[c] * TILE + m]);
         });
         acc.n += self.block_len(b) as u64;
         acc.end_block(&mut sums);
@@ -597,13 +654,22 @@ impl Study {
     /// Runs blocks `blocks` (clipped to the study) on the current rayon pool. Memory is one
     /// accumulator per worker, whatever the number of blocks.
     pub fn run(&self, blocks: Range<u64>) -> Accumulator {
-        let blocks = blocks.start.min(self.n_blocks())..blocks.end.min(self.n_blocks());
+        let mut blocks = blocks.start.min(self.n_blocks())..blocks.end.min(self.n_blocks());
+        // Block 0 was solved by the pilot: its statistics are merged, not computed again
+        // (merges are exact, so where it joins does not change the bits).
+        let block0 = match &self.block0 {
+            Some(acc) if blocks.start == 0 && blocks.end > 0 => {
+                blocks.start = 1;
+                Some(acc)
+            }
+            _ => None,
+        };
         // Each fold piece costs a fresh accumulator (histograms: bins × outputs × 8 bytes, page
         // faults included) and a merge; two pieces per thread keep that small and still balance.
         let pieces = 2 * rayon::current_num_threads() as u64;
         let min_len = (blocks.end - blocks.start).div_ceil(pieces).max(1) as usize;
         let first = blocks.start;
-        (0..(blocks.end - blocks.start) as usize)
+        let mut acc = (0..(blocks.end - blocks.start) as usize)
             .into_par_iter()
             .with_min_len(min_len)
             .map(|i| first + i as u64)
@@ -622,7 +688,12 @@ impl Study {
                     let _ = a.merge(&b);
                     a
                 },
-            )
+            );
+        // (after the reduce: rayon may call its identity more than once)
+        if let Some(b0) = block0 {
+            let _ = acc.merge(b0);
+        }
+        acc
     }
 
     /// The first `k` samples of the study (the same draws the run makes), inputs and outputs.
@@ -687,5 +758,61 @@ impl Study {
         }
         acc.n = status.len() as u64;
         Ok(acc)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An energy-method study whose block 0 has a ragged last tile and rejected samples
+    /// (negative energies are invalid inputs).
+    fn energy_study(n: u64, block_size: usize) -> Study {
+        let scalars = EnergyInput::NAMES
+            .iter()
+            .map(|&name| match name {
+                "m1" => Dist::Normal { mean: 1500.0, sd: 50.0 },
+                "m2" => Dist::Const(1200.0),
+                "k1" | "k2" => Dist::Const(1.3),
+                "x1" | "x2" => Dist::Const(0.2),
+                "y1" | "y2" => Dist::Const(2.0),
+                "theta" => Dist::Normal { mean: -2.5, sd: 0.1 },
+                "energy" => Dist::Normal { mean: 5e4, sd: 4e4 },
+                "theta_e" => Dist::Uniform { lo: 0.1, hi: 0.5 },
+                "e" => Dist::Const(0.1),
+                _ => Dist::Const(0.0),
+            })
+            .collect();
+        let mut accept = [false; Status::ALL.len()];
+        accept[Status::Ok as usize] = true;
+        let tracked = (0..6).collect();
+        Study::new(Model::Energy(Contact::Pinned), scalars, vec![], vec![], tracked, accept, 7, n, block_size, 512).unwrap()
+    }
+
+    /// The statistics the pilot's solves give block 0 are those a run would compute: the same
+    /// bits, alone and merged with the other blocks.
+    #[test]
+    fn the_pilots_block_0_is_the_block_a_run_computes() {
+        let study = energy_study(5_000, 1000);
+        assert!(study.block0.is_some());
+        let mut recomputed = study.clone();
+        recomputed.block0 = None;
+        let alone = study.run(0..1);
+        assert!(alone.status_counts[Status::InvalidInput as usize] > 0, "the study rejects some samples");
+        assert_eq!(alone.to_bytes(), recomputed.run(0..1).to_bytes());
+        assert_eq!(study.run(0..5).to_bytes(), recomputed.run(0..5).to_bytes());
+        let mut chunked = study.run(1..3);
+        chunked.merge(&study.run(0..1)).unwrap();
+        chunked.merge(&study.run(3..5)).unwrap();
+        assert_eq!(chunked.to_bytes(), recomputed.run(0..5).to_bytes());
+    }
+
+    /// A block too large to keep is solved again by the run.
+    #[test]
+    fn a_large_pilot_block_is_not_kept() {
+        let n = PILOT_KEEP_MAX / 6 + 1;
+        let study = energy_study(n as u64, n);
+        assert!(study.block0.is_none());
+        assert_eq!(study.run(0..1).n, n as u64);
     }
 }
