@@ -169,24 +169,29 @@ impl ProfileSpec {
         }
         let mut cols = z.chunks_exact(TILE);
         let offsets = if self.offset_sd > 0.0 { cols.next() } else { None };
+        let (offset_sd, clip) = (self.offset_sd, self.clip_zero);
+        // One pass per point: (m + offset_sd z0) + s z, clipped; each variant a loop of its own
+        // (three passes over the column had been a fifth of drawing a tile).
+        let finish = |v: f64| if clip { v.max(0.0) } else { v };
         for ((col, &m), &s) in points.chunks_exact_mut(TILE).zip(&self.mean).zip(&self.sd) {
-            match offsets {
-                Some(o) => {
-                    for (v, &z0) in col.iter_mut().zip(o) {
-                        *v = m + self.offset_sd * z0;
+            let spread = if s > 0.0 { cols.next() } else { None };
+            match (offsets, spread) {
+                (Some(o), Some(z)) => {
+                    for ((v, &z0), &z) in col.iter_mut().zip(o).zip(z) {
+                        *v = finish((m + offset_sd * z0) + s * z);
                     }
                 }
-                None => col.fill(m + 0.0),
-            }
-            if s > 0.0 {
-                for (v, &z) in col.iter_mut().zip(cols.next().unwrap_or(&[])) {
-                    *v += s * z;
+                (Some(o), None) => {
+                    for (v, &z0) in col.iter_mut().zip(o) {
+                        *v = finish(m + offset_sd * z0);
+                    }
                 }
-            }
-            if self.clip_zero {
-                for v in col.iter_mut() {
-                    *v = v.max(0.0);
+                (None, Some(z)) => {
+                    for (v, &z) in col.iter_mut().zip(z) {
+                        *v = finish((m + 0.0) + s * z);
+                    }
                 }
+                (None, None) => col.fill(finish(m + 0.0)),
             }
         }
     }
