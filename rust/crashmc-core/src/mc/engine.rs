@@ -1,6 +1,7 @@
 //! Studies: a model with distributions on its inputs, run over ranges of blocks.
 
 use core::ops::Range;
+use std::sync::Mutex;
 
 use rayon::prelude::*;
 
@@ -669,32 +670,25 @@ impl Study {
             }
             _ => None,
         };
-        // Each fold piece costs a fresh accumulator (histograms: bins × outputs × 8 bytes, page
-        // faults included) and a merge; two pieces per thread keep that small and still balance.
-        let pieces = 2 * rayon::current_num_threads() as u64;
-        let min_len = (blocks.end - blocks.start).div_ceil(pieces).max(1) as usize;
-        let first = blocks.start;
-        let mut acc = (0..(blocks.end - blocks.start) as usize)
-            .into_par_iter()
-            .with_min_len(min_len)
-            .map(|i| first + i as u64)
-            .fold(
-                || (self.empty_accumulator(), self.scratch()),
-                |(mut acc, mut sc), b| {
-                    self.run_block(b, &mut acc, &mut sc);
-                    (acc, sc)
-                },
-            )
-            .map(|(acc, _)| acc)
-            .reduce(
-                || self.empty_accumulator(),
-                |mut a, b| {
-                    // Same study, so merge cannot fail.
-                    let _ = a.merge(&b);
-                    a
-                },
-            );
-        // (after the reduce: rayon may call its identity more than once)
+        // One accumulator and scratch per worker thread, whichever blocks it takes: blocks are
+        // handed out one by one, so a thread slowed by the VM's neighbours gets fewer of them.
+        // (rayon's fold made a fresh accumulator, bins × outputs × 8 bytes, per piece, so its
+        // pieces had to be few and large, and the last one ran alone.) Merges are exact, so
+        // which thread ran which block does not change the bits.
+        let slots: Vec<Mutex<Option<(Accumulator, Scratch)>>> = (0..rayon::current_num_threads().max(1)).map(|_| Mutex::new(None)).collect();
+        (blocks.start..blocks.end).into_par_iter().for_each(|b| {
+            let slot = &slots[rayon::current_thread_index().unwrap_or(0) % slots.len()];
+            let mut slot = slot.lock().unwrap_or_else(|e| e.into_inner());
+            let (acc, sc) = slot.get_or_insert_with(|| (self.empty_accumulator(), self.scratch()));
+            self.run_block(b, acc, sc);
+        });
+        let mut acc = self.empty_accumulator();
+        for slot in slots {
+            if let Some((a, _)) = slot.into_inner().unwrap_or_else(|e| e.into_inner()) {
+                // Same study, so merge cannot fail.
+                let _ = acc.merge(&a);
+            }
+        }
         if let Some(b0) = block0 {
             let _ = acc.merge(b0);
         }
