@@ -131,7 +131,7 @@ def test_a_checkpointed_run_killed_with_sigkill_resumes_to_the_uninterrupted_res
     assert all(name.startswith("study.ckpt.") and name.endswith(".tmp") for name in leftovers), leftovers
 
 
-@pytest.mark.parametrize("damage", ["truncate", "flip", "garbage", "empty", "next_block", "older"])
+@pytest.mark.parametrize("damage", ["truncate", "flip", "garbage", "empty", "next_block", "older", "older2"])
 def test_damaged_checkpoints_are_refused_not_trusted(tmp_path, damage):
     ck = tmp_path / "study.ckpt"
     n = 100_000
@@ -148,13 +148,15 @@ def test_damaged_checkpoints_are_refused_not_trusted(tmp_path, damage):
         data = bytearray()
     elif damage == "older":  # a file of the Box–Muller stream: its blocks cannot be continued
         data[: len(CHECKPOINT_MAGIC)] = b"CRASHMC-CHECKPOINT-1\n"
+    elif damage == "older2":  # tiles of 128 samples: other draws for the same blocks
+        data[: len(CHECKPOINT_MAGIC)] = b"CRASHMC-CHECKPOINT-2\n"
     else:  # next_block no longer matches the samples merged
         off = len(CHECKPOINT_MAGIC) + 64
         data[off:off + 8] = (3).to_bytes(8, "little")
     ck.write_bytes(bytes(data))
     with pytest.raises(crashmc.InputError, match="checkpoint") as exc:
         mc.run("momentum", _momentum_study(), n=n, seed=4, checkpoint=ck, block_size=4096)
-    if damage == "older":
+    if damage.startswith("older"):
         assert "older crashmc whose random stream differs" in str(exc.value)
     else:
         assert "damaged" in str(exc.value) or "not a crashmc checkpoint" in str(exc.value) or "different study" in str(exc.value)

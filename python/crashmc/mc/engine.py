@@ -25,8 +25,9 @@ from crashmc.errors import InputError
 
 # The number names the random stream too: version 1 files were drawn with Box–Muller normals
 # (sessions 4–6), so their blocks cannot be continued by the ziggurat stream of version 2.
-CHECKPOINT_MAGIC = b"CRASHMC-CHECKPOINT-2\n"
-OLDER_CHECKPOINT_MAGICS = (b"CRASHMC-CHECKPOINT-1\n",)
+CHECKPOINT_MAGIC = b"CRASHMC-CHECKPOINT-3\n"
+# 1: the Box–Muller stream; 2: tiles of 128 samples (the tile size orders the draws)
+OLDER_CHECKPOINT_MAGICS = (b"CRASHMC-CHECKPOINT-1\n", b"CRASHMC-CHECKPOINT-2\n")
 
 
 @contextmanager
