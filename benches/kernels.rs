@@ -126,12 +126,13 @@ fn mc_block(c: &mut Criterion) {
     let mut g = c.benchmark_group("mc");
     g.throughput(Throughput::Elements(16384));
     g.bench_function("crash3_example_block_16384", |b| b.iter(|| black_box(batch::install(Some(1), || study.run(3..4)).unwrap())));
-    // 16 blocks on 1 and 2 threads: the engine's scaling without Python in the loop.
+    // 16 blocks on 1 and 2 threads: the engine's scaling without Python in the loop (blocks
+    // 1..17: block 0's statistics come from the pilot, so a run over it solves one block less).
     g.throughput(Throughput::Elements(16 * 16384));
     g.sample_size(10);
     for threads in [1usize, 2] {
         g.bench_function(format!("crash3_example_16_blocks_{threads}threads"), |b| {
-            b.iter(|| black_box(batch::install(Some(threads), || study.run(0..16)).unwrap()))
+            b.iter(|| black_box(batch::install(Some(threads), || study.run(1..17)).unwrap()))
         });
     }
     g.finish();
