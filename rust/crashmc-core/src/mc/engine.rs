@@ -277,7 +277,8 @@ pub struct Samples {
 
 impl Study {
     /// Validates the study, then fixes the statistics' shifts (the nominal solve) and
-    /// histogram ranges (a pilot over block 0, widened by half its span on each side).
+    /// histogram ranges (a pilot over block 0, widened by half its span on each side); the
+    /// pilot's solves also give block 0's statistics, which [`Self::run`] merges.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         model: Model,
