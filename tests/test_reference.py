@@ -203,6 +203,11 @@ VEHICLES = dict(m1=f(600, 3000), m2=f(600, 3000), k1=f(0.9, 1.8), k2=f(0.9, 1.8)
 @SETTINGS
 @given(st.fixed_dictionaries(VEHICLES), profile(6), st.integers(3, 8).flatmap(profile),
        st.sampled_from(list(crashmc.FACES)), st.sampled_from(list(crashmc.FACES)))
+# a subnormal crush area (found by hypothesis): its centroid is finite, 1/area is not
+@example(s=dict(m1=600.0, m2=600.0, k1=1.0, k2=1.0, width1=2.0, a1=1.0, b1=2.0, width2=2.0, a2=1.0, b2=2.0,
+                A1=1e4, B1=2e5, A2=1e4, B2=2e5, theta_e=0.0, theta=0.0, e=0.0),
+         p1=([0.0] * 6, [0.0, 0.5, 1.0, 1.5, 2.0, 2.5]), p2=([0.0, 0.0, 2.225073858507203e-309], [0.0, 0.5, 1.0]),
+         face1="front", face2="front")
 def test_crash3_matches_reference(s, p1, p2, face1, face2):
     res = crashmc.crash3(p1[0], p1[1], p2[0], p2[1], face1=face1, face2=face2, **s).to_dict()
     want = ref.crash3(depths1=p1[0], positions1=p1[1], face1=face1, depths2=p2[0], positions2=p2[1], face2=face2,

@@ -200,8 +200,9 @@ impl<T: Real> Integrals<T> {
     pub fn centroid(&self) -> Centroid<T> {
         let some = self.area.gt(T::zero());
         let nan = T::splat(f64::NAN);
-        let inv_area = self.area.rdiv(1.0); // one divide for both coordinates
-        Centroid { w: T::select(some, self.moment_w * inv_area, nan), c: T::select(some, self.half_square * inv_area, nan), area: self.area }
+        // Two divides, not a shared 1/area: a subnormal area (depths of 1e-309 m, found by
+        // hypothesis) has no finite reciprocal, though both ratios are finite.
+        Centroid { w: T::select(some, self.moment_w / self.area, nan), c: T::select(some, self.half_square / self.area, nan), area: self.area }
     }
 }
 
