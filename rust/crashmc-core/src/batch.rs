@@ -450,21 +450,16 @@ fn fill_lanes_generic<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, co
     let mut g = Group { out: [F64x8::splat(0.0); O], done: M64x8::splat(false), status: [0; LANES] };
     // The stored columns as set bits, visited in order: a Monte Carlo tile stores 14 of
     // crash3's 37, and testing every column for emptiness per group cost more than the stores.
-    let stored = if O <= 64 { cols.iter().enumerate().filter(|(_, c)| !c.is_empty()).fold(0u64, |m, (k, _)| m | 1 << k) } else { 0 };
+    const { assert!(O <= 64, "a kernel has at most 64 output columns (one bit each)") };
+    let stored = cols.iter().enumerate().filter(|(_, c)| !c.is_empty()).fold(0u64, |m, (k, _)| m | 1 << k);
     while j + LANES <= len {
         kernel.group(first + j, &mut g);
         if F64x8::all(g.done) {
-            if O <= 64 {
-                let mut m = stored;
-                while m != 0 {
-                    let k = m.trailing_zeros() as usize;
-                    g.out[k].store(&mut cols[k][j..]);
-                    m &= m - 1;
-                }
-            } else {
-                for (col, v) in cols.iter_mut().zip(&g.out).filter(|(c, _)| !c.is_empty()) {
-                    v.store(&mut col[j..]);
-                }
+            let mut m = stored;
+            while m != 0 {
+                let k = m.trailing_zeros() as usize;
+                g.out[k].store(&mut cols[k][j..]);
+                m &= m - 1;
             }
             st[j..j + LANES].copy_from_slice(&g.status);
         } else {

@@ -121,14 +121,14 @@ impl LaneRng {
     #[cold]
     fn normal_after_first(&mut self, l: usize, mut bits: u64) -> f64 {
         loop {
-            let i = zig_layer(bits);
-            let u = zig_u(bits);
-            let x = u * ZIG_NORM_X[i];
-            if x.abs() < ZIG_NORM_X[i + 1] {
+            let (x, accepted) = zig_first(bits);
+            if accepted {
                 return x;
             }
+            let i = zig_layer(bits);
             if i == 0 {
-                return self.normal_tail(l, u);
+                // x = u X[0] has u's sign: a rejected x is not 0
+                return self.normal_tail(l, x);
             }
             let f = one_to_two(self.next_lane(l)) - 1.0;
             if ZIG_NORM_F[i + 1] + (ZIG_NORM_F[i] - ZIG_NORM_F[i + 1]) * f < libm::exp(-x * x / 2.0) {
@@ -138,14 +138,14 @@ impl LaneRng {
         }
     }
 
-    /// A normal beyond ±R (Marsaglia 1964), on the side of `u`'s sign.
-    fn normal_tail(&mut self, l: usize, u: f64) -> f64 {
+    /// A normal beyond ±R (Marsaglia 1964), on the side of `side`'s sign.
+    fn normal_tail(&mut self, l: usize, side: f64) -> f64 {
         loop {
             // logs of uniforms on (0, 1]: x <= 0, y <= 0
             let x = libm::log(2.0 - one_to_two(self.next_lane(l))) / ZIG_NORM_R;
             let y = libm::log(2.0 - one_to_two(self.next_lane(l)));
             if -2.0 * y >= x * x {
-                return if u < 0.0 { x - ZIG_NORM_R } else { ZIG_NORM_R - x };
+                return if side < 0.0 { x - ZIG_NORM_R } else { ZIG_NORM_R - x };
             }
         }
     }
