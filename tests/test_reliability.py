@@ -22,7 +22,7 @@ import pytest
 
 import crashmc
 from crashmc import cli, mc
-from crashmc.mc.engine import CHECKPOINT_MAGIC
+from crashmc.mc.engine import CHECKPOINT_MAGIC, OLDER_CHECKPOINT_MAGICS
 from crashmc.mc.example import example_inputs
 
 from test_mc import _fingerprint
@@ -131,7 +131,8 @@ def test_a_checkpointed_run_killed_with_sigkill_resumes_to_the_uninterrupted_res
     assert all(name.startswith("study.ckpt.") and name.endswith(".tmp") for name in leftovers), leftovers
 
 
-@pytest.mark.parametrize("damage", ["truncate", "flip", "garbage", "empty", "next_block", "older", "older2"])
+@pytest.mark.parametrize("damage", ["truncate", "flip", "garbage", "empty", "next_block",
+                                    *(f"older{i}" for i in range(len(OLDER_CHECKPOINT_MAGICS)))])
 def test_damaged_checkpoints_are_refused_not_trusted(tmp_path, damage):
     ck = tmp_path / "study.ckpt"
     n = 100_000
@@ -146,10 +147,8 @@ def test_damaged_checkpoints_are_refused_not_trusted(tmp_path, damage):
         data[len(CHECKPOINT_MAGIC):] = os.urandom(len(data) - len(CHECKPOINT_MAGIC))
     elif damage == "empty":
         data = bytearray()
-    elif damage == "older":  # a file of the Box–Muller stream: its blocks cannot be continued
-        data[: len(CHECKPOINT_MAGIC)] = b"CRASHMC-CHECKPOINT-1\n"
-    elif damage == "older2":  # tiles of 128 samples: other draws for the same blocks
-        data[: len(CHECKPOINT_MAGIC)] = b"CRASHMC-CHECKPOINT-2\n"
+    elif damage.startswith("older"):  # a file of another random stream: its blocks cannot be continued
+        data[: len(CHECKPOINT_MAGIC)] = OLDER_CHECKPOINT_MAGICS[int(damage[len("older"):])]
     else:  # next_block no longer matches the samples merged
         off = len(CHECKPOINT_MAGIC) + 64
         data[off:off + 8] = (3).to_bytes(8, "little")

@@ -23,10 +23,10 @@ import numpy as np
 from crashmc import _core
 from crashmc.errors import InputError
 
-# The number names the random stream too: version 1 files were drawn with Box–Muller normals
-# (sessions 4–6), so their blocks cannot be continued by the ziggurat stream of version 2.
+# The number names the random stream too, so an older file's blocks cannot be continued:
+# 1 was drawn with Box–Muller normals (sessions 4–6), 2 in tiles of 128 samples (session 7;
+# the tile size orders the draws).
 CHECKPOINT_MAGIC = b"CRASHMC-CHECKPOINT-3\n"
-# 1: the Box–Muller stream; 2: tiles of 128 samples (the tile size orders the draws)
 OLDER_CHECKPOINT_MAGICS = (b"CRASHMC-CHECKPOINT-1\n", b"CRASHMC-CHECKPOINT-2\n")
 
 
