@@ -3,7 +3,9 @@
     python benches/bench_batch.py                 # 1e5, 1e6, 1e7 samples
     python benches/bench_batch.py --sizes 1e6 --repeat 5
 
-Prints samples/s for crashmc's batch API on 1 and 2 threads (and on 2 threads refilling an
+Prints samples/s for crashmc's batch API on 1 and 2 threads (fresh result arrays, whose large
+columns come from the column cache of crashmc.memory after the first call; "cold", with that
+cache emptied before each call, as in a process's first call; and on 2 threads refilling an
 earlier result with ``out=``, which saves the first-touch page faults of fresh arrays; and
 that with ``outputs=`` four ΔV/speed fields, which also saves the memory traffic of the
 other fields: the numpy baseline still computes all of them), for the numpy-vectorized
@@ -44,9 +46,11 @@ def inputs(n: int, seed: int = 1) -> dict:
                 energy=u(1e4, 3e5), theta_e=u(-1, 1), depth_scale=u(0.5, 1.5))
 
 
-def best(fn, repeat: int) -> float:
+def best(fn, repeat: int, setup=None) -> float:
     times = []
     for _ in range(repeat):
+        if setup is not None:
+            setup()
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
@@ -57,6 +61,14 @@ GEO = ("m1", "m2", "k1", "k2", "x1", "y1", "x2", "y2", "theta")
 #: the outputs= selection of the "sel" column: what a ΔV study keeps
 SELECTION = {"momentum": ["delta_v1", "delta_v2", "energy_loss", "pdof_x"], "energy": ["delta_v1", "delta_v2", "v1", "v2"],
              "crash3": ["delta_v1", "delta_v2", "v1", "v2"]}
+
+
+def cold_columns() -> None:
+    """Empties the column cache (crashmc.memory), so that the next call's large columns are
+    fresh pages, as in a process's first call."""
+    limit = crashmc.column_cache().limit
+    crashmc.column_cache(0)
+    crashmc.column_cache(limit)
 
 
 def cases(s: dict):
@@ -108,8 +120,8 @@ def main() -> None:
         return rss_child(args.rss_child[0], int(float(args.rss_child[1])))
     print(f"crashmc {crashmc.__version__}, numpy {np.__version__}, {crashmc._core.thread_count()} threads available, "
           f"lane kernels on {crashmc._core.ISA}")
-    print(f"{'kernel':9s} {'n':>9s} {'1 thread':>11s} {'2 threads':>11s} {'2t, out=':>11s} {'2t, sel':>11s} {'numpy':>11s} {'python':>11s} "
-          f"{'1t/numpy':>9s} {'2t/numpy':>9s} {'out/numpy':>9s} {'sel/numpy':>9s} {'2t/1t':>6s} {'2t/python':>10s} {'peak MiB':>9s}   (samples/s)")
+    print(f"{'kernel':9s} {'n':>9s} {'1 thread':>11s} {'2 threads':>11s} {'2t, cold':>11s} {'2t, out=':>11s} {'2t, sel':>11s} {'numpy':>11s} {'python':>11s} "
+          f"{'1t/numpy':>9s} {'2t/numpy':>9s} {'cold/numpy':>10s} {'out/numpy':>9s} {'sel/numpy':>9s} {'2t/1t':>6s} {'2t/python':>10s} {'peak MiB':>9s}   (samples/s)")
     ref_rate = {}
     for size in args.sizes:
         n = int(size)
@@ -117,6 +129,7 @@ def main() -> None:
         for name, (rust, numpy_fn, ref_fn) in cases(s).items():
             t1 = best(lambda: rust(1), args.repeat)
             t2 = best(lambda: rust(2), args.repeat)
+            t2c = best(lambda: rust(2), args.repeat, setup=cold_columns)
             reuse = rust(2)
             t2o = best(lambda: rust(2, out=reuse), args.repeat)  # noqa: B023 - called at once
             reuse = rust(2, outputs=SELECTION[name])
@@ -129,12 +142,13 @@ def main() -> None:
                 for i in range(m):
                     ref_fn(i)
                 ref_rate[name] = m / (time.perf_counter() - t0)
-            r1, r2, r2o, r2s, rn, rp = n / t1, n / t2, n / t2o, n / t2s, n / tn, ref_rate[name]
+            r1, r2, r2c, r2o, r2s, rn, rp = n / t1, n / t2, n / t2c, n / t2o, n / t2s, n / tn, ref_rate[name]
             peak = "" if args.no_rss else f"{_child_peak(name, n):9.0f}"
-            print(f"{name:9s} {n:9.0e} {r1:11.3e} {r2:11.3e} {r2o:11.3e} {r2s:11.3e} {rn:11.3e} {rp:11.3e} "
-                  f"{r1 / rn:9.1f} {r2 / rn:9.1f} {r2o / rn:9.1f} {r2s / rn:9.1f} {r2 / r1:6.2f} {r2 / rp:10.0f} {peak}")
+            print(f"{name:9s} {n:9.0e} {r1:11.3e} {r2:11.3e} {r2c:11.3e} {r2o:11.3e} {r2s:11.3e} {rn:11.3e} {rp:11.3e} "
+                  f"{r1 / rn:9.1f} {r2 / rn:9.1f} {r2c / rn:10.1f} {r2o / rn:9.1f} {r2s / rn:9.1f} {r2 / r1:6.2f} {r2 / rp:10.0f} {peak}")
         del s
     print("peak MiB: VmHWM of a fresh process that builds the inputs and makes one 2-thread call")
+    print("cold: the column cache emptied before each call (a process's first call: fresh pages for every column)")
     print(f"sel: outputs= {SELECTION} refilled with out=")
 
 

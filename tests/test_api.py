@@ -268,6 +268,60 @@ def test_fresh_fields_of_small_batches_are_disjoint_rows_of_one_block(n, one_blo
         crashmc.momentum(**{k: np.resize(v, n) for k, v in s.items()}, out=twice)
 
 
+@pytest.fixture
+def empty_column_cache():
+    """The column cache emptied (limit 0 frees it), then given its default limit back."""
+    default = crashmc.column_cache().limit
+    crashmc.column_cache(0)
+    yield
+    crashmc.column_cache(0)
+    crashmc.column_cache(default)
+
+
+def _large_momentum_inputs(seed: int) -> dict:
+    n = 1 << 19  # 4 MiB columns: the smallest that have buffers of their own and are recycled
+    return {k: np.resize(v, n) for k, v in random_momentum_inputs(np.random.default_rng(seed), 97).items()}
+
+
+def test_recycled_columns_hold_this_calls_values_only(empty_column_cache):
+    """A large result's columns go to the column cache when dropped and serve the next call
+    of that length; that call writes every value, NaN where its status says invalid, so none
+    of the earlier call's values show through."""
+    a, b = _large_momentum_inputs(1), _large_momentum_inputs(2)
+    b["m1"][::7] = np.nan  # invalid samples: every output NaN, in memory that held finite values
+    expected = crashmc.momentum(**b).to_dict()  # cache off: fresh memory
+    fields = len(_core.MOMENTUM_OUTPUTS)
+    column = a["m1"].size * 8
+    crashmc.column_cache(1 << 30)
+    first = crashmc.momentum(**a)
+    assert np.isfinite(first.delta_v1[::7]).mean() > 0.5  # what a stale value would show
+    del first
+    assert crashmc.column_cache().held == fields * column
+    again = crashmc.momentum(**b)
+    assert crashmc.column_cache().held == 0  # every column came from the cache
+    for k, v in again.to_dict().items():
+        assert np.array_equal(v, expected[k], equal_nan=True), k
+    assert np.isnan(again.delta_v1[::7]).all()
+
+
+def test_column_cache_keeps_its_limit_and_spares_kept_fields(empty_column_cache):
+    a = _large_momentum_inputs(3)
+    column = a["m1"].size * 8
+    assert crashmc.column_cache(3 * column) == crashmc.ColumnCache(0, 3 * column)
+    r = crashmc.momentum(**a)
+    kept = r.delta_v1
+    snapshot = kept.copy()
+    del r
+    assert crashmc.column_cache().held == 3 * column  # the most recent three under the limit
+    crashmc.column_cache(1 << 30)
+    crashmc.momentum(**_large_momentum_inputs(4))  # takes the cached columns, never `kept`
+    assert np.array_equal(kept, snapshot, equal_nan=True)
+    assert crashmc.column_cache(0) == crashmc.ColumnCache(0, 0)
+    for bad in (-1, 1.5, True, "1"):
+        with pytest.raises(crashmc.InputError, match="limit must be a number of bytes"):
+            crashmc.column_cache(bad)
+
+
 def test_out_is_checked_and_named():
     s = random_momentum_inputs(np.random.default_rng(3), 10)
     r = crashmc.momentum(**s)

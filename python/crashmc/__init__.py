@@ -24,6 +24,7 @@ from crashmc.crush import (
 )
 from crashmc.errors import InputError, InternalError
 from crashmc.impact import energy, momentum, nondimensional
+from crashmc.memory import ColumnCache, column_cache
 from crashmc.pdof import PdofRoots, heading, pdof_from_evidence, pdof_from_speed_ratio, sweep_theta_e
 from crashmc.results import (
     Centroid,
@@ -39,9 +40,9 @@ from crashmc.status import VALID_STATUSES, Status, is_valid
 __version__ = "0.1.0"
 
 __all__ = [
-    "Centroid", "ContactPoint", "Crash3Result", "EnergyResult", "FACES", "InputError",
+    "Centroid", "ColumnCache", "ContactPoint", "Crash3Result", "EnergyResult", "FACES", "InputError",
     "InternalError", "MomentumResult", "NondimResult", "Status", "Stiffness", "VALID_STATUSES",
-    "contact_point", "crash3", "crush_centroid", "crush_energy", "crush_energy_status", "energy",
+    "column_cache", "contact_point", "crash3", "crush_centroid", "crush_energy", "crush_energy_status", "energy",
     "PdofRoots", "heading", "is_valid", "momentum", "nondimensional", "pdof_from_evidence",
     "pdof_from_speed_ratio", "sweep_theta_e", "stiffness_from_barrier",
     "stiffness_from_energy_line", "mc", "units",

@@ -5,6 +5,7 @@
 //! structure-of-arrays results into numpy arrays without copying. All physics and all input
 //! rules live in the core.
 
+mod columns;
 mod mc;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -18,7 +19,7 @@ use crashmc_core::nondim::{self, NondimInput, NondimOutput};
 use crashmc_core::stiffness;
 use crashmc_core::status::OVERFLOW_RULE;
 use crashmc_core::{Invalid, Status};
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyUntypedArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -93,28 +94,8 @@ fn run_slabs<const O: usize, K: Kernel<O>>(py: Python<'_>, threads: Option<usize
 /// status array, each with one value per sample.
 type Out<'py> = (Vec<Bound<'py, PyArray1<f64>>>, Bound<'py, PyArray1<u8>>);
 
-/// Columns below this length are rows of one (count, n) array instead of arrays of their own.
-/// numpy backs an allocation of 4 MiB or more with transparent huge pages; smaller columns
-/// each take their own small pages, whose first-touch faults (thousands per call, each a trap
-/// on this VM) cost more than the kernels: one block of 10^5-sample columns doubled the
-/// 2-thread rate of fresh calls (`python benches/bench_batch.py --sizes 1e5`). Larger columns
-/// keep their own arrays, so that keeping one of them never keeps the others alive.
-const BLOCK_BELOW: usize = (4 << 20) / core::mem::size_of::<f64>();
-
-/// `count` fresh float64 columns of `n` values, unwritten (see [`BLOCK_BELOW`]).
-// SAFETY (the `new` calls): `run_range_into` writes every element of every column before
-// Python can see them; on error the arrays are dropped unseen.
-fn fresh_columns<'py>(py: Python<'py>, count: usize, n: usize) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
-    if n == 0 || n >= BLOCK_BELOW || count < 2 {
-        // (empty rows of one block would share an address, which the borrow checks refuse)
-        return Ok((0..count).map(|_| unsafe { PyArray1::<f64>::new(py, n, false) }).collect());
-    }
-    let block = unsafe { PyArray2::<f64>::new(py, [count, n], false) };
-    (0..count).map(|k| Ok(block.as_any().get_item(k)?.cast_into::<PyArray1<f64>>()?)).collect()
-}
-
-/// Allocates the output columns as numpy arrays ([`fresh_columns`]; Python owns them with no
-/// copy), or takes the caller's `out` buffers, which saves the first-
+/// Allocates the output columns as numpy arrays ([`columns::fresh_columns`]; Python owns them
+/// with no copy), or takes the caller's `out` buffers, which saves the first-
 /// touch page faults of fresh memory; fills them with `kernel` with the GIL released; and for
 /// an invalid one-sample call adds the rule it breaks (from `why`).
 #[allow(clippy::too_many_arguments)]
@@ -138,7 +119,9 @@ fn run_model<'py, const O: usize, K: Kernel<O>>(
     let (arrays, status) = match out {
         Some((arrays, status)) if arrays.len() == count => (arrays, status),
         Some((arrays, _)) => return Err(PyValueError::new_err(format!("out: expected {count} output arrays, got {}", arrays.len()))),
-        None => (fresh_columns(py, count, n)?, unsafe { PyArray1::<u8>::new(py, n, false) }),
+        // SAFETY: `run_slabs` below writes every value of every column (and status) before they
+        // are returned; on error they are dropped unseen.
+        None => (unsafe { columns::fresh_columns(py, count, n)? }, unsafe { PyArray1::<u8>::new(py, n, false) }),
     };
     let invalid_single = {
         // Borrow checks refuse read-only buffers, one buffer given twice, and a buffer that is
@@ -347,6 +330,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(py_stiffness_from_barrier, m)?)?;
     m.add_function(wrap_pyfunction!(py_stiffness_from_energy_line, m)?)?;
     m.add_function(wrap_pyfunction!(py_thread_count, m)?)?;
+    m.add_function(wrap_pyfunction!(columns::py_column_cache, m)?)?;
+    m.add_class::<columns::ColumnBuffer>()?;
     mc::register(m)?;
     Ok(())
 }
