@@ -304,6 +304,20 @@ def test_recycled_columns_hold_this_calls_values_only(empty_column_cache):
     assert np.isnan(again.delta_v1[::7]).all()
 
 
+def test_streamed_large_batches_equal_small_ones():
+    """Outputs beyond the caches' size are written with non-temporal stores (aligned columns of
+    the column cache); a slice of such a batch equals the small batch of its samples, which
+    stores as usual."""
+    a = _large_momentum_inputs(5)
+    big = crashmc.momentum(**a)
+    assert all(v.ctypes.data % 64 == 0 for v in big.to_dict().values() if v.dtype == np.float64)
+    part = slice(1000, 6001)
+    small = crashmc.momentum(**{k: v[part] for k, v in a.items()})
+    for k, v in small.to_dict().items():
+        assert np.array_equal(v, getattr(big, k)[part], equal_nan=True), k
+    assert len(set(small.status.tolist())) >= 3
+
+
 def test_column_cache_keeps_its_limit_and_spares_kept_fields(empty_column_cache):
     a = _large_momentum_inputs(3)
     column = a["m1"].size * 8

@@ -279,7 +279,7 @@ pub fn run_isa_into<const O: usize, K: Kernel<O>>(isa: Isa, columns: [&mut [f64]
 pub fn run_serial_into<const O: usize, K: Kernel<O>>(columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
     check_columns(&columns, status.len());
     let mut cols = columns;
-    fill(isa(), kernel, 0, &mut cols, status)
+    fill(isa(), kernel, 0, &mut cols, status, false)
 }
 
 fn check_columns<const O: usize>(columns: &[&mut [f64]; O], n: usize) {
@@ -287,10 +287,12 @@ fn check_columns<const O: usize>(columns: &[&mut [f64]; O], n: usize) {
 }
 
 /// Solves samples `first .. first + st.len()` into `cols` on this thread: lane groups for a
-/// kernel that has them, tiles of one-sample calls otherwise.
-fn fill<const O: usize, K: Kernel<O>>(isa: Isa, kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]) {
+/// kernel that has them, tiles of one-sample calls otherwise. With `stream`, lane groups go
+/// to 64-byte-aligned columns with non-temporal stores (see [`STREAM_BYTES`]).
+fn fill<const O: usize, K: Kernel<O>>(isa: Isa, kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8], stream: bool) {
     if K::LANES {
-        fill_lanes(isa, kernel, first, cols, st)
+        let stream = stream && cols.iter().filter(|c| !c.is_empty()).all(|c| (c.as_ptr() as usize).is_multiple_of(64));
+        fill_lanes(isa, kernel, first, cols, st, stream)
     } else {
         fill_tiles(kernel, first, cols, st)
     }
@@ -300,18 +302,26 @@ fn run_range_into_isa<const O: usize, K: Kernel<O>>(isa: Isa, start: usize, colu
     let isa = if isa.supported() { isa } else { Isa::Baseline };
     let n = status.len();
     check_columns(&columns, n);
+    let stream = columns.iter().filter(|c| !c.is_empty()).count() * n * size_of::<f64>() >= STREAM_BYTES;
     if n <= CHUNK {
         let mut cols = columns;
-        fill(isa, kernel, start, &mut cols, status);
+        fill(isa, kernel, start, &mut cols, status, stream);
     } else {
         let mut col_chunks = columns.map(|c| c.chunks_mut(CHUNK));
         let tasks: Vec<([&mut [f64]; O], &mut [u8])> = status
             .chunks_mut(CHUNK)
             .map(|st| (col_chunks.each_mut().map(|it| it.next().unwrap_or_default()), st))
             .collect();
-        tasks.into_par_iter().enumerate().for_each(|(c, (mut cols, st))| fill(isa, kernel, start + c * CHUNK, &mut cols, st));
+        tasks.into_par_iter().enumerate().for_each(|(c, (mut cols, st))| fill(isa, kernel, start + c * CHUNK, &mut cols, st, stream));
     }
 }
+
+/// Output bytes of a batch from which its lane groups are written with non-temporal stores:
+/// such outputs outgrow the caches, where a plain store that misses first reads the line it
+/// writes. Measured with `bench_batch.py --sizes 1e7` (`out=`, 2 threads): crash3 15.4 -> 23.4
+/// and energy 26.3 -> 44.7 M samples/s, in alternating runs. Smaller batches (and the Monte
+/// Carlo tiles, reread at once) store as usual, leaving their results in cache.
+const STREAM_BYTES: usize = 32 << 20;
 
 /// One-sample kernels: compute a tile of samples into a stack buffer, then write it out column
 /// by column: O contiguous bursts instead of O interleaved store streams, which the hardware
@@ -420,31 +430,31 @@ macro_rules! with_isa {
 pub(crate) use with_isa;
 
 /// Lane kernels: groups of [`LANES`] samples, compiled for the [`isa`] of this CPU.
-fn fill_lanes<const O: usize, K: Kernel<O>>(isa: Isa, kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]) {
+fn fill_lanes<const O: usize, K: Kernel<O>>(isa: Isa, kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8], stream: bool) {
     match isa {
         // SAFETY: the callers pass only `supported()` sets.
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { fill_lanes_avx512(kernel, first, cols, st) },
+        Isa::Avx512 => unsafe { fill_lanes_avx512(kernel, first, cols, st, stream) },
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { fill_lanes_avx2(kernel, first, cols, st) },
-        _ => fill_lanes_generic(kernel, first, cols, st),
+        Isa::Avx2 => unsafe { fill_lanes_avx2(kernel, first, cols, st, stream) },
+        _ => fill_lanes_generic(kernel, first, cols, st, stream),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx")]
-unsafe fn fill_lanes_avx512<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]) {
-    fill_lanes_generic(kernel, first, cols, st)
+unsafe fn fill_lanes_avx512<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8], stream: bool) {
+    fill_lanes_generic(kernel, first, cols, st, stream)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,avx")]
-unsafe fn fill_lanes_avx2<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]) {
-    fill_lanes_generic(kernel, first, cols, st)
+unsafe fn fill_lanes_avx2<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8], stream: bool) {
+    fill_lanes_generic(kernel, first, cols, st, stream)
 }
 
 #[inline(always)]
-fn fill_lanes_generic<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8]) {
+fn fill_lanes_generic<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8], stream: bool) {
     let len = st.len();
     let mut j = 0;
     let mut g = Group { out: [F64x8::splat(0.0); O], done: M64x8::splat(false), status: [0; LANES] };
@@ -458,7 +468,11 @@ fn fill_lanes_generic<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, co
             let mut m = stored;
             while m != 0 {
                 let k = m.trailing_zeros() as usize;
-                g.out[k].store(&mut cols[k][j..]);
+                if stream {
+                    g.out[k].stream(&mut cols[k][j..]);
+                } else {
+                    g.out[k].store(&mut cols[k][j..]);
+                }
                 m &= m - 1;
             }
             st[j..j + LANES].copy_from_slice(&g.status);
@@ -478,6 +492,9 @@ fn fill_lanes_generic<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, co
     }
     for r in j..len {
         write_sample(kernel, first + r, cols, st, r);
+    }
+    if stream {
+        crate::lanes::stream_fence();
     }
 }
 

@@ -278,6 +278,25 @@ impl F64x8 {
         s[..LANES].copy_from_slice(&self.0);
     }
 
+    /// Writes the lanes to eight consecutive values, 64-byte aligned, with non-temporal stores
+    /// (a whole cache line, written without reading it first); [`stream_fence`] orders them.
+    #[inline(always)]
+    pub fn stream(self, s: &mut [f64]) {
+        let s = &mut s[..LANES];
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `s` holds 8 values; `_mm_stream_pd` needs 16-byte alignment, which the
+        // caller's 64 gives. SSE2 is part of x86-64.
+        unsafe {
+            use core::arch::x86_64::{_mm_loadu_pd, _mm_stream_pd};
+            debug_assert!((s.as_ptr() as usize).is_multiple_of(64));
+            for h in 0..LANES / 2 {
+                _mm_stream_pd(s.as_mut_ptr().add(2 * h), _mm_loadu_pd(self.0.as_ptr().add(2 * h)));
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        s.copy_from_slice(&self.0);
+    }
+
     /// The lanes of `self` where `m`, the lanes of `f` (a scalar per lane) elsewhere: patches
     /// the lanes a vector formula does not cover with the scalar code's answer.
     #[inline(always)]
@@ -289,6 +308,17 @@ impl F64x8 {
             }
         }
         r
+    }
+}
+
+/// Orders the non-temporal stores of [`F64x8::stream`] before the stores that follow it (the
+/// thread's hand-over of its results).
+#[inline(always)]
+pub fn stream_fence() {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: SSE is part of x86-64.
+    unsafe {
+        core::arch::x86_64::_mm_sfence()
     }
 }
 

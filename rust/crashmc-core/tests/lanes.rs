@@ -229,6 +229,39 @@ fn empty_output_columns_are_skipped_and_change_nothing_else() {
     }
 }
 
+/// A batch whose outputs outgrow the caches is written with non-temporal stores when its
+/// columns are 64-byte aligned; the bits are those of plain stores (misaligned columns), on
+/// every instruction set, odd samples (the scalar fallback between streamed groups) included.
+#[test]
+fn streamed_outputs_equal_stored_ones() {
+    let n = 200_003; // 21 columns of 8 bytes: 33.6 MB, above the streaming threshold
+    let cols = columns(n, &mut Lcg(5), momentum_row);
+    let refs = col_refs::<{ MomentumInput::LEN }>(&cols);
+    let kernel = momentum::kernel(&refs, RatioMode::FractionOfCritical);
+    // One buffer per column with room to place it at 64 bytes (streamed) or 8 past (stored).
+    let mut buffers: Vec<Vec<f64>> = (0..MomentumOutput::LEN).map(|_| vec![f64::NAN; n + 16]).collect();
+    let mut run = |isa: Isa, misalign: usize| {
+        let mut status = vec![0u8; n];
+        let mut it = buffers.iter_mut();
+        let outs: [&mut [f64]; MomentumOutput::LEN] = core::array::from_fn(|_| {
+            let b = it.next().unwrap();
+            let at = b.as_ptr().align_offset(64) + misalign;
+            &mut b[at..at + n]
+        });
+        assert_eq!(outs.iter().all(|c| (c.as_ptr() as usize).is_multiple_of(64)), misalign == 0);
+        batch::install(Some(2), || batch::run_isa_into(isa, outs, &mut status, &kernel)).unwrap();
+        let at = |b: &Vec<f64>| b.as_ptr().align_offset(64) + misalign;
+        (status, buffers.iter().map(|b| b[at(b)..at(b) + n].iter().map(|v| v.to_bits()).collect::<Vec<u64>>()).collect::<Vec<_>>())
+    };
+    for isa in Isa::ALL.into_iter().filter(|i| i.supported()) {
+        let stored = run(isa, 1);
+        let streamed = run(isa, 0);
+        let kinds = (0..8u8).filter(|k| stored.0.iter().filter(|s| *s == k).count() > n / 1000).count();
+        assert!(kinds >= 3, "{isa:?}: {kinds} kinds of status; the mix must reach the fallbacks");
+        assert!(stored == streamed, "{isa:?}: streamed outputs differ from stored ones");
+    }
+}
+
 /// `all_finite` (Σ v·0 ≥ 0) is exactly "every field finite", for one sample and per lane,
 /// whichever field holds the odd value.
 #[test]
