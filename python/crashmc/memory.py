@@ -7,9 +7,10 @@ column goes, its buffer joins a process-wide cache of recently freed buffers, an
 call that needs a column of the same length takes it, pages already mapped. Repeated large
 calls then run near the speed of ``out=`` refills without passing results around.
 
-The cache keeps at most ``limit`` bytes (1 GiB by default), the most recently freed first;
-``column_cache(0)`` turns it off and frees what it holds. Smaller columns are rows of one
-2-D array per call and are not cached.
+The cache keeps at most ``limit`` bytes, the most recently freed buffers first. By default
+the limit is an eighth of the machine's memory, between 256 MiB and 4 GiB (3 GiB on 24 GiB:
+the columns of one 10**7-sample crash3 call); ``column_cache(0)`` turns the cache off and
+frees what it holds. Smaller columns are rows of one 2-D array per call and are not cached.
 """
 
 from __future__ import annotations

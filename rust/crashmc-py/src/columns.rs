@@ -8,8 +8,9 @@
 //! pages are already mapped, and a later call that needs a column of the same length takes it
 //! from there. Smaller columns are rows of one numpy array (see [`fresh_columns`]).
 //!
-//! The cache holds at most [`limit`] bytes (default [`DEFAULT_LIMIT`]; `0` turns it off and
-//! frees what it holds), the most recently freed buffers first. Recycled memory holds stale
+//! The cache holds at most its limit in bytes ([`default_limit`]: an eighth of the machine's
+//! memory, between 256 MiB and 4 GiB; `0` turns it off and frees what it holds), the most
+//! recently freed buffers first. Recycled memory holds stale
 //! values until written, as `numpy.empty` does; every batch writes every value of its columns
 //! before Python sees them.
 
@@ -31,9 +32,21 @@ use pyo3::prelude::*;
 /// (`python benches/bench_batch.py --sizes 1e5`).
 pub const CACHED_FROM: usize = 4 << 20;
 
-/// Default bound on the bytes the cache keeps: the columns of a few 10^6-sample calls
-/// (crash3's 37 columns of 8 MB are 296 MB).
-pub const DEFAULT_LIMIT: usize = 1 << 30;
+/// The cache's default bound in bytes: an eighth of physical memory, at least 256 MiB and at
+/// most 4 GiB. On a 24 GiB machine, 3 GiB: the columns of one 10^7-sample crash3 call (37 of
+/// 80 MB), so that repeated calls of that size reuse their pages, or of ten at 10^6.
+fn default_limit() -> usize {
+    let physical = {
+        #[cfg(target_os = "linux")]
+        // SAFETY: sysconf has no preconditions; it returns -1 for an unknown name.
+        unsafe {
+            usize::try_from(libc::sysconf(libc::_SC_PHYS_PAGES)).unwrap_or(0).saturating_mul(usize::try_from(libc::sysconf(libc::_SC_PAGESIZE)).unwrap_or(0))
+        }
+        #[cfg(not(target_os = "linux"))]
+        0
+    };
+    (physical / 8).clamp(256 << 20, 4 << 30)
+}
 
 /// Alignment of a buffer: a transparent huge page.
 const HUGE_PAGE: usize = 2 << 20;
@@ -85,22 +98,29 @@ impl Drop for Buffer {
 struct Cache {
     free: VecDeque<Buffer>,
     bytes: usize,
-    limit: usize,
+    /// None until first used: then [`default_limit`]
+    limit: Option<usize>,
 }
 
-static CACHE: Mutex<Cache> = Mutex::new(Cache { free: VecDeque::new(), bytes: 0, limit: DEFAULT_LIMIT });
+static CACHE: Mutex<Cache> = Mutex::new(Cache { free: VecDeque::new(), bytes: 0, limit: None });
 
 fn cache() -> MutexGuard<'static, Cache> {
     // The cache's state is valid between any two statements, so a poisoned lock is usable.
-    CACHE.lock().unwrap_or_else(|e| e.into_inner())
+    let mut c = CACHE.lock().unwrap_or_else(|e| e.into_inner());
+    c.limit.get_or_insert_with(default_limit);
+    c
 }
 
 impl Cache {
+    fn limit(&self) -> usize {
+        self.limit.unwrap_or(0)
+    }
+
     /// Drops the oldest buffers until `room` more bytes fit under the limit; returns them, to be
     /// freed after the lock is released (unmapping takes a while).
     fn evict(&mut self, room: usize) -> Vec<Buffer> {
         let mut evicted = Vec::new();
-        while self.bytes + room > self.limit {
+        while self.bytes + room > self.limit() {
             let Some(b) = self.free.pop_front() else { break };
             self.bytes -= b.bytes();
             evicted.push(b);
@@ -124,7 +144,7 @@ fn take(len: usize) -> Option<Buffer> {
 /// Keeps `b` for a later call if it fits under the limit, evicting older buffers.
 fn give(b: Buffer) {
     let mut c = cache();
-    if b.bytes() > c.limit {
+    if b.bytes() > c.limit() {
         return;
     }
     let evicted = c.evict(b.bytes());
@@ -182,12 +202,12 @@ pub fn py_column_cache(limit: Option<i64>) -> PyResult<(usize, usize)> {
     let mut c = cache();
     let evicted = match limit {
         Some(l) => {
-            c.limit = usize::try_from(l).map_err(|_| PyValueError::new_err(format!("limit must be a number of bytes >= 0, got {l}")))?;
+            c.limit = Some(usize::try_from(l).map_err(|_| PyValueError::new_err(format!("limit must be a number of bytes >= 0, got {l}")))?);
             c.evict(0)
         }
         None => Vec::new(),
     };
-    let state = (c.bytes, c.limit);
+    let state = (c.bytes, c.limit());
     drop(c);
     drop(evicted);
     Ok(state)
