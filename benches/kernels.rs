@@ -79,6 +79,20 @@ fn batch_driver(c: &mut Criterion) {
                 batch::install(Some(threads), || batch::run_into(cols, &mut status, momentum::kernel(&col_refs, RatioMode::FractionOfCritical))).unwrap()
             })
         });
+        // Reused and 64-byte aligned (as the Python binding's large columns): 168 MB of
+        // outputs, written with non-temporal stores.
+        let mut aligned: Vec<Vec<f64>> = (0..21).map(|_| vec![0.0; n + 8]).collect();
+        g.bench_function(format!("momentum_1M_{threads}threads_reused_aligned_output"), |b| {
+            b.iter(|| {
+                let mut it = aligned.iter_mut();
+                let cols: [&mut [f64]; 21] = core::array::from_fn(|_| {
+                    let v = it.next().unwrap();
+                    let at = v.as_ptr().align_offset(64);
+                    &mut v[at..at + n]
+                });
+                batch::install(Some(threads), || batch::run_into(cols, &mut status, momentum::kernel(&col_refs, RatioMode::FractionOfCritical))).unwrap()
+            })
+        });
     }
     g.finish();
 }
