@@ -254,10 +254,31 @@ pub fn run_into<const O: usize, K: Kernel<O>>(columns: [&mut [f64]; O], status: 
 /// column is an output the caller does not want: it is computed (the others need it) but
 /// never stored, which saves its memory traffic.
 ///
+/// Outputs that outgrow the caches ([`streams`]) are written with non-temporal stores where
+/// their columns are 64-byte aligned.
+///
 /// # Panics
 /// If a column is neither empty nor of length `status.len()`.
 pub fn run_range_into<const O: usize, K: Kernel<O>>(start: usize, columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
-    run_range_into_isa(isa(), start, columns, status, kernel)
+    let stream = streams(status.len(), stored(&columns));
+    run_range_into_isa(isa(), start, columns, status, kernel, stream)
+}
+
+/// [`run_range_into`] with the kind of stores chosen by the caller: a caller that runs a large
+/// batch in slices passes [`streams`] of the whole batch.
+pub fn run_range_into_streamed<const O: usize, K: Kernel<O>>(start: usize, columns: [&mut [f64]; O], status: &mut [u8], kernel: &K, stream: bool) {
+    run_range_into_isa(isa(), start, columns, status, kernel, stream)
+}
+
+/// Whether a batch of `n` samples with `stored` output columns is written with non-temporal
+/// stores: from [`STREAM_BYTES`] of outputs.
+pub fn streams(n: usize, stored: usize) -> bool {
+    stored.saturating_mul(n).saturating_mul(size_of::<f64>()) >= STREAM_BYTES
+}
+
+/// Number of output columns that are stored (not empty).
+pub fn stored<const O: usize>(columns: &[&mut [f64]; O]) -> usize {
+    columns.iter().filter(|c| !c.is_empty()).count()
 }
 
 /// [`run`] with the lane kernels compiled for `isa` (which must be [`Isa::supported`], or
@@ -271,7 +292,8 @@ pub fn run_isa<const O: usize, K: Kernel<O>>(isa: Isa, n: usize, kernel: K) -> B
 
 /// [`run_into`] with the lane kernels compiled for `isa` (see [`run_isa`]).
 pub fn run_isa_into<const O: usize, K: Kernel<O>>(isa: Isa, columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
-    run_range_into_isa(isa, 0, columns, status, kernel)
+    let stream = streams(status.len(), stored(&columns));
+    run_range_into_isa(isa, 0, columns, status, kernel, stream)
 }
 
 /// [`run_into`] on the calling thread only, for callers that parallelize at a coarser grain
@@ -298,11 +320,10 @@ fn fill<const O: usize, K: Kernel<O>>(isa: Isa, kernel: &K, first: usize, cols: 
     }
 }
 
-fn run_range_into_isa<const O: usize, K: Kernel<O>>(isa: Isa, start: usize, columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
+fn run_range_into_isa<const O: usize, K: Kernel<O>>(isa: Isa, start: usize, columns: [&mut [f64]; O], status: &mut [u8], kernel: &K, stream: bool) {
     let isa = if isa.supported() { isa } else { Isa::Baseline };
     let n = status.len();
     check_columns(&columns, n);
-    let stream = columns.iter().filter(|c| !c.is_empty()).count() * n * size_of::<f64>() >= STREAM_BYTES;
     if n <= CHUNK {
         let mut cols = columns;
         fill(isa, kernel, start, &mut cols, status, stream);

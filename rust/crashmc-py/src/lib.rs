@@ -79,11 +79,13 @@ const SLAB: usize = 1 << 18;
 /// signals (KeyboardInterrupt) between them. Samples are independent, so the slabs change no bit.
 fn run_slabs<const O: usize, K: Kernel<O>>(py: Python<'_>, threads: Option<usize>, mut cols: [&mut [f64]; O], st: &mut [u8], kernel: &K) -> PyResult<()> {
     let n = st.len();
+    // Non-temporal stores or plain ones, by the size of the whole batch, not of a slab.
+    let stream = batch::streams(n, batch::stored(&cols));
     let mut start = 0;
     while start < n {
         let end = n.min(start + SLAB);
         let slab = cols.each_mut().map(|c| if c.is_empty() { &mut [][..] } else { &mut c[start..end] });
-        run_detached(py, threads, || batch::run_range_into(start, slab, &mut st[start..end], kernel))?;
+        run_detached(py, threads, || batch::run_range_into_streamed(start, slab, &mut st[start..end], kernel, stream))?;
         py.check_signals()?;
         start = end;
     }
