@@ -331,7 +331,9 @@ def test_column_cache_keeps_its_limit_and_spares_kept_fields(empty_column_cache)
     crashmc.momentum(**_large_momentum_inputs(4))  # takes the cached columns, never `kept`
     assert np.array_equal(kept, snapshot, equal_nan=True)
     assert crashmc.column_cache(0) == crashmc.ColumnCache(0, 0)
-    for bad in (-1, 1.5, True, "1"):
+    assert crashmc.column_cache(np.int64(7)).limit == 7
+    assert crashmc.column_cache(2**70).limit == 2**63 - 1  # no bound
+    for bad in (-1, 1.5, True, "1", np.bool_(True)):
         with pytest.raises(crashmc.InputError, match="limit must be a number of bytes"):
             crashmc.column_cache(bad)
 

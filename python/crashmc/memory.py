@@ -15,7 +15,10 @@ frees what it holds. Smaller columns are rows of one 2-D array per call and are 
 
 from __future__ import annotations
 
+import numbers
 from typing import NamedTuple, Optional
+
+import numpy as np
 
 from crashmc import _core
 from crashmc.errors import InputError
@@ -32,7 +35,8 @@ def column_cache(limit: Optional[int] = None) -> ColumnCache:
     """The column cache's state; with ``limit`` (bytes, an int >= 0), sets its bound first,
     freeing the oldest buffers beyond it (0 frees them all and turns the cache off)."""
     if limit is not None:
-        if isinstance(limit, bool) or not isinstance(limit, int) or limit < 0:
+        if isinstance(limit, (bool, np.bool_)) or not isinstance(limit, numbers.Integral) or limit < 0:
             raise InputError("limit", "must be a number of bytes (an int >= 0)", limit)
+        limit = min(int(limit), 2**63 - 1)  # more than any machine's memory: no bound
     held, bound = _core.column_cache(limit)
     return ColumnCache(held, bound)

@@ -10,9 +10,8 @@
 //!
 //! The cache holds at most its limit in bytes ([`default_limit`]: an eighth of the machine's
 //! memory, between 256 MiB and 4 GiB; `0` turns it off and frees what it holds), the most
-//! recently freed buffers first. Recycled memory holds stale
-//! values until written, as `numpy.empty` does; every batch writes every value of its columns
-//! before Python sees them.
+//! recently freed buffers first. Recycled memory holds stale values until written, as
+//! `numpy.empty` does; every batch writes every value of its columns before Python sees them.
 
 use std::alloc::{alloc, dealloc, Layout};
 use std::collections::VecDeque;
