@@ -6,8 +6,7 @@
 Prints samples/s for crashmc's batch API on 1 and 2 threads (fresh result arrays, whose large
 columns come from the column cache of crashmc.memory after the first call; "cold", with that
 cache emptied before each call, as in a process's first call; and on 2 threads refilling an
-earlier result with ``out=``, which saves the first-touch page faults of fresh arrays; and
-that with ``outputs=`` four ΔV/speed fields, which also saves the memory traffic of the
+earlier result with ``out=``, the same arrays each call; and that with ``outputs=`` four ΔV/speed fields, which also saves the memory traffic of the
 other fields: the numpy baseline still computes all of them), for the numpy-vectorized
 implementation of the same equations (benches/numpy_baseline.py) and for the scalar
 reference loop (crashmc.reference, timed on a subset), with the ratios, and the process's
