@@ -532,7 +532,11 @@ fn write_sample<const O: usize, K: Kernel<O>>(kernel: &K, i: usize, cols: &mut [
 /// thread per core unless RAYON_NUM_THREADS says otherwise). Pools are built once per size.
 pub fn install<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Send) -> Result<R, String> {
     match threads {
+        // The current pool (the global one, outside any pool) when it has that many threads:
+        // handing `f` to another pool's thread and waiting for it costs about 30 µs, as much
+        // as a 1000-sample batch (measured from Python: 74 against 43 µs a call).
         None | Some(0) => Ok(f()),
+        Some(t) if t == rayon::current_num_threads() => Ok(f()),
         Some(t) => Ok(pool(t)?.install(f)),
     }
 }
