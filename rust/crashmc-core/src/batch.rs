@@ -342,7 +342,7 @@ fn run_range_into_isa<const O: usize, K: Kernel<O>>(isa: Isa, start: usize, colu
 /// writes. Measured with `bench_batch.py --sizes 1e7` (`out=`, 2 threads): crash3 15.4 -> 23.4
 /// and energy 26.3 -> 44.7 M samples/s, in alternating runs. Smaller batches (and the Monte
 /// Carlo tiles, reread at once) store as usual, leaving their results in cache.
-const STREAM_BYTES: usize = 32 << 20;
+pub const STREAM_BYTES: usize = 32 << 20;
 
 /// One-sample kernels: compute a tile of samples into a stack buffer, then write it out column
 /// by column: O contiguous bursts instead of O interleaved store streams, which the hardware

@@ -250,7 +250,7 @@ pub fn centroid(depths: &[f64], positions: &[f64]) -> Centroid {
     integrals(depths, positions).centroid()
 }
 
-/// Checks the inputs of a standalone [`energy_batch`] sample.
+/// Checks the inputs of a standalone [`energy_sample`] (the [`energy_kernel`] batch).
 pub fn validate_energy(depths: &[f64], positions: &[f64], a: f64, b: f64, alpha: f64) -> Result<(), Invalid> {
     validate_profile("depths", "positions", depths, positions)?;
     validate_stiffness("A", "B", a, b)?;
