@@ -322,6 +322,48 @@ pub fn stream_fence() {
     }
 }
 
+/// `f64` values on whole 64-byte lines: a lane group at a multiple of [`LANES`] is one
+/// cache line, where in a `Vec<f64>` (16-byte aligned) most groups straddle two and each of
+/// their vector loads and stores costs two. The Monte Carlo tiles' buffers.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LaneBuf {
+    lines: Vec<F64x8>,
+    len: usize,
+}
+
+impl LaneBuf {
+    /// `len` copies of `v`.
+    pub fn filled(v: f64, len: usize) -> Self {
+        LaneBuf { lines: vec![F64x8([v; LANES]); len.div_ceil(LANES)], len }
+    }
+}
+
+impl From<&[f64]> for LaneBuf {
+    fn from(values: &[f64]) -> Self {
+        let mut b = LaneBuf::filled(0.0, values.len());
+        b.copy_from_slice(values);
+        b
+    }
+}
+
+impl core::ops::Deref for LaneBuf {
+    type Target = [f64];
+    #[inline(always)]
+    fn deref(&self) -> &[f64] {
+        // SAFETY: F64x8 is `repr(C)` over [f64; LANES] (64 bytes, no padding), so the lines
+        // are `LANES * lines.len() >= len` contiguous, initialized f64s.
+        unsafe { core::slice::from_raw_parts(self.lines.as_ptr().cast::<f64>(), self.len) }
+    }
+}
+
+impl core::ops::DerefMut for LaneBuf {
+    #[inline(always)]
+    fn deref_mut(&mut self) -> &mut [f64] {
+        // SAFETY: as in `deref`, through the unique borrow of the lines.
+        unsafe { core::slice::from_raw_parts_mut(self.lines.as_mut_ptr().cast::<f64>(), self.len) }
+    }
+}
+
 impl Real for F64x8 {
     type Mask = M64x8;
 
@@ -453,5 +495,18 @@ mod tests {
         assert_eq!(s.0, [-1.0, -2.0, -3.0, -4.0, 5.0, 6.0, 7.0, 8.0]);
         assert!(F64x8::all(!m | m) && F64x8::all(!(m & !m)));
         assert_eq!(F64x8::splat(-0.0).bit(63), F64x8::mask(true));
+    }
+
+    #[test]
+    fn lane_buffers_are_whole_lines_of_their_values() {
+        let values: Vec<f64> = (0..21).map(|i| i as f64 * 0.5).collect();
+        for len in [0, 1, 7, 8, 9, 21] {
+            let mut b = LaneBuf::from(&values[..len]);
+            assert_eq!(&b[..], &values[..len]);
+            assert!((b.as_ptr() as usize).is_multiple_of(64), "length {len}");
+            b.iter_mut().for_each(|v| *v = -*v);
+            assert_eq!(b.iter().map(|v| -v).collect::<Vec<_>>(), &values[..len]);
+            assert_eq!(LaneBuf::filled(f64::NAN, len).iter().filter(|v| v.is_nan()).count(), len);
+        }
     }
 }

@@ -12,6 +12,7 @@ use crate::batch::{self, isa, with_isa, Col, Kernel, PointCol};
 use crate::crash3::{self, Crash3Input, ProfileCols, Profiles};
 use crate::crush::Face;
 use crate::energy::{self, Contact, EnergyInput, EnergyOutput};
+use crate::lanes::LaneBuf;
 use crate::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
 use crate::status::Status;
 use crate::stiffness;
@@ -236,16 +237,16 @@ const PILOT_KEEP_MAX: usize = 1 << 21;
 struct Scratch {
     sums: BlockSums,
     /// a tile's inputs, input-major ([`TILE`] values each; constants written once)
-    inputs: Vec<f64>,
+    inputs: LaneBuf,
     /// a tile's profiles: point-major (`TILE` values per point), or one row if constant
-    tile_profiles: Vec<Vec<f64>>,
+    tile_profiles: Vec<LaneBuf>,
     /// a tile's outputs, output-major (`TILE` values each)
-    outputs: Vec<f64>,
+    outputs: LaneBuf,
     status: [u8; TILE],
     /// the tile's draws: [`TILE`] standard normals (uniforms) per column, one column per draw
     /// of a sample in [`Study::sample_tile`]'s order
-    z: Vec<f64>,
-    u: Vec<f64>,
+    z: LaneBuf,
+    u: LaneBuf,
 }
 
 /// Samples are drawn a tile at a time (a column of draws per random quantity, eight lanes at
@@ -364,7 +365,9 @@ impl Study {
 
     fn scratch(&self) -> Scratch {
         // Constant inputs are written once here, a full column each, and never redrawn.
-        let mut inputs = vec![0.0; MAX_IN * TILE];
+        // Every buffer on cache lines: in 16-byte aligned `Vec`s most lane-group loads and
+        // stores of the tile split two lines.
+        let mut inputs = LaneBuf::filled(0.0, MAX_IN * TILE);
         for (k, col) in inputs.chunks_exact_mut(TILE).enumerate().take(self.scalars.len()) {
             if let Some(&v) = self.constant(k) {
                 col.fill(v);
@@ -373,11 +376,11 @@ impl Study {
         Scratch {
             sums: BlockSums::new(self.tracked.len()),
             inputs,
-            tile_profiles: self.profiles.iter().map(|p| if p.is_const() { p.nominal() } else { vec![0.0; p.mean.len() * TILE] }).collect(),
-            outputs: vec![f64::NAN; MAX_OUT * TILE],
+            tile_profiles: self.profiles.iter().map(|p| if p.is_const() { LaneBuf::from(&p.nominal()[..]) } else { LaneBuf::filled(0.0, p.mean.len() * TILE) }).collect(),
+            outputs: LaneBuf::filled(f64::NAN, MAX_OUT * TILE),
             status: [0; TILE],
-            z: vec![0.0; self.normals * TILE],
-            u: vec![0.0; self.uniforms * TILE],
+            z: LaneBuf::filled(0.0, self.normals * TILE),
+            u: LaneBuf::filled(0.0, self.uniforms * TILE),
         }
     }
 
