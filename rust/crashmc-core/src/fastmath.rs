@@ -1,4 +1,4 @@
-//! Inlinable, branch-light `sin_cos` and `atan2` for the per-sample kernels.
+//! Inlinable, branch-light `sin_cos`, `atan2` and `ln` for the per-sample kernels.
 //!
 //! glibc's `sincos` and `atan2` are accurate but opaque calls (about 115 and 110 instructions
 //! per call here, a quarter of the momentum kernel). These are the fdlibm/musl kernels (the
@@ -27,6 +27,41 @@ const PIO2_3T: f64 = 8.478_427_660_368_899_569_97e-32;
 const TO_INT: f64 = 6_755_399_441_055_744.0;
 /// Largest |x| reduced here.
 const REDUCE_MAX: f64 = 1_647_099.0; // < 2^20 · π/2
+
+/// ln x for finite x > 0, subnormals included: musl's `log` (`libm::log`, bit for bit), its
+/// branches turned into selects so that a loop of it vectorizes (the truncated normal's Φ⁻¹
+/// tails, [`crate::mc::dist::phi_inv_in_place`]). Zero, negative and non-finite arguments
+/// give garbage, which the callers mask.
+#[inline(always)]
+pub fn ln_positive(x: f64) -> f64 {
+    const LN2_HI: f64 = 6.93147180369123816490e-01;
+    const LN2_LO: f64 = 1.90821492927058770002e-10;
+    const LG1: f64 = 6.666666666666735130e-01;
+    const LG2: f64 = 3.999999999940941908e-01;
+    const LG3: f64 = 2.857142874366239149e-01;
+    const LG4: f64 = 2.222219843214978396e-01;
+    const LG5: f64 = 1.818357216161805012e-01;
+    const LG6: f64 = 1.531383769920937332e-01;
+    const LG7: f64 = 1.479819860511658591e-01;
+    // a subnormal is scaled up by 2^54 first
+    let subnormal = x < f64::MIN_POSITIVE;
+    let x = if subnormal { x * f64::from_bits(0x4350_0000_0000_0000) } else { x };
+    // x = 2^k (1 + f) with 1 + f in [√2/2, √2)
+    let ui = x.to_bits();
+    let hx = ((ui >> 32) as u32).wrapping_add(0x3ff0_0000 - 0x3fe6_a09e);
+    let k = (hx >> 20) as i32 - 0x3ff - if subnormal { 54 } else { 0 };
+    let hx = (hx & 0x000f_ffff) + 0x3fe6_a09e;
+    let f = f64::from_bits(((hx as u64) << 32) | (ui & 0xffff_ffff)) - 1.0;
+    let hfsq = 0.5 * f * f;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let w = z * z;
+    let t1 = w * (LG2 + w * (LG4 + w * LG6));
+    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
+    let r = t2 + t1;
+    let dk = k as f64;
+    s * (hfsq + r) + dk * LN2_LO - hfsq + f + dk * LN2_HI
+}
 
 /// sin on |x| <= π/4 (fdlibm's __kernel_sin with no tail).
 #[inline(always)]
@@ -188,6 +223,26 @@ mod tests {
             let (s0, c0) = x.sin_cos();
             let close = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan()) || ulps(a, b) <= 2.0 || (a - b).abs() <= 2.0 * f64::EPSILON;
             assert!(close(s, s0) && close(c, c0), "{x}: ({s}, {c}) vs ({s0}, {c0})");
+        }
+    }
+
+    #[test]
+    fn ln_positive_is_libm_log_bit_for_bit() {
+        let mut st = 13u64;
+        let mut worst: f64 = 0.0;
+        for i in 0..1_000_000 {
+            // every binade, subnormals included, and values next to 1
+            let e = (lcg(&mut st) * 2100.0) as i32 - 1075;
+            let x = if i % 7 == 0 { 1.0 + (lcg(&mut st) - 0.5) * 1e-6 } else { (1.0 + lcg(&mut st)) * 2f64.powi(e) };
+            if !(x > 0.0 && x.is_finite()) {
+                continue;
+            }
+            assert_eq!(ln_positive(x).to_bits(), libm::log(x).to_bits(), "ln {x:e}");
+            worst = worst.max(ulps(ln_positive(x), x.ln()));
+        }
+        assert!(worst <= 1.0, "ln off by {worst} ulp from the system's");
+        for x in [5e-324, 1e-310, f64::MIN_POSITIVE, 0.5, 1.0, 1.0 - f64::EPSILON / 2.0, 1.0 + f64::EPSILON, 2.0, 0.075, 1e300, f64::MAX] {
+            assert_eq!(ln_positive(x).to_bits(), libm::log(x).to_bits(), "ln {x:e}");
         }
     }
 

@@ -1,6 +1,7 @@
 //! Input distributions for Monte Carlo studies: inverse CDFs and copula transforms (the
 //! draws they map come from [`super::stream`]).
 
+use crate::fastmath::ln_positive;
 use crate::lanes::LANES;
 
 /// A scalar input's distribution. Parameters are checked by [`Dist::validate`].
@@ -176,6 +177,13 @@ impl Dist {
             }
             return;
         }
+        if let Dist::Uniform { lo, hi } = *self {
+            // one vector loop: matching the variant per value cost an indirect jump each
+            for (o, &u) in out.iter_mut().zip(u) {
+                *o = lo + (hi - lo) * u;
+            }
+            return;
+        }
         for (o, &u) in out.iter_mut().zip(u) {
             *o = self.quantile(u);
         }
@@ -254,8 +262,10 @@ fn phi_inv_central(q: f64) -> f64 {
 }
 
 /// [`phi_inv`] of every value of `p`, in place, eight at a time: the central formula for
-/// all lanes (one vector pass), then [`phi_inv`] itself for the lanes outside it. The same
-/// bits as the scalar function.
+/// all lanes (one vector pass); where a lane is outside it, the near tail for all lanes (a
+/// second pass, with [`ln_positive`] in lanes), and [`phi_inv`] itself for what neither
+/// covers (p outside (0, 1), or beyond e^-25 from 0 or 1). The same bits as the scalar
+/// function.
 #[inline(always)]
 pub fn phi_inv_in_place(p: &mut [f64]) {
     let (groups, rest) = p.as_chunks_mut::<LANES>();
@@ -266,14 +276,25 @@ pub fn phi_inv_in_place(p: &mut [f64]) {
             x[l] = phi_inv_central(q);
             central &= q.abs() <= PHI_INV_CENTRAL; // false for NaN
         }
-        // The lanes outside are patched in place after the vector store: patching `x` first
+        // The other lanes are patched in place after the vector store: patching `x` first
         // made the store a wide reload of narrow writes, a failed store forward per group.
         let p = *g;
         *g = x;
         if !central {
-            for (v, &p) in g.iter_mut().zip(&p) {
-                if !((p - 0.5).abs() <= PHI_INV_CENTRAL) {
-                    *v = phi_inv(p);
+            let mut left = false;
+            for l in 0..LANES {
+                let q = p[l] - 0.5;
+                let (t, near) = phi_inv_tail(p[l], q);
+                let outside = !(q.abs() <= PHI_INV_CENTRAL);
+                g[l] = if outside & near { t } else { g[l] };
+                left |= outside & !near;
+            }
+            if left {
+                for (v, &p) in g.iter_mut().zip(&p) {
+                    let q = p - 0.5;
+                    if !(q.abs() <= PHI_INV_CENTRAL) && !phi_inv_tail(p, q).1 {
+                        *v = phi_inv(p);
+                    }
                 }
             }
         }
@@ -281,6 +302,24 @@ pub fn phi_inv_in_place(p: &mut [f64]) {
     for v in rest {
         *v = phi_inv(*v);
     }
+}
+
+/// AS 241's tail formula for r = sqrt(-ln min(p, 1 - p)) <= 5, at q = p - 1/2, branch-free;
+/// and whether it applies (0 < p < 1 and r <= 5).
+#[inline(always)]
+#[allow(clippy::excessive_precision)]
+fn phi_inv_tail(p: f64, q: f64) -> (f64, bool) {
+    let m = if q < 0.0 { p } else { 1.0 - p };
+    let r = (-ln_positive(m)).sqrt();
+    let near = m > 0.0 && r <= 5.0; // false for NaN
+    let r = r - 1.6;
+    let val = (((((((7.7454501427834140764e-4 * r + 0.0227238449892691845833) * r + 0.24178072517745061177) * r
+        + 1.27045825245236838258) * r + 3.64784832476320460504) * r + 5.7694972214606914055) * r
+        + 4.6303378461565452959) * r + 1.42343711074968357734)
+        / (((((((1.05075007164441684324e-9 * r + 5.475938084995344946e-4) * r + 0.0151986665636164571966) * r
+            + 0.14810397642748007459) * r + 0.68976733498510000455) * r + 1.6763848301838038494) * r
+            + 2.05319162663775882187) * r + 1.0);
+    (if q < 0.0 { -val } else { val }, near)
 }
 
 /// Standard normal quantile Φ⁻¹(p), Wichura's AS 241 (PPND16, relative error ~1e-16).
@@ -297,25 +336,17 @@ pub fn phi_inv(p: f64) -> f64 {
     if q.abs() <= PHI_INV_CENTRAL {
         return phi_inv_central(q);
     }
-    let mut r = if q < 0.0 { p } else { 1.0 - p };
-    r = (-r.ln()).sqrt();
-    let val = if r <= 5.0 {
-        r -= 1.6;
-        (((((((7.7454501427834140764e-4 * r + 0.0227238449892691845833) * r + 0.24178072517745061177) * r
-            + 1.27045825245236838258) * r + 3.64784832476320460504) * r + 5.7694972214606914055) * r
-            + 4.6303378461565452959) * r + 1.42343711074968357734)
-            / (((((((1.05075007164441684324e-9 * r + 5.475938084995344946e-4) * r + 0.0151986665636164571966) * r
-                + 0.14810397642748007459) * r + 0.68976733498510000455) * r + 1.6763848301838038494) * r
-                + 2.05319162663775882187) * r + 1.0)
-    } else {
-        r -= 5.0;
-        (((((((2.01033439929228813265e-7 * r + 2.71155556874348757815e-5) * r + 0.0012426609473880784386) * r
-            + 0.026532189526576123093) * r + 0.29656057182850489123) * r + 1.7848265399172913358) * r
-            + 5.4637849111641143699) * r + 6.6579046435011037772)
-            / (((((((2.04426310338993978564e-15 * r + 1.4215117583164458887e-7) * r + 1.8463183175100546818e-5) * r
-                + 7.868691311456132591e-4) * r + 0.0148753612908506148525) * r + 0.13692988092273580531) * r
-                + 0.59983220655588793769) * r + 1.0)
-    };
+    let (t, near) = phi_inv_tail(p, q);
+    if near {
+        return t;
+    }
+    let r = (-ln_positive(if q < 0.0 { p } else { 1.0 - p })).sqrt() - 5.0;
+    let val = (((((((2.01033439929228813265e-7 * r + 2.71155556874348757815e-5) * r + 0.0012426609473880784386) * r
+        + 0.026532189526576123093) * r + 0.29656057182850489123) * r + 1.7848265399172913358) * r
+        + 5.4637849111641143699) * r + 6.6579046435011037772)
+        / (((((((2.04426310338993978564e-15 * r + 1.4215117583164458887e-7) * r + 1.8463183175100546818e-5) * r
+            + 7.868691311456132591e-4) * r + 0.0148753612908506148525) * r + 0.13692988092273580531) * r
+            + 0.59983220655588793769) * r + 1.0);
     if q < 0.0 { -val } else { val }
 }
 
@@ -357,6 +388,7 @@ mod tests {
             Dist::truncated_normal(0.0, 1.0, -9.0, -7.5),
             Dist::Normal { mean: 2.0, sd: 0.5 },
             Dist::Triangular { lo: 1.0, mode: 2.0, hi: 5.0 },
+            Dist::Uniform { lo: -0.1, hi: 0.1 },
         ];
         // 0, 1 - 2^-52, the central cut-offs and a spread, not a multiple of the lane width
         let mut u: Vec<f64> = (0..1003).map(|i| (i as f64 * 0.618_033_988_749_895) % 1.0).collect();
@@ -373,7 +405,14 @@ mod tests {
                 assert_eq!(o.to_bits(), d.from_normal(z).to_bits(), "{d:?} at z = {z}");
             }
         }
-        let mut p = vec![0.3, f64::NAN, 0.0, 1.0, 1e-300, 0.999, 0.5, 0.2, 0.9];
+        // lane groups with: every kind of lane; near tails beside left-over lanes (e^-25 is
+        // 1.4e-11); near tails only; then a remainder
+        let mut p = vec![
+            0.3, f64::NAN, 0.0, 1.0, 1e-300, 0.999, 0.5, 0.2,
+            0.01, 0.99, 0.05, 1e-11, 2e-11, 5e-324, 0.93, -0.5,
+            0.07, 0.926, 1e-3, 1.0 - 1e-9, 0.0749, 0.9251, 0.3, 0.5,
+            0.9,
+        ];
         let want: Vec<u64> = p.iter().map(|&p| phi_inv(p).to_bits()).collect();
         phi_inv_in_place(&mut p);
         assert_eq!(p.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), want);
