@@ -101,6 +101,36 @@ fn zig_first(bits: u64) -> (f64, bool) {
     (x, x.abs() < ZIG_NORM_X[i + 1])
 }
 
+/// Relative margin of [`wedge_accepts`]'s bounds: far above the roundings they must cover
+/// (a few 1e-15), far below the bounds' own gap in most layers.
+const WEDGE_MARGIN: f64 = 1e-12;
+
+/// The wedge test of layer `i >= 1` at `x` (X[i+1] <= |x| < X[i]): `y < libm::exp(-x²/2)`,
+/// mostly decided without the call. exp(-x²/2) is F[i+1] e^δ with δ = (X[i+1]² - x²)/2 <= 0,
+/// and 1 + δ <= e^δ <= 1 + δ + δ²/2; `y` below the lower bound (less the margin) is accepted,
+/// above the upper one rejected, and only `y` between them (about 1 % of wedge tests) pays
+/// for the exp. The margin covers the roundings of F, of δ and of exp itself, so every
+/// decision is the exp's own: the same draws as the plain test, bit for bit.
+#[inline(always)]
+fn wedge_accepts(i: usize, x: f64, y: f64) -> bool {
+    let (lo, hi) = wedge_bounds(i, x);
+    if y < lo {
+        return true;
+    }
+    if y >= hi {
+        return false;
+    }
+    y < libm::exp(-x * x / 2.0)
+}
+
+/// [`wedge_accepts`]'s bounds on exp(-x²/2), margins included.
+#[inline(always)]
+fn wedge_bounds(i: usize, x: f64) -> (f64, f64) {
+    let (x1, f1, a) = (ZIG_NORM_X[i + 1], ZIG_NORM_F[i + 1], x.abs());
+    let d = (x1 - a) * (x1 + a) * 0.5;
+    (f1 * (1.0 + d) * (1.0 - WEDGE_MARGIN), f1 * (1.0 + d + 0.5 * d * d) * (1.0 + WEDGE_MARGIN))
+}
+
 /// u = 2 + k 2^-51 - 3 in [-1, 1), exactly, from the top 52 bits.
 #[inline(always)]
 fn zig_u(bits: u64) -> f64 {
@@ -131,7 +161,7 @@ impl LaneRng {
                 return self.normal_tail(l, x);
             }
             let f = one_to_two(self.next_lane(l)) - 1.0;
-            if ZIG_NORM_F[i + 1] + (ZIG_NORM_F[i] - ZIG_NORM_F[i + 1]) * f < libm::exp(-x * x / 2.0) {
+            if wedge_accepts(i, x, ZIG_NORM_F[i + 1] + (ZIG_NORM_F[i] - ZIG_NORM_F[i + 1]) * f) {
                 return x;
             }
             bits = self.next_lane(l);
@@ -462,6 +492,37 @@ mod tests {
         }
         let d = ks_distance(z, cdf);
         assert!(d < 1.95 / ((1 << 17) as f64).sqrt(), "KS distance {d} (P_fast {p_fast})");
+    }
+
+    #[test]
+    fn the_wedge_squeeze_decides_as_exp_does() {
+        // every layer's wedge, random y over its height and y within a few ulp of the density
+        // (where the bounds must hand over to exp)
+        let mut rng = LaneRng::new(41);
+        let (mut by_bounds, mut tests) = (0u64, 0u64);
+        for _ in 0..200_000 {
+            for w in rng.next() {
+                let i = 1 + zig_layer(w) % (ZIG_LAYERS - 1);
+                let (x0, x1) = (ZIG_NORM_X[i], ZIG_NORM_X[i + 1]);
+                let x = (x1 + (x0 - x1) * (one_to_two(w.rotate_left(17)) - 1.0)).copysign(zig_u(w));
+                let e = libm::exp(-x * x / 2.0);
+                let f = one_to_two(w.rotate_left(41)) - 1.0;
+                let ys = [
+                    ZIG_NORM_F[i + 1] + (ZIG_NORM_F[i] - ZIG_NORM_F[i + 1]) * f,
+                    e,
+                    f64::from_bits(e.to_bits() + 3),
+                    f64::from_bits(e.to_bits() - 3),
+                    e * (1.0 + 2e-12 * (f - 0.5)),
+                ];
+                for y in ys {
+                    assert_eq!(wedge_accepts(i, x, y), y < e, "layer {i}, x {x}, y {y:e}, exp {e:e}");
+                }
+                let ((lo, hi), y) = (wedge_bounds(i, x), ys[0]);
+                tests += 1;
+                by_bounds += u64::from(y < lo || y >= hi);
+            }
+        }
+        assert!(by_bounds as f64 > 0.99 * tests as f64, "the bounds decide {by_bounds} of {tests}");
     }
 
     #[test]
