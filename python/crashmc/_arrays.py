@@ -26,6 +26,9 @@ __all__ = ["ArrayLike", "Prepared", "Profile", "as_float_array", "as_profile", "
 
 def as_float_array(name: str, value: Any) -> np.ndarray:
     """``value`` as a float64 array, or TypeError naming ``name``."""
+    if type(value) is float:
+        # the common scalar argument, without the checks below (a third of a scalar call)
+        return np.array(value)
     if isinstance(value, (str, bytes, Mapping)) or value is None:
         raise TypeError(f"{name} must be a real number or an array of real numbers, got {type(value).__name__}")
     if isinstance(value, np.ma.MaskedArray):
@@ -73,6 +76,8 @@ def broadcast_shape(shapes: Mapping[str, tuple[int, ...]]) -> tuple[int, ...]:
 
 def column(arr: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     """A contiguous 1-D column: length 1 for a broadcast value, else prod(shape)."""
+    if arr.ndim == 0 and arr.dtype == np.float64:
+        return arr.reshape(1)  # a view; a 0-d array is contiguous
     if arr.size == 1:
         return np.ascontiguousarray(arr, dtype=np.float64).reshape(1)
     if arr.shape != shape:
