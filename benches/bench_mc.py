@@ -10,7 +10,9 @@ inputs), in one run on this machine:
 * (b) numpy + Rust batch: numpy sampling + crashmc.crash3 batch + numpy statistics.
 * python: Python's random module + the scalar reference loop (crashmc.reference), on
   --python-samples samples.
-Peak RSS of the fused engine is measured in a fresh subprocess per n.
+Peak RSS of the fused engine is measured in a fresh subprocess per n. "steal" is the share of
+the machine's CPU time the hypervisor gave to others during the 2-thread runs (/proc/stat; see
+benches/machine_check.py): on a shared VM it caps what two threads can show.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from crashmc.mc.example import PROFILE_POSITIONS, example_inputs
 
 sys.path.insert(0, str(Path(__file__).parent))
 import numpy_baseline as nb  # noqa: E402
+from machine_check import cpu_times  # noqa: E402
 
 D1 = np.array([0.12, 0.30, 0.42, 0.44, 0.33, 0.15])
 D2 = np.array([0.20, 0.35, 0.38, 0.30, 0.18, 0.06])
@@ -149,16 +152,19 @@ def main() -> None:
     py = python_rate(args.python_samples)
     print(f"crash3 example study, {crashmc._core.thread_count()} threads available (samples/s)")
     print(f"{'n':>7s} {'fused 1t':>10s} {'fused 2t':>10s} {'2t/1t':>6s} {'(a) numpy':>10s} {'(b) np+Rust':>11s} "
-          f"{'python':>8s} {'2t/(a)':>7s} {'2t/(b)':>7s} {'2t/python':>10s}")
+          f"{'python':>8s} {'2t/(a)':>7s} {'2t/(b)':>7s} {'2t/python':>10s} {'steal':>6s}")
     for size in sizes:
         n = int(size)
         repeat = 2 if n <= 1_000_000 else 1
         f1 = max(fused_rate(n, 1) for _ in range(repeat))
+        before = cpu_times()
         f2 = max(fused_rate(n, None) for _ in range(repeat))
+        d = [b - a for a, b in zip(before, cpu_times())]
+        steal = d[7] / max(1, sum(d))
         a = run_numpy(n, rust_solve=False)
         b = run_numpy(n, rust_solve=True)
         print(f"{n:7.0e} {f1:10.3e} {f2:10.3e} {f2 / f1:6.2f} {a:10.3e} {b:11.3e} {py:8.0f} "
-              f"{f2 / a:7.1f} {f2 / b:7.1f} {f2 / py:10.0f}")
+              f"{f2 / a:7.1f} {f2 / b:7.1f} {f2 / py:10.0f} {steal:6.0%}")
     for size in args.rss_sizes:
         out = subprocess.run([sys.executable, __file__, "--rss-child", str(size)], capture_output=True, text=True, check=True)
         r = json.loads(out.stdout)
