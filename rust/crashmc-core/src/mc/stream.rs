@@ -108,9 +108,10 @@ const WEDGE_MARGIN: f64 = 1e-12;
 /// The wedge test of layer `i >= 1` at `x` (X[i+1] <= |x| < X[i]): `y < libm::exp(-x²/2)`,
 /// mostly decided without the call. exp(-x²/2) is F[i+1] e^δ with δ = (X[i+1]² - x²)/2 <= 0,
 /// and 1 + δ <= e^δ <= 1 + δ + δ²/2; `y` below the lower bound (less the margin) is accepted,
-/// above the upper one rejected, and only `y` between them (about 1 % of wedge tests) pays
-/// for the exp. The margin covers the roundings of F, of δ and of exp itself, so every
-/// decision is the exp's own: the same draws as the plain test, bit for bit.
+/// above the upper one rejected, and only `y` between them (0.15 % of the wedge tests in
+/// `the_wedge_squeeze_decides_as_exp_does`) pays for the exp. The margin covers the
+/// roundings of F, of δ and of exp itself, so every decision is the exp's own: the same draws
+/// as the plain test, bit for bit.
 #[inline(always)]
 fn wedge_accepts(i: usize, x: f64, y: f64) -> bool {
     let (lo, hi) = wedge_bounds(i, x);
