@@ -27,7 +27,7 @@ __all__ = ["ArrayLike", "Prepared", "Profile", "as_float_array", "as_profile", "
 def as_float_array(name: str, value: Any) -> np.ndarray:
     """``value`` as a float64 array, or TypeError naming ``name``."""
     if type(value) is float:
-        # the common scalar argument, without the checks below (a third of a scalar call)
+        # the common scalar argument, without the checks below (a fifth of a scalar call)
         return np.array(value)
     if isinstance(value, (str, bytes, Mapping)) or value is None:
         raise TypeError(f"{name} must be a real number or an array of real numbers, got {type(value).__name__}")
