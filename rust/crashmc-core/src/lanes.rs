@@ -324,8 +324,9 @@ pub fn stream_fence() {
 
 /// `f64` values on whole 64-byte lines: a lane group at a multiple of [`LANES`] is one
 /// cache line, where in a `Vec<f64>` (16-byte aligned) most groups straddle two and each of
-/// their vector loads and stores costs two. The Monte Carlo tiles' buffers.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// their vector loads and stores costs two. The Monte Carlo tiles' buffers. (No derived
+/// `PartialEq` or `Debug`: they would read the padding beyond `len`; compare the slices.)
+#[derive(Clone)]
 pub struct LaneBuf {
     lines: Vec<F64x8>,
     len: usize,
