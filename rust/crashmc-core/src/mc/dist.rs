@@ -290,9 +290,9 @@ pub fn phi_inv_in_place(p: &mut [f64]) {
                 left |= outside & !near;
             }
             if left {
+                // phi_inv gives the near-tail lanes their own bits again
                 for (v, &p) in g.iter_mut().zip(&p) {
-                    let q = p - 0.5;
-                    if !(q.abs() <= PHI_INV_CENTRAL) && !phi_inv_tail(p, q).1 {
+                    if !((p - 0.5).abs() <= PHI_INV_CENTRAL) {
                         *v = phi_inv(p);
                     }
                 }
