@@ -261,7 +261,7 @@ pub fn run_into<const O: usize, K: Kernel<O>>(columns: [&mut [f64]; O], status: 
 /// If a column is neither empty nor of length `status.len()`.
 pub fn run_range_into<const O: usize, K: Kernel<O>>(start: usize, columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
     let stream = streams(status.len(), stored(&columns));
-    run_range_into_isa(isa(), start, columns, status, kernel, stream)
+    run_range_into_streamed(start, columns, status, kernel, stream)
 }
 
 /// [`run_range_into`] with the kind of stores chosen by the caller: a caller that runs a large
