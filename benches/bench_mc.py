@@ -34,7 +34,7 @@ from crashmc.mc.example import PROFILE_POSITIONS, example_inputs
 
 sys.path.insert(0, str(Path(__file__).parent))
 import numpy_baseline as nb  # noqa: E402
-from machine_check import cpu_times  # noqa: E402
+from machine_check import cpu_times, steal_share  # noqa: E402
 
 D1 = np.array([0.12, 0.30, 0.42, 0.44, 0.33, 0.15])
 D2 = np.array([0.20, 0.35, 0.38, 0.30, 0.18, 0.06])
@@ -159,8 +159,7 @@ def main() -> None:
         f1 = max(fused_rate(n, 1) for _ in range(repeat))
         before = cpu_times()
         f2 = max(fused_rate(n, None) for _ in range(repeat))
-        d = [b - a for a, b in zip(before, cpu_times())]
-        steal = d[7] / max(1, sum(d))
+        steal = steal_share(before, cpu_times())
         a = run_numpy(n, rust_solve=False)
         b = run_numpy(n, rust_solve=True)
         print(f"{n:7.0e} {f1:10.3e} {f2:10.3e} {f2 / f1:6.2f} {a:10.3e} {b:11.3e} {py:8.0f} "

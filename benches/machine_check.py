@@ -52,6 +52,13 @@ def cpu_times() -> list[int]:
         return [0] * 8
 
 
+def steal_share(before: list[int], after: list[int]) -> float:
+    """The share of the machine's CPU time between two :func:`cpu_times` readings that the
+    hypervisor gave to others."""
+    d = [b - a for a, b in zip(before, after)]
+    return d[7] / max(1, sum(d))
+
+
 def run(cores: list[int], seconds: float) -> tuple[dict[int, list[float]], float]:
     """Each core's rates, and the steal share of the machine's CPU time meanwhile."""
     queue = mp.Queue()
@@ -62,8 +69,7 @@ def run(cores: list[int], seconds: float) -> tuple[dict[int, list[float]], float
     out = dict(queue.get() for _ in procs)
     for p in procs:
         p.join()
-    d = [b - a for a, b in zip(before, cpu_times())]
-    return out, d[7] / max(1, sum(d))
+    return out, steal_share(before, cpu_times())
 
 
 def main() -> None:
