@@ -70,12 +70,33 @@ impl Status {
 #[inline(always)]
 pub fn overflow_masks(out: &[F64x8]) -> (M64x8, M64x8) {
     use crate::lanes::Real;
-    let (mut finite, mut no_inf) = (F64x8::mask(true), F64x8::mask(true));
-    for o in out {
-        finite = finite & o.is_finite();
-        no_inf = no_inf & (o.is_finite() | o.is_nan());
+    // x - x is +0 for finite x and NaN for ±inf and NaN, so running sums of it are NaN exactly
+    // in the lanes with a non-finite output: two vector operations an output, on four
+    // independent chains (a class test and two mask blends an output had been 10% of the
+    // crash3 kernel's time in `perf`). Four outputs a step: a loop over one output at a time
+    // is vectorized across the outputs, with a gather per lane group.
+    let (quads, rest) = out.as_chunks::<4>();
+    let mut sums = [F64x8::splat(0.0); 4];
+    for q in quads {
+        sums = core::array::from_fn(|j| sums[j] + (q[j] - q[j]));
     }
-    (finite, no_inf)
+    for (s, o) in sums.iter_mut().zip(rest) {
+        *s = *s + (*o - *o);
+    }
+    let finite = !((sums[0] + sums[1]) + (sums[2] + sums[3])).is_nan();
+    if F64x8::all(finite) {
+        return (finite, finite);
+    }
+    // Some lane has a NaN or infinite output (a flagged or invalid sample): tell them apart.
+    let no_inf = |o: &F64x8| o.is_finite() | o.is_nan();
+    let mut ok = [F64x8::mask(true); 4];
+    for q in quads {
+        ok = core::array::from_fn(|j| ok[j] & no_inf(&q[j]));
+    }
+    for (k, o) in ok.iter_mut().zip(rest) {
+        *k = *k & no_inf(o);
+    }
+    (finite, (ok[0] & ok[1]) & (ok[2] & ok[3]))
 }
 
 /// The status code of each lane of a group: that of the first rule whose mask holds in the
@@ -170,6 +191,45 @@ pub(crate) mod check {
             Ok(())
         } else {
             Err(Invalid { arg, rule: "must be in [0, 1) (e = 1 leaves no energy to dissipate)" })
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `overflow_masks` against its definition, lane by lane: for every output count up to 40
+    /// (whole steps of four and every remainder) and every position, one ±inf or NaN
+    /// among finite values, in one lane, and a NaN beside an infinity.
+    #[test]
+    fn overflow_masks_are_the_lanewise_tests() {
+        let expect = |out: &[F64x8], l: usize| {
+            (out.iter().all(|o| o.0[l].is_finite()), !out.iter().any(|o| o.0[l].is_infinite()))
+        };
+        let check = |out: &[F64x8]| {
+            let (finite, no_inf) = overflow_masks(out);
+            for l in 0..LANES {
+                assert_eq!((finite.0[l] != 0, no_inf.0[l] != 0), expect(out, l), "lane {l} of {out:?}");
+                assert!(finite.0[l] == 0 || finite.0[l] == u64::MAX);
+                assert!(no_inf.0[l] == 0 || no_inf.0[l] == u64::MAX);
+            }
+        };
+        let finite_values = |n: usize| -> Vec<F64x8> {
+            (0..n).map(|k| F64x8(core::array::from_fn(|l| [0.0, -0.0, 1e300, -5e-324, 3.5][(k + l) % 5] * (k + 1) as f64))).collect()
+        };
+        for n in 0..=40 {
+            check(&finite_values(n));
+            for at in 0..n {
+                for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN, -f64::NAN] {
+                    let mut out = finite_values(n);
+                    out[at].0[at % LANES] = bad;
+                    check(&out);
+                    // and a NaN elsewhere in the same lane
+                    out[(at + 1) % n].0[at % LANES] = f64::NAN;
+                    check(&out);
+                }
+            }
         }
     }
 }
