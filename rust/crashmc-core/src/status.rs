@@ -73,8 +73,8 @@ pub fn overflow_masks(out: &[F64x8]) -> (M64x8, M64x8) {
     // x - x is +0 for finite x and NaN for ±inf and NaN, so running sums of it are NaN exactly
     // in the lanes with a non-finite output: two vector operations an output, on four
     // independent chains (a class test and two mask blends an output had been 10% of the
-    // crash3 kernel's time in `perf`). Four outputs a step: a loop over one output at a time
-    // is vectorized across the outputs, with a gather per lane group.
+    // crash3 kernel's time in `perf`). Four outputs a step: written one output at a time, the
+    // loop was vectorized across the outputs, with a gather per lane group.
     let (quads, rest) = out.as_chunks::<4>();
     let mut sums = [F64x8::splat(0.0); 4];
     for q in quads {
