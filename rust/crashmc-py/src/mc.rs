@@ -234,7 +234,7 @@ impl McAccumulator {
     fn histogram<'py>(&self, py: Python<'py>, k: usize) -> PyResult<(Bound<'py, PyArray1<u64>>, f64, f64, u64, u64)> {
         let o = self.output(k)?;
         let (lo, hi) = self.inner.ranges[k];
-        Ok((o.hist.clone().into_pyarray(py), lo, hi, o.under, o.over))
+        Ok((o.hist().to_vec().into_pyarray(py), lo, hi, o.under(), o.over()))
     }
 }
 

@@ -12,8 +12,9 @@ use crate::status::Status;
 
 const MAGIC: &[u8; 8] = b"CMCACC01";
 
-const TWO_52: f64 = 4_503_599_627_370_496.0;
 const SIGNIFICAND: u64 = (1 << 52) - 1;
+/// 1.5 · 2^52: added to |p| <= 2^51, it leaves the integer nearest p in the low bits.
+const ROUNDER: f64 = 6_755_399_441_055_744.0;
 
 fn checked_sum(mut it: impl Iterator<Item = u64>) -> Option<u64> {
     it.try_fold(0u64, |a, c| a.checked_add(c))
@@ -26,9 +27,26 @@ pub struct OutputStats {
     sum2: ExactSum,
     pub min: f64,
     pub max: f64,
-    pub hist: Vec<u64>,
-    pub under: u64,
-    pub over: u64,
+    /// The counts below the histogram range, in its bins, and above it, side by side: every
+    /// accepted value is one increment of one of them, with no test of which.
+    counts: Vec<u64>,
+}
+
+impl OutputStats {
+    /// The histogram's bin counts.
+    pub fn hist(&self) -> &[u64] {
+        &self.counts[1..self.counts.len() - 1]
+    }
+
+    /// Values below the histogram range.
+    pub fn under(&self) -> u64 {
+        self.counts[0]
+    }
+
+    /// Values above the histogram range, its upper end included.
+    pub fn over(&self) -> u64 {
+        self.counts[self.counts.len() - 1]
+    }
 }
 
 /// Statistics of a set of blocks.
@@ -90,24 +108,21 @@ struct Tally<'a> {
     scale: f64,
     bins: f64,
     lanes: LaneStats,
-    under: u64,
-    over: u64,
-    hist: &'a mut [u64],
+    /// [`OutputStats::counts`]
+    counts: &'a mut [u64],
 }
 
 impl Tally<'_> {
-    /// Value `i` in lane `i mod LANES`: the sums, count, min, max and under/overflow counts
-    /// in lanes, with the bins; then, per span of groups, the histogram increments (a scatter,
-    /// so one by one; measured with `profile accum`: 18% less time than extracting each group's
-    /// bins from its vector registers). The state lives in
-    /// locals for the loop (as fields behind `&mut self`, every histogram store would force
-    /// them to memory).
+    /// Value `i` in lane `i mod LANES`: the sums, count, min and max in lanes, with the slot
+    /// of [`OutputStats::counts`] each value counts in; then, per span of groups, the
+    /// increments (a scatter, so one by one; measured with `profile accum`: 18% less time than
+    /// extracting each group's slots from its vector registers). The state lives in locals for
+    /// the loop (as fields behind `&mut self`, every count's store would force them to memory).
     #[inline(always)]
     fn push_all(&mut self, values: &[f64], accepted: &[bool]) {
         let (shift, lo, scale, bins) = (self.shift, self.lo, self.scale, self.bins);
         let LaneStats { mut s1, mut s2, mut min, mut max, mut count } = self.lanes;
-        let (mut below, mut above) = ([0u64; LANES], [0u64; LANES]);
-        let hist = &mut *self.hist;
+        let counts = &mut *self.counts;
         let n = values.len().min(accepted.len());
         // Whole groups are read as they lie (a per-lane bounds test in the loop had become
         // eight scalar loads and branches per group); the tail group is a padded copy with
@@ -122,18 +137,19 @@ impl Tally<'_> {
             a_pad[..a_tail.len()].copy_from_slice(a_tail);
         }
         let groups = n.div_ceil(LANES);
-        // The bins of SPAN groups are stored, then counted from memory in a second loop: read
+        // A skipped value's slot is one past the counts: the counting loop's bounds test,
+        // taken for accepted values only, skips it.
+        let skipped = counts.len();
+        // The slots of SPAN groups are stored, then counted from memory in a second loop: read
         // back with plain loads, not extracted lane by lane from vector registers.
         const SPAN: usize = 16;
-        let (mut bin_buf, mut inc_buf) = ([[0usize; LANES]; SPAN], [[0u64; LANES]; SPAN]);
+        let mut slot_buf = [[0usize; LANES]; SPAN];
         for first in (0..groups).step_by(SPAN) {
             let span = SPAN.min(groups - first);
             for s in 0..span {
                 let g = first + s;
                 let (v, a) = if g < vs.len() { (&vs[g], &acs[g]) } else { (&v_pad, &a_pad) };
-                // Per lane: the bin and an increment of 1 inside the range, else bin 0 and 0,
-                // so that the counting loop has no branch.
-                let (mut bin, mut inc) = ([0usize; LANES], [0u64; LANES]);
+                let mut slot = [0usize; LANES];
                 for l in 0..LANES {
                     let x = v[l];
                     let ok = a[l] & x.is_finite();
@@ -144,31 +160,30 @@ impl Tally<'_> {
                     // plain compares: x is finite where ok (f64::min's NaN rule costs a blend)
                     min[l] = if ok & (x < min[l]) { x } else { min[l] };
                     max[l] = if ok & (x > max[l]) { x } else { max[l] };
+                    // The slot is floor(pos) + 1 with pos clamped to [-1, bins]: 0 below the
+                    // range, bins + 1 from its upper end on. floor in lane arithmetic (a
+                    // float-to-integer `as` is a saturating conversion, scalar lane by lane):
+                    // adding 1.5 · 2^52 to |p| <= 2^51 rounds it to the integer r in the low
+                    // significand bits, offset by 2^51; less one where it rounded up. (A NaN
+                    // pos, 0 · inf on a range narrower than 1e-300, takes slot 1: bin 0, where
+                    // x = lo belongs.)
                     let pos = (x - lo) * scale;
-                    let inside = ok & (pos >= 0.0) & (pos < bins);
-                    below[l] += u64::from(ok & (pos < 0.0));
-                    above[l] += u64::from(ok & (pos >= bins));
-                    inc[l] = u64::from(inside);
-                    // floor(pos) in lane arithmetic (a float-to-integer `as` is a saturating
-                    // conversion, scalar lane by lane): adding 2^52 to 0 <= pos < 2^52 rounds
-                    // it to the integer in the low significand bits, less one where it rounded
-                    // up (wrapping: lanes outside the range compute garbage, then take bin 0).
-                    let t = pos + TWO_52;
-                    let up = u64::from(t - TWO_52 > pos);
-                    bin[l] = if inside { (t.to_bits() & SIGNIFICAND).wrapping_sub(up) as usize } else { 0 };
+                    let p = if pos < -1.0 { -1.0 } else if pos > bins { bins } else { pos };
+                    let t = p + ROUNDER;
+                    let up = u64::from(t - ROUNDER > p);
+                    let floor_plus_1 = (t.to_bits() & SIGNIFICAND).wrapping_add(1).wrapping_sub(up).wrapping_sub(1 << 51);
+                    slot[l] = if ok { floor_plus_1 as usize } else { skipped };
                 }
-                (bin_buf[s], inc_buf[s]) = (bin, inc);
+                slot_buf[s] = slot;
             }
-            for (bin, inc) in bin_buf[..span].iter().zip(&inc_buf[..span]) {
-                for (&b, &i) in bin.iter().zip(inc) {
-                    if let Some(h) = hist.get_mut(b) {
-                        *h += i;
+            for slot in &slot_buf[..span] {
+                for &k in slot {
+                    if let Some(c) = counts.get_mut(k) {
+                        *c += 1;
                     }
                 }
             }
         }
-        self.under += below.iter().sum::<u64>();
-        self.over += above.iter().sum::<u64>();
         self.lanes = LaneStats { s1, s2, min, max, count };
     }
 }
@@ -182,9 +197,7 @@ impl Accumulator {
                 sum2: ExactSum::default(),
                 min: f64::INFINITY,
                 max: f64::NEG_INFINITY,
-                hist: vec![0; bins],
-                under: 0,
-                over: 0,
+                counts: vec![0; bins + 2],
             })
             .collect();
         let scale = ranges.iter().map(|(lo, hi)| bins as f64 / (hi - lo)).collect();
@@ -210,15 +223,12 @@ impl Accumulator {
             scale: self.scale[k],
             bins: self.bins as f64,
             lanes: sums.0[k],
-            under: o.under,
-            over: o.over,
-            hist: &mut o.hist,
+            counts: &mut o.counts,
         };
         with_isa!(isa; t: &mut Tally = &mut t, values: &[f64] = values, accepted: &[bool] = accepted => {
             t.push_all(values, accepted)
         });
         sums.0[k] = t.lanes;
-        (o.under, o.over) = (t.under, t.over);
     }
 
     /// Folds a block's partial statistics into the accumulator (sums exactly) and clears them.
@@ -254,11 +264,9 @@ impl Accumulator {
             a.sum2.merge(&b.sum2);
             a.min = a.min.min(b.min);
             a.max = a.max.max(b.max);
-            for (x, y) in a.hist.iter_mut().zip(&b.hist) {
+            for (x, y) in a.counts.iter_mut().zip(&b.counts) {
                 *x += y;
             }
-            a.under += b.under;
-            a.over += b.over;
         }
         Ok(())
     }
@@ -295,13 +303,13 @@ impl Accumulator {
             return o.max;
         }
         let target = q * o.count as f64;
-        if target <= o.under as f64 || target > (o.count - o.over) as f64 {
+        if target <= o.under() as f64 || target > (o.count - o.over()) as f64 {
             return f64::NAN;
         }
         let (lo, hi) = self.ranges[k];
         let width = (hi - lo) / self.bins as f64;
-        let mut cum = o.under as f64;
-        for (b, &c) in o.hist.iter().enumerate() {
+        let mut cum = o.under() as f64;
+        for (b, &c) in o.hist().iter().enumerate() {
             let next = cum + c as f64;
             if next >= target && c > 0 {
                 let x = lo + (b as f64 + (target - cum) / c as f64) * width;
@@ -320,7 +328,7 @@ impl Accumulator {
         let ranges_ok = ranges.iter().all(|&(lo, hi)| lo.is_finite() && hi.is_finite() && lo < hi);
         let status_ok = checked_sum(self.status_counts.iter().copied()) == Some(self.n);
         let outputs_ok = self.outputs.iter().all(|o| {
-            let binned = checked_sum(o.hist.iter().copied().chain([o.under, o.over]));
+            let binned = checked_sum(o.counts.iter().copied());
             binned == Some(o.count) && o.count <= self.n && (o.count == 0 || o.min <= o.max)
         });
         ranges_ok && status_ok && outputs_ok && self.shifts.iter().all(|s| s.is_finite())
@@ -339,12 +347,12 @@ impl Accumulator {
             for v in [self.shifts[k], self.ranges[k].0, self.ranges[k].1, o.min, o.max] {
                 out.extend_from_slice(&v.to_le_bytes());
             }
-            for v in [o.count, o.under, o.over] {
+            for v in [o.count, o.under(), o.over()] {
                 out.extend_from_slice(&v.to_le_bytes());
             }
             o.sum1.to_bytes(&mut out);
             o.sum2.to_bytes(&mut out);
-            for c in &o.hist {
+            for c in o.hist() {
                 out.extend_from_slice(&c.to_le_bytes());
             }
         }
@@ -381,11 +389,12 @@ impl Accumulator {
             o.min = f(b).ok_or_else(bad)?;
             o.max = f(b).ok_or_else(bad)?;
             o.count = u(b).ok_or_else(bad)?;
-            o.under = u(b).ok_or_else(bad)?;
-            o.over = u(b).ok_or_else(bad)?;
+            let (under, over) = (u(b).ok_or_else(bad)?, u(b).ok_or_else(bad)?);
             o.sum1 = ExactSum::from_bytes(b).ok_or_else(bad)?;
             o.sum2 = ExactSum::from_bytes(b).ok_or_else(bad)?;
-            for c in o.hist.iter_mut() {
+            let last = o.counts.len() - 1;
+            (o.counts[0], o.counts[last]) = (under, over);
+            for c in o.counts[1..last].iter_mut() {
                 *c = u(b).ok_or_else(bad)?;
             }
         }
@@ -444,8 +453,26 @@ mod tests {
             }
             acc.end_block(&mut sums);
             let o = &acc.outputs[0];
-            assert_eq!((o.count, o.under, o.over), (count, under, over), "{isa:?}, calls of {len}");
-            assert!(o.hist == expected, "{isa:?}, calls of {len}: histograms differ");
+            assert_eq!((o.count, o.under(), o.over()), (count, under, over), "{isa:?}, calls of {len}");
+            assert!(o.hist() == expected, "{isa:?}, calls of {len}: histograms differ");
         }
+    }
+
+    /// A range so narrow that bins / (hi - lo) is infinite: every accepted value is still
+    /// counted once (x = lo in bin 0, where 0 · inf puts it), so the accumulator stays
+    /// consistent and its checkpoint decodes.
+    #[test]
+    fn an_infinite_scale_still_counts_every_value_once() {
+        let mut acc = Accumulator::new(vec![0.0], vec![(0.0, 1e-310)], 64);
+        assert!(acc.scale[0].is_infinite());
+        let mut sums = BlockSums::new(1);
+        acc.push_tile(0, &[0.0, 5e-311, -1e-311, 0.0, 1.0], &[true; 5], &mut sums);
+        acc.n = 5;
+        acc.status_counts[Status::Ok as usize] = 5;
+        acc.end_block(&mut sums);
+        let o = &acc.outputs[0];
+        assert_eq!((o.count, o.under(), o.over(), o.hist()[0]), (5, 1, 2, 2));
+        assert!(acc.consistent(&acc.ranges));
+        assert_eq!(Accumulator::from_bytes(&acc.to_bytes()).map(|a| a.to_bytes()), Ok(acc.to_bytes()));
     }
 }
