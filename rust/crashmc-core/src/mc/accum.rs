@@ -204,6 +204,19 @@ impl Accumulator {
         Accumulator { n: 0, status_counts: [0; Status::ALL.len()], outputs, shifts, ranges, bins, scale }
     }
 
+    /// Counts each sample's status code (codes are below [`Status::ALL`]'s length): a pass
+    /// per code of byte compares, not an increment per sample (a chain through one counter
+    /// in memory, 2% of a study in `perf`).
+    pub fn count_statuses(&mut self, status: &[u8]) {
+        // byte counters, so that a vector compare-and-add covers 16 to 64 samples; at most
+        // 255 samples a chunk, so they cannot wrap
+        for chunk in status.chunks(255) {
+            for (code, count) in self.status_counts.iter_mut().enumerate() {
+                *count += u64::from(chunk.iter().fold(0u8, |n, &s| n + u8::from(usize::from(s) == code)));
+            }
+        }
+    }
+
     /// Records every accepted finite value of `values` for output `k`: partial sums about
     /// the shift, count, min and max in `sums` (value `i` in lane `i mod LANES`; they reach
     /// the accumulator at [`Self::end_block`]), the histogram bin and under/overflow counts

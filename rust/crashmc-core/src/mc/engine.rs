@@ -633,15 +633,25 @@ impl Study {
         acc
     }
 
+    /// Whether each status is accepted, into `accepted` (as long as `status`, or shorter): a
+    /// pass of byte compares per accepted code (a table lookup per sample does not vectorize).
+    #[inline(always)]
+    fn accepted_into(&self, status: &[u8], accepted: &mut [bool]) {
+        accepted.fill(false);
+        for code in (0..self.accept.len()).filter(|&c| self.accept[c]) {
+            for (a, &s) in accepted.iter_mut().zip(status) {
+                *a |= usize::from(s) == code;
+            }
+        }
+    }
+
     /// Adds a tile's samples to `acc`: statuses counted, then each tracked output `c`
     /// (`output(c)`, one value per sample) for the accepted samples.
     #[inline(always)]
     fn fold_tile<'a>(&self, acc: &mut Accumulator, sums: &mut BlockSums, status: &[u8], output: impl Fn(usize) -> &'a [f64]) {
+        acc.count_statuses(status);
         let mut accepted = [false; TILE];
-        for (a, &s) in accepted.iter_mut().zip(status) {
-            acc.status_counts[s as usize] += 1;
-            *a = self.accept[s as usize];
-        }
+        self.accepted_into(status, &mut accepted);
         for c in 0..self.tracked.len() {
             acc.push_tile(c, output(c), &accepted[..status.len()], sums);
         }
@@ -753,10 +763,9 @@ impl Study {
         // Block by block, as the engine folds its sums, so the result has the same bits.
         for start in (0..status.len()).step_by(self.block_size.max(1)) {
             let end = status.len().min(start + self.block_size);
-            let accepted: Vec<bool> = status[start..end].iter().map(|&s| self.accept[s as usize]).collect();
-            for &s in &status[start..end] {
-                acc.status_counts[s as usize] += 1;
-            }
+            let mut accepted = vec![false; end - start];
+            self.accepted_into(&status[start..end], &mut accepted);
+            acc.count_statuses(&status[start..end]);
             for (j, col) in columns.iter().enumerate() {
                 acc.push_tile(j, &col[start..end], &accepted, &mut sums);
             }
@@ -820,5 +829,32 @@ mod tests {
         let study = energy_study(n as u64, n);
         assert!(study.block0.is_none());
         assert_eq!(study.run(0..1).n, n as u64);
+    }
+
+    /// The run's status counts and accepted values are those of a sample-by-sample count:
+    /// over 3000 samples (more than 255 of one code, so the byte counters' chunks are
+    /// exercised), with two accepted codes.
+    #[test]
+    fn statuses_are_counted_and_accepted_sample_by_sample() {
+        let mut study = energy_study(1_000, 1000);
+        study.accept[Status::NegativeSpeed as usize] = true;
+        let mut st = 11u64;
+        let status: Vec<u8> = (0..3000)
+            .map(|i| {
+                st = st.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                if i < 1000 { Status::Ok as u8 } else { (st >> 61) as u8 }
+            })
+            .collect();
+        let mut acc = study.empty_accumulator();
+        acc.count_statuses(&status);
+        let mut expected = [0u64; Status::ALL.len()];
+        for &s in &status {
+            expected[s as usize] += 1;
+        }
+        assert_eq!(acc.status_counts, expected);
+        let mut accepted = vec![true; status.len()];
+        study.accepted_into(&status, &mut accepted);
+        let expected: Vec<bool> = status.iter().map(|&s| s == Status::Ok as u8 || s == Status::NegativeSpeed as u8).collect();
+        assert_eq!(accepted, expected);
     }
 }
