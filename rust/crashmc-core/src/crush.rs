@@ -57,7 +57,7 @@ impl Face {
 
     /// Body-frame (x, y) of the face point at width coordinate `w` and depth `c` (§6), for a
     /// vehicle of width `width`, CG-to-front `a` and CG-to-rear `b`.
-    #[inline]
+    #[inline(always)]
     pub fn to_body<T: Real>(self, w: T, c: T, width: T, a: T, b: T) -> (T, T) {
         let half = width * 0.5;
         match self {

@@ -165,8 +165,8 @@ impl Tally<'_> {
                     // float-to-integer `as` is a saturating conversion, scalar lane by lane):
                     // adding 1.5 · 2^52 to |p| <= 2^51 rounds it to the integer r in the low
                     // significand bits, offset by 2^51; less one where it rounded up. (A NaN
-                    // pos, 0 · inf on a range narrower than 1e-300, takes slot 1: bin 0, where
-                    // x = lo belongs.)
+                    // pos, 0 · inf on a range so narrow that bins / (hi - lo) overflows, takes
+                    // slot 1: bin 0, where x = lo belongs.)
                     let pos = (x - lo) * scale;
                     let p = if pos < -1.0 { -1.0 } else if pos > bins { bins } else { pos };
                     let t = p + ROUNDER;
@@ -204,7 +204,8 @@ impl Accumulator {
         Accumulator { n: 0, status_counts: [0; Status::ALL.len()], outputs, shifts, ranges, bins, scale }
     }
 
-    /// Counts each sample's status code (codes are below [`Status::ALL`]'s length): a pass
+    /// Counts each sample's status code (a code at or above [`Status::ALL`]'s length is not
+    /// counted; the engine makes none, and `Study::accumulate` refuses them): a pass
     /// per code of byte compares, not an increment per sample (a chain through one counter
     /// in memory, 2% of a study in `perf`).
     pub fn count_statuses(&mut self, status: &[u8]) {
