@@ -68,6 +68,7 @@ impl Status {
 /// outputs are all finite, which a full result needs; the lanes with no infinite output,
 /// which a flagged result needs).
 #[inline(always)]
+#[allow(clippy::eq_op)] // x - x is the point: 0 or NaN
 pub fn overflow_masks(out: &[F64x8]) -> (M64x8, M64x8) {
     use crate::lanes::Real;
     // x - x is +0 for finite x and NaN for ±inf and NaN, so running sums of it are NaN exactly
@@ -81,7 +82,7 @@ pub fn overflow_masks(out: &[F64x8]) -> (M64x8, M64x8) {
         sums = core::array::from_fn(|j| sums[j] + (q[j] - q[j]));
     }
     for (s, o) in sums.iter_mut().zip(rest) {
-        *s = *s + (*o - *o);
+        *s += *o - *o;
     }
     let finite = !((sums[0] + sums[1]) + (sums[2] + sums[3])).is_nan();
     if F64x8::all(finite) {

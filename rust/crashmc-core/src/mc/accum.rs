@@ -146,10 +146,9 @@ impl Tally<'_> {
         let mut slot_buf = [[0usize; LANES]; SPAN];
         for first in (0..groups).step_by(SPAN) {
             let span = SPAN.min(groups - first);
-            for s in 0..span {
+            for (s, slot) in slot_buf[..span].iter_mut().enumerate() {
                 let g = first + s;
                 let (v, a) = if g < vs.len() { (&vs[g], &acs[g]) } else { (&v_pad, &a_pad) };
-                let mut slot = [0usize; LANES];
                 for l in 0..LANES {
                     let x = v[l];
                     let ok = a[l] & x.is_finite();
@@ -174,7 +173,6 @@ impl Tally<'_> {
                     let floor_plus_1 = (t.to_bits() & SIGNIFICAND).wrapping_add(1).wrapping_sub(up).wrapping_sub(1 << 51);
                     slot[l] = if ok { floor_plus_1 as usize } else { skipped };
                 }
-                slot_buf[s] = slot;
             }
             for slot in &slot_buf[..span] {
                 for &k in slot {
