@@ -24,7 +24,7 @@ const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
 const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21;
 const PIO2_3T: f64 = 8.478_427_660_368_899_569_97e-32;
 /// Adding and subtracting 1.5·2^52 rounds to the nearest integer (ties to even).
-const TO_INT: f64 = 6_755_399_441_055_744.0;
+pub(crate) const TO_INT: f64 = 6_755_399_441_055_744.0;
 /// Largest |x| reduced here.
 const REDUCE_MAX: f64 = 1_647_099.0; // < 2^20 · π/2
 

@@ -7,14 +7,13 @@
 
 use super::exact::{take, ExactSum};
 use crate::batch::{isa, with_isa, Isa};
+use crate::fastmath::TO_INT;
 use crate::lanes::LANES;
 use crate::status::Status;
 
 const MAGIC: &[u8; 8] = b"CMCACC01";
 
 const SIGNIFICAND: u64 = (1 << 52) - 1;
-/// 1.5 · 2^52: added to |p| <= 2^51, it leaves the integer nearest p in the low bits.
-const ROUNDER: f64 = 6_755_399_441_055_744.0;
 
 fn checked_sum(mut it: impl Iterator<Item = u64>) -> Option<u64> {
     it.try_fold(0u64, |a, c| a.checked_add(c))
@@ -168,8 +167,8 @@ impl Tally<'_> {
                     // slot 1: bin 0, where x = lo belongs.)
                     let pos = (x - lo) * scale;
                     let p = if pos < -1.0 { -1.0 } else if pos > bins { bins } else { pos };
-                    let t = p + ROUNDER;
-                    let up = u64::from(t - ROUNDER > p);
+                    let t = p + TO_INT;
+                    let up = u64::from(t - TO_INT > p);
                     let floor_plus_1 = (t.to_bits() & SIGNIFICAND).wrapping_add(1).wrapping_sub(up).wrapping_sub(1 << 51);
                     slot[l] = if ok { floor_plus_1 as usize } else { skipped };
                 }
