@@ -284,7 +284,7 @@ pub fn phi_inv_in_place(p: &mut [f64]) {
             let mut left = false;
             for l in 0..LANES {
                 let q = p[l] - 0.5;
-                let (t, near) = phi_inv_tail(p[l], q);
+                let (t, near, _) = phi_inv_tail(p[l], q);
                 let outside = !(q.abs() <= PHI_INV_CENTRAL);
                 g[l] = if outside & near { t } else { g[l] };
                 left |= outside & !near;
@@ -305,21 +305,21 @@ pub fn phi_inv_in_place(p: &mut [f64]) {
 }
 
 /// AS 241's tail formula for r = sqrt(-ln min(p, 1 - p)) <= 5, at q = p - 1/2, branch-free;
-/// and whether it applies (0 < p < 1 and r <= 5).
+/// whether it applies (0 < p < 1 and r <= 5); and r, for the far tail's formula.
 #[inline(always)]
 #[allow(clippy::excessive_precision)]
-fn phi_inv_tail(p: f64, q: f64) -> (f64, bool) {
+fn phi_inv_tail(p: f64, q: f64) -> (f64, bool, f64) {
     let m = if q < 0.0 { p } else { 1.0 - p };
-    let r = (-ln_positive(m)).sqrt();
-    let near = m > 0.0 && r <= 5.0; // false for NaN
-    let r = r - 1.6;
+    let r_tail = (-ln_positive(m)).sqrt();
+    let near = m > 0.0 && r_tail <= 5.0; // false for NaN
+    let r = r_tail - 1.6;
     let val = (((((((7.7454501427834140764e-4 * r + 0.0227238449892691845833) * r + 0.24178072517745061177) * r
         + 1.27045825245236838258) * r + 3.64784832476320460504) * r + 5.7694972214606914055) * r
         + 4.6303378461565452959) * r + 1.42343711074968357734)
         / (((((((1.05075007164441684324e-9 * r + 5.475938084995344946e-4) * r + 0.0151986665636164571966) * r
             + 0.14810397642748007459) * r + 0.68976733498510000455) * r + 1.6763848301838038494) * r
             + 2.05319162663775882187) * r + 1.0);
-    (if q < 0.0 { -val } else { val }, near)
+    (if q < 0.0 { -val } else { val }, near, r_tail)
 }
 
 /// Standard normal quantile Φ⁻¹(p), Wichura's AS 241 (PPND16, relative error ~1e-16).
@@ -336,11 +336,11 @@ pub fn phi_inv(p: f64) -> f64 {
     if q.abs() <= PHI_INV_CENTRAL {
         return phi_inv_central(q);
     }
-    let (t, near) = phi_inv_tail(p, q);
+    let (t, near, r) = phi_inv_tail(p, q);
     if near {
         return t;
     }
-    let r = (-ln_positive(if q < 0.0 { p } else { 1.0 - p })).sqrt() - 5.0;
+    let r = r - 5.0;
     let val = (((((((2.01033439929228813265e-7 * r + 2.71155556874348757815e-5) * r + 0.0012426609473880784386) * r
         + 0.026532189526576123093) * r + 0.29656057182850489123) * r + 1.7848265399172913358) * r
         + 5.4637849111641143699) * r + 6.6579046435011037772)
