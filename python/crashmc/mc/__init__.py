@@ -37,7 +37,7 @@ from crashmc.mc.distributions import (
     Uniform,
 )
 from crashmc.mc.engine import run_dask, run_local, run_qmc
-from crashmc.mc.plan import DEFAULT_OUTPUTS, Plan, make_plan
+from crashmc.mc.plan import DEFAULT_BLOCK_SIZE, DEFAULT_OUTPUTS, Plan, make_plan
 from crashmc.mc.result import MCResult
 from crashmc.mc.sensitivity import SobolIndices, sobol_indices
 
@@ -50,7 +50,7 @@ __all__ = [
 
 def run(model: str, inputs: Mapping[Any, Any], *, n: int, seed: int, threads: Optional[int] = None,
         engine: Any = None, progress: bool = False, checkpoint=None, keep: int = 0, outputs=None,
-        accept=("ok",), sampler: str = "random", block_size: int = 16384, bins: int = 8192,
+        accept=("ok",), sampler: str = "random", block_size: int = DEFAULT_BLOCK_SIZE, bins: int = 8192,
         blocks_per_call: Optional[int] = None) -> MCResult:
     """Run a Monte Carlo study of ``model`` ("crash3", "energy" or "momentum").
 

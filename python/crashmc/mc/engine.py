@@ -114,27 +114,35 @@ def _fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
+#: Samples each thread runs per engine call of the local engine.
+SAMPLES_PER_THREAD_CALL = 1 << 18
+
+
 def run_local(plan, study, *, threads: Optional[int], progress: bool, checkpoint, blocks_per_call: Optional[int]):
     n_blocks = study.n_blocks
-    acc, start = study.empty(), 0
+    acc, start = None, 0  # the first call's statistics start the sum (no empty one to merge into)
     path = Path(checkpoint) if checkpoint is not None else None
     if path is not None and path.exists():
         acc, start = _load_checkpoint(path, plan, study)
-    # 16 blocks a thread per call (~0.1 s here): each call's fold starts fresh per-thread
-    # accumulators (12 outputs x 8192 bins to zero and merge), so fewer, longer calls; Ctrl-C,
-    # the progress bar and checkpoints still act within a fraction of a second.
-    per_call = blocks_per_call or max(1, 16 * _core.thread_count(threads))
+    # 2^18 samples a thread per call (20 to 40 ms here), whatever the block size: each call's fold
+    # starts fresh per-thread accumulators (12 outputs x 8192 bins to zero and merge), so few,
+    # long calls; Ctrl-C, the progress bar and checkpoints still act within a fraction of a
+    # second.
+    per_call = blocks_per_call or _core.thread_count(threads) * max(1, SAMPLES_PER_THREAD_CALL // plan.block_size)
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=plan.n, initial=acc.n, unit="samples", unit_scale=True, desc=f"crashmc {plan.model}")
+        bar = tqdm(total=plan.n, initial=acc.n if acc is not None else 0, unit="samples", unit_scale=True, desc=f"crashmc {plan.model}")
     try:
         with _deferred_interrupt() as interrupted:
             while start < n_blocks and not interrupted["hit"]:
                 end = min(start + per_call, n_blocks)
                 part = study.run(start, end, threads)
-                acc.merge(part)
+                if acc is None:
+                    acc = part
+                else:
+                    acc.merge(part)
                 start = end
                 if path is not None:
                     _save_checkpoint(path, plan, acc, start)
@@ -143,7 +151,7 @@ def run_local(plan, study, *, threads: Optional[int], progress: bool, checkpoint
     finally:
         if bar is not None:
             bar.close()
-    return acc, start >= n_blocks
+    return (acc if acc is not None else study.empty()), start >= n_blocks
 
 
 # ---- Dask ------------------------------------------------------------------------------------

@@ -167,9 +167,16 @@ def _status_codes(accept: Sequence) -> tuple[int, ...]:
 #: Largest study: beyond it a run would outlast any reconstruction (counters hold 2^64).
 MAX_SAMPLES = 10**12
 
+#: Samples per block by default: the unit of parallel work, of checkpoints and of the random
+#: stream. 4096 (16384 before session 12): block 0 is the pilot that fixes the histogram
+#: ranges and runs before the parallel part, and small studies split into enough blocks to
+#: keep both cores busy; 10^5 samples ran at 14.9 M/s with 16384 and 19.6 M/s with 4096
+#: (benches/README.md, session 12), 10^6 and 10^7 alike.
+DEFAULT_BLOCK_SIZE = 4096
+
 
 def make_plan(model: str, inputs: Mapping[Any, Any], *, n: int, seed: int, outputs=None,
-              accept=("ok",), block_size: int = 16384, bins: int = 8192) -> Plan:
+              accept=("ok",), block_size: int = DEFAULT_BLOCK_SIZE, bins: int = 8192) -> Plan:
     if model not in MODELS:
         raise InputError("model", f"must be one of {', '.join(MODELS)}", model)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_SAMPLES:

@@ -67,10 +67,13 @@ pub struct McStudy {
 
 #[pymethods]
 impl McStudy {
+    /// Validates the study and runs its pilot (block 0, on this thread) with the GIL released
+    /// and panics caught.
     #[new]
     #[pyo3(signature = (model_name, mode, scalars, pairs, profiles, tracked, accept, seed, n, block_size, bins))]
     #[allow(clippy::too_many_arguments)]
     fn new(
+        py: Python<'_>,
         model_name: &str,
         mode: &str,
         scalars: Vec<(String, Vec<f64>)>,
@@ -102,7 +105,8 @@ impl McStudy {
         for s in accept {
             *acc.get_mut(s as usize).ok_or_else(|| PyValueError::new_err("bad status code"))? = true;
         }
-        let inner = Study::new(model, scalars, pairs, profiles, tracked, acc, seed, n, block_size, bins).map_err(PyValueError::new_err)?;
+        let inner = run_detached(py, None, || Study::new(model, scalars, pairs, profiles, tracked, acc, seed, n, block_size, bins))?
+            .map_err(PyValueError::new_err)?;
         Ok(McStudy { inner })
     }
 

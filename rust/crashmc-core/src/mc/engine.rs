@@ -699,17 +699,28 @@ impl Study {
             let (acc, sc) = slot.get_or_insert_with(|| (self.empty_accumulator(), self.scratch()));
             self.run_block(b, acc, sc);
         });
-        let mut acc = self.empty_accumulator();
-        for slot in slots {
-            if let Some((a, _)) = slot.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        // The first worker's accumulator is the sum the others join (a fresh one and a merge
+        // pass, bins × outputs × 8 bytes each, were a fifth of a one-sample run's time).
+        let mut sum: Option<Accumulator> = None;
+        let parts = slots.into_iter().filter_map(|s| s.into_inner().unwrap_or_else(|e| e.into_inner()).map(|(a, _)| a));
+        for a in parts {
+            match &mut sum {
                 // Same study, so merge cannot fail.
-                let _ = acc.merge(&a);
+                Some(acc) => {
+                    let _ = acc.merge(&a);
+                }
+                None => sum = Some(a),
             }
         }
-        if let Some(b0) = block0 {
-            let _ = acc.merge(b0);
+        match (sum, block0) {
+            (Some(mut acc), Some(b0)) => {
+                let _ = acc.merge(b0);
+                acc
+            }
+            (Some(acc), None) => acc,
+            (None, Some(b0)) => b0.clone(),
+            (None, None) => self.empty_accumulator(),
         }
-        acc
     }
 
     /// The first `k` samples of the study (the same draws the run makes), inputs and outputs.
