@@ -5,13 +5,14 @@
 
 Prints samples/s for crashmc's batch API on 1 and 2 threads (fresh result arrays, whose large
 columns come from the column cache of crashmc.memory after the first call; "cold", with that
-cache emptied before each call, as in a process's first call; and on 2 threads refilling an
+cache and the C heap's free memory emptied before each call, as in a process's first call,
+against numpy with the C heap's free memory emptied the same way; and on 2 threads refilling an
 earlier result with ``out=``, the same arrays each call; and that with ``outputs=`` four ΔV/speed fields, which also saves the memory traffic of the
 other fields: the numpy baseline still computes all of them), for the numpy-vectorized
 implementation of the same equations (benches/numpy_baseline.py) and for the scalar
 reference loop (crashmc.reference, timed on a subset), with the ratios, and the process's
 peak RSS of one 2-thread call per kernel and size (a fresh child process each). Timings are
-the best of --repeat runs on identical input arrays.
+the best of --repeat runs (at least 10^6 samples' worth) on identical input arrays.
 """
 
 from __future__ import annotations
@@ -62,12 +63,27 @@ SELECTION = {"momentum": ["delta_v1", "delta_v2", "energy_loss", "pdof_x"], "ene
              "crash3": ["delta_v1", "delta_v2", "v1", "v2"]}
 
 
+def cold_heap() -> None:
+    """Gives the C heap's free memory back to the OS (glibc's malloc_trim), so that the next
+    call's arrays are fresh pages, as in a process's first call: numpy's temporaries, and
+    crashmc's columns below the column cache's size."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    if name:
+        trim = getattr(ctypes.CDLL(name), "malloc_trim", None)
+        if trim is not None:
+            trim(0)
+
+
 def cold_columns() -> None:
-    """Empties the column cache (crashmc.memory), so that the next call's large columns are
-    fresh pages, as in a process's first call."""
+    """Empties the column cache (crashmc.memory) and the C heap's free memory, so that the
+    next call's columns are fresh pages, as in a process's first call."""
     limit = crashmc.column_cache().limit
     crashmc.column_cache(0)
     crashmc.column_cache(limit)
+    cold_heap()
 
 
 def cases(s: dict):
@@ -119,35 +135,40 @@ def main() -> None:
         return rss_child(args.rss_child[0], int(float(args.rss_child[1])))
     print(f"crashmc {crashmc.__version__}, numpy {np.__version__}, {crashmc._core.thread_count()} threads available, "
           f"lane kernels on {crashmc._core.ISA}")
-    print(f"{'kernel':9s} {'n':>9s} {'1 thread':>11s} {'2 threads':>11s} {'2t, cold':>11s} {'2t, out=':>11s} {'2t, sel':>11s} {'numpy':>11s} {'python':>11s} "
-          f"{'1t/numpy':>9s} {'2t/numpy':>9s} {'cold/numpy':>10s} {'out/numpy':>9s} {'sel/numpy':>9s} {'2t/1t':>6s} {'2t/python':>10s} {'peak MiB':>9s}   (samples/s)")
+    print(f"{'kernel':9s} {'n':>9s} {'1 thread':>11s} {'2 threads':>11s} {'2t, cold':>11s} {'2t, out=':>11s} {'2t, sel':>11s} {'numpy':>11s} {'numpy cold':>11s} {'python':>11s} "
+          f"{'1t/numpy':>9s} {'2t/numpy':>9s} {'cold/numpy':>10s} {'cold/np cold':>12s} {'out/numpy':>9s} {'sel/numpy':>9s} {'2t/1t':>6s} {'2t/python':>10s} {'peak MiB':>9s}   (samples/s)")
     ref_rate = {}
     for size in args.sizes:
         n = int(size)
         s = inputs(n)
+        # at least 10^6 samples of each timing: a 10^5-sample call takes 2 ms, about one
+        # scheduling hiccup of this VM
+        reps = max(args.repeat, int(1e6 // n))
         for name, (rust, numpy_fn, ref_fn) in cases(s).items():
-            t1 = best(lambda: rust(1), args.repeat)
-            t2 = best(lambda: rust(2), args.repeat)
-            t2c = best(lambda: rust(2), args.repeat, setup=cold_columns)
+            t1 = best(lambda: rust(1), reps)
+            t2 = best(lambda: rust(2), reps)
+            t2c = best(lambda: rust(2), reps, setup=cold_columns)
             reuse = rust(2)
-            t2o = best(lambda: rust(2, out=reuse), args.repeat)  # noqa: B023 - called at once
+            t2o = best(lambda: rust(2, out=reuse), reps)  # noqa: B023 - called at once
             reuse = rust(2, outputs=SELECTION[name])
-            t2s = best(lambda: rust(2, out=reuse, outputs=SELECTION[name]), args.repeat)  # noqa: B023
+            t2s = best(lambda: rust(2, out=reuse, outputs=SELECTION[name]), reps)  # noqa: B023
             del reuse
-            tn = best(numpy_fn, args.repeat)
+            tn = best(numpy_fn, reps)
+            tnc = best(numpy_fn, reps, setup=cold_heap)
             if name not in ref_rate:
                 m = min(args.ref_samples, n)
                 t0 = time.perf_counter()
                 for i in range(m):
                     ref_fn(i)
                 ref_rate[name] = m / (time.perf_counter() - t0)
-            r1, r2, r2c, r2o, r2s, rn, rp = n / t1, n / t2, n / t2c, n / t2o, n / t2s, n / tn, ref_rate[name]
+            r1, r2, r2c, r2o, r2s, rn, rnc, rp = n / t1, n / t2, n / t2c, n / t2o, n / t2s, n / tn, n / tnc, ref_rate[name]
             peak = "" if args.no_rss else f"{_child_peak(name, n):9.0f}"
-            print(f"{name:9s} {n:9.0e} {r1:11.3e} {r2:11.3e} {r2c:11.3e} {r2o:11.3e} {r2s:11.3e} {rn:11.3e} {rp:11.3e} "
-                  f"{r1 / rn:9.1f} {r2 / rn:9.1f} {r2c / rn:10.1f} {r2o / rn:9.1f} {r2s / rn:9.1f} {r2 / r1:6.2f} {r2 / rp:10.0f} {peak}")
+            print(f"{name:9s} {n:9.0e} {r1:11.3e} {r2:11.3e} {r2c:11.3e} {r2o:11.3e} {r2s:11.3e} {rn:11.3e} {rnc:11.3e} {rp:11.3e} "
+                  f"{r1 / rn:9.1f} {r2 / rn:9.1f} {r2c / rn:10.1f} {r2c / rnc:12.1f} {r2o / rn:9.1f} {r2s / rn:9.1f} {r2 / r1:6.2f} {r2 / rp:10.0f} {peak}")
         del s
     print("peak MiB: VmHWM of a fresh process that builds the inputs and makes one 2-thread call")
-    print("cold: the column cache emptied before each call (a process's first call: fresh pages for every column)")
+    print("cold: the column cache and the C heap's free memory emptied before each call (a process's first call: fresh pages for every column);")
+    print("numpy cold: the C heap's free memory emptied before each call (fresh pages for every temporary)")
     print(f"sel: outputs= {SELECTION} refilled with out=")
 
 

@@ -143,6 +143,7 @@ def main() -> None:
     ap.add_argument("--n", type=float, help="one size only (same as --sizes N)")
     ap.add_argument("--rss-sizes", nargs="*", type=float, default=[1e6, 1e8])
     ap.add_argument("--python-samples", type=int, default=5000)
+    ap.add_argument("--repeat", type=int, help="fused runs per size, the best kept (default: 2e6 / n, in 1..20)")
     ap.add_argument("--rss-child", type=float, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.rss_child:
@@ -155,7 +156,8 @@ def main() -> None:
           f"{'python':>8s} {'2t/(a)':>7s} {'2t/(b)':>7s} {'2t/python':>10s} {'steal':>6s}")
     for size in sizes:
         n = int(size)
-        repeat = 2 if n <= 1_000_000 else 1
+        # Best of several: a 10^5 run takes 5 ms, about one scheduling hiccup of this VM.
+        repeat = args.repeat or max(1, min(20, int(2e6 // n)))
         f1 = max(fused_rate(n, 1) for _ in range(repeat))
         before = cpu_times()
         f2 = max(fused_rate(n, None) for _ in range(repeat))
