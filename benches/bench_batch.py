@@ -3,15 +3,21 @@
     python benches/bench_batch.py                 # 1e5, 1e6, 1e7 samples
     python benches/bench_batch.py --sizes 1e6 --repeat 5
 
-Prints samples/s for crashmc's batch API on 1 and 2 threads (fresh result arrays, whose large
-columns come from the column cache of crashmc.memory after the first call; "cold", with that
-cache and the C heap's free memory emptied before each call, as in a process's first call,
-against numpy with the C heap's free memory emptied the same way; and on 2 threads refilling an
-earlier result with ``out=``, the same arrays each call; and that with ``outputs=`` four ΔV/speed fields, which also saves the memory traffic of the
-other fields: the numpy baseline still computes all of them), for the numpy-vectorized
-implementation of the same equations (benches/numpy_baseline.py) and for the scalar
-reference loop (crashmc.reference, timed on a subset), with the ratios, and the process's
-peak RSS of one 2-thread call per kernel and size (a fresh child process each). Timings are
+Prints samples/s for crashmc's batch API on 1 and 2 threads, and the ratios to the
+numpy-vectorized implementation of the same equations (benches/numpy_baseline.py) and to the
+scalar reference loop (crashmc.reference, timed on a subset):
+
+* "2 threads": fresh result arrays each call (from 2**19 samples their columns come from the
+  column cache of crashmc.memory after the first call);
+* "cold": that cache and the C heap's free memory emptied before each call, as in a
+  process's first call, against "numpy cold", numpy with the C heap emptied the same way;
+* "out=": refilling an earlier result, the same arrays each call;
+* "sel": that with ``outputs=`` four ΔV/speed fields, which also saves the memory traffic of
+  the other fields (the numpy baseline still computes all of them), and "sel, cold" the same
+  fields as a fresh result with the caches emptied;
+
+and the process's peak RSS of one 2-thread call per kernel and size (a fresh child process
+each). Timings are
 the best of --repeat runs (at least 10^6 samples' worth) on identical input arrays.
 """
 
@@ -135,8 +141,8 @@ def main() -> None:
         return rss_child(args.rss_child[0], int(float(args.rss_child[1])))
     print(f"crashmc {crashmc.__version__}, numpy {np.__version__}, {crashmc._core.thread_count()} threads available, "
           f"lane kernels on {crashmc._core.ISA}")
-    print(f"{'kernel':9s} {'n':>9s} {'1 thread':>11s} {'2 threads':>11s} {'2t, cold':>11s} {'2t, out=':>11s} {'2t, sel':>11s} {'numpy':>11s} {'numpy cold':>11s} {'python':>11s} "
-          f"{'1t/numpy':>9s} {'2t/numpy':>9s} {'cold/numpy':>10s} {'cold/np cold':>12s} {'out/numpy':>9s} {'sel/numpy':>9s} {'2t/1t':>6s} {'2t/python':>10s} {'peak MiB':>9s}   (samples/s)")
+    print(f"{'kernel':9s} {'n':>9s} {'1 thread':>11s} {'2 threads':>11s} {'2t, cold':>11s} {'2t, out=':>11s} {'2t, sel':>11s} {'sel, cold':>11s} {'numpy':>11s} {'numpy cold':>11s} {'python':>11s} "
+          f"{'1t/numpy':>9s} {'2t/numpy':>9s} {'cold/numpy':>10s} {'cold/np cold':>12s} {'out/numpy':>9s} {'sel/numpy':>9s} {'sel cold/np cold':>16s} {'2t/1t':>6s} {'2t/python':>10s} {'peak MiB':>9s}   (samples/s)")
     ref_rate = {}
     for size in args.sizes:
         n = int(size)
@@ -153,6 +159,7 @@ def main() -> None:
             reuse = rust(2, outputs=SELECTION[name])
             t2s = best(lambda: rust(2, out=reuse, outputs=SELECTION[name]), reps)  # noqa: B023
             del reuse
+            t2sc = best(lambda: rust(2, outputs=SELECTION[name]), reps, setup=cold_columns)  # noqa: B023
             tn = best(numpy_fn, reps)
             tnc = best(numpy_fn, reps, setup=cold_heap)
             if name not in ref_rate:
@@ -161,15 +168,15 @@ def main() -> None:
                 for i in range(m):
                     ref_fn(i)
                 ref_rate[name] = m / (time.perf_counter() - t0)
-            r1, r2, r2c, r2o, r2s, rn, rnc, rp = n / t1, n / t2, n / t2c, n / t2o, n / t2s, n / tn, n / tnc, ref_rate[name]
+            r1, r2, r2c, r2o, r2s, r2sc, rn, rnc, rp = n / t1, n / t2, n / t2c, n / t2o, n / t2s, n / t2sc, n / tn, n / tnc, ref_rate[name]
             peak = "" if args.no_rss else f"{_child_peak(name, n):9.0f}"
-            print(f"{name:9s} {n:9.0e} {r1:11.3e} {r2:11.3e} {r2c:11.3e} {r2o:11.3e} {r2s:11.3e} {rn:11.3e} {rnc:11.3e} {rp:11.3e} "
-                  f"{r1 / rn:9.1f} {r2 / rn:9.1f} {r2c / rn:10.1f} {r2c / rnc:12.1f} {r2o / rn:9.1f} {r2s / rn:9.1f} {r2 / r1:6.2f} {r2 / rp:10.0f} {peak}")
+            print(f"{name:9s} {n:9.0e} {r1:11.3e} {r2:11.3e} {r2c:11.3e} {r2o:11.3e} {r2s:11.3e} {r2sc:11.3e} {rn:11.3e} {rnc:11.3e} {rp:11.3e} "
+                  f"{r1 / rn:9.1f} {r2 / rn:9.1f} {r2c / rn:10.1f} {r2c / rnc:12.1f} {r2o / rn:9.1f} {r2s / rn:9.1f} {r2sc / rnc:16.1f} {r2 / r1:6.2f} {r2 / rp:10.0f} {peak}")
         del s
     print("peak MiB: VmHWM of a fresh process that builds the inputs and makes one 2-thread call")
     print("cold: the column cache and the C heap's free memory emptied before each call (a process's first call: fresh pages for every column);")
     print("numpy cold: the C heap's free memory emptied before each call (fresh pages for every temporary)")
-    print(f"sel: outputs= {SELECTION} refilled with out=")
+    print(f"sel: outputs= {SELECTION} refilled with out=; sel, cold: the same fields as a fresh result, caches emptied as for cold")
 
 
 def _child_peak(name: str, n: int) -> float:
