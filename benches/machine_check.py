@@ -12,6 +12,14 @@ fell to 0.65-0.85 each within seconds in one run, 0.5 each in another (a C loop)
 threads sustained 1.3-1.7 cores' work. The Monte Carlo engine on 2 threads showed the same:
 10^8 samples ran at 6.5 M/s in one run and 9.7 M/s minutes later, with 13 % steal in the
 second. Read 2-thread benchmark figures with that in mind.
+
+Last, the wake-up latency of an idle core: a thread pinned to the second core blocks on a
+pipe, and after an idle pause of 0 to 100 ms the first core writes to it; the figure is the
+time until the sleeper runs. On this VM (session 12) the medians were 60-110 us after pauses
+of up to 5 ms and 110-200 us after 20-100 ms (at most 0.5 ms): a halted vCPU is back within a
+fraction of a millisecond. What makes a 2-thread call of a few milliseconds scale less than 2x
+here is where the scheduler puts the pool's second worker when it wakes, behind the busy one
+(`cargo run --release --example wake`, benches/wake.rs).
 """
 
 from __future__ import annotations
@@ -72,6 +80,37 @@ def run(cores: list[int], seconds: float) -> tuple[dict[int, list[float]], float
     return out, steal_share(before, cpu_times())
 
 
+def wake_latencies(pauses_ms=(0, 1, 5, 20, 100), repeats: int = 15) -> dict[float, list[float]]:
+    """Microseconds from a write on core 0 until a thread blocked on core 1 runs, after each
+    idle pause."""
+    import threading
+
+    r1, w1 = os.pipe()
+    r2, w2 = os.pipe()
+
+    def sleeper() -> None:
+        if hasattr(os, "sched_setaffinity"):
+            os.sched_setaffinity(0, {1})  # this thread only
+        while os.read(r1, 1) == b"x":
+            os.write(w2, time.perf_counter_ns().to_bytes(8, "little"))
+
+    t = threading.Thread(target=sleeper, daemon=True)
+    t.start()
+    out: dict[float, list[float]] = {}
+    for pause in pauses_ms:
+        lat = []
+        for _ in range(repeats):
+            time.sleep(pause / 1000)
+            t0 = time.perf_counter_ns()
+            os.write(w1, b"x")
+            t1 = int.from_bytes(os.read(r2, 8), "little")
+            lat.append((t1 - t0) / 1000)
+        out[pause] = sorted(lat)
+    os.write(w1, b"q")
+    t.join()
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=8.0)
@@ -95,6 +134,12 @@ def main() -> None:
         print(f"; two cores together {total2:.2f}, 2.00 on an unshared machine (steal {steal2:.0%})")
     else:
         print()
+    if len(available) > 1 and {0, 1} <= set(available):
+        if hasattr(os, "sched_setaffinity"):
+            os.sched_setaffinity(0, {0})
+        print("wake-up of an idle core, after an idle pause of:")
+        for pause, lat in wake_latencies().items():
+            print(f"{pause:5.0f} ms: median {lat[len(lat) // 2]:5.0f} us, max {lat[-1]:5.0f} us")
 
 
 if __name__ == "__main__":
