@@ -18,7 +18,9 @@ scalar reference loop (crashmc.reference, timed on a subset):
 
 and the process's peak RSS of one 2-thread call per kernel and size (a fresh child process
 each). Timings are
-the best of --repeat runs (at least 10^6 samples' worth) on identical input arrays.
+the best of --repeat runs (at least 10^6 samples' worth) on identical input arrays, every
+variant of a kernel and size timed in turn within each round (so that the VM's drifts of
+speed, which last minutes, reach all of them alike).
 """
 
 from __future__ import annotations
@@ -52,15 +54,21 @@ def inputs(n: int, seed: int = 1) -> dict:
                 energy=u(1e4, 3e5), theta_e=u(-1, 1), depth_scale=u(0.5, 1.5))
 
 
-def best(fn, repeat: int, setup=None) -> float:
-    times = []
+def best_interleaved(variants: dict, repeat: int, warm=None) -> dict:
+    """The best time of each variant (name -> (fn, setup or None)), timed round-robin, a
+    round at a time, so that the VM's changes of speed reach every variant alike; ``warm``
+    runs untimed at the start of each round (after the cold variants emptied the caches)."""
+    times = {k: [] for k in variants}
     for _ in range(repeat):
-        if setup is not None:
-            setup()
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        if warm is not None:
+            warm()
+        for k, (fn, setup) in variants.items():
+            if setup is not None:
+                setup()
+            t0 = time.perf_counter()
+            fn()
+            times[k].append(time.perf_counter() - t0)
+    return {k: min(v) for k, v in times.items()}
 
 
 GEO = ("m1", "m2", "k1", "k2", "x1", "y1", "x2", "y2", "theta")
@@ -151,17 +159,23 @@ def main() -> None:
         # scheduling hiccup of this VM
         reps = max(args.repeat, int(1e6 // n))
         for name, (rust, numpy_fn, ref_fn) in cases(s).items():
-            t1 = best(lambda: rust(1), reps)
-            t2 = best(lambda: rust(2), reps)
-            t2c = best(lambda: rust(2), reps, setup=cold_columns)
-            reuse = rust(2)
-            t2o = best(lambda: rust(2, out=reuse), reps)  # noqa: B023 - called at once
-            reuse = rust(2, outputs=SELECTION[name])
-            t2s = best(lambda: rust(2, out=reuse, outputs=SELECTION[name]), reps)  # noqa: B023
-            del reuse
-            t2sc = best(lambda: rust(2, outputs=SELECTION[name]), reps, setup=cold_columns)  # noqa: B023
-            tn = best(numpy_fn, reps)
-            tnc = best(numpy_fn, reps, setup=cold_heap)
+            sel = SELECTION[name]
+            reuse, reuse_sel = rust(2), rust(2, outputs=sel)
+            # Warm variants first, the cold ones (which empty the caches) last in each round;
+            # the 2-thread calls right after the untimed warm-up call, as in a loop of calls:
+            # after a few idle milliseconds the pool's second worker joins late (benches/wake.rs).
+            t = best_interleaved({
+                "2t": (lambda: rust(2), None),
+                "out": (lambda: rust(2, out=reuse), None),  # noqa: B023 - called at once
+                "sel": (lambda: rust(2, out=reuse_sel, outputs=sel), None),  # noqa: B023
+                "1t": (lambda: rust(1), None),
+                "numpy": (numpy_fn, None),
+                "cold": (lambda: rust(2), cold_columns),
+                "sel cold": (lambda: rust(2, outputs=sel), cold_columns),  # noqa: B023
+                "numpy cold": (numpy_fn, cold_heap),
+            }, reps, warm=lambda: rust(2))
+            del reuse, reuse_sel
+            t1, t2, t2c, t2o, t2s, t2sc, tn, tnc = (t[k] for k in ("1t", "2t", "cold", "out", "sel", "sel cold", "numpy", "numpy cold"))
             if name not in ref_rate:
                 m = min(args.ref_samples, n)
                 t0 = time.perf_counter()

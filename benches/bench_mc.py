@@ -11,7 +11,7 @@ inputs), in one run on this machine:
 * python: Python's random module + the scalar reference loop (crashmc.reference), on
   --python-samples samples.
 Peak RSS of the fused engine is measured in a fresh subprocess per n. "steal" is the share of
-the machine's CPU time the hypervisor gave to others during the 2-thread runs (/proc/stat; see
+the machine's CPU time the hypervisor gave to others during the fused runs (/proc/stat; see
 benches/machine_check.py): on a shared VM it caps what two threads can show.
 """
 
@@ -158,9 +158,12 @@ def main() -> None:
         n = int(size)
         # Best of several: a 10^5 run takes 5 ms, about one scheduling hiccup of this VM.
         repeat = args.repeat or max(1, min(20, int(2e6 // n)))
-        f1 = max(fused_rate(n, 1) for _ in range(repeat))
+        # 1 and 2 threads in turn, so that the VM's drifts of speed reach both alike
+        f1 = f2 = 0.0
         before = cpu_times()
-        f2 = max(fused_rate(n, None) for _ in range(repeat))
+        for _ in range(repeat):
+            f1 = max(f1, fused_rate(n, 1))
+            f2 = max(f2, fused_rate(n, None))
         steal = steal_share(before, cpu_times())
         a = run_numpy(n, rust_solve=False)
         b = run_numpy(n, rust_solve=True)
