@@ -18,9 +18,10 @@ scalar reference loop (crashmc.reference, timed on a subset):
 
 and the process's peak RSS of one 2-thread call per kernel and size (a fresh child process
 each). Timings are
-the best of --repeat runs (at least 10^6 samples' worth) on identical input arrays, every
-variant of a kernel and size timed in turn within each round (so that the VM's drifts of
-speed, which last minutes, reach all of them alike).
+the best of --repeat runs (at least 10^6 samples' worth) on identical input arrays, the
+variants of a kernel and size timed in turn within each round (so that the VM's drifts of
+speed reach them alike): numpy's two first, with crashmc's column cache emptied, then
+crashmc's.
 """
 
 from __future__ import annotations
@@ -159,6 +160,10 @@ def main() -> None:
         # scheduling hiccup of this VM
         reps = max(args.repeat, int(1e6 // n))
         for name, (rust, numpy_fn, ref_fn) in cases(s).items():
+            # numpy first, alone: crashmc's cached columns and refilled results would take the
+            # huge pages its temporaries fault in (10^7 samples: 30 % slower interleaved)
+            cold_columns()
+            tn_ = best_interleaved({"numpy": (numpy_fn, None), "numpy cold": (numpy_fn, cold_heap)}, reps)
             sel = SELECTION[name]
             reuse, reuse_sel = rust(2), rust(2, outputs=sel)
             # Warm variants first, the cold ones (which empty the caches) last in each round;
@@ -169,13 +174,12 @@ def main() -> None:
                 "out": (lambda: rust(2, out=reuse), None),  # noqa: B023 - called at once
                 "sel": (lambda: rust(2, out=reuse_sel, outputs=sel), None),  # noqa: B023
                 "1t": (lambda: rust(1), None),
-                "numpy": (numpy_fn, None),
                 "cold": (lambda: rust(2), cold_columns),
                 "sel cold": (lambda: rust(2, outputs=sel), cold_columns),  # noqa: B023
-                "numpy cold": (numpy_fn, cold_heap),
             }, reps, warm=lambda: rust(2))
             del reuse, reuse_sel
-            t1, t2, t2c, t2o, t2s, t2sc, tn, tnc = (t[k] for k in ("1t", "2t", "cold", "out", "sel", "sel cold", "numpy", "numpy cold"))
+            t1, t2, t2c, t2o, t2s, t2sc = (t[k] for k in ("1t", "2t", "cold", "out", "sel", "sel cold"))
+            tn, tnc = tn_["numpy"], tn_["numpy cold"]
             if name not in ref_rate:
                 m = min(args.ref_samples, n)
                 t0 = time.perf_counter()

@@ -143,7 +143,7 @@ def main() -> None:
     ap.add_argument("--n", type=float, help="one size only (same as --sizes N)")
     ap.add_argument("--rss-sizes", nargs="*", type=float, default=[1e6, 1e8])
     ap.add_argument("--python-samples", type=int, default=5000)
-    ap.add_argument("--repeat", type=int, help="fused runs per size, the best kept (default: 2e6 / n, in 1..20)")
+    ap.add_argument("--repeat", type=int, help="fused runs per size, the best kept (default: 2e6 / n, in 2..20)")
     ap.add_argument("--rss-child", type=float, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.rss_child:
@@ -157,7 +157,7 @@ def main() -> None:
     for size in sizes:
         n = int(size)
         # Best of several: a 10^5 run takes 5 ms, about one scheduling hiccup of this VM.
-        repeat = args.repeat or max(1, min(20, int(2e6 // n)))
+        repeat = args.repeat or max(2, min(20, int(2e6 // n)))
         # 1 and 2 threads in turn, so that the VM's drifts of speed reach both alike
         f1 = f2 = 0.0
         before = cpu_times()
