@@ -27,6 +27,7 @@ crashmc's.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import resource
 import subprocess
@@ -78,18 +79,23 @@ SELECTION = {"momentum": ["delta_v1", "delta_v2", "energy_loss", "pdof_x"], "ene
              "crash3": ["delta_v1", "delta_v2", "v1", "v2"]}
 
 
-def cold_heap() -> None:
-    """Gives the C heap's free memory back to the OS (glibc's malloc_trim), so that the next
-    call's arrays are fresh pages, as in a process's first call: numpy's temporaries, and
-    crashmc's columns below the column cache's size."""
+@functools.cache
+def _malloc_trim():
+    """glibc's malloc_trim, or None (found once: find_library runs ldconfig)."""
     import ctypes
     import ctypes.util
 
     name = ctypes.util.find_library("c")
-    if name:
-        trim = getattr(ctypes.CDLL(name), "malloc_trim", None)
-        if trim is not None:
-            trim(0)
+    return getattr(ctypes.CDLL(name), "malloc_trim", None) if name else None
+
+
+def cold_heap() -> None:
+    """Gives the C heap's free memory back to the OS (glibc's malloc_trim), so that the next
+    call's arrays are fresh pages, as in a process's first call: numpy's temporaries, and
+    crashmc's columns below the column cache's size."""
+    trim = _malloc_trim()
+    if trim is not None:
+        trim(0)
 
 
 def cold_columns() -> None:

@@ -702,26 +702,18 @@ impl Study {
         // The first worker's accumulator is the sum the others join: no fresh one (bins ×
         // outputs × 8 bytes to zero) and merge pass (with the same change in `run_local`, a
         // one-sample `mc.run` went from 0.84 to 0.43 ms).
-        let mut sum: Option<Accumulator> = None;
-        let parts = slots.into_iter().filter_map(|s| s.into_inner().unwrap_or_else(|e| e.into_inner()).map(|(a, _)| a));
+        let mut parts = slots.into_iter().filter_map(|s| s.into_inner().unwrap_or_else(|e| e.into_inner()).map(|(a, _)| a));
+        let Some(mut acc) = parts.next() else {
+            return block0.cloned().unwrap_or_else(|| self.empty_accumulator());
+        };
+        // Same study, so merge cannot fail.
         for a in parts {
-            match &mut sum {
-                // Same study, so merge cannot fail.
-                Some(acc) => {
-                    let _ = acc.merge(&a);
-                }
-                None => sum = Some(a),
-            }
+            let _ = acc.merge(&a);
         }
-        match (sum, block0) {
-            (Some(mut acc), Some(b0)) => {
-                let _ = acc.merge(b0);
-                acc
-            }
-            (Some(acc), None) => acc,
-            (None, Some(b0)) => b0.clone(),
-            (None, None) => self.empty_accumulator(),
+        if let Some(b0) = block0 {
+            let _ = acc.merge(b0);
         }
+        acc
     }
 
     /// The first `k` samples of the study (the same draws the run makes), inputs and outputs.
