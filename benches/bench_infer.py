@@ -7,8 +7,8 @@ The problem: the momentum model (benches/numpy_baseline.py has the same kernel i
 v1 ~ N(13, 3), v2 ~ N(11, 3) m/s, theta_n ~ N(0.3, 0.1) rad uncertain, and vehicle 2's run-out
 distance ~ N(d, 0.3) m and drag ~ N(0.7, 0.05) (5 latent normals); evidence: a recorder's
 ΔV_1 ± 0.25 m/s and vehicle 2's run-out (speed ± 0.3 m/s, direction ± 0.05 rad), simulated
-from a true crash. The reference posterior is crashmc.infer with 65536 particles (2·10^7 evaluations allowed; an
-independent check of the same code, not of its bias: the exactness tests cover that).
+from a true crash. The reference posterior pools 8 independent crashmc.infer runs of 65536 particles
+(an independent check of the same code, not of its bias: the exactness tests cover that).
 
 Accuracy: the RMS error of the posterior 5/50/95 % quantiles of v1 and v2 against the reference
 over ``reps`` seeds. Effective samples: n_eff = mean over (v1, v2) of posterior variance /
@@ -185,15 +185,22 @@ def main(argv=None) -> int:
         f"direction {EV['phi']:.3f} ± 0.05 rad (truth v1 = {TRUE['v1']}, v2 = {TRUE['v2']})"
     )
     t = time.perf_counter()
-    ref_post = infer.run(
-        "momentum", prior(), items(), n=4 * 10**6 if a.quick else 2 * 10**7, seed=12345, particles=1 << 16, warn=False
-    )
-    s = ref_post.samples(resample=False)
-    ref = stats_from(s["v1"], s["v2"], s["weight"])
-    var = {n: ref_post.std(n) ** 2 for n in ("v1", "v2")}
+    # the reference: independent runs of 65536 particles pooled (each run's weights sum to 1)
+    runs = [
+        infer.run(
+            "momentum", prior(), items(), n=4 * 10**6 if a.quick else 2 * 10**7, seed=12345 + k, particles=1 << 16, warn=False
+        )
+        for k in range(2 if a.quick else 8)
+    ]
+    pooled = [r.samples(resample=False) for r in runs]
+    v1, v2 = (np.concatenate([s[v] for s in pooled]) for v in ("v1", "v2"))
+    w = np.concatenate([s["weight"] / s["weight"].sum() for s in pooled])
+    ref = stats_from(v1, v2, w)
+    var = {n: float(np.sum(w * (x - ref[n][0]) ** 2) / np.sum(w)) for n, x in (("v1", v1), ("v2", v2))}
+    ref_ess = float(w.sum() ** 2 / np.sum(w**2))
     print(
-        f"reference: {ref_post.evals:,} evaluations in {time.perf_counter() - t:.1f} s, ESS {ref_post.ess:.0f}; "
-        f"v1 5/50/95 % = {np.round(ref['v1'][1], 3)}, v2 = {np.round(ref['v2'][1], 3)}"
+        f"reference: {len(runs)} runs, {sum(r.evals for r in runs):,} evaluations in {time.perf_counter() - t:.1f} s, "
+        f"pooled ESS {ref_ess:.0f}; v1 5/50/95 % = {np.round(ref['v1'][1], 3)}, v2 = {np.round(ref['v2'][1], 3)}"
     )
     configs = [("crashmc.infer", run_crashmc, [2 * 10**5, 10**6]), ("emcee", run_emcee, [2 * 10**5, 10**6])]
     try:
@@ -203,6 +210,7 @@ def main(argv=None) -> int:
     except ImportError:
         print("pyabc: not installed")
     print(f"{'method':<15}{'budget':>10}{'evals':>11}{'time s':>9}{'quantile RMSE':>15}{'n_eff':>9}{'n_eff/s':>10}")
+    rates: dict = {}
     for name, fn, budgets in configs:
         for n in budgets:
             errs, times, mse, evals = [], [], {"v1": [], "v2": []}, 0
@@ -214,9 +222,15 @@ def main(argv=None) -> int:
                     mse[v].append((st[v][0] - ref[v][0]) ** 2)
             n_eff = np.mean([var[v] / max(np.mean(mse[v]), 1e-300) for v in mse])
             tm = float(np.mean(times))
+            rates.setdefault(name, []).append(n_eff / tm)
             print(
                 f"{name:<15}{n:>10,}{evals:>11,}{tm:>9.2f}{np.sqrt(np.mean(np.square(errs))):>15.4f}{n_eff:>9.0f}{n_eff / tm:>10.0f}"
             )
+    # n_eff/s is speed at equal accuracy: time to a given MSE of the mean is n_eff-proportional
+    ours = max(rates["crashmc.infer"])
+    for name, r in rates.items():
+        if name != "crashmc.infer":
+            print(f"crashmc.infer / {name}: {ours / max(r):.0f}x effective samples per second (best budget of each)")
     # proposals per second of the weighted engine against the forward engine on the same model
     n = 4 * 10**6
     t = time.perf_counter()
@@ -228,9 +242,11 @@ def main(argv=None) -> int:
     t = time.perf_counter()
     p2 = infer.run("momentum", prior(), items(), n=n, seed=1, warn=False)
     dt_t = time.perf_counter() - t
+    fwd = n / dt_f
     print(
-        f"weighted proposals (weak evidence, one weighted prior sample of {p.evals:,}): {p.evals / dt_w / 1e6:.2f} M/s; "
-        f"tempered run ({p2.evals:,} evaluations): {p2.evals / dt_t / 1e6:.2f} M/s; forward mc.run: {n / dt_f / 1e6:.2f} M samples/s"
+        f"weighted proposals (weak evidence, one weighted prior sample of {p.evals:,}): {p.evals / dt_w / 1e6:.2f} M/s "
+        f"({p.evals / dt_w / fwd:.2f}x forward); tempered run ({p2.evals:,} evaluations): {p2.evals / dt_t / 1e6:.2f} M/s "
+        f"({p2.evals / dt_t / fwd:.2f}x forward); forward mc.run: {fwd / 1e6:.2f} M samples/s"
     )
     return 0
 

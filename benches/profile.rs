@@ -6,15 +6,19 @@
 //!     callgrind_annotate callgrind.out.<pid> | head -30
 //!
 //! Kernels: momentum, energy, crash3 (batch driver, one thread), mc (the illustrative crash3
-//! study), normals (the Monte Carlo stream's standard normals) and accum (its statistics).
+//! study), normals (the Monte Carlo stream's standard normals), accum (its statistics) and
+//! infer (Metropolis sweeps of a reconstruction's particles).
 //! Prints a checksum so that the work cannot be optimized away.
 
 use crashmc_core::batch::{self, Col};
 use crashmc_core::crash3::{self, Crash3Input};
 use crashmc_core::energy::{self, Contact, EnergyInput};
+use crashmc_core::infer::{Column, Item, Problem, Smc};
 use crashmc_core::mc::accum::{Accumulator, BlockSums};
 use crashmc_core::mc::stream::{self, LaneRng};
-use crashmc_core::momentum::{self, MomentumInput, RatioMode};
+use crashmc_core::mc::{Dist, Model, Sampler, Study};
+use crashmc_core::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
+use crashmc_core::status::Status;
 
 #[path = "inputs.rs"]
 mod inputs;
@@ -22,6 +26,56 @@ use inputs::{crash3_depths, crash3_profiles, crash3_row, energy_pool, example_st
 
 fn columns<const N: usize>(rows: &[[f64; N]], n: usize) -> Vec<Vec<f64>> {
     (0..N).map(|k| (0..n).map(|i| rows[i % rows.len()][k]).collect()).collect()
+}
+
+/// The momentum reconstruction of benches/bench_infer.py (v1, v2, theta_n and vehicle 2's
+/// run-out distance and drag uncertain; ΔV_1 observed, vehicle 2's run-out) at β = 1.
+fn infer_problem(particles: usize) -> Smc {
+    let model = Model::Momentum(RatioMode::FractionOfCritical);
+    let names = MomentumInput::NAMES;
+    let nrm = |mean: f64, sd: f64| Dist::Normal { mean, sd };
+    let scalars = names
+        .iter()
+        .map(|&name| match name {
+            "m1" => Dist::Const(1500.0),
+            "m2" => Dist::Const(1400.0),
+            "k1" => Dist::Const(1.3),
+            "k2" => Dist::Const(1.25),
+            "x1" => Dist::Const(0.3),
+            "y1" | "y2" => Dist::Const(1.9),
+            "x2" => Dist::Const(-0.2),
+            "theta" => Dist::Const(-2.4),
+            "e" => Dist::Const(0.1),
+            "ratio" => Dist::Const(1.0),
+            "v1" => nrm(13.0, 3.0),
+            "v2" => nrm(11.0, 3.0),
+            "theta_n" => nrm(0.3, 0.1),
+            _ => Dist::Const(0.0),
+        })
+        .collect();
+    let ok = {
+        let mut a = [false; Status::ALL.len()];
+        a[Status::Ok as usize] = true;
+        a
+    };
+    let study = Study::new(model, scalars, vec![], vec![], vec![], ok, ok, 0, 1, 1, 16).expect("a study");
+    let aux = Sampler::new(&["distance", "drag"], &[], vec![nrm(3.4, 0.3), nrm(0.7, 0.05)], vec![], vec![]).expect("a sampler");
+    let out = |n: &str| MomentumOutput::NAMES.iter().position(|x| *x == n).expect("an output");
+    let items = vec![
+        Item::Observe { col: Column::Output(out("delta_v1")), value: 6.6, sd: 0.25 },
+        Item::RunOut {
+            vx: out("v2x_after"),
+            vy: out("v2y_after"),
+            distance: 0,
+            drag: 1,
+            direction: -0.6,
+            direction_sd: 0.05,
+            speed_sd: 0.3,
+        },
+    ];
+    let mut smc = Smc::new(Problem::new(study, aux, items, ok), particles, 16, 7).expect("particles");
+    smc.reweight(1.0);
+    smc
 }
 
 fn main() {
@@ -84,7 +138,15 @@ fn main() {
             acc.end_block(&mut sums);
             acc.mean(0)
         }
-        other => panic!("unknown kernel {other}: momentum, energy, crash3, mc, normals or accum"),
+        "infer" => {
+            // bench_infer.py's tight-evidence momentum reconstruction: Metropolis sweeps of
+            // 16384 particles at β = 1, n / 16384 of them
+            let mut smc = infer_problem(16384);
+            let sweeps = n.div_ceil(16384).max(1);
+            smc.moves(sweeps);
+            smc.ll(0) + smc.ll(16383)
+        }
+        other => panic!("unknown kernel {other}: momentum, energy, crash3, mc, normals, accum or infer"),
     })
     .expect("a thread pool");
     println!("{kernel} {n}: checksum {checksum}");

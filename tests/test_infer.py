@@ -162,7 +162,7 @@ def test_bad_evidence_and_options():
             n=10_000,
             seed=1,
         )
-    with pytest.raises(InputError, match="Dask is not supported"):
+    with pytest.raises(InputError, match="must be None or a dask.distributed.Client"):
         infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", 6.0, 1.0)], n=10_000, seed=1, engine=object())
     with pytest.raises(InputError, match="at least one item"):
         infer.run("momentum", momentum_inputs(), [], n=10_000, seed=1)

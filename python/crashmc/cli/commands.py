@@ -191,7 +191,13 @@ def _solve_figures(args, case: Case, out: dict) -> list:
 
 
 def _mc_kwargs(args) -> dict:
-    kw: dict[str, Any] = dict(threads=args.threads, progress=args.progress, checkpoint=args.checkpoint)
+    return dict(threads=args.threads, **engine_kwargs(args))
+
+
+def engine_kwargs(args) -> dict:
+    """progress, checkpoint and engine (a Dask client for --engine dask) of mc.run and
+    infer.run from the command line."""
+    kw: dict[str, Any] = dict(progress=args.progress, checkpoint=args.checkpoint)
     if args.engine == "dask":
         if not args.scheduler:
             raise InputError("--scheduler", "is required with --engine dask", show_value=False)

@@ -19,6 +19,11 @@ def add_parser(subparsers, common_parent: argparse.ArgumentParser) -> argparse.A
     p.add_argument("--samples", type=float, default=None, help="model evaluations to spend (default: [mc] samples, else 1e6)")
     p.add_argument("--seed", type=int, default=None, help="random seed (default: [mc] seed, else 1)")
     p.add_argument("--out", default=None, help="folder for the figures (PNG and SVG)")
+    p.add_argument("--threads", type=int, default=None, help="threads (default: all cores)")
+    p.add_argument("--engine", choices=("local", "dask"), default="local", help="where the Metropolis sweeps run")
+    p.add_argument("--scheduler", help="Dask scheduler address, with --engine dask")
+    p.add_argument("--checkpoint", help="checkpoint file: resume from it, update it after every tempering stage")
+    p.add_argument("--progress", action="store_true", help="show a progress bar")
     p.set_defaults(func=cmd_reconstruct)
     return p
 
@@ -50,7 +55,12 @@ def cmd_reconstruct(args) -> int:
     model, inputs = mc_inputs(case)
     n = int(args.samples) if args.samples is not None else int(case.mc.get("samples", 10**6))
     seed = args.seed if args.seed is not None else int(case.mc.get("seed", 1))
-    post = infer.run(model, inputs, items_from_case(case), n=n, seed=seed, threads=getattr(args, "threads", None), warn=False)
+    from crashmc.cli.commands import engine_kwargs
+
+    kw = engine_kwargs(args)
+    post = infer.run(
+        model, inputs, items_from_case(case), n=n, seed=seed, threads=getattr(args, "threads", None), warn=False, **kw
+    )
     if getattr(args, "json", False):
         names = post.summary_names()
         doc = {

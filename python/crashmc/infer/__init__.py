@@ -21,15 +21,28 @@ that contradicts the model) is a warning and a flag on the :class:`Posterior`.
 
 from __future__ import annotations
 
+import os
 import warnings
 from collections.abc import Mapping
-from typing import Any, Optional
+from pathlib import Path
+from typing import Any, Optional, Union
 
 import numpy as np
 
 from crashmc._arrays import threads_arg
 from crashmc.errors import InputError
-from crashmc.infer.engine import MAX_PARTICLES, TARGET_ESS, build, default_islands, default_particles, temper
+from crashmc.infer.engine import (
+    MAX_PARTICLES,
+    TARGET_ESS,
+    build,
+    dask_sweeps,
+    default_islands,
+    default_particles,
+    fingerprint,
+    local_sweeps,
+    problem_args,
+    temper,
+)
 from crashmc.infer.evidence import Bounds, CrushEnergy, Observe, RunOut, compile_evidence
 from crashmc.infer.posterior import CHECK_TAIL, Check, Posterior, weighted_quantile
 from crashmc.mc.plan import DEFAULT_ACCEPT, MODELS, _status_codes, make_plan
@@ -65,6 +78,7 @@ def run(
     threads: Optional[int] = None,
     engine: Any = None,
     progress: bool = False,
+    checkpoint: Optional[Union[str, os.PathLike]] = None,
     particles: Optional[int] = None,
     islands: Optional[int] = None,
     accept=DEFAULT_ACCEPT,
@@ -74,21 +88,27 @@ def run(
     ``evidence``, spending about ``n`` model evaluations.
 
     * ``seed`` fixes the result bit for bit, whatever ``threads``.
-    * ``engine``: None (this machine). Dask is not supported: the tempering is a sequence of
-      short parallel steps, each needing all particles.
+    * ``engine``: None (this machine) or a ``dask.distributed.Client``: the Metropolis
+      sweeps (nearly all of the model evaluations) run as tasks of whole tiles of particles on
+      its workers; the prior draw, temperatures and resampling stay here. The same bits as a
+      local run, also when a worker dies and its tasks run again.
+    * ``checkpoint``: a file that receives the particle system after every tempering stage; a
+      run that finds one (of the same reconstruction) continues from it to the same bits.
     * ``particles``: the size of the particle system (default n/64 in [512, 65536], a multiple
       of 256); ``islands``: independent particle systems it is split into (default 16), whose
       spread gives every Monte Carlo error. With weak evidence (the prior proposals keep half
       their ESS at the posterior) the budget goes into one large weighted prior sample.
     * ``accept``: statuses admitted to the posterior (default as mc.run: ok, ill_conditioned).
-    * Ctrl-C stops between core calls with KeyboardInterrupt.
+    * Ctrl-C stops between core calls with KeyboardInterrupt (a system short of β = 1 is not a
+      posterior, so none is returned); with ``checkpoint`` the run resumes from the last stage.
     """
     if model not in MODELS:
         raise InputError("model", f"must be one of {', '.join(MODELS)}", model)
+    client = None
     if engine is not None and engine != "local":
-        raise InputError(
-            "engine", "reconstruction runs on this machine only (engine=None); Dask is not supported", type(engine).__name__
-        )
+        if not (hasattr(engine, "submit") and hasattr(engine, "gather") and hasattr(engine, "scheduler_info")):
+            raise InputError("engine", "must be None or a dask.distributed.Client", type(engine).__name__)
+        client = engine
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1000 <= n <= 10**11:
         raise InputError("n", "must be a whole number of model evaluations in [1000, 1e11]", n)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
@@ -107,7 +127,8 @@ def run(
     if not isinstance(islands, (int, np.integer)) or islands < 1 or particles % islands:
         raise InputError("islands", f"must divide particles ({particles})", islands)
     particles, islands, n, seed = int(particles), int(islands), int(n), int(seed)
-    r = build(plan, compiled, particles=particles, islands=islands, seed=seed, threads=threads, accept=codes)
+    args = problem_args(plan, compiled, codes)
+    r = build(args, particles=particles, islands=islands, seed=seed, threads=threads)
     spent = 0
     if not fixed and r.ess_fraction_at(1.0) >= TARGET_ESS and n >= 2 * particles + 256:
         # weak evidence: weighted prior proposals are enough; spend the budget on them
@@ -115,9 +136,12 @@ def run(
         big = min(MAX_PARTICLES, (n - spent) // 256 * 256)
         if big > particles:
             particles, islands = big, default_islands(big)
-            r = build(plan, compiled, particles=particles, islands=islands, seed=seed, threads=threads, accept=codes)
+            r = build(args, particles=particles, islands=islands, seed=seed, threads=threads)
     prior = r.records()
-    info = temper(r, n=n - spent, threads=threads, progress=progress)
+    sweep = local_sweeps(threads) if client is None else dask_sweeps(client, args)
+    path = None if checkpoint is None else Path(checkpoint)
+    fp = fingerprint(args, n=n, particles=particles, islands=islands, seed=seed, spent=spent)
+    info = temper(r, n=n - spent, sweep=sweep, progress=progress, checkpoint=path, fp=fp)
     post = _posterior(model, plan, compiled, r, prior, info, seed, spent, codes, input_names, output_names)
     if warn:
         for w in post.warnings:

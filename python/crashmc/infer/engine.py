@@ -4,17 +4,28 @@ Each call (the prior draw, a temperature, a resampling, one Metropolis sweep) is
 call with the GIL released; Ctrl-C is turned into a flag checked between calls, and the run
 then raises KeyboardInterrupt cleanly (a tempered system that has not reached β = 1 is not a
 posterior). The schedule depends only on the particles, so the same seed gives the same bits
-for any thread count.
+for any thread count. The sweeps can run on a Dask cluster (each task moves whole tiles of
+particles, whose random streams are keyed by their tile) and the state can be checkpointed
+after every stage; both give the same bits as an undisturbed local run.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
+import pickle
+import struct
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Optional
 
+import numpy as np
+
 from crashmc import _core
+from crashmc.errors import InputError
 from crashmc.mc.distributions import Distribution, dist_key
-from crashmc.mc.engine import _deferred_interrupt
+from crashmc.mc.engine import atomic_write, deferred_interrupt
 
 #: Target ESS fraction of each tempering step (of the incremental weights within an island).
 TARGET_ESS = 0.5
@@ -55,11 +66,11 @@ def _profile(p, clip):
     return (list(p.mean), list(p.sd), float(p.offset_sd), bool(clip))
 
 
-def build(plan, compiled, *, particles: int, islands: int, seed: int, threads, accept) -> _core.InferRun:
-    """The core's particle system: the prior draw evaluated."""
+def problem_args(plan, compiled, accept) -> tuple:
+    """The arguments of ``_core.InferProblem`` for a study plan and its compiled evidence."""
     profile_names = ("depths1", "positions1", "depths2", "positions2")
     profiles = [_profile(p, name.startswith("depths")) for name, p in zip(profile_names, plan.profiles)]
-    return _core.InferRun(
+    return (
         plan.model,
         plan.mode,
         list(plan.faces),
@@ -72,26 +83,141 @@ def build(plan, compiled, *, particles: int, islands: int, seed: int, threads, a
         list(compiled.aux_profile_names),
         [_profile(p, clip) for p, clip in compiled.aux_profiles],
         [(k, [int(i) for i in idx], [float(x) for x in par], list(f)) for k, idx, par, f in compiled.items],
-        list(accept),
-        particles=particles,
-        islands=islands,
-        seed=seed,
-        threads=threads,
+        [int(c) for c in accept],
     )
 
 
-def temper(run, *, n: int, threads: Optional[int], progress: bool = False) -> dict:
-    """Tempers ``run`` from β = 0 to 1 within about ``n`` model evaluations. Returns the
-    schedule's diagnostics."""
+def build(args: tuple, *, particles: int, islands: int, seed: int, threads) -> _core.InferRun:
+    """The core's particle system on the problem ``args`` (:func:`problem_args`): the prior
+    draw evaluated."""
+    return _core.InferRun(_core.InferProblem(*args), particles=particles, islands=islands, seed=seed, threads=threads)
+
+
+# ---- sweeps: local or on a Dask cluster --------------------------------------------------------
+
+#: Particles per tile of the core (TILE): the unit a sweep can be split at.
+TILE = 256
+
+#: problems built on a Dask worker, by the digest of their arguments
+_WORKER_PROBLEMS: dict = {}
+
+
+def _worker_problem(digest: str, args: tuple):
+    problem = _WORKER_PROBLEMS.get(digest)
+    if problem is None:
+        if len(_WORKER_PROBLEMS) >= 8:
+            _WORKER_PROBLEMS.pop(next(iter(_WORKER_PROBLEMS)))
+        problem = _WORKER_PROBLEMS[digest] = _core.InferProblem(*args)
+    return problem
+
+
+def _sweep_task(digest: str, args: tuple, sweep, first_tile: int, z, rec):
+    """One Metropolis step of particles z, rec (whole tiles from ``first_tile``) on a worker."""
+    try:
+        from distributed import get_worker
+
+        threads = get_worker().state.nthreads
+    except (ImportError, ValueError, AttributeError):
+        threads = None
+    z, rec = np.array(z, dtype=float, order="C"), np.array(rec, dtype=float, order="C")
+    accepted = _worker_problem(digest, args).sweep(sweep, first_tile, z, rec, threads)
+    return z, rec, accepted
+
+
+def local_sweeps(threads: Optional[int]) -> Callable[[Any], float]:
+    return lambda run: run.moves(1, threads)
+
+
+def dask_sweeps(client, args: tuple, *, tasks_per_worker: int = 2) -> Callable[[Any], float]:
+    """Sweeps whose tiles run as tasks on ``client``'s workers. A task is a pure function of
+    its inputs, so one lost with its worker is run again elsewhere with the same result."""
+    digest = hashlib.sha256(pickle.dumps(args)).hexdigest()
+
+    def sweep(run) -> float:
+        s = run.begin_sweep()
+        tiles = -(-run.particles // TILE)
+        workers = max(1, len(client.scheduler_info().get("workers", {})))
+        per = max(1, -(-tiles // (workers * tasks_per_worker)))
+        starts = list(range(0, tiles, per))
+        futures = []
+        for t0 in starts:
+            a, b = t0 * TILE, min((t0 + per) * TILE, run.particles)
+            futures.append(
+                client.submit(_sweep_task, digest, args, s, t0, run.latent_rows(a, b), run.record_rows(a, b), pure=False)
+            )
+        accepted = 0
+        for t0, (z, rec, acc) in zip(starts, client.gather(futures)):
+            # a copy: arrays unpickled from out-of-band buffers may be unaligned
+            run.set_rows(t0 * TILE, np.array(z, dtype=float), np.array(rec, dtype=float))
+            accepted += int(acc)
+        return run.end_sweep(accepted)
+
+    return sweep
+
+
+# ---- checkpoints --------------------------------------------------------------------------------
+
+CHECKPOINT_MAGIC = b"CRASHMC-INFER-CHECKPOINT-1\n"
+
+
+def fingerprint(args: tuple, *, n: int, particles: int, islands: int, seed: int, spent: int) -> str:
+    """What fixes a reconstruction's bits: its problem, budget, particle system and seed."""
+    return hashlib.sha256(pickle.dumps((args, n, particles, islands, seed, spent))).hexdigest()
+
+
+def _save(path: Path, fp: str, run, info: dict, acc: float) -> None:
+    meta = json.dumps({"info": info, "acc": acc}).encode()
+    atomic_write(path, CHECKPOINT_MAGIC + fp.encode() + struct.pack("<Q", len(meta)) + meta + run.state_bytes())
+
+
+def _load(path: Path, fp: str, run) -> tuple[dict, float]:
+    """Restores ``run`` from the checkpoint and returns the schedule so far; a checkpoint of
+    another reconstruction or a damaged one is refused with InputError."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError("checkpoint", f"cannot be read ({exc.strerror})", str(path)) from None
+    if not data.startswith(CHECKPOINT_MAGIC):
+        raise InputError("checkpoint", "is not a crashmc reconstruction checkpoint", str(path))
+    body = data[len(CHECKPOINT_MAGIC) :]
+    if body[:64] != fp.encode():
+        raise InputError(
+            "checkpoint", "belongs to a different reconstruction (model, inputs, evidence, seed or n differ)", str(path)
+        )
+    corrupt = InputError("checkpoint", "is damaged (truncated or altered); delete it to start over", str(path))
+    try:
+        (k,) = struct.unpack("<Q", body[64:72])
+        meta = json.loads(body[72 : 72 + k])
+        run.restore(body[72 + k :])
+        return meta["info"], float(meta["acc"])
+    except (struct.error, ValueError, KeyError, TypeError):
+        raise corrupt from None
+
+
+def temper(
+    run,
+    *,
+    n: int,
+    sweep: Callable[[Any], float],
+    progress: bool = False,
+    checkpoint: Optional[Path] = None,
+    fp: str = "",
+) -> dict:
+    """Tempers ``run`` from β = 0 to 1 within about ``n`` model evaluations, a sweep at a time
+    through ``sweep``; with ``checkpoint``, the state after every stage is saved there and a
+    run that finds one continues from it. Returns the schedule's diagnostics."""
     info: dict[str, Any] = {"betas": [0.0], "acceptance": [], "moves": [], "budget_exhausted": False}
+    acc = 0.3
+    if checkpoint is not None and checkpoint.exists():
+        info, acc = _load(checkpoint, fp, run)
+        info["resumed_at_stage"] = len(info["betas"]) - 1
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=n, initial=run.evals, unit="evals", unit_scale=True, desc="crashmc infer")
-    acc = 0.3
     try:
-        with _deferred_interrupt() as interrupted:
+        with deferred_interrupt() as interrupted:
             while run.beta < 1.0:
                 if interrupted["hit"]:
                     raise KeyboardInterrupt
@@ -116,12 +242,14 @@ def temper(run, *, n: int, threads: Optional[int], progress: bool = False) -> di
                 for _ in range(k):
                     if interrupted["hit"]:
                         raise KeyboardInterrupt
-                    rates.append(run.moves(1, threads))
+                    rates.append(sweep(run))
                     if bar is not None:
                         bar.update(run.particles)
                 acc = sum(rates) / len(rates)
                 info["acceptance"].append(acc)
                 info["moves"].append(k)
+                if checkpoint is not None:
+                    _save(checkpoint, fp, run, info, acc)
     finally:
         if bar is not None:
             bar.close()

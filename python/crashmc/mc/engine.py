@@ -31,7 +31,7 @@ OLDER_CHECKPOINT_MAGICS = (b"CRASHMC-CHECKPOINT-1\n", b"CRASHMC-CHECKPOINT-2\n")
 
 
 @contextmanager
-def _deferred_interrupt():
+def deferred_interrupt():
     """Turns the first Ctrl-C into a flag checked between calls (main thread only), so that a
     block result the core has returned is always merged before the run stops; a second
     Ctrl-C raises KeyboardInterrupt at once."""
@@ -89,8 +89,11 @@ def _load_checkpoint(path: Path, plan, study):
 
 
 def _save_checkpoint(path: Path, plan, acc, next_block: int) -> None:
-    """Atomically replaces the checkpoint: write a temporary file, fsync, rename."""
-    payload = CHECKPOINT_MAGIC + plan.fingerprint.encode() + struct.pack("<Q", next_block) + acc.to_bytes()
+    atomic_write(path, CHECKPOINT_MAGIC + plan.fingerprint.encode() + struct.pack("<Q", next_block) + acc.to_bytes())
+
+
+def atomic_write(path: Path, payload: bytes) -> None:
+    """Atomically replaces ``path`` with ``payload``: write a temporary file, fsync, rename."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
@@ -141,7 +144,7 @@ def run_local(plan, study, *, threads: Optional[int], progress: bool, checkpoint
             total=plan.n, initial=acc.n if acc is not None else 0, unit="samples", unit_scale=True, desc=f"crashmc {plan.model}"
         )
     try:
-        with _deferred_interrupt() as interrupted:
+        with deferred_interrupt() as interrupted:
             while start < n_blocks and not interrupted["hit"]:
                 end = min(start + per_call, n_blocks)
                 part = study.run(start, end, threads)

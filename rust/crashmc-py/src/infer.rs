@@ -5,12 +5,12 @@
 
 use crashmc_core::crush::Face;
 use crashmc_core::energy;
-use crashmc_core::infer::{Column, Item, Problem, Smc};
+use crashmc_core::infer::{Column, Item, Mover, Problem, Smc, Sweep as CoreSweep};
 use crashmc_core::mc::{Dist, Model, PairMap, PairSpec, ProfileSpec, Sampler, Study, StudyError};
 use crashmc_core::momentum;
 use crashmc_core::Status;
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -24,6 +24,15 @@ type PairDesc = (String, String, DistDesc, DistDesc, f64, String, f64, f64);
 type ProfileDesc = (Vec<f64>, Vec<f64>, f64, bool);
 /// (kind, indices, parameters, faces)
 type ItemDesc = (String, Vec<i64>, Vec<f64>, Vec<String>);
+
+fn rows<'py>(py: Python<'py>, data: &[f64], width: usize, start: usize, end: usize, n: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    if start > end || end > n {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!("rows [{start}, {end}) out of [0, {n})")));
+    }
+    Array2::from_shape_vec((end - start, width), data[start * width..end * width].to_vec())
+        .map(|a| a.into_pyarray(py))
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
+}
 
 fn input_error(py: Python<'_>, arg: String, rule: String) -> PyErr {
     let make = || -> PyResult<PyErr> {
@@ -169,20 +178,20 @@ fn item(d: &ItemDesc) -> Result<Item, StudyError> {
     })
 }
 
-/// A tempered particle system for one reconstruction (see `crashmc.infer`).
+/// A validated reconstruction problem (study, evidence inputs, items): what a particle system
+/// is built on, and what a worker of a distributed sweep moves particles with.
 #[pyclass(module = "crashmc._core")]
-pub struct InferRun {
-    inner: Smc,
+pub struct InferProblem {
+    inner: Mover,
 }
 
 #[pymethods]
-impl InferRun {
-    /// Builds the problem and draws and evaluates `particles` from the prior (GIL released).
+impl InferProblem {
     /// `inputs` holds one distribution per model input, in the model's input order (a
     /// placeholder constant for a paired input); `aux_*` describe the evidence inputs the
     /// same way.
     #[new]
-    #[pyo3(signature = (model, mode, faces, inputs, pairs_, profiles_, aux_names, aux_inputs, aux_pairs, aux_profile_names, aux_profiles, items, accept, *, particles, islands, seed, threads=None))]
+    #[pyo3(signature = (model, mode, faces, inputs, pairs_, profiles_, aux_names, aux_inputs, aux_pairs, aux_profile_names, aux_profiles, items, accept))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -199,10 +208,6 @@ impl InferRun {
         aux_profiles: Vec<ProfileDesc>,
         items: Vec<ItemDesc>,
         accept: Vec<u8>,
-        particles: usize,
-        islands: usize,
-        seed: u64,
-        threads: Option<usize>,
     ) -> PyResult<Self> {
         let built = (|| -> Result<Problem, StudyError> {
             let m = self::model(&model, &mode, &faces)?;
@@ -218,12 +223,155 @@ impl InferRun {
             let aux_scalars = aux_inputs.iter().map(dist).collect::<Result<Vec<_>, _>>()?;
             let aux = Sampler::new(&an, &apn, aux_scalars, pairs(&an, &aux_pairs)?, profiles(&aux_profiles))?;
             let items = items.iter().map(item).collect::<Result<Vec<_>, _>>()?;
-            Ok(Problem { study, aux, items, accept: acc })
+            Ok(Problem::new(study, aux, items, acc))
         })();
         let problem = built.map_err(|e| study_error(py, e))?;
+        Ok(InferProblem { inner: Mover::new(problem) })
+    }
+
+    /// Latent coordinates of a particle.
+    #[getter]
+    fn dim(&self) -> usize {
+        self.inner.problem.dim()
+    }
+
+    /// Values per particle record.
+    #[getter]
+    fn record_len(&self) -> usize {
+        self.inner.problem.record_len()
+    }
+
+    /// One Metropolis step of each particle in `z` (rows of `dim`) and `rec` (raw records,
+    /// rows of `record_len`), in place, the first row being the first of tile `first_tile` of
+    /// the particle system (GIL released). Returns the number of accepted proposals.
+    #[pyo3(signature = (sweep, first_tile, z, rec, threads=None))]
+    fn sweep(
+        &mut self,
+        py: Python<'_>,
+        sweep: &Sweep,
+        first_tile: usize,
+        mut z: PyReadwriteArray2<'_, f64>,
+        mut rec: PyReadwriteArray2<'_, f64>,
+        threads: Option<usize>,
+    ) -> PyResult<usize> {
+        let (d, r) = (self.inner.problem.dim(), self.inner.problem.record_len());
+        let bad = |m: &str| pyo3::exceptions::PyValueError::new_err(m.to_string());
+        let (zs, rs) = (z.shape().to_vec(), rec.shape().to_vec());
+        if zs[0] != rs[0] || zs[1] != d || rs[1] != r {
+            return Err(bad("z and rec must be (m, dim) and (m, record_len) arrays"));
+        }
+        let z = z.as_slice_mut().map_err(|_| bad("arrays must be C-contiguous"))?;
+        let rec = rec.as_slice_mut().map_err(|_| bad("arrays must be C-contiguous"))?;
+        let (mover, sw) = (&mut self.inner, sweep.inner.clone());
+        run_detached(py, threads, move || mover.sweep(&sw, first_tile, z, rec))
+    }
+}
+
+/// One Metropolis sweep's parameters: the random-stream key, β, the proposal scale and the
+/// proposal covariance's Cholesky factor (row-major). Picklable, for distributed sweeps.
+#[pyclass(module = "crashmc._core", frozen)]
+pub struct Sweep {
+    inner: CoreSweep,
+}
+
+#[pymethods]
+impl Sweep {
+    #[new]
+    fn new(key: u64, beta: f64, scale: f64, chol: Vec<f64>) -> Self {
+        Sweep { inner: CoreSweep { key, beta, scale, chol } }
+    }
+
+    #[getter]
+    fn key(&self) -> u64 {
+        self.inner.key
+    }
+
+    #[getter]
+    fn beta(&self) -> f64 {
+        self.inner.beta
+    }
+
+    #[getter]
+    fn scale(&self) -> f64 {
+        self.inner.scale
+    }
+
+    #[getter]
+    fn chol(&self) -> Vec<f64> {
+        self.inner.chol.clone()
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (u64, f64, f64, Vec<f64>))> {
+        let s = &slf.get().inner;
+        Ok((slf.get_type().into_any(), (s.key, s.beta, s.scale, s.chol.clone())))
+    }
+}
+
+/// A tempered particle system for one reconstruction (see `crashmc.infer`).
+#[pyclass(module = "crashmc._core")]
+pub struct InferRun {
+    inner: Smc,
+}
+
+#[pymethods]
+impl InferRun {
+    /// Draws and evaluates `particles` from the prior of `problem` (GIL released).
+    #[new]
+    #[pyo3(signature = (problem, *, particles, islands, seed, threads=None))]
+    fn new(py: Python<'_>, problem: &InferProblem, particles: usize, islands: usize, seed: u64, threads: Option<usize>) -> PyResult<Self> {
+        let problem = problem.inner.problem.clone();
         let smc = run_detached(py, threads, move || Smc::new(problem, particles, islands, seed))?;
         let inner = smc.map_err(|e| input_error(py, "particles".into(), e))?;
         Ok(InferRun { inner })
+    }
+
+    /// The system's state as bytes (for a checkpoint).
+    fn state_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, pyo3::types::PyBytes> {
+        pyo3::types::PyBytes::new(py, &self.inner.state_bytes())
+    }
+
+    /// Restores a state written by `state_bytes` of the same system; ValueError otherwise.
+    fn restore(&mut self, state: &[u8]) -> PyResult<()> {
+        self.inner.restore(state).map_err(pyo3::exceptions::PyValueError::new_err)
+    }
+
+    /// The next sweep's parameters (draws its key, computes the cloud's Cholesky factor).
+    fn begin_sweep(&mut self) -> Sweep {
+        Sweep { inner: self.inner.begin_sweep() }
+    }
+
+    /// Books a sweep of all particles with `accepted` accepted proposals; the acceptance rate.
+    fn end_sweep(&mut self, accepted: usize) -> f64 {
+        self.inner.end_sweep(accepted)
+    }
+
+    /// Latent coordinates of particles [start, end), (end - start, dim).
+    fn latent_rows<'py>(&self, py: Python<'py>, start: usize, end: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let d = self.inner.problem.dim();
+        rows(py, &self.inner.z, d, start, end, self.inner.particles)
+    }
+
+    /// Raw records (residuals, not CDF values) of particles [start, end).
+    fn record_rows<'py>(&self, py: Python<'py>, start: usize, end: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let r = self.inner.problem.record_len();
+        rows(py, &self.inner.rec, r, start, end, self.inner.particles)
+    }
+
+    /// Replaces particles [start, start + len) with `z` and raw records `rec`.
+    fn set_rows(&mut self, start: usize, z: PyReadonlyArray2<'_, f64>, rec: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
+        let (d, r) = (self.inner.problem.dim(), self.inner.problem.record_len());
+        let bad = |m: &str| pyo3::exceptions::PyValueError::new_err(m.to_string());
+        let (z, rec) = (
+            z.as_slice().map_err(|_| bad("arrays must be C-contiguous"))?,
+            rec.as_slice().map_err(|_| bad("arrays must be C-contiguous"))?,
+        );
+        let m = rec.len() / r.max(1);
+        if z.len() != m * d || rec.len() != m * r || start + m > self.inner.particles {
+            return Err(bad("rows out of range or of the wrong shape"));
+        }
+        self.inner.z[start * d..(start + m) * d].copy_from_slice(z);
+        self.inner.rec[start * r..(start + m) * r].copy_from_slice(rec);
+        Ok(())
     }
 
     #[getter]
@@ -310,7 +458,7 @@ impl InferRun {
     /// The particles' records, (particles, record_len).
     fn records<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let r = self.inner.problem.record_len();
-        Array2::from_shape_vec((self.inner.particles, r), self.inner.rec.clone())
+        Array2::from_shape_vec((self.inner.particles, r), self.inner.records())
             .map(|a| a.into_pyarray(py))
             .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
     }
@@ -325,5 +473,7 @@ impl InferRun {
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<InferProblem>()?;
+    m.add_class::<Sweep>()?;
     m.add_class::<InferRun>()
 }

@@ -20,9 +20,12 @@
 //! tile), every reduction runs in particle order on one thread, so a run gives the same
 //! bits for any thread count.
 
+use std::sync::Mutex;
+
 use rayon::prelude::*;
 
 use crate::crush::{self, Face};
+use crate::fastmath;
 use crate::lanes::LaneBuf;
 use crate::mc::dist::phi;
 use crate::mc::stream::{fill_normals, fill_uniforms, splitmix64, LaneRng};
@@ -34,8 +37,17 @@ use crate::status::Status;
 pub const G: f64 = 9.80665;
 
 /// Slots per evidence item in a particle's record: log L_k, two predictive CDF values
-/// (NaN when unused), three derived values (NaN when unused).
+/// (NaN when unused), three derived values (NaN when unused). While the particles move, the
+/// CDF slots hold the standardized residuals r they are Φ(−r) of ([`Smc::records`] applies
+/// Φ): only the records handed out need them.
 pub const ITEM_SLOTS: usize = 6;
+
+/// A sum over one island's (weights, latent rows) into an accumulator.
+type IslandSum<'a> = dyn Fn(&[f64], &[f64], &mut [f64]) + Sync + 'a;
+
+/// The first bytes of [`Smc::state_bytes`]; the number changes with the state's layout or the
+/// engine's random streams.
+const STATE_MAGIC: &[u8] = b"CRASHMC-INFER-STATE-1\n";
 
 /// A value of a sample that evidence can refer to.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -80,9 +92,16 @@ pub struct Problem {
     pub aux: Sampler,
     pub items: Vec<Item>,
     pub accept: [bool; Status::ALL.len()],
+    n_inputs: usize,
+    n_outputs: usize,
 }
 
 impl Problem {
+    pub fn new(study: Study, aux: Sampler, items: Vec<Item>, accept: [bool; Status::ALL.len()]) -> Problem {
+        let (n_inputs, n_outputs) = (study.model.input_names().len(), study.model.output_names().len());
+        Problem { study, aux, items, accept, n_inputs, n_outputs }
+    }
+
     /// Latent coordinates of a particle: the study's normals, its uniforms, the evidence
     /// inputs' normals and uniforms.
     pub fn dim(&self) -> usize {
@@ -91,11 +110,11 @@ impl Problem {
     }
 
     pub fn n_inputs(&self) -> usize {
-        self.study.model.input_names().len()
+        self.n_inputs
     }
 
     pub fn n_outputs(&self) -> usize {
-        self.study.model.output_names().len()
+        self.n_outputs
     }
 
     pub fn n_aux(&self) -> usize {
@@ -105,27 +124,97 @@ impl Problem {
     /// Values per particle record: inputs, outputs, evidence inputs, then log L, the status
     /// and [`ITEM_SLOTS`] per item.
     pub fn record_len(&self) -> usize {
-        self.n_inputs() + self.n_outputs() + self.n_aux() + 2 + ITEM_SLOTS * self.items.len()
+        self.n_inputs + self.n_outputs + self.n_aux() + 2 + ITEM_SLOTS * self.items.len()
     }
 
     /// Offset of log L in a record.
     pub fn ll_at(&self) -> usize {
-        self.n_inputs() + self.n_outputs() + self.n_aux()
+        self.n_inputs + self.n_outputs + self.n_aux()
+    }
+
+    /// Which of item `k`'s two CDF slots hold a residual for Φ (the others an indicator or
+    /// NaN).
+    fn residual_slots(&self, k: usize) -> [bool; 2] {
+        match self.items[k] {
+            Item::Observe { .. } | Item::CrushEnergy { .. } => [true, false],
+            Item::Bounds { .. } => [false, false],
+            Item::RunOut { direction, .. } => [true, direction.is_finite()],
+        }
     }
 }
 
-/// Per-thread buffers of an evaluation.
+/// Per-thread buffers of an evaluation: the tile's draws, inputs and outputs, the evidence
+/// inputs, and per particle log L and its items' slots ([`ITEM_SLOTS`] each, particle-major).
 struct Buffers {
     sc: Scratch,
     aux: Tile,
     az: LaneBuf,
     au: LaneBuf,
+    ll: Vec<f64>,
+    slots: Vec<f64>,
+    /// a crush profile's depths and positions for one particle
+    points: (Vec<f64>, Vec<f64>),
 }
 
+/// A move's buffers: the evaluation's, and the proposals, their normals and uniforms.
+struct Work {
+    b: Buffers,
+    zp: Vec<f64>,
+    eps: Vec<f64>,
+    u: Vec<f64>,
+}
+
+/// Per-thread [`Work`] kept across calls: on this kind of machine freshly allocated pages
+/// cost more than the evaluations that fill them. Indexed by the rayon thread; a clone
+/// starts empty.
+#[derive(Default)]
+struct Pool(Vec<Mutex<Option<Work>>>);
+
+impl Clone for Pool {
+    fn clone(&self) -> Self {
+        Pool::default()
+    }
+}
+
+impl std::fmt::Debug for Pool {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Pool({} threads)", self.0.len())
+    }
+}
+
+impl Pool {
+    /// Makes room for every thread of the current rayon pool.
+    fn fit(&mut self) {
+        let n = rayon::current_num_threads().max(1);
+        while self.0.len() < n {
+            self.0.push(Mutex::new(None));
+        }
+    }
+
+    /// Runs `f` with this thread's work buffers.
+    fn with<R>(&self, problem: &Problem, f: impl FnOnce(&mut Work) -> R) -> R {
+        let k = rayon::current_thread_index().unwrap_or(0) % self.0.len().max(1);
+        let mut slot = self.0[k].lock().unwrap_or_else(|e| e.into_inner());
+        let d = problem.dim();
+        let w = slot.get_or_insert_with(|| Work {
+            b: problem.buffers(),
+            zp: vec![0.0; TILE * d],
+            eps: vec![0.0; TILE * d],
+            u: vec![0.0; TILE],
+        });
+        f(w)
+    }
+}
+
+/// An angle in (−π, π].
 fn wrap(a: f64) -> f64 {
-    let w = (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
-    if w == -std::f64::consts::PI {
-        std::f64::consts::PI
+    use std::f64::consts::PI;
+    if a > -PI && a <= PI {
+        return a;
+    }
+    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if w == -PI {
+        PI
     } else {
         w
     }
@@ -134,20 +223,29 @@ fn wrap(a: f64) -> f64 {
 impl Problem {
     fn buffers(&self) -> Buffers {
         let (az, au) = self.aux.latent_buffers();
-        Buffers { sc: self.study.scratch(), aux: self.aux.tile(), az, au }
+        Buffers {
+            sc: self.study.scratch(),
+            aux: self.aux.tile(),
+            az,
+            au,
+            ll: vec![0.0; TILE],
+            slots: vec![f64::NAN; TILE * ITEM_SLOTS * self.items.len()],
+            points: (Vec::new(), Vec::new()),
+        }
     }
 
-    /// Evaluates `m` ≤ [`TILE`] particles, `z` row-major (`dim` a row), into `rec`
-    /// (row-major records).
-    fn evaluate_tile(&self, z: &[f64], m: usize, rec: &mut [f64], b: &mut Buffers) {
+    /// Evaluates `m` ≤ [`TILE`] particles, `z` row-major (`dim` a row): the tile's inputs and
+    /// outputs, and each particle's log L and item slots, into `b`.
+    fn evaluate_tile(&self, z: &[f64], m: usize, b: &mut Buffers) {
         let d = self.dim();
         let s = &self.study.sampler;
         let (nz, nu, anz, anu) = (s.normals(), s.uniforms(), self.aux.normals(), self.aux.uniforms());
         // transpose into the samplers' latent columns; lanes past m: z = 0 (the median)
         let col = |buf: &mut [f64], c: usize, off: usize, uniform: bool| {
-            for i in 0..TILE {
+            let out = &mut buf[c * TILE..(c + 1) * TILE];
+            for (i, x) in out.iter_mut().enumerate() {
                 let v = if i < m { z[i * d + off] } else { 0.0 };
-                buf[c * TILE + i] = if uniform { phi(v) } else { v };
+                *x = if uniform { phi(v) } else { v };
             }
         };
         for c in 0..nz {
@@ -165,55 +263,62 @@ impl Problem {
         s.fill(&b.sc.z, &b.sc.u, &mut b.sc.tile);
         self.study.solve_tile(m, &mut b.sc, true);
         self.aux.fill(&b.az, &b.au, &mut b.aux);
-        let (ni, no, na) = (self.n_inputs(), self.n_outputs(), self.n_aux());
-        let r = self.record_len();
-        let ll_at = self.ll_at();
+        let k_items = self.items.len();
+        let Buffers { sc, aux, ll, slots, points, .. } = b;
         for i in 0..m {
-            let row = &mut rec[i * r..(i + 1) * r];
-            for (k, x) in row[..ni].iter_mut().enumerate() {
-                *x = b.sc.tile.inputs[k * TILE + i];
-            }
-            for (k, x) in row[ni..ni + no].iter_mut().enumerate() {
-                *x = b.sc.outputs[k * TILE + i];
-            }
-            for (k, x) in row[ni + no..ni + no + na].iter_mut().enumerate() {
-                *x = b.aux.inputs[k * TILE + i];
-            }
-            let status = b.sc.status[i];
-            row[ll_at + 1] = f64::from(status);
-            let valid = self.accept[status as usize];
-            let mut ll = if valid { 0.0 } else { f64::NEG_INFINITY };
+            let valid = self.accept[sc.status[i] as usize];
+            let mut l_total = if valid { 0.0 } else { f64::NEG_INFINITY };
             for (k, item) in self.items.iter().enumerate() {
-                let slot = ll_at + 2 + k * ITEM_SLOTS;
-                let (l, c1, c2, x) = self.item(item, row, &b.aux, i);
-                row[slot] = l;
-                row[slot + 1] = c1;
-                row[slot + 2] = c2;
-                row[slot + 3..slot + 6].copy_from_slice(&x);
-                ll += if l.is_nan() { f64::NEG_INFINITY } else { l };
+                let slot = &mut slots[(i * k_items + k) * ITEM_SLOTS..(i * k_items + k + 1) * ITEM_SLOTS];
+                let (l, r1, r2, x) = self.item(item, sc, aux, i, points);
+                slot[0] = l;
+                slot[1] = r1;
+                slot[2] = r2;
+                slot[3..6].copy_from_slice(&x);
+                l_total += if l.is_nan() { f64::NEG_INFINITY } else { l };
             }
-            row[ll_at] = ll;
+            ll[i] = l_total;
         }
     }
 
-    /// (log L, predictive CDF 1, predictive CDF 2, derived values) of one item for one
-    /// sample whose record (inputs, outputs, evidence inputs) is `row`.
-    fn item(&self, item: &Item, row: &[f64], aux: &Tile, i: usize) -> (f64, f64, f64, [f64; 3]) {
-        let (ni, no) = (self.n_inputs(), self.n_outputs());
+    /// Writes particle `i` of the evaluated tile in `b` as a record.
+    fn write_record(&self, b: &Buffers, i: usize, row: &mut [f64]) {
+        let (ni, no, na) = (self.n_inputs, self.n_outputs, self.n_aux());
+        for (k, x) in row[..ni].iter_mut().enumerate() {
+            *x = b.sc.tile.inputs[k * TILE + i];
+        }
+        for (k, x) in row[ni..ni + no].iter_mut().enumerate() {
+            *x = b.sc.outputs[k * TILE + i];
+        }
+        for (k, x) in row[ni + no..ni + no + na].iter_mut().enumerate() {
+            *x = b.aux.inputs[k * TILE + i];
+        }
+        let at = ni + no + na;
+        row[at] = b.ll[i];
+        row[at + 1] = f64::from(b.sc.status[i]);
+        let w = ITEM_SLOTS * self.items.len();
+        row[at + 2..at + 2 + w].copy_from_slice(&b.slots[i * w..(i + 1) * w]);
+    }
+
+    /// (log L, residual or indicator 1, residual 2, derived values) of one item for sample
+    /// `i` of the evaluated tile (`sc`, `aux`).
+    fn item(&self, item: &Item, sc: &Scratch, aux: &Tile, i: usize, points: &mut (Vec<f64>, Vec<f64>)) -> (f64, f64, f64, [f64; 3]) {
         let value = |c: Column| match c {
-            Column::Input(k) => row[k],
-            Column::Output(k) => row[ni + k],
-            Column::Aux(k) => row[ni + no + k],
+            Column::Input(k) => sc.tile.inputs[k * TILE + i],
+            Column::Output(k) => sc.outputs[k * TILE + i],
+            Column::Aux(k) => aux.inputs[k * TILE + i],
         };
+        let output = |k: usize| sc.outputs[k * TILE + i];
         const NAN3: [f64; 3] = [f64::NAN; 3];
+        const NONE: (f64, f64, f64, [f64; 3]) = (f64::NEG_INFINITY, f64::NAN, f64::NAN, NAN3);
         match *item {
             Item::Observe { col, value: obs, sd } => {
                 let y = value(col);
                 if !y.is_finite() {
-                    return (f64::NEG_INFINITY, f64::NAN, f64::NAN, NAN3);
+                    return NONE;
                 }
                 let r = (y - obs) / sd;
-                (-0.5 * r * r, phi(-r), f64::NAN, NAN3)
+                (-0.5 * r * r, r, f64::NAN, NAN3)
             }
             Item::Bounds { col, lo, hi } => {
                 let y = value(col);
@@ -221,58 +326,58 @@ impl Problem {
                 (if inside { 0.0 } else { f64::NEG_INFINITY }, f64::from(u8::from(y <= hi)), f64::NAN, NAN3)
             }
             Item::RunOut { vx, vy, distance, drag, direction, direction_sd, speed_sd } => {
-                let (vx, vy) = (row[ni + vx], row[ni + vy]);
-                let (d, f) = (row[ni + no + distance], row[ni + no + drag]);
+                let (vx, vy) = (output(vx), output(vy));
+                let (d, f) = (aux.inputs[distance * TILE + i], aux.inputs[drag * TILE + i]);
                 if !(vx.is_finite() && vy.is_finite() && d >= 0.0 && f > 0.0) {
-                    return (f64::NEG_INFINITY, f64::NAN, f64::NAN, NAN3);
+                    return NONE;
                 }
                 let s = (2.0 * f * G * d).sqrt();
-                let speed = vx.hypot(vy);
+                let speed = (vx * vx + vy * vy).sqrt();
                 let rs = (speed - s) / speed_sd;
-                let heading = (-vx).atan2(vy);
+                let heading = fastmath::atan2(-vx, vy);
                 let mut ll = -0.5 * rs * rs;
-                let mut c2 = f64::NAN;
+                let mut r2 = f64::NAN;
                 if direction.is_finite() {
-                    let rd = wrap(heading - direction) / direction_sd;
-                    ll -= 0.5 * rd * rd;
-                    c2 = phi(-rd);
+                    r2 = wrap(heading - direction) / direction_sd;
+                    ll -= 0.5 * r2 * r2;
                 }
-                (ll, phi(-rs), c2, [s, speed, heading])
+                (ll, rs, r2, [s, speed, heading])
             }
             Item::CrushEnergy { energy_loss, pdof, theta, faces, a, b, profiles, rel_sd } => {
-                let (loss, pdof, theta) = (row[ni + energy_loss], row[ni + pdof], row[theta]);
+                let (loss, pdof, theta) = (output(energy_loss), output(pdof), sc.tile.inputs[theta * TILE + i]);
                 if !(loss.is_finite() && pdof.is_finite()) {
-                    return (f64::NEG_INFINITY, f64::NAN, f64::NAN, NAN3);
+                    return NONE;
                 }
                 let theta_e = pdof + std::f64::consts::FRAC_PI_2;
                 let alpha =
                     [wrap(theta_e - faces[0].normal_angle()), wrap(theta_e + std::f64::consts::PI - theta - faces[1].normal_angle())];
                 let mut e = [0.0; 2];
                 for v in 0..2 {
-                    let points = |p: usize| -> Vec<f64> {
-                        let spec = &self.aux.profiles[p];
-                        let buf = &aux.profiles[p];
+                    let gather = |p: usize, out: &mut Vec<f64>| {
+                        let (spec, buf) = (&self.aux.profiles[p], &aux.profiles[p]);
+                        out.clear();
                         if spec.is_const() {
-                            buf.to_vec()
+                            out.extend_from_slice(buf);
                         } else {
-                            (0..spec.mean.len()).map(|j| buf[j * TILE + i]).collect()
+                            out.extend((0..spec.mean.len()).map(|j| buf[j * TILE + i]));
                         }
                     };
-                    let (depths, positions) = (points(profiles[2 * v]), points(profiles[2 * v + 1]));
-                    let (ab, bb) = (row[ni + no + a[v]], row[ni + no + b[v]]);
-                    let ([ev], st) = crush::energy_sample(&depths, &positions, ab, bb, alpha[v]);
+                    gather(profiles[2 * v], &mut points.0);
+                    gather(profiles[2 * v + 1], &mut points.1);
+                    let (ab, bb) = (aux.inputs[a[v] * TILE + i], aux.inputs[b[v] * TILE + i]);
+                    let ([ev], st) = crush::energy_sample(&points.0, &points.1, ab, bb, alpha[v]);
                     if st != Status::Ok || !ev.is_finite() {
-                        return (f64::NEG_INFINITY, f64::NAN, f64::NAN, NAN3);
+                        return NONE;
                     }
                     e[v] = ev;
                 }
                 let total = e[0] + e[1];
                 let sd = rel_sd * total;
                 if !(sd > 0.0) {
-                    return (f64::NEG_INFINITY, f64::NAN, f64::NAN, NAN3);
+                    return NONE;
                 }
                 let r = (loss - total) / sd;
-                (-0.5 * r * r, phi(-r), f64::NAN, [total, e[0], e[1]])
+                (-0.5 * r * r, r, f64::NAN, [total, e[0], e[1]])
             }
         }
     }
@@ -282,23 +387,115 @@ impl Problem {
     pub fn evaluate(&self, z: &[f64], rec: &mut [f64]) {
         let (d, r) = (self.dim(), self.record_len());
         let n = rec.len() / r;
-        if d == 0 {
-            let mut b = self.buffers();
-            for (t, chunk) in rec.chunks_mut(TILE * r).enumerate() {
-                let m = chunk.len() / r;
-                let _ = t;
-                self.evaluate_tile(&[], m, chunk, &mut b);
-            }
-            return;
-        }
         debug_assert_eq!(z.len(), n * d);
-        rec.par_chunks_mut(TILE * r).zip(z.par_chunks(TILE * d)).for_each_init(
+        rec.par_chunks_mut(TILE * r).enumerate().for_each_init(
             || self.buffers(),
-            |b, (chunk, zt)| {
+            |b, (t, chunk)| {
                 let m = chunk.len() / r;
-                self.evaluate_tile(zt, m, chunk, b);
+                let zt = if d == 0 { &[][..] } else { &z[t * TILE * d..(t * TILE + m) * d] };
+                self.evaluate_tile(zt, m, b);
+                for (i, row) in chunk.chunks_exact_mut(r).enumerate() {
+                    self.write_record(b, i, row);
+                }
             },
         );
+    }
+
+    /// `rec` with Φ(−r) in place of each residual r ([`ITEM_SLOTS`]).
+    pub fn finish_records(&self, rec: &mut [f64]) {
+        let (r, at) = (self.record_len(), self.ll_at());
+        let which: Vec<[bool; 2]> = (0..self.items.len()).map(|k| self.residual_slots(k)).collect();
+        rec.par_chunks_mut(r).for_each(|row| {
+            for (k, w) in which.iter().enumerate() {
+                let slot = at + 2 + k * ITEM_SLOTS;
+                for j in 0..2 {
+                    if w[j] {
+                        row[slot + 1 + j] = phi(-row[slot + 1 + j]);
+                    }
+                }
+            }
+        });
+    }
+}
+
+/// One Metropolis sweep's parameters (all a tile's moves depend on, beside its particles).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sweep {
+    /// keys the tiles' random streams: tile t draws from splitmix64(key ^ t)
+    pub key: u64,
+    pub beta: f64,
+    pub scale: f64,
+    /// lower Cholesky factor of the proposal covariance, row-major d × d
+    pub chol: Vec<f64>,
+}
+
+impl Problem {
+    /// One random-walk Metropolis step on π_β(z) ∝ N(z; 0, I) L(z)^β of each particle in `z`
+    /// and `rec` (whole tiles, the first being tile `first_tile` of the particle system),
+    /// proposals z' = z + scale · L ε; tiles in parallel. Each tile's draws depend only on
+    /// (key, its index), so any split of the tiles over calls, threads or machines gives the
+    /// same bits. Returns the number of accepted proposals.
+    fn sweep_tiles(&self, sweep: &Sweep, first_tile: usize, z: &mut [f64], rec: &mut [f64], pool: &Pool) -> usize {
+        let (d, r, at) = (self.dim(), self.record_len(), self.ll_at());
+        if d == 0 {
+            return 0;
+        }
+        let Sweep { key, beta, scale, ref chol } = *sweep;
+        let accepted: Vec<usize> = z
+            .par_chunks_mut(TILE * d)
+            .zip(rec.par_chunks_mut(TILE * r))
+            .enumerate()
+            .map(|(t, (zt, rt))| {
+                pool.with(self, |w| {
+                    let Work { b, zp, eps, u } = w;
+                    let m = rt.len() / r;
+                    let mut rng = LaneRng::new(splitmix64(key ^ (first_tile + t) as u64));
+                    fill_normals(&mut rng, eps);
+                    fill_uniforms(&mut rng, u);
+                    for ((zo, zn), e) in zt.chunks_exact(d).zip(zp.chunks_exact_mut(d)).zip(eps.chunks_exact(d)) {
+                        for (a, (x, lrow)) in zn.iter_mut().zip(chol.chunks_exact(d)).enumerate() {
+                            let s: f64 = lrow[..=a].iter().zip(&e[..=a]).map(|(p, q)| p * q).sum();
+                            *x = zo[a] + scale * s;
+                        }
+                    }
+                    self.evaluate_tile(&zp[..m * d], m, b);
+                    let mut acc = 0;
+                    for i in 0..m {
+                        let (zo, zn) = (&mut zt[i * d..(i + 1) * d], &zp[i * d..(i + 1) * d]);
+                        let prior = 0.5 * zo.iter().zip(zn).map(|(o, n)| (o - n) * (o + n)).sum::<f64>();
+                        let (llo, lln) = (rt[i * r + at], b.ll[i]);
+                        let log_ratio = prior + if lln == f64::NEG_INFINITY { f64::NEG_INFINITY } else { beta * (lln - llo) };
+                        if log_ratio >= 0.0 || u[i].ln() < log_ratio {
+                            zo.copy_from_slice(zn);
+                            self.write_record(b, i, &mut rt[i * r..(i + 1) * r]);
+                            acc += 1;
+                        }
+                    }
+                    acc
+                })
+            })
+            .collect();
+        accepted.iter().sum()
+    }
+}
+
+/// A [`Problem`] with its own per-thread buffers: a worker's side of a distributed sweep.
+#[derive(Clone, Debug)]
+pub struct Mover {
+    pub problem: Problem,
+    pool: Pool,
+}
+
+impl Mover {
+    pub fn new(problem: Problem) -> Mover {
+        Mover { problem, pool: Pool::default() }
+    }
+
+    /// [`Problem::sweep_tiles`] on particles `z`, `rec` starting at tile `first_tile`, on the
+    /// current rayon pool. `z` and `rec` must hold whole tiles but for the system's last.
+    pub fn sweep(&mut self, sweep: &Sweep, first_tile: usize, z: &mut [f64], rec: &mut [f64]) -> usize {
+        self.pool.fit();
+        self.problem.sweep_tiles(sweep, first_tile, z, rec, &self.pool)
     }
 }
 
@@ -334,6 +531,10 @@ pub struct Smc {
     /// random-walk scale (a multiple of the cloud's covariance Cholesky factor)
     pub scale: f64,
     pub stages: u32,
+    /// buffers kept across calls: per-thread work, and the resampling's targets
+    pool: Pool,
+    spare_z: Vec<f64>,
+    spare_rec: Vec<f64>,
 }
 
 impl Smc {
@@ -358,6 +559,9 @@ impl Smc {
             scale: 2.38 / (d.max(1) as f64).sqrt(),
             stages: 0,
             problem,
+            pool: Pool::default(),
+            spare_z: Vec::new(),
+            spare_rec: Vec::new(),
         };
         let key = smc.next_key();
         smc.z.par_chunks_mut(TILE * d.max(1)).enumerate().for_each(|(t, zt)| {
@@ -393,18 +597,30 @@ impl Smc {
     }
 
     /// Adds log incremental weights `inc` to the weights, normalizes each island and adds
-    /// each island's log mean increment to its log Z.
+    /// each island's log mean increment to its log Z (islands in parallel, each summed in
+    /// particle order).
     fn apply_increment(&mut self, inc: &[f64]) {
         let n = self.island_len();
-        for g in 0..self.islands {
-            let range = g * n..(g + 1) * n;
-            let lw: Vec<f64> = range.clone().map(|i| self.logw[i] + inc[i]).collect();
-            let lse = log_sum_exp(lw.iter().copied());
-            self.log_z[g] += lse;
-            for (i, v) in range.zip(lw) {
-                self.logw[i] = if lse.is_finite() { v - lse } else { f64::NEG_INFINITY };
-            }
-        }
+        let lses: Vec<f64> = self
+            .logw
+            .par_chunks_mut(n)
+            .zip(inc.par_chunks(n))
+            .map(|(lw, inc)| {
+                lw.iter_mut().zip(inc).for_each(|(w, i)| *w += i);
+                let lse = log_sum_exp(lw.iter().copied());
+                lw.iter_mut().for_each(|w| *w = if lse.is_finite() { *w - lse } else { f64::NEG_INFINITY });
+                lse
+            })
+            .collect();
+        self.log_z.iter_mut().zip(lses).for_each(|(z, l)| *z += l);
+    }
+
+    /// The particles' records with each residual slot turned into its predictive CDF value
+    /// ([`ITEM_SLOTS`]).
+    pub fn records(&self) -> Vec<f64> {
+        let mut rec = self.rec.clone();
+        self.problem.finish_records(&mut rec);
+        rec
     }
 
     /// Mean over islands of ESS / island size of the weights after tempering to `beta`.
@@ -435,7 +651,8 @@ impl Smc {
     }
 
     /// The largest β in (current β, 1] whose incremental weights keep [`Self::ess_fraction_at`]
-    /// at `target` (bisection, 50 halvings; 1 if it keeps it at β = 1).
+    /// at `target`: bisection until the bracket is within 0.1 % of the step (at most 50
+    /// halvings); 1 if it keeps it at β = 1.
     pub fn next_beta(&self, target: f64) -> f64 {
         let ll: Vec<f64> = (0..self.particles).map(|i| self.ll(i)).collect();
         if self.ess_fraction_with(&ll, 1.0) >= target {
@@ -448,6 +665,9 @@ impl Smc {
                 lo = mid;
             } else {
                 hi = mid;
+            }
+            if lo > self.beta && hi - lo <= 1e-3 * (lo - self.beta) {
+                break;
             }
         }
         // at least a tiny step, so tempering always advances
@@ -470,58 +690,89 @@ impl Smc {
         let mut rng = LaneRng::new(key);
         let mut u = vec![0.0; self.islands.div_ceil(8) * 8];
         fill_uniforms(&mut rng, &mut u);
-        let (d, r) = (self.problem.dim(), self.problem.record_len());
-        let mut z = vec![0.0; self.z.len()];
-        let mut rec = vec![0.0; self.rec.len()];
-        for (g, &ug) in u.iter().enumerate().take(self.islands) {
-            let base = g * n;
-            let mut cum = 0.0;
-            let mut j = 0;
-            for k in 0..n {
-                let target = (k as f64 + ug) / n as f64;
-                while j < n - 1 && cum + self.logw[base + j].exp() < target {
-                    cum += self.logw[base + j].exp();
-                    j += 1;
-                }
-                // skip zero-weight particles at the end of the cumulative sum
-                while j < n - 1 && self.logw[base + j] == f64::NEG_INFINITY {
-                    j += 1;
-                }
-                let (src, dst) = (base + j, base + k);
-                z[dst * d..(dst + 1) * d].copy_from_slice(&self.z[src * d..(src + 1) * d]);
-                rec[dst * r..(dst + 1) * r].copy_from_slice(&self.rec[src * r..(src + 1) * r]);
+        let logw = &self.logw;
+        // the source of each particle, islands in parallel
+        let sources: Vec<Vec<usize>> = (0..self.islands)
+            .into_par_iter()
+            .map(|g| {
+                let base = g * n;
+                let w: Vec<f64> = logw[base..base + n].iter().map(|v| v.exp()).collect();
+                let (mut cum, mut j) = (0.0, 0);
+                (0..n)
+                    .map(|k| {
+                        let target = (k as f64 + u[g]) / n as f64;
+                        while j < n - 1 && cum + w[j] < target {
+                            cum += w[j];
+                            j += 1;
+                        }
+                        // skip zero-weight particles at the end of the cumulative sum
+                        while j < n - 1 && logw[base + j] == f64::NEG_INFINITY {
+                            j += 1;
+                        }
+                        base + j
+                    })
+                    .collect()
+            })
+            .collect();
+        let src: Vec<usize> = sources.concat();
+        fn gather(from: &[f64], to: &mut Vec<f64>, width: usize, src: &[usize]) {
+            to.resize(from.len(), 0.0);
+            if width > 0 {
+                to.par_chunks_mut(width).zip(src).for_each(|(row, &i)| row.copy_from_slice(&from[i * width..(i + 1) * width]));
             }
         }
-        self.z = z;
-        self.rec = rec;
+        let (d, r) = (self.problem.dim(), self.problem.record_len());
+        gather(&self.z, &mut self.spare_z, d, &src);
+        gather(&self.rec, &mut self.spare_rec, r, &src);
+        std::mem::swap(&mut self.z, &mut self.spare_z);
+        std::mem::swap(&mut self.rec, &mut self.spare_rec);
         let lw = -(n as f64).ln();
         self.logw.iter_mut().for_each(|w| *w = lw);
     }
 
     /// Lower Cholesky factor of the weighted covariance of the particles' z (with a small
-    /// ridge), row-major d × d.
+    /// ridge), row-major d × d. The sums run per island in parallel, then in island order.
     pub fn cloud_cholesky(&self) -> Vec<f64> {
-        let d = self.problem.dim();
+        let (d, n) = (self.problem.dim(), self.island_len());
         let w: Vec<f64> = self.weights();
-        let mut mean = vec![0.0; d];
-        for (i, &wi) in w.iter().enumerate() {
-            for (k, m) in mean.iter_mut().enumerate() {
-                *m += wi * self.z[i * d + k];
-            }
-        }
-        let mut cov = vec![0.0; d * d];
-        for (i, &wi) in w.iter().enumerate() {
-            if wi == 0.0 {
-                continue;
-            }
-            let zi = &self.z[i * d..(i + 1) * d];
-            for a in 0..d {
-                let da = zi[a] - mean[a];
-                for b in 0..=a {
-                    cov[a * d + b] += wi * da * (zi[b] - mean[b]);
+        let islands = |f: &IslandSum<'_>, len: usize| -> Vec<f64> {
+            let parts: Vec<Vec<f64>> = (0..self.islands)
+                .into_par_iter()
+                .map(|g| {
+                    let mut acc = vec![0.0; len];
+                    f(&w[g * n..(g + 1) * n], &self.z[g * n * d..(g + 1) * n * d], &mut acc);
+                    acc
+                })
+                .collect();
+            parts.iter().fold(vec![0.0; len], |mut t, p| {
+                t.iter_mut().zip(p).for_each(|(a, b)| *a += b);
+                t
+            })
+        };
+        let mean = islands(
+            &|w, z, m| {
+                for (wi, zi) in w.iter().zip(z.chunks_exact(d)) {
+                    m.iter_mut().zip(zi).for_each(|(m, v)| *m += wi * v);
                 }
-            }
-        }
+            },
+            d,
+        );
+        let mut cov = islands(
+            &|w, z, cov| {
+                for (&wi, zi) in w.iter().zip(z.chunks_exact(d)) {
+                    if wi == 0.0 {
+                        continue;
+                    }
+                    for a in 0..d {
+                        let da = zi[a] - mean[a];
+                        for b in 0..=a {
+                            cov[a * d + b] += wi * da * (zi[b] - mean[b]);
+                        }
+                    }
+                }
+            },
+            d * d,
+        );
         for a in 0..d {
             cov[a * d + a] += 1e-10 + 1e-6 * cov[a * d + a];
         }
@@ -557,66 +808,89 @@ impl Smc {
         w
     }
 
-    /// `k` random-walk Metropolis steps of every particle at the current β, proposals
-    /// z' = z + scale · L ε with L the cloud's Cholesky factor; the scale adapts between
-    /// steps towards an acceptance rate of about 0.25. Returns the mean acceptance rate.
+    /// `k` random-walk Metropolis sweeps of every particle at the current β
+    /// ([`Self::begin_sweep`], [`Problem::sweep_tiles`], [`Self::end_sweep`]). Returns the
+    /// mean acceptance rate.
     pub fn moves(&mut self, k: usize) -> f64 {
-        let (d, r) = (self.problem.dim(), self.problem.record_len());
-        if d == 0 || k == 0 {
+        if self.problem.dim() == 0 || k == 0 {
             return 0.0;
         }
-        let l = self.cloud_cholesky();
-        let at = self.problem.ll_at();
         let mut total = 0.0;
         for _ in 0..k {
-            let key = self.next_key();
-            let (beta, scale, problem) = (self.beta, self.scale, &self.problem);
-            let l = &l;
-            let accepted: Vec<usize> = self
-                .z
-                .par_chunks_mut(TILE * d)
-                .zip(self.rec.par_chunks_mut(TILE * r))
-                .enumerate()
-                .map_init(
-                    || (problem.buffers(), vec![0.0; TILE * d], vec![0.0; TILE * r], vec![0.0; TILE * d], vec![0.0; TILE]),
-                    |(b, zp, recp, eps, u), (t, (zt, rt))| {
-                        let m = rt.len() / r;
-                        let mut rng = LaneRng::new(splitmix64(key ^ t as u64));
-                        fill_normals(&mut rng, eps);
-                        fill_uniforms(&mut rng, u);
-                        for i in 0..m {
-                            for a in 0..d {
-                                let mut s = 0.0;
-                                for c in 0..=a {
-                                    s += l[a * d + c] * eps[i * d + c];
-                                }
-                                zp[i * d + a] = zt[i * d + a] + scale * s;
-                            }
-                        }
-                        problem.evaluate_tile(&zp[..m * d], m, &mut recp[..m * r], b);
-                        let mut acc = 0;
-                        for i in 0..m {
-                            let (zo, zn) = (&zt[i * d..(i + 1) * d], &zp[i * d..(i + 1) * d]);
-                            let prior = 0.5 * (zo.iter().map(|v| v * v).sum::<f64>() - zn.iter().map(|v| v * v).sum::<f64>());
-                            let (llo, lln) = (rt[i * r + at], recp[i * r + at]);
-                            let log_ratio = prior + if lln == f64::NEG_INFINITY { f64::NEG_INFINITY } else { beta * (lln - llo) };
-                            if u[i].ln() < log_ratio {
-                                zt[i * d..(i + 1) * d].copy_from_slice(zn);
-                                rt[i * r..(i + 1) * r].copy_from_slice(&recp[i * r..(i + 1) * r]);
-                                acc += 1;
-                            }
-                        }
-                        acc
-                    },
-                )
-                .collect();
-            self.evals += self.particles as u64;
-            let rate = accepted.iter().sum::<usize>() as f64 / self.particles as f64;
-            total += rate;
-            // Robbins-Monro-free, deterministic adaptation of the scale
-            self.scale *= (rate - 0.25).mul_add(1.5, 0.0).exp().clamp(0.5, 2.0);
+            let sweep = self.begin_sweep();
+            self.pool.fit();
+            let accepted = self.problem.sweep_tiles(&sweep, 0, &mut self.z, &mut self.rec, &self.pool);
+            total += self.end_sweep(accepted);
         }
         total / k as f64
+    }
+
+    /// The next sweep's parameters: its random-stream key, β, the scale and the cloud's
+    /// Cholesky factor.
+    pub fn begin_sweep(&mut self) -> Sweep {
+        Sweep { key: self.next_key(), beta: self.beta, scale: self.scale, chol: self.cloud_cholesky() }
+    }
+
+    /// Books a sweep of all particles that accepted `accepted` proposals, and adapts the scale
+    /// towards an acceptance rate of about 0.25 (× exp(1.5 (rate − 0.25)), in [0.5, 2]).
+    /// Returns the acceptance rate.
+    pub fn end_sweep(&mut self, accepted: usize) -> f64 {
+        self.evals += self.particles as u64;
+        let rate = accepted as f64 / self.particles as f64;
+        self.scale *= (rate - 0.25).mul_add(1.5, 0.0).exp().clamp(0.5, 2.0);
+        rate
+    }
+
+    /// The system's state (particles, records, weights, temperature, log Z, counters, scale)
+    /// as bytes: with the same problem, [`Self::restore`] continues it bit for bit.
+    pub fn state_bytes(&self) -> Vec<u8> {
+        let mut out = STATE_MAGIC.to_vec();
+        let words = [
+            self.particles as u64,
+            self.islands as u64,
+            self.seed,
+            self.evals,
+            self.calls,
+            self.stages as u64,
+            self.z.len() as u64,
+            self.rec.len() as u64,
+        ];
+        words.iter().for_each(|w| out.extend_from_slice(&w.to_le_bytes()));
+        for v in [self.beta, self.scale] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        for xs in [&self.log_z, &self.logw, &self.z, &self.rec] {
+            xs.iter().for_each(|v| out.extend_from_slice(&v.to_le_bytes()));
+        }
+        out
+    }
+
+    /// Restores a state written by [`Self::state_bytes`] of a system of the same size, seed
+    /// and problem shape; anything else is refused.
+    pub fn restore(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let body = bytes.strip_prefix(STATE_MAGIC).ok_or("not a reconstruction state")?;
+        let mut at = 0;
+        let mut word = || -> Result<u64, String> {
+            let b = body.get(at..at + 8).ok_or("truncated")?;
+            at += 8;
+            Ok(u64::from_le_bytes(b.try_into().map_err(|_| "truncated")?))
+        };
+        let (particles, islands, seed, evals, calls, stages, nz, nrec) =
+            (word()?, word()?, word()?, word()?, word()?, word()?, word()?, word()?);
+        let (beta, scale) = (f64::from_bits(word()?), f64::from_bits(word()?));
+        if (particles, islands, seed, nz, nrec)
+            != (self.particles as u64, self.islands as u64, self.seed, self.z.len() as u64, self.rec.len() as u64)
+        {
+            return Err("belongs to a different particle system".into());
+        }
+        let mut floats = |n: usize| -> Result<Vec<f64>, String> { (0..n).map(|_| word().map(f64::from_bits)).collect() };
+        let (log_z, logw, z, rec) = (floats(self.islands)?, floats(self.particles)?, floats(self.z.len())?, floats(self.rec.len())?);
+        if at != body.len() || !(0.0..=1.0).contains(&beta) {
+            return Err("damaged".into());
+        }
+        (self.evals, self.calls, self.stages, self.beta, self.scale) = (evals, calls, stages as u32, beta, scale);
+        (self.log_z, self.logw, self.z, self.rec) = (log_z, logw, z, rec);
+        Ok(())
     }
 
     /// ESS (Σw)²/Σw² of the combined weights.
@@ -642,4 +916,133 @@ pub fn ess_of_log(lw: &[f64]) -> f64 {
         (a + w, b + w * w)
     });
     s * s / s2
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mc::{Dist, Model};
+    use crate::momentum::{MomentumInput, MomentumOutput, RatioMode};
+
+    /// Momentum with v1 ~ N(13, 3), v2 ~ N(11, 3), vehicle 2's run-out distance and drag
+    /// uncertain; ΔV_1 observed as `dv1` ± `sd`, vehicle 2's run-out when `runout`.
+    fn problem(dv1: f64, sd: f64, runout: bool) -> Problem {
+        let model = Model::Momentum(RatioMode::FractionOfCritical);
+        let scalars = MomentumInput::NAMES
+            .iter()
+            .map(|&name| match name {
+                "m1" => Dist::Const(1500.0),
+                "m2" => Dist::Const(1400.0),
+                "k1" => Dist::Const(1.3),
+                "k2" => Dist::Const(1.25),
+                "x1" => Dist::Const(0.3),
+                "y1" | "y2" => Dist::Const(1.9),
+                "x2" => Dist::Const(-0.2),
+                "theta" => Dist::Const(-2.4),
+                "theta_n" => Dist::Const(0.3),
+                "e" => Dist::Const(0.1),
+                "ratio" => Dist::Const(1.0),
+                "v1" => Dist::Normal { mean: 13.0, sd: 3.0 },
+                "v2" => Dist::Normal { mean: 11.0, sd: 3.0 },
+                _ => Dist::Const(0.0),
+            })
+            .collect();
+        let mut ok = [false; Status::ALL.len()];
+        ok[Status::Ok as usize] = true;
+        let study = Study::new(model, scalars, vec![], vec![], vec![], ok, ok, 0, 1, 1, 16).unwrap();
+        let nrm = |mean: f64, sd: f64| Dist::Normal { mean, sd };
+        let aux = Sampler::new(&["distance", "drag"], &[], vec![nrm(3.4, 0.3), nrm(0.7, 0.05)], vec![], vec![]).unwrap();
+        let out = |n: &str| MomentumOutput::NAMES.iter().position(|x| *x == n).unwrap();
+        let mut items = vec![Item::Observe { col: Column::Output(out("delta_v1")), value: dv1, sd }];
+        if runout {
+            let (vx, vy) = (out("v2x_after"), out("v2y_after"));
+            items.push(Item::RunOut { vx, vy, distance: 0, drag: 1, direction: -0.6, direction_sd: 0.1, speed_sd: 0.5 });
+        }
+        Problem::new(study, aux, items, ok)
+    }
+
+    fn tempered(threads: usize) -> Smc {
+        crate::batch::install(Some(threads), || {
+            let mut smc = Smc::new(problem(6.5, 0.25, true), 2048, 8, 3).unwrap();
+            while smc.beta < 1.0 {
+                let beta = smc.next_beta(0.5);
+                smc.reweight(beta);
+                if beta < 1.0 {
+                    smc.resample();
+                    smc.moves(3);
+                }
+            }
+            smc
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_bits_on_any_thread_count() {
+        let (a, b) = (tempered(1), tempered(2));
+        assert!(a.stages > 1);
+        assert_eq!(a.state_bytes(), b.state_bytes());
+    }
+
+    #[test]
+    fn a_sweep_split_over_calls_at_tile_boundaries_changes_no_bit() {
+        let mut whole = Smc::new(problem(6.5, 0.25, true), 1024, 4, 5).unwrap();
+        whole.reweight(0.3);
+        let mut split = whole.clone();
+        whole.moves(1);
+        let sweep = split.begin_sweep();
+        let (d, r) = (split.problem.dim(), split.problem.record_len());
+        let mut mover = Mover::new(split.problem.clone());
+        let at = 3 * TILE; // tiles 0-2 in one call, 3 in another
+        let (z0, z1) = split.z.split_at_mut(at * d);
+        let (r0, r1) = split.rec.split_at_mut(at * r);
+        let accepted = mover.sweep(&sweep, 0, z0, r0) + mover.sweep(&sweep, 3, z1, r1);
+        split.end_sweep(accepted);
+        assert_eq!(whole.state_bytes(), split.state_bytes());
+    }
+
+    #[test]
+    fn a_restored_state_continues_bit_for_bit() {
+        let mut a = Smc::new(problem(6.5, 0.25, false), 512, 4, 9).unwrap();
+        a.reweight(0.2);
+        a.resample();
+        a.moves(1);
+        let saved = a.state_bytes();
+        a.moves(2);
+        let mut b = Smc::new(problem(6.5, 0.25, false), 512, 4, 9).unwrap();
+        b.restore(&saved).unwrap();
+        b.moves(2);
+        assert_eq!(a.state_bytes(), b.state_bytes());
+        // another system's state, a damaged one, and a temperature outside [0, 1] are refused
+        let mut other = Smc::new(problem(6.5, 0.25, false), 256, 4, 9).unwrap();
+        assert!(other.restore(&saved).is_err());
+        assert!(b.restore(&saved[..saved.len() - 1]).is_err());
+        let mut bad = saved.clone();
+        let beta_at = STATE_MAGIC.len() + 8 * 8;
+        bad[beta_at..beta_at + 8].copy_from_slice(&2.0f64.to_le_bytes());
+        assert!(b.restore(&bad).is_err());
+    }
+
+    #[test]
+    fn log_evidence_of_an_observed_input_matches_the_closed_form() {
+        // v1 ~ N(13, 3) observed as 20 ± 0.5: Z = s/sqrt(3² + s²) exp(-½ (13 - 20)²/(3² + s²))
+        let mut p = problem(0.0, 1.0, false);
+        let v1 = MomentumInput::NAMES.iter().position(|x| *x == "v1").unwrap();
+        p.items = vec![Item::Observe { col: Column::Input(v1), value: 20.0, sd: 0.5 }];
+        let mut smc = Smc::new(p, 8192, 16, 2).unwrap();
+        while smc.beta < 1.0 {
+            let beta = smc.next_beta(0.5);
+            smc.reweight(beta);
+            if beta < 1.0 {
+                smc.resample();
+                smc.moves(5);
+            }
+        }
+        let s2: f64 = 9.0 + 0.25;
+        let exact = (0.5 / s2.sqrt()).ln() - 0.5 * 49.0 / s2;
+        let z: Vec<f64> = smc.log_z.clone();
+        let mean = log_sum_exp(z.iter().copied()) - (z.len() as f64).ln();
+        let sd = (z.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (z.len() - 1) as f64).sqrt() / (z.len() as f64).sqrt();
+        assert!((mean - exact).abs() < 4.0 * sd + 0.02, "log Z {mean} ± {sd}, exact {exact}");
+    }
 }

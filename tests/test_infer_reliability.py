@@ -1,0 +1,182 @@
+"""Reliability of the reconstruction engine: the Dask engine's bits, a Dask worker killed in the
+middle of `mc.run` and `infer.run`, checkpoints that survive SIGKILL and Ctrl-C, and damaged or
+foreign checkpoints refused.
+
+Processes that must be interrupted or killed run as subprocesses of this test.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from crashmc import infer, mc
+from crashmc.errors import InputError
+from crashmc.infer.engine import CHECKPOINT_MAGIC
+from crashmc.mc.example import example_inputs
+from test_mc import _fingerprint
+from test_reliability import _spawn, _wait_for_line
+
+EVIDENCE = """[
+    infer.Observe("delta_v1", 8.7, 0.45),
+    infer.RunOut(2, distance=mc.Normal(1.2, 0.2), drag=mc.Normal(0.70, 0.05), direction=-1.0, direction_sd=0.14, speed_sd=0.5),
+]"""
+
+
+def evidence():
+    return eval(EVIDENCE, {"infer": infer, "mc": mc})
+
+
+def bits(post) -> tuple:
+    """Everything a posterior holds, to the bit."""
+    s = post.samples(resample=False)
+    return (
+        post.evals,
+        post.log_evidence.hex(),
+        tuple(post.info["betas"]),
+        tuple((k, v.tobytes()) for k, v in sorted(s.items())),
+    )
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+        ) as c,
+        distributed.Client(c) as client,
+    ):
+        yield client
+
+
+def test_dask_reconstruction_is_bit_identical_to_local(cluster):
+    local = infer.run("crash3", example_inputs(), evidence(), n=300_000, seed=5, warn=False)
+    dask = infer.run("crash3", example_inputs(), evidence(), n=300_000, seed=5, engine=cluster, warn=False)
+    assert len(local.info["betas"]) > 2  # tight evidence: tempered, with Metropolis sweeps
+    assert bits(dask) == bits(local)
+
+
+def _kill_a_busy_worker(client, killed: dict) -> None:
+    """Waits until a worker is running a task, then SIGKILLs its process (the nanny starts a
+    new one); records the pid and the time."""
+    pids = client.run(os.getpid)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        busy = [w for w, tasks in client.processing().items() if tasks]
+        if busy:
+            killed["pid"], killed["t"] = pids[busy[0]], time.monotonic()
+            os.kill(pids[busy[0]], signal.SIGKILL)
+            return
+        time.sleep(0.002)
+
+
+@pytest.mark.parametrize("what", ["mc", "infer"])
+def test_a_dask_worker_killed_mid_run_changes_no_bit(cluster, what):
+    if what == "mc":
+        n = 40_000_000  # a few seconds on two one-thread workers
+
+        def job(engine):
+            return mc.run("crash3", example_inputs(), n=n, seed=12, engine=engine)
+
+        same = lambda a, b: _fingerprint(a) == _fingerprint(b)  # noqa: E731
+    else:
+
+        def job(engine):
+            return infer.run("crash3", example_inputs(), evidence(), n=2_000_000, seed=6, engine=engine, warn=False)
+
+        same = lambda a, b: bits(a) == bits(b)  # noqa: E731
+    reference = job(None)
+    cluster.wait_for_workers(2)
+    killed: dict = {}
+    killer = threading.Thread(target=_kill_a_busy_worker, args=(cluster, killed))
+    killer.start()
+    disturbed = job(cluster)
+    done = time.monotonic()
+    killer.join()
+    assert "pid" in killed and killed["t"] < done, "no worker was killed during the run"
+    assert killed["pid"] not in cluster.run(os.getpid).values()
+    assert same(disturbed, reference)
+    cluster.wait_for_workers(2, timeout=60)  # the nanny's replacement, for the next test
+
+
+# -- checkpoints ----------------------------------------------------------------------------
+
+CHECKPOINTED = f"""
+import sys
+from crashmc import infer, mc
+from crashmc.mc.example import example_inputs
+print("start", flush=True)
+try:
+    infer.run("crash3", example_inputs(), {" ".join(EVIDENCE.split())}, n=4_000_000, seed=8, threads=1,
+              checkpoint=sys.argv[1], warn=False)
+    print("finished", flush=True)
+except KeyboardInterrupt:
+    print("interrupted", flush=True)
+"""
+
+
+def _interrupt_after_first_stage(ck, sig):
+    proc = _spawn(CHECKPOINTED, str(ck))
+    try:
+        _wait_for_line(proc, "start")
+        deadline = time.monotonic() + 120
+        while not ck.exists() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.005)
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    return proc.returncode, out, err
+
+
+@pytest.fixture(scope="module")
+def uninterrupted():
+    return infer.run("crash3", example_inputs(), evidence(), n=4_000_000, seed=8, warn=False)
+
+
+def test_a_checkpointed_reconstruction_killed_with_sigkill_resumes_to_the_same_bits(tmp_path, uninterrupted):
+    ck = tmp_path / "rec.ckpt"
+    code, out, err = _interrupt_after_first_stage(ck, signal.SIGKILL)
+    assert code == -signal.SIGKILL, ("the run ended before it could be killed", out, err)
+    assert ck.read_bytes().startswith(CHECKPOINT_MAGIC)
+    resumed = infer.run("crash3", example_inputs(), evidence(), n=4_000_000, seed=8, checkpoint=ck, warn=False)
+    assert resumed.info["resumed_at_stage"] >= 1 and "resumed_at_stage" not in uninterrupted.info
+    assert bits(resumed) == bits(uninterrupted)
+    # a finished run's checkpoint holds its last stage: running again gives the same bits
+    again = infer.run("crash3", example_inputs(), evidence(), n=4_000_000, seed=8, checkpoint=ck, warn=False)
+    assert bits(again) == bits(uninterrupted)
+
+
+def test_ctrl_c_stops_a_reconstruction_and_its_checkpoint_resumes_it(tmp_path, uninterrupted):
+    ck = tmp_path / "rec.ckpt"
+    code, out, err = _interrupt_after_first_stage(ck, signal.SIGINT)
+    assert out.splitlines()[-1] == "interrupted", (out, err)
+    resumed = infer.run("crash3", example_inputs(), evidence(), n=4_000_000, seed=8, checkpoint=ck, warn=False)
+    assert resumed.info["resumed_at_stage"] >= 1
+    assert bits(resumed) == bits(uninterrupted)
+
+
+def test_foreign_and_damaged_reconstruction_checkpoints_are_refused(tmp_path):
+    ck = tmp_path / "rec.ckpt"
+    ev = [infer.Observe("delta_v1", 6.5, 0.25)]
+    inputs = dict(example_inputs())
+    post = infer.run("crash3", inputs, ev, n=200_000, seed=1, checkpoint=ck, warn=False)
+    assert len(post.info["betas"]) > 2 and ck.exists()
+    good = ck.read_bytes()
+    with pytest.raises(InputError, match="belongs to a different reconstruction"):
+        infer.run("crash3", inputs, ev, n=200_000, seed=2, checkpoint=ck, warn=False)
+    with pytest.raises(InputError, match="belongs to a different reconstruction"):
+        infer.run("crash3", inputs, [infer.Observe("delta_v1", 6.6, 0.25)], n=200_000, seed=1, checkpoint=ck, warn=False)
+    for damaged in (good[:-100], good[: len(good) // 2], good[:-8] + b"\x00" * 9, b"", b"not a checkpoint"):
+        ck.write_bytes(damaged)
+        with pytest.raises(InputError, match="checkpoint"):
+            infer.run("crash3", inputs, ev, n=200_000, seed=1, checkpoint=ck, warn=False)
+    ck.write_bytes(good)
+    again = infer.run("crash3", inputs, ev, n=200_000, seed=1, checkpoint=ck, warn=False)
+    np.testing.assert_array_equal(again.samples(resample=False)["v1"], post.samples(resample=False)["v1"])
