@@ -233,6 +233,32 @@ def test_evidence_section_errors_name_the_line():
         loads(text.replace('sd = "1.0 mph", label', 'sigma = "1.0 mph", label'), "x.toml")
     with pytest.raises(CaseError, match="not a run-out field"):
         loads(text.replace('speed_sd = "0.5 m/s"', 'speed_sd = "0.5 m/s"\nfriction = 0.7'), "x.toml")
+    # each error at its own line: the field's, never the [evidence] header's or [uncertainty]'s
+    lines = text.splitlines()
+
+    def line_of(needle):
+        return next(i for i, l in enumerate(lines, 1) if needle in l)
+
+    for old, new, where, rule in (
+        (
+            'mean = "1.2 m", sd = "0.2 m"',
+            'mean = "1.2 m", sd = "-0.2 m"',
+            "distance = ",
+            "evidence.runout2.distance: sd must be >= 0",
+        ),
+        (
+            'mean = "1.2 m", sd = "0.2 m"',
+            'mean = "1.2 m", sd = 0.2',
+            "distance = ",
+            "evidence.runout2.distance.sd: 0.2 has no unit",
+        ),
+        ('direction = "-58 deg"', 'direction = "-58 kg"', "direction = ", "is not an angle"),
+        ('value = "19.5 mph"', 'value = "19.5 kg"', '"delta_v1" = ', "evidence.delta_v1: '19.5 kg' is not a speed"),
+    ):
+        with pytest.raises(CaseError) as exc:
+            loads(text.replace(old, new), "x.toml")
+        assert rule in str(exc.value) and str(exc.value).count("x.toml") == 1, str(exc.value)
+        assert exc.value.line == line_of(where), (str(exc.value), line_of(where))
     case = loads(text, "x.toml")
     assert [e["kind"] for e in case.evidence] == ["observe", "runout"]
     assert abs(case.evidence[0]["value"] - 19.5 * 0.44704) < 1e-12
@@ -251,3 +277,67 @@ def test_crush_energy_and_runout_together_are_narrower_than_either():
         widths[name] = q[1] - q[0]
         assert p.quantile("v1", 0.05) < t["v1"] < p.quantile("v1", 0.95) or name == "crush energy"
     assert widths["both"] < widths["run-out"] < widths["crush energy"]
+
+
+BOTH = CASE.parent / "illustrative_both_methods.toml"
+
+
+def test_crush_energy_evidence_in_a_case_file_is_the_python_examples_reconstruction():
+    from crashmc.case import load
+    from crashmc.cli.reconstruct import items_from_case
+    from crashmc.infer import example
+    from crashmc.workflow import mc_inputs
+
+    case = load(str(BOTH))
+    model, inputs = mc_inputs(case)
+    assert model == "momentum" and [e["kind"] for e in case.evidence] == ["crush_energy", "runout", "runout"]
+    a = infer.run(model, inputs, items_from_case(case), n=200_000, seed=4, warn=False)
+    b = infer.run("momentum", example.prior(), example.evidence(example.truth())["both"], n=200_000, seed=4, warn=False)
+    assert a.log_evidence == b.log_evidence
+    np.testing.assert_array_equal(a.samples(resample=False)["v1"], b.samples(resample=False)["v1"])
+    np.testing.assert_array_equal(a.samples(resample=False)["crush_energy"], b.samples(resample=False)["crush_energy"])
+
+
+def test_crush_energy_section_errors_name_the_field():
+    from crashmc.case import CaseError, loads
+
+    text = BOTH.read_text()
+    with pytest.raises(CaseError, match="rel_sd: is required") as exc:
+        loads(text.replace("rel_sd = 0.10\n", ""), "x.toml")
+    assert exc.value.line is not None
+    with pytest.raises(CaseError, match="not a crush-energy field"):
+        loads(text.replace("rel_sd = 0.10\n", "rel_sd = 0.10\nsd = 0.1\n"), "x.toml")
+    with pytest.raises(CaseError, match=r"must be a number in \(0, 10\)"):
+        loads(text.replace("rel_sd = 0.10\n", 'rel_sd = "10 %"\n'), "x.toml")
+    no_crush = text
+    for i, d in (
+        (1, '0.12 m", "0.30 m", "0.42 m", "0.44 m", "0.33 m", "0.15 m'),
+        (2, '0.20 m", "0.35 m", "0.38 m", "0.30 m", "0.18 m", "0.06 m'),
+    ):
+        no_crush = no_crush.replace(
+            f'[vehicle{i}.crush]\nface = "front"\ndepths = ["{d}"]\n'
+            'positions = ["0 m", "0.34 m", "0.68 m", "1.02 m", "1.36 m", "1.70 m"]\n',
+            "",
+        ).replace(f'"vehicle{i}.crush.depths" = {{ sd = "0.03 m", offset_sd = "0.02 m" }}\n', "")
+    assert "[vehicle1.crush]" not in no_crush and "[vehicle2.crush]" not in no_crush
+    with pytest.raises(CaseError, match="crush-energy evidence needs vehicle1.crush and vehicle1.stiffness"):
+        loads(no_crush, "x.toml")
+
+
+def test_reconstruct_prints_and_writes_the_chosen_units(capsys):
+    import json
+
+    from crashmc.cli import main
+
+    docs = {}
+    for system in ("si", "us", "metric"):
+        assert main(["--units", system, "reconstruct", str(CASE), "--samples", "60000", "--json"]) == 0
+        docs[system] = json.loads(capsys.readouterr().out)
+    si, us, metric = (docs[s]["quantities"] for s in ("si", "us", "metric"))
+    assert (si["v1"]["unit"], us["v1"]["unit"], metric["v1"]["unit"]) == ("m/s", "mph", "km/h")
+    assert us["v1"]["posterior"][1] == pytest.approx(si["v1"]["posterior"][1] / 0.44704, rel=1e-12)
+    assert metric["v1"]["posterior"][1] == pytest.approx(si["v1"]["posterior"][1] * 3.6, rel=1e-12)
+    assert us["pdof_x"]["mean"] == pytest.approx(math.degrees(si["pdof_x"]["mean"]), rel=1e-12)
+    assert main(["reconstruct", str(CASE), "--samples", "60000"]) == 0
+    text = capsys.readouterr().out
+    assert " mph " in text and "lbf*ft" in text

@@ -53,6 +53,7 @@ from __future__ import annotations
 import math
 import re
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
@@ -144,6 +145,10 @@ def _line_of(text: str, path: str) -> Optional[int]:
     """Line of a dotted field in TOML text (tomllib keeps none): the key in its table, else
     the table's header, else the end of the file (where a missing section would go)."""
     lines = text.splitlines()
+    whole = re.compile(r"^\s*\[\s*" + re.escape(path) + r"\s*\]")
+    at = next((i for i, l in enumerate(lines, 1) if whole.match(l)), None)
+    if at is not None:
+        return at
     parts = path.split(".")
     for split in range(len(parts) - 1, 0, -1):
         table, key = ".".join(parts[:split]), parts[split]
@@ -151,7 +156,7 @@ def _line_of(text: str, path: str) -> Optional[int]:
         start = next((i for i, l in enumerate(lines) if header.match(l)), None)
         if start is None:
             continue
-        keyre = re.compile(r"^\s*" + re.escape(key) + r"\s*=")
+        keyre = re.compile(r"^\s*([\"']?)" + re.escape(key) + r"\1\s*=")
         for j in range(start + 1, len(lines)):
             if lines[j].lstrip().startswith("["):
                 break
@@ -397,26 +402,30 @@ def _kind_of(case: Case, path: str) -> Optional[str]:
     return None
 
 
-def _distribution(case: Case, path: str, spec: Any, kind: str):
+def _distribution(case: Case, path: str, spec: Any, kind: str, error: Optional[Callable[[str, str], CaseError]] = None):
+    """The distribution a case table describes; ``error(path, rule)`` makes its errors (default:
+    an [uncertainty] entry's)."""
     from crashmc import mc
 
+    error = error or case.uncertainty_error
+
     if not isinstance(spec, dict) or "dist" not in spec:
-        raise case.uncertainty_error(path, f"must be a table with dist = one of {', '.join(DISTS)}")
+        raise error(path, f"must be a table with dist = one of {', '.join(DISTS)}")
     d = spec["dist"]
     if d not in DISTS:
-        raise case.uncertainty_error(path, f"dist must be one of {', '.join(DISTS)}, got {d!r}")
+        raise error(path, f"dist must be one of {', '.join(DISTS)}, got {d!r}")
     params: dict[str, Any] = {}
     for key in DISTS[d]:
         if key not in spec:
-            raise case.uncertainty_error(path, f"a {d} distribution needs {', '.join(DISTS[d])}; {key} is missing")
+            raise error(path, f"a {d} distribution needs {', '.join(DISTS[d])}; {key} is missing")
         k = "dimensionless" if key == "sigma" else kind
         try:
             params[key] = [parse_quantity(x, k, key) for x in spec[key]] if key == "data" else parse_quantity(spec[key], k, key)
         except ValueError as exc:
-            raise case.uncertainty_error(f"{path}.{key}", str(exc)) from None
+            raise error(f"{path}.{key}", str(exc)) from None
     extra = set(spec) - set(DISTS[d]) - {"dist"}
     if extra:
-        raise case.uncertainty_error(path, f"unknown parameters {', '.join(sorted(extra))} for a {d} distribution")
+        raise error(path, f"unknown parameters {', '.join(sorted(extra))} for a {d} distribution")
     try:
         if d == "normal":
             return mc.Normal(params["mean"], params["sd"])
@@ -430,7 +439,7 @@ def _distribution(case: Case, path: str, spec: Any, kind: str):
             return mc.LogNormal(math.log(params["median"]), params["sigma"])
         return mc.Empirical(params["data"])
     except (InputError, ValueError) as exc:
-        raise case.uncertainty_error(path, str(exc)) from None
+        raise error(path, str(exc)) from None
 
 
 def _uncertainty(case: Case, raw: dict) -> dict:
@@ -498,7 +507,9 @@ def _evidence(case: Case, raw: Any) -> list:
     """``[evidence]``: ``"<output>" = { value = "...", sd = "..." }`` (an observation) or
     ``{ lo = "...", hi = "..." }`` (bounds), with the output's units; ``[evidence.runout1]`` /
     ``[evidence.runout2]`` with ``distance`` (a quantity or a distribution), ``drag`` (a number
-    or a distribution), ``direction``, ``direction_sd``, ``speed_sd``. Returns plain dicts in SI
+    or a distribution), ``direction``, ``direction_sd``, ``speed_sd``; ``[evidence.crush_energy]``
+    with ``rel_sd`` (the momentum model's energy loss against both vehicles' crush and
+    stiffness, with their [uncertainty]). Returns plain dicts in SI
     (distributions as crashmc.mc distributions)."""
     src, text = case.source, case.text
     if not isinstance(raw, dict):
@@ -507,6 +518,25 @@ def _evidence(case: Case, raw: Any) -> list:
     for key, spec in raw.items():
         path = f"evidence.{key}"
         line = _line_of(text, path) or _line_of(text, "evidence")
+        if key == "crush_energy":
+            if not isinstance(spec, dict):
+                raise CaseError(src, path, "must be a table { rel_sd = ..., label = ... }", line)
+            for k in spec:
+                if k not in ("rel_sd", "label"):
+                    raise CaseError(src, f"{path}.{k}", "is not a crush-energy field (fields: rel_sd, label)", line)
+            if "rel_sd" not in spec:
+                raise CaseError(
+                    src, f"{path}.rel_sd", "is required: the relative model error of the crush energy (e.g. 0.10)", line
+                )
+            rel = spec["rel_sd"]
+            if isinstance(rel, bool) or not isinstance(rel, (int, float)) or not 0 < rel < 10:
+                raise CaseError(src, f"{path}.rel_sd", "must be a number in (0, 10) (dimensionless)", line)
+            for i in (1, 2):
+                v = case.vehicles[i - 1] if len(case.vehicles) >= i else None
+                if v is None or v.barrier or v.crush is None or not v.stiffness:
+                    raise CaseError(src, path, f"crush-energy evidence needs vehicle{i}.crush and vehicle{i}.stiffness", line)
+            items.append({"kind": "crush_energy", "rel_sd": float(rel), "label": spec.get("label", "crush energy")})
+            continue
         m = re.fullmatch(r"runout([12])", key)
         if m:
             if not isinstance(spec, dict):
@@ -525,12 +555,16 @@ def _evidence(case: Case, raw: Any) -> list:
                 v = spec[k]
                 try:
                     item[k] = (
-                        _distribution(case, f"{path}.{k}", v, kind)
+                        _distribution(
+                            case, f"{path}.{k}", v, kind, error=lambda p, rule: CaseError(src, p, rule, _line_of(text, p))
+                        )
                         if isinstance(v, dict)
                         else parse_quantity(v, kind, f"{path}.{k}")
                     )
+                except CaseError:
+                    raise
                 except ValueError as exc:
-                    raise CaseError(src, f"{path}.{k}", str(exc), line) from None
+                    raise CaseError(src, f"{path}.{k}", str(exc), _line_of(text, f"{path}.{k}")) from None
             items.append(item)
             continue
         if not isinstance(spec, dict):

@@ -193,7 +193,8 @@ def parse(value, kind: str) -> float:
         return float(q.to(si).magnitude)
     except Exception:
         raise ValueError(
-            f"{value!r} is not a {kind.replace('_', ' ')} (expected units convertible to {si or 'a pure number'})"
+            f"{value!r} is not {'an' if kind[0] in 'aeiou' else 'a'} {kind.replace('_', ' ')} "
+            f"(expected units convertible to {si or 'a pure number'})"
         ) from None
 
 

@@ -349,11 +349,7 @@ def mc_inputs(case: Case) -> tuple[str, dict]:
             if f in v.values or f"vehicle{i}.{f}" in u:
                 inputs[f"{_FIELD_TO_ARG[f]}{i}"] = u.get(f"vehicle{i}.{f}", v.values.get(f))
         if model == "crash3":
-            for key in ("depths", "positions"):
-                spread = u.get(f"vehicle{i}.crush.{key}")
-                vals = _crush(case, i)[key]
-                inputs[f"{key}{i}"] = mc.Profile(vals, sd=spread["sd"], offset_sd=spread["offset_sd"]) if spread else vals
-            inputs[(f"A{i}", f"B{i}")] = _stiffness_pair(case, i)
+            inputs.update(crush_inputs(case, i))
         else:
             x, y = contact_point(case, i)
             inputs[f"x{i}"] = u.get(f"vehicle{i}.x", x)
@@ -375,6 +371,18 @@ def mc_inputs(case: Case) -> tuple[str, dict]:
         for k in ("theta_e", "energy", "separation_vx", "separation_vy"):
             inputs.pop(k, None)
     return model, inputs
+
+
+def crush_inputs(case: Case, i: int) -> dict:
+    """Vehicle i's crush profile (``depths{i}``, ``positions{i}``) and stiffness pair
+    (``("A{i}", "B{i}")``) as Monte Carlo inputs, with the case's uncertainty."""
+    out: dict[Any, Any] = {}
+    for key in ("depths", "positions"):
+        spread = case.uncertainty.get(f"vehicle{i}.crush.{key}")
+        vals = _crush(case, i)[key]
+        out[f"{key}{i}"] = mc.Profile(vals, sd=spread["sd"], offset_sd=spread["offset_sd"]) if spread else vals
+    out[(f"A{i}", f"B{i}")] = _stiffness_pair(case, i)
+    return out
 
 
 def _stiffness_pair(case: Case, i: int):

@@ -421,6 +421,7 @@ def cmd_cases(args) -> int:
     if args.json:
         emit_json(names)
     else:
+        width = max(map(len, names), default=0) + 2
         for n in names:
-            print(f"{n:24s} {load_case(n).title}")
+            print(f"{n:{width}s}{load_case(n).title}")
     return EXIT_OK

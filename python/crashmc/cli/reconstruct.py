@@ -30,6 +30,7 @@ def add_parser(subparsers, common_parent: argparse.ArgumentParser) -> argparse.A
 
 def items_from_case(case) -> list:
     from crashmc import infer
+    from crashmc.workflow import _crush, crush_inputs
 
     out: list[Any] = []
     for e in case.evidence:
@@ -37,10 +38,42 @@ def items_from_case(case) -> list:
             out.append(infer.Observe(e["output"], e["value"], e["sd"], label=e.get("label")))
         elif e["kind"] == "bounds":
             out.append(infer.Bounds(e["output"], e["lo"], e["hi"], label=e.get("label")))
+        elif e["kind"] == "crush_energy":
+            c1, c2 = crush_inputs(case, 1), crush_inputs(case, 2)
+            out.append(
+                infer.CrushEnergy(
+                    c1["depths1"],
+                    c1["positions1"],
+                    c2["depths2"],
+                    c2["positions2"],
+                    {("A1", "B1"): c1[("A1", "B1")], ("A2", "B2"): c2[("A2", "B2")]},
+                    face1=_crush(case, 1)["face"],
+                    face2=_crush(case, 2)["face"],
+                    rel_sd=e["rel_sd"],
+                    label=e["label"],
+                )
+            )
         else:
             kw = {k: e[k] for k in ("direction", "direction_sd", "speed_sd") if k in e}
             out.append(infer.RunOut(e["vehicle"], distance=e["distance"], drag=e.get("drag"), label=e.get("label"), **kw))
     return out
+
+
+def displayer(system: str):
+    """A quantity's unit label and SI-to-display map in ``system`` (the kinds of the mc report)."""
+    from crashmc.cli import report
+
+    def display(name: str):
+        kind = report.FIELDS.get(name, (name, "dimensionless"))[1]
+        if name.startswith(("alpha", "pdof", "theta")) or name.endswith("heading"):
+            kind = "angle"
+        elif name.endswith(".speed") or name.endswith(".runout_speed"):
+            kind = "speed"
+        elif "energy" in name:
+            kind = "energy"
+        return report.unit(kind, system), lambda v: report.show(v, kind, system)
+
+    return display
 
 
 def cmd_reconstruct(args) -> int:
@@ -61,12 +94,24 @@ def cmd_reconstruct(args) -> int:
     post = infer.run(
         model, inputs, items_from_case(case), n=n, seed=seed, threads=getattr(args, "threads", None), warn=False, **kw
     )
+    system = getattr(args, "units", None) or "us"
+    display = displayer(system)
     if getattr(args, "json", False):
-        names = post.summary_names()
+        quantities = {}
+        for k in post.summary_names():
+            unit, conv = display(k)
+            quantities[k] = {
+                "unit": unit,
+                "prior": [conv(v) for v in post.prior_quantile(k, [0.05, 0.5, 0.95])],
+                "posterior": [conv(v) for v in post.quantile(k, [0.05, 0.5, 0.95])],
+                "mean": conv(post.mean(k)),
+                "sd": abs(conv(post.std(k)) - conv(0.0)),
+            }
         doc = {
             "case": args.case,
             "model": model,
             "seed": seed,
+            "units": system,
             "evaluations": post.evals,
             "ess": post.ess,
             "prior_ess": post.prior_ess,
@@ -74,15 +119,7 @@ def cmd_reconstruct(args) -> int:
             "log_evidence_se": post.log_evidence_se,
             "ok": post.ok,
             "warnings": post.warnings,
-            "quantities": {
-                k: {
-                    "prior": list(map(float, post.prior_quantile(k, [0.05, 0.5, 0.95]))),
-                    "posterior": list(map(float, post.quantile(k, [0.05, 0.5, 0.95]))),
-                    "mean": post.mean(k),
-                    "sd": post.std(k),
-                }
-                for k in names
-            },
+            "quantities": quantities,
             "checks": [
                 {
                     "item": c.item,
@@ -98,14 +135,14 @@ def cmd_reconstruct(args) -> int:
         print()
     else:
         print(f"{case.title or args.case}")
-        print(post)
+        print(post.format(display))
     if args.out:
         from crashmc.infer import figures
         from crashmc.plots import save
 
         for name, fig in (
-            ("reconstruction_speeds", figures.speeds(post)),
-            ("reconstruction_corner", figures.corner(post)),
+            ("reconstruction_speeds", figures.speeds(post, display=display)),
+            ("reconstruction_corner", figures.corner(post, display=display)),
             ("reconstruction_checks", figures.checks(post)),
         ):
             for path in save(fig, args.out, name, version=__version__, case=args.case, seed=seed, samples=post.evals):

@@ -39,8 +39,10 @@ from crashmc.infer.engine import (
     default_islands,
     default_particles,
     fingerprint,
+    kept_sweeps,
     local_sweeps,
     problem_args,
+    rejuvenate,
     temper,
 )
 from crashmc.infer.evidence import Bounds, CrushEnergy, Observe, RunOut, compile_evidence
@@ -142,15 +144,27 @@ def run(
     path = None if checkpoint is None else Path(checkpoint)
     fp = fingerprint(args, n=n, particles=particles, islands=islands, seed=seed, spent=spent)
     info = temper(r, n=n - spent, sweep=sweep, progress=progress, checkpoint=path, fp=fp)
-    post = _posterior(model, plan, compiled, r, prior, info, seed, spent, codes, input_names, output_names)
+    draws = None
+    if info["moves"] and not info["budget_exhausted"]:
+        k = kept_sweeps(r, n=n - spent)
+        if k > 0:
+            system_w = r.weights()
+            draws = (*rejuvenate(r, sweeps=k, sweep=sweep), system_w)
+            info["kept_sweeps"] = k
+    post = _posterior(model, plan, compiled, r, prior, info, seed, spent, codes, input_names, output_names, draws)
     if warn:
         for w in post.warnings:
             warnings.warn(w, ReconstructionWarning, stacklevel=2)
     return post
 
 
-def _posterior(model, plan, compiled, r, prior, info, seed, spent, codes, input_names, output_names) -> Posterior:
-    rec = r.records()
+def _posterior(model, plan, compiled, r, prior, info, seed, spent, codes, input_names, output_names, draws=None) -> Posterior:
+    """The Posterior of the tempered system ``r`` or, when given, of its kept draws at β = 1
+    (records, combined weights, within-island weights, the system's own weights)."""
+    if draws is None:
+        rec, w, island_w, system_w = r.records(), r.weights(), np.exp(r.island_log_weights()), None
+    else:
+        rec, w, island_w, system_w = draws
     ni, no, na = len(input_names), len(output_names), len(compiled.aux_names)
     at = ni + no + na
     k_items = len(compiled.items)
@@ -164,7 +178,6 @@ def _posterior(model, plan, compiled, r, prior, info, seed, spent, codes, input_
     admitted = np.isin(prior[:, at + 1].astype(int), codes) & np.isfinite(prior[:, at])
     prior_values = prior[:, cols].copy()
     prior_values[~admitted] = np.nan
-    w = r.weights()
     ll0 = prior[:, at]
     lw = np.where(np.isfinite(ll0), ll0, -np.inf)
     if np.isfinite(lw).any():
@@ -194,7 +207,7 @@ def _posterior(model, plan, compiled, r, prior, info, seed, spent, codes, input_
         names=names,
         values=values,
         weights=w,
-        island_weights=np.exp(r.island_log_weights()),
+        island_weights=island_w,
         islands=r.islands,
         log_z=np.asarray(r.log_z),
         checks=checks,
@@ -207,4 +220,5 @@ def _posterior(model, plan, compiled, r, prior, info, seed, spent, codes, input_
         prior_ess=prior_ess,
         input_names=input_names,
         output_names=output_names,
+        system_weights=system_w,
     )

@@ -155,6 +155,39 @@ def dask_sweeps(client, args: tuple, *, tasks_per_worker: int = 2) -> Callable[[
     return sweep
 
 
+# ---- draws at β = 1 ---------------------------------------------------------------------------
+
+
+def kept_sweeps(run, *, n: int) -> int:
+    """Sweeps at β = 1 that the rest of the budget ``n`` pays for, with at most
+    :data:`MAX_PARTICLES` records kept in all."""
+    return int(max(0, min((n - run.evals) // run.particles, MAX_PARTICLES // run.particles)))
+
+
+def rejuvenate(run, *, sweeps: int, sweep: Callable[[Any], float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Resamples the tempered system at β = 1 and keeps the particles after each of
+    ``sweeps`` Metropolis sweeps: every state is a draw of the posterior, so the budget left
+    after tempering becomes more draws. Returns (records, combined weights, within-island
+    weights), island-major (island g's draws of every sweep together, as the islands'
+    standard errors need)."""
+    g, per = run.islands, run.particles // run.islands
+    island_w = np.exp(np.asarray(run.log_z) - np.max(run.log_z))
+    island_w /= island_w.sum()
+    run.resample()
+    kept = []
+    with deferred_interrupt() as interrupted:
+        for _ in range(sweeps):
+            if interrupted["hit"]:
+                raise KeyboardInterrupt
+            sweep(run)
+            kept.append(run.records())
+    rec = np.stack(kept)  # (sweeps, particles, record)
+    rec = rec.reshape(sweeps, g, per, -1).transpose(1, 0, 2, 3).reshape(g * sweeps * per, -1)
+    within = np.full(len(rec), 1.0 / (sweeps * per))
+    combined = np.repeat(island_w, sweeps * per) * within
+    return rec, combined, within
+
+
 # ---- checkpoints --------------------------------------------------------------------------------
 
 CHECKPOINT_MAGIC = b"CRASHMC-INFER-CHECKPOINT-1\n"

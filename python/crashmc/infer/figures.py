@@ -23,32 +23,41 @@ def keep_footer_strip(fig) -> None:
         engine.set(rect=(0, 0.035, 1, 0.965))
 
 
-def speeds(post, names=("v1", "v2")):
-    """Prior and posterior densities of both pre-impact speeds (m/s)."""
+def _si(name: str):
+    return "m/s", float
+
+
+def speeds(post, names=("v1", "v2"), display=None):
+    """Prior and posterior densities of both pre-impact speeds; ``display(name)`` gives the
+    unit label and the map from SI (default m/s)."""
+    display = display or _si
     plt = _plt()
     fig, axes = plt.subplots(1, len(names), figsize=(8.5, 3.6), constrained_layout=True)
     w = post.weights / post.weights.sum()
     for ax, name in zip(np.atleast_1d(axes), names):
-        x = post._column(name)
-        xp = post._prior[:, post._col[name]]
+        unit, conv = display(name)
+        f = np.vectorize(conv, otypes=[float])
+        x = f(post._column(name))
+        xp = f(post._prior[:, post._col[name]])
         lo, hi = np.nanpercentile(np.r_[xp, x], [0.5, 99.5])
         edges = np.linspace(lo, hi, 81)
         ax.hist(xp[np.isfinite(xp)], bins=edges, density=True, histtype="step", color="0.5", lw=1.3, label="prior")
         ok = np.isfinite(x)
         ax.hist(x[ok], bins=edges, weights=w[ok], density=True, color="C0", alpha=0.45, label="posterior")
-        q = post.quantile(name, [0.05, 0.5, 0.95])
+        q = f(post.quantile(name, [0.05, 0.5, 0.95]))
         for v, ls in zip(q, (":", "-", ":")):
             ax.axvline(v, color="C0", ls=ls, lw=1)
-        ax.set_xlabel(f"{name} (m/s)")
-        ax.set_ylabel("density (1/(m/s))")
-        ax.set_title(f"{name}: posterior 5/50/95 % = {q[0]:.1f} / {q[1]:.1f} / {q[2]:.1f} m/s", fontsize=9)
+        ax.set_xlabel(f"{name} ({unit})")
+        ax.set_ylabel(f"density (1/({unit}))")
+        ax.set_title(f"{name}: posterior 5/50/95 % = {q[0]:.1f} / {q[1]:.1f} / {q[2]:.1f} {unit}", fontsize=9)
     np.atleast_1d(axes)[0].legend(fontsize=8)
     keep_footer_strip(fig)
     return fig
 
 
-def corner(post, names=None, k: int = 4000, seed: int = 0):
-    """Pairwise posterior scatter (equally weighted resample of ``k``) and marginals."""
+def corner(post, names=None, k: int = 4000, seed: int = 0, display=None):
+    """Pairwise posterior scatter (equally weighted resample of ``k``) and marginals;
+    ``display(name)`` gives each quantity's unit label and map from SI (default SI)."""
     plt = _plt()
     if names is None:
         cand = ["v1", "v2", "delta_v1", "delta_v2", "pdof_x", "e", "theta_e", "theta_n", "energy_loss", "energy"]
@@ -57,6 +66,12 @@ def corner(post, names=None, k: int = 4000, seed: int = 0):
             if n in post._col and np.isfinite(post._column(n)).any() and np.nanstd(post._column(n)) > 0 and len(names) < 6:
                 names.append(n)
     s = post.samples(k, seed=seed)
+    labels = {n: n for n in names}
+    if display is not None:
+        for n in names:
+            unit, conv = display(n)
+            s[n] = np.vectorize(conv, otypes=[float])(s[n])
+            labels[n] = f"{n} ({unit})" if unit else n
     d = len(names)
     fig, axes = plt.subplots(d, d, figsize=(1.7 * d + 1, 1.7 * d + 1), constrained_layout=True)
     for i, a in enumerate(names):
@@ -71,15 +86,15 @@ def corner(post, names=None, k: int = 4000, seed: int = 0):
             else:
                 ax.plot(s[b], s[a], ".", ms=1, alpha=0.3, color="C0")
             if i == d - 1:
-                ax.set_xlabel(b, fontsize=8)
+                ax.set_xlabel(labels[b], fontsize=8)
             else:
                 ax.set_xticklabels([])
             if j == 0 and i > 0:
-                ax.set_ylabel(a, fontsize=8)
+                ax.set_ylabel(labels[a], fontsize=8)
             elif j > 0:
                 ax.set_yticklabels([])
             ax.tick_params(labelsize=6)
-    fig.suptitle("posterior (SI units: m/s, rad, J)", fontsize=9)
+    fig.suptitle("posterior" if display is not None else "posterior (SI units: m/s, rad, J)", fontsize=9)
     keep_footer_strip(fig)
     return fig
 

@@ -4,7 +4,7 @@ independent islands), the log evidence and the evidence checks (MODEL.md §13)."
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Optional
 
@@ -76,6 +76,7 @@ class Posterior:
         prior_ess: float,
         input_names: Sequence[str],
         output_names: Sequence[str],
+        system_weights: Optional[np.ndarray] = None,
     ):
         self.model = model
         self.names = tuple(names)
@@ -95,9 +96,14 @@ class Posterior:
         self.prior_ess = float(prior_ess)
         self.input_names = tuple(input_names)
         self.output_names = tuple(output_names)
-        s, s2 = weights.sum(), (weights**2).sum()
+        #: records the estimates average over: the particles, or the states of the sweeps kept at β = 1
+        self.draws = len(weights)
+        # ESS and the largest weight are the tempered system's at β = 1 (kept sweeps are
+        # correlated draws: their gain shows in the islands' standard errors, not here)
+        sw = weights if system_weights is None else system_weights
+        s, s2 = sw.sum(), (sw**2).sum()
         self.ess = float(s * s / s2) if s2 > 0 else 0.0
-        self.max_weight = float(weights.max() / s) if s > 0 else 1.0
+        self.max_weight = float(sw.max() / s) if s > 0 else 1.0
         g = log_z - np.max(log_z)
         r = np.exp(g)
         self.log_evidence = float(np.max(log_z) + math.log(r.mean())) if np.isfinite(log_z).any() else -math.inf
@@ -158,7 +164,7 @@ class Posterior:
         return float(np.nanmean(x))
 
     def _islands(self):
-        n = self.particles // self.islands
+        n = len(self.weights) // self.islands
         for g in range(self.islands):
             yield slice(g * n, (g + 1) * n)
 
@@ -234,27 +240,34 @@ class Posterior:
 
     # ---- summary ---------------------------------------------------------------------------
     def summary_names(self) -> list:
-        want = ["v1", "v2", "delta_v1", "delta_v2", "pdof_x", "e", "energy_loss", "energy"]
+        want = ["v1", "v2", "delta_v1", "delta_v2", "pdof_x", "e", "energy_loss", "energy", "crush_energy"]
         return [n for n in want if n in self._col and np.isfinite(self._column(n)).any()]
 
     def __str__(self) -> str:
+        return self.format()
+
+    def format(self, display: Optional[Callable[[str], tuple[str, Callable[[float], float]]]] = None) -> str:
+        """The printed summary; ``display(name)`` gives a quantity's unit label and the map from
+        its SI value to the displayed one (default: SI, no unit column)."""
         lines = [
             f"crashmc reconstruction ({self.model}): {self.evals:,} model evaluations, {self.particles:,} particles "
             f"in {self.islands} islands, seed {self.seed}",
             f"ESS {self.ess:,.0f} (prior proposals alone: {self.prior_ess:,.1f}); log evidence "
             f"{self.log_evidence:.3f} ± {self.log_evidence_se:.3f}; tempering stages {len(self.info.get('betas', [])) - 1}",
             "",
-            f"{'quantity':<16}{'prior 5%':>10}{'50%':>10}{'95%':>10}   {'post. 5%':>10}{'50%':>10}{'95%':>10}{'mean':>10}",
+            f"{'quantity':<16}{'unit' if display else '':>7}{'prior 5%':>10}{'50%':>10}{'95%':>10}   "
+            f"{'post. 5%':>10}{'50%':>10}{'95%':>10}{'mean':>10}",
         ]
         for n in self.summary_names():
-            p = self.prior_quantile(n, [0.05, 0.5, 0.95])
-            q = self.quantile(n, [0.05, 0.5, 0.95])
+            unit, conv = display(n) if display else ("", float)
+            p = [conv(v) for v in self.prior_quantile(n, [0.05, 0.5, 0.95])]
+            q = [conv(v) for v in self.quantile(n, [0.05, 0.5, 0.95])]
             lines.append(
-                f"{n:<16}"
+                f"{n:<16}{unit:>7}"
                 + "".join(f"{v:>10.4g}" for v in p)
                 + "   "
                 + "".join(f"{v:>10.4g}" for v in q)
-                + f"{self.mean(n):>10.4g}"
+                + f"{conv(self.mean(n)):>10.4g}"
             )
         lines.append("")
         lines.append("evidence checks (where the observation falls in the posterior predictive):")
