@@ -174,15 +174,14 @@ def rejuvenate(run, *, sweeps: int, sweep: Callable[[Any], float]) -> tuple[np.n
     island_w = np.exp(np.asarray(run.log_z) - np.max(run.log_z))
     island_w /= island_w.sum()
     run.resample()
-    kept = []
+    out = np.empty((g, sweeps, per, run.record_len))  # island-major, filled in place
     with deferred_interrupt() as interrupted:
-        for _ in range(sweeps):
+        for s in range(sweeps):
             if interrupted["hit"]:
                 raise KeyboardInterrupt
             sweep(run)
-            kept.append(run.records())
-    rec = np.stack(kept)  # (sweeps, particles, record)
-    rec = rec.reshape(sweeps, g, per, -1).transpose(1, 0, 2, 3).reshape(g * sweeps * per, -1)
+            out[:, s] = run.records().reshape(g, per, -1)
+    rec = out.reshape(g * sweeps * per, -1)
     within = np.full(len(rec), 1.0 / (sweeps * per))
     combined = np.repeat(island_w, sweeps * per) * within
     return rec, combined, within
