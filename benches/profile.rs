@@ -73,7 +73,7 @@ fn infer_problem(particles: usize) -> Smc {
             speed_sd: 0.3,
         },
     ];
-    let mut smc = Smc::new(Problem::new(study, aux, items, ok), particles, 16, 7).expect("particles");
+    let mut smc = Smc::new(Problem::new(study, aux, items, ok).expect("a problem"), particles, 16, 7).expect("particles");
     smc.reweight(1.0);
     smc
 }

@@ -4,6 +4,7 @@ crashes, robustness to contradicting evidence, bad evidence, reproducibility."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -341,3 +342,32 @@ def test_reconstruct_prints_and_writes_the_chosen_units(capsys):
     assert main(["reconstruct", str(CASE), "--samples", "60000"]) == 0
     text = capsys.readouterr().out
     assert " mph " in text and "lbf*ft" in text
+
+
+def test_the_core_refuses_malformed_evidence_items_by_name():
+    """The binding takes typed items; the core checks their columns and parameters itself
+    (InputError naming the item, never a panic), whatever the Python layer let through."""
+    from crashmc import _core
+    from crashmc.mc.plan import make_plan
+
+    plan = make_plan("momentum", momentum_inputs(), n=1, seed=0, outputs="all")
+    model, inputs, pairs, profiles = plan.core_parts()
+    bad = [
+        (_core.Evidence.observe(_core.Column.output(999), 1.0, 1.0), "Output(999) is out of range"),
+        (_core.Evidence.observe(_core.Column.aux(0), 1.0, 1.0), "Aux(0) is out of range"),
+        (_core.Evidence.observe(_core.Column.input(0), 1.0, -1.0), "finite sd > 0"),
+        (_core.Evidence.bounds(_core.Column.input(0), 2.0, 1.0), "lo < hi"),
+        (_core.Evidence.runout(0, 1, 5, 6, direction=0.0, direction_sd=0.1, speed_sd=0.5), "out of range"),
+        (
+            _core.Evidence.crush_energy(
+                8, 9, 8, faces=(_core.Face.FRONT, _core.Face.FRONT), a=[0, 1], b=[2, 3], profiles=[0, 1, 2, 3], rel_sd=0.1
+            ),
+            "out of range",
+        ),
+    ]
+    for item, rule in bad:
+        with pytest.raises(InputError, match=re.escape(rule)) as exc:
+            _core.InferProblem(model, inputs, pairs, profiles, [], {}, [], [], [], [item], [0])
+        assert exc.value.arg == "evidence" and "item 0" in exc.value.rule
+    with pytest.raises(InputError, match="is not an evidence input"):
+        _core.InferProblem(model, inputs, pairs, profiles, ["d"], {"x": _core.Dist.const(1.0)}, [], [], [], [], [0])

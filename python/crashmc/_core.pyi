@@ -210,6 +210,41 @@ class McStudy:
     ) -> tuple[list[_F64], npt.NDArray[np.uint8]]: ...
     def samples(self, k: int) -> tuple[list[_F64], list[npt.NDArray[np.float64]], list[_F64], npt.NDArray[np.uint8]]: ...
 
+class Column:
+    """A value of a sample that evidence refers to: model input, model output or evidence input
+    ``k`` (positions in the model's and the problem's name lists)."""
+
+    @staticmethod
+    def input(k: int) -> Column: ...
+    @staticmethod
+    def output(k: int) -> Column: ...
+    @staticmethod
+    def aux(k: int) -> Column: ...
+
+class Evidence:
+    """One evidence item (docs/model.md §13); the problem checks its indices."""
+
+    @staticmethod
+    def observe(column: Column, value: float, sd: float) -> Evidence: ...
+    @staticmethod
+    def bounds(column: Column, lo: float, hi: float) -> Evidence: ...
+    @staticmethod
+    def runout(
+        vx: int, vy: int, distance: int, drag: int, *, direction: float, direction_sd: float, speed_sd: float
+    ) -> Evidence: ...
+    @staticmethod
+    def crush_energy(
+        energy_loss: int,
+        pdof: int,
+        theta: int,
+        *,
+        faces: tuple[Face, Face],
+        a: list[int],
+        b: list[int],
+        profiles: list[int],
+        rel_sd: float,
+    ) -> Evidence: ...
+
 class InferProblem:
     """A validated reconstruction problem (study, evidence inputs, items): what an InferRun is
     built on, and what a worker of a distributed sweep moves particles with. Errors are
@@ -217,18 +252,16 @@ class InferProblem:
 
     def __init__(
         self,
-        model: str,
-        mode: str,
-        faces: list[str],
-        inputs: list[tuple[str, list[float]]],
-        pairs_: list[tuple[str, str, tuple[str, list[float]], tuple[str, list[float]], float, str, float, float]],
-        profiles_: list[tuple[list[float], list[float], float, bool]],
+        model: Model,
+        inputs: dict[str, Dist],
+        pairs: list[Pair],
+        profiles: list[ProfileSpec],
         aux_names: list[str],
-        aux_inputs: list[tuple[str, list[float]]],
-        aux_pairs: list[tuple[str, str, tuple[str, list[float]], tuple[str, list[float]], float, str, float, float]],
+        aux_inputs: dict[str, Dist],
+        aux_pairs: list[Pair],
         aux_profile_names: list[str],
-        aux_profiles: list[tuple[list[float], list[float], float, bool]],
-        items: list[tuple[str, list[int], list[float], list[str]]],
+        aux_profiles: list[ProfileSpec],
+        items: list[Evidence],
         accept: list[int],
     ) -> None: ...
     @property

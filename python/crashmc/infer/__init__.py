@@ -35,13 +35,13 @@ from crashmc.infer.engine import (
     MAX_PARTICLES,
     TARGET_ESS,
     build,
+    core_problem,
     dask_sweeps,
     default_islands,
     default_particles,
     fingerprint,
     kept_sweeps,
     local_sweeps,
-    problem_args,
     rejuvenate,
     temper,
 )
@@ -129,8 +129,9 @@ def run(
     if not isinstance(islands, (int, np.integer)) or islands < 1 or particles % islands:
         raise InputError("islands", f"must divide particles ({particles})", islands)
     particles, islands, n, seed = int(particles), int(islands), int(n), int(seed)
-    args = problem_args(plan, compiled, codes)
-    r = build(args, particles=particles, islands=islands, seed=seed, threads=threads)
+    spec = (plan, compiled, tuple(codes))
+    problem = core_problem(*spec)
+    r = build(problem, particles=particles, islands=islands, seed=seed, threads=threads)
     spent = 0
     if not fixed and r.ess_fraction_at(1.0) >= TARGET_ESS and n >= 2 * particles + 256:
         # weak evidence: weighted prior proposals are enough; spend the budget on them
@@ -138,11 +139,11 @@ def run(
         big = min(MAX_PARTICLES, (n - spent) // 256 * 256)
         if big > particles:
             particles, islands = big, default_islands(big)
-            r = build(args, particles=particles, islands=islands, seed=seed, threads=threads)
+            r = build(problem, particles=particles, islands=islands, seed=seed, threads=threads)
     prior = r.records()
-    sweep = local_sweeps(threads) if client is None else dask_sweeps(client, args)
+    sweep = local_sweeps(threads) if client is None else dask_sweeps(client, spec)
     path = None if checkpoint is None else Path(checkpoint)
-    fp = fingerprint(args, n=n, particles=particles, islands=islands, seed=seed, spent=spent)
+    fp = fingerprint(spec, n=n, particles=particles, islands=islands, seed=seed, spent=spent)
     info = temper(r, n=n - spent, sweep=sweep, progress=progress, checkpoint=path, fp=fp)
     draws = None
     if info["moves"] and not info["budget_exhausted"]:

@@ -24,7 +24,7 @@ import numpy as np
 
 from crashmc import _core
 from crashmc.errors import InputError
-from crashmc.mc.distributions import Distribution, dist_key
+from crashmc.mc.distributions import core_dist
 from crashmc.mc.engine import atomic_write, deferred_interrupt
 
 #: Target ESS fraction of each tempering step (of the incremental weights within an island).
@@ -51,46 +51,51 @@ def default_islands(particles: int) -> int:
     return 1
 
 
-def _dist(v):
-    kind, params = dist_key(v) if isinstance(v, Distribution) else ("const", [float(v)])
-    return (kind, [float(x) for x in params])
+def _evidence(item) -> _core.Evidence:
+    """The core's item of a compiled one (kind, indices, parameters, faces)."""
+    kind, idx, par, faces = item
+    if kind in ("observe", "bounds"):
+        col = (_core.Column.output if idx[0] == 1 else _core.Column.input)(idx[1])
+        return (_core.Evidence.observe if kind == "observe" else _core.Evidence.bounds)(col, par[0], par[1])
+    if kind == "runout":
+        return _core.Evidence.runout(*idx, direction=par[0], direction_sd=par[1], speed_sd=par[2])
+    face = {f.lower(): getattr(_core.Face, f) for f in ("FRONT", "RIGHT", "REAR", "LEFT")}
+    return _core.Evidence.crush_energy(
+        idx[0],
+        idx[1],
+        idx[2],
+        faces=(face[faces[0]], face[faces[1]]),
+        a=[idx[3], idx[5]],
+        b=[idx[4], idx[6]],
+        profiles=list(idx[7:11]),
+        rel_sd=par[0],
+    )
 
 
-def _pair(key, p):
-    a, b = key
-    mass, width = p.map_params if p.map_kind == "barrier" else (0.0, 0.0)
-    return (a, b, _dist(p.first), _dist(p.second), float(p.rho), p.map_kind, float(mass), float(width))
-
-
-def _profile(p, clip):
-    return (list(p.mean), list(p.sd), float(p.offset_sd), bool(clip))
-
-
-def problem_args(plan, compiled, accept) -> tuple:
-    """The arguments of ``_core.InferProblem`` for a study plan and its compiled evidence."""
-    profile_names = ("depths1", "positions1", "depths2", "positions2")
-    profiles = [_profile(p, name.startswith("depths")) for name, p in zip(profile_names, plan.profiles)]
-    return (
-        plan.model,
-        plan.mode,
-        list(plan.faces),
-        [_dist(v) for v in plan.scalars],
-        [_pair(k, p) for k, p in plan.pairs],
+def core_problem(plan, compiled, accept) -> _core.InferProblem:
+    """The core's validated problem: the plan's typed study, the evidence inputs the same way,
+    the items (errors are InputError)."""
+    model, inputs, pairs, profiles = plan.core_parts()
+    paired = {k for key, _ in compiled.aux_pairs for k in key}
+    aux_inputs = {n: core_dist(v) for n, v in zip(compiled.aux_names, compiled.aux_scalars) if n not in paired}
+    return _core.InferProblem(
+        model,
+        inputs,
+        pairs,
         profiles,
         list(compiled.aux_names),
-        [_dist(v) for v in compiled.aux_scalars],
-        [_pair(k, p) for k, p in compiled.aux_pairs],
+        aux_inputs,
+        [p.core(a, b) for (a, b), p in compiled.aux_pairs],
         list(compiled.aux_profile_names),
-        [_profile(p, clip) for p, clip in compiled.aux_profiles],
-        [(k, [int(i) for i in idx], [float(x) for x in par], list(f)) for k, idx, par, f in compiled.items],
+        [p.core(clip) for p, clip in compiled.aux_profiles],
+        [_evidence(it) for it in compiled.items],
         [int(c) for c in accept],
     )
 
 
-def build(args: tuple, *, particles: int, islands: int, seed: int, threads) -> _core.InferRun:
-    """The core's particle system on the problem ``args`` (:func:`problem_args`): the prior
-    draw evaluated."""
-    return _core.InferRun(_core.InferProblem(*args), particles=particles, islands=islands, seed=seed, threads=threads)
+def build(problem: _core.InferProblem, *, particles: int, islands: int, seed: int, threads) -> _core.InferRun:
+    """The core's particle system on ``problem``: the prior draw evaluated."""
+    return _core.InferRun(problem, particles=particles, islands=islands, seed=seed, threads=threads)
 
 
 # ---- sweeps: local or on a Dask cluster --------------------------------------------------------
@@ -102,16 +107,21 @@ TILE = 256
 _WORKER_PROBLEMS: dict = {}
 
 
-def _worker_problem(digest: str, args: tuple):
+def _worker_problem(digest: str, spec: tuple):
     problem = _WORKER_PROBLEMS.get(digest)
     if problem is None:
         if len(_WORKER_PROBLEMS) >= 8:
             _WORKER_PROBLEMS.pop(next(iter(_WORKER_PROBLEMS)))
-        problem = _WORKER_PROBLEMS[digest] = _core.InferProblem(*args)
+        problem = _WORKER_PROBLEMS[digest] = core_problem(*spec)
     return problem
 
 
-def _sweep_task(digest: str, args: tuple, sweep, first_tile: int, z, rec):
+def problem_digest(spec: tuple) -> str:
+    """A digest of (plan, compiled evidence, admitted codes): what fixes the problem."""
+    return hashlib.sha256(pickle.dumps(spec)).hexdigest()
+
+
+def _sweep_task(digest: str, spec: tuple, sweep, first_tile: int, z, rec):
     """One Metropolis step of particles z, rec (whole tiles from ``first_tile``) on a worker."""
     try:
         from distributed import get_worker
@@ -120,7 +130,7 @@ def _sweep_task(digest: str, args: tuple, sweep, first_tile: int, z, rec):
     except (ImportError, ValueError, AttributeError):
         threads = None
     z, rec = np.array(z, dtype=float, order="C"), np.array(rec, dtype=float, order="C")
-    accepted = _worker_problem(digest, args).sweep(sweep, first_tile, z, rec, threads)
+    accepted = _worker_problem(digest, spec).sweep(sweep, first_tile, z, rec, threads)
     return z, rec, accepted
 
 
@@ -128,10 +138,11 @@ def local_sweeps(threads: Optional[int]) -> Callable[[Any], float]:
     return lambda run: run.moves(1, threads)
 
 
-def dask_sweeps(client, args: tuple, *, tasks_per_worker: int = 2) -> Callable[[Any], float]:
-    """Sweeps whose tiles run as tasks on ``client``'s workers. A task is a pure function of
-    its inputs, so one lost with its worker is run again elsewhere with the same result."""
-    digest = hashlib.sha256(pickle.dumps(args)).hexdigest()
+def dask_sweeps(client, spec: tuple, *, tasks_per_worker: int = 2) -> Callable[[Any], float]:
+    """Sweeps whose tiles run as tasks on ``client``'s workers, each building the problem from
+    ``spec`` = (plan, compiled evidence, admitted codes) once. A task is a pure function of its
+    inputs, so one lost with its worker is run again elsewhere with the same result."""
+    digest = problem_digest(spec)
 
     def sweep(run) -> float:
         s = run.begin_sweep()
@@ -143,7 +154,7 @@ def dask_sweeps(client, args: tuple, *, tasks_per_worker: int = 2) -> Callable[[
         for t0 in starts:
             a, b = t0 * TILE, min((t0 + per) * TILE, run.particles)
             futures.append(
-                client.submit(_sweep_task, digest, args, s, t0, run.latent_rows(a, b), run.record_rows(a, b), pure=False)
+                client.submit(_sweep_task, digest, spec, s, t0, run.latent_rows(a, b), run.record_rows(a, b), pure=False)
             )
         accepted = 0
         for t0, (z, rec, acc) in zip(starts, client.gather(futures)):
@@ -192,9 +203,9 @@ def rejuvenate(run, *, sweeps: int, sweep: Callable[[Any], float]) -> tuple[np.n
 CHECKPOINT_MAGIC = b"CRASHMC-INFER-CHECKPOINT-1\n"
 
 
-def fingerprint(args: tuple, *, n: int, particles: int, islands: int, seed: int, spent: int) -> str:
+def fingerprint(spec: tuple, *, n: int, particles: int, islands: int, seed: int, spent: int) -> str:
     """What fixes a reconstruction's bits: its problem, budget, particle system and seed."""
-    return hashlib.sha256(pickle.dumps((args, n, particles, islands, seed, spent))).hexdigest()
+    return hashlib.sha256(pickle.dumps((problem_digest(spec), n, particles, islands, seed, spent))).hexdigest()
 
 
 def _save(path: Path, fp: str, run, info: dict, acc: float) -> None:

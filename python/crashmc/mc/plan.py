@@ -139,14 +139,20 @@ class Plan:
             return _core.Model.energy(_core.Contact.SIDESWIPE if self.mode == "sideswipe" else _core.Contact.PINNED)
         return _core.Model.momentum(getattr(_core.RatioMode, self.mode.upper()))
 
-    def study(self) -> _core.McStudy:
-        """The validated core study (its errors are :class:`crashmc.InputError` naming the input)."""
+    def core_parts(self) -> tuple:
+        """The core's model, scalar inputs by name (those not in a pair), pairs and profiles:
+        the typed study McStudy and InferProblem take."""
         paired = {k for key, _ in self.pairs for k in key}
         inputs = {name: core_dist(v) for name, v in zip(self.input_names, self.scalars) if name not in paired}
         pairs = [p.core(a, b) for (a, b), p in self.pairs]
         profiles = [p.core(name.startswith("depths")) for name, p in zip(PROFILE_INPUTS, self.profiles)]
+        return self.core_model(), inputs, pairs, profiles
+
+    def study(self) -> _core.McStudy:
+        """The validated core study (its errors are :class:`crashmc.InputError` naming the input)."""
+        model, inputs, pairs, profiles = self.core_parts()
         return _core.McStudy(
-            self.core_model(),
+            model,
             inputs,
             pairs,
             profiles,

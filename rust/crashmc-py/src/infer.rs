@@ -3,27 +3,16 @@
 //! items (checked by `crashmc.infer`), driven a call at a time by the Python layer so that
 //! Ctrl-C acts between calls.
 
-use crashmc_core::crush::Face;
-use crashmc_core::energy;
+use std::collections::HashMap;
+
 use crashmc_core::infer::{Column, Item, Mover, Problem, Smc, Sweep as CoreSweep};
-use crashmc_core::mc::{Dist, Model, PairMap, PairSpec, ProfileSpec, Sampler, Study, StudyError};
-use crashmc_core::momentum;
-use crashmc_core::Status;
+use crashmc_core::mc::{ProfileSpec, Sampler, Study, StudyError};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 
+use crate::mc::{sampled, status_table, study_error, Face, PyDist, PyModel, PyPair, PyProfileSpec};
 use crate::run_detached;
-
-/// A distribution as (kind, parameters), the keys of `crashmc.mc.distributions`.
-type DistDesc = (String, Vec<f64>);
-/// (a, b, first, second, rho, map kind, mass, width)
-type PairDesc = (String, String, DistDesc, DistDesc, f64, String, f64, f64);
-/// (mean, sd, offset_sd, clip_zero)
-type ProfileDesc = (Vec<f64>, Vec<f64>, f64, bool);
-/// (kind, indices, parameters, faces)
-type ItemDesc = (String, Vec<i64>, Vec<f64>, Vec<String>);
 
 fn rows<'py>(py: Python<'py>, data: &[f64], width: usize, start: usize, end: usize, n: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
     if start > end || end > n {
@@ -34,148 +23,91 @@ fn rows<'py>(py: Python<'py>, data: &[f64], width: usize, start: usize, end: usi
         .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
 }
 
-fn input_error(py: Python<'_>, arg: String, rule: String) -> PyErr {
-    let make = || -> PyResult<PyErr> {
-        let cls = py.import("crashmc.errors")?.getattr("InputError")?;
-        let kwargs = PyDict::new(py);
-        kwargs.set_item("show_value", false)?;
-        Ok(PyErr::from_value(cls.call((arg, rule), Some(&kwargs))?))
-    };
-    make().unwrap_or_else(|err| err)
+/// A value of a sample that evidence refers to: model input `k`, model output `k` or
+/// evidence input `k` (positions in the model's and the problem's name lists).
+#[pyclass(frozen, name = "Column", module = "crashmc._core")]
+pub struct PyColumn {
+    inner: Column,
 }
 
-fn study_error(py: Python<'_>, e: StudyError) -> PyErr {
-    input_error(py, e.arg().to_string(), e.rule().to_string())
+#[pymethods]
+impl PyColumn {
+    #[staticmethod]
+    fn input(k: usize) -> Self {
+        PyColumn { inner: Column::Input(k) }
+    }
+
+    #[staticmethod]
+    fn output(k: usize) -> Self {
+        PyColumn { inner: Column::Output(k) }
+    }
+
+    #[staticmethod]
+    fn aux(k: usize) -> Self {
+        PyColumn { inner: Column::Aux(k) }
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Column({:?})", self.inner)
+    }
 }
 
-fn dist(d: &DistDesc) -> Result<Dist, StudyError> {
-    let p = &d.1;
-    let need = |k: usize| if p.len() == k { Ok(()) } else { Err(StudyError::option("inputs", format!("{} takes {k} parameters", d.0))) };
-    Ok(match d.0.as_str() {
-        "const" => {
-            need(1)?;
-            Dist::Const(p[0])
+/// One evidence item, a likelihood factor of a sample (docs/model.md §13). Indices are
+/// positions in the model's outputs and inputs and the problem's evidence inputs; the problem
+/// checks them.
+#[pyclass(frozen, name = "Evidence", module = "crashmc._core")]
+pub struct PyEvidence {
+    inner: Item,
+}
+
+#[pymethods]
+impl PyEvidence {
+    /// A Gaussian observation of `column`.
+    #[staticmethod]
+    fn observe(column: PyRef<'_, PyColumn>, value: f64, sd: f64) -> Self {
+        PyEvidence { inner: Item::Observe { col: column.inner, value, sd } }
+    }
+
+    /// `column` within [lo, hi].
+    #[staticmethod]
+    fn bounds(column: PyRef<'_, PyColumn>, lo: f64, hi: f64) -> Self {
+        PyEvidence { inner: Item::Bounds { col: column.inner, lo, hi } }
+    }
+
+    /// A run-out to rest: post-impact velocity outputs `vx`, `vy` against the speed of the
+    /// evidence inputs `distance`, `drag`, and the `direction` of travel (NaN: speed only).
+    #[staticmethod]
+    #[pyo3(signature = (vx, vy, distance, drag, *, direction, direction_sd, speed_sd))]
+    #[allow(clippy::too_many_arguments)]
+    fn runout(vx: usize, vy: usize, distance: usize, drag: usize, direction: f64, direction_sd: f64, speed_sd: f64) -> Self {
+        PyEvidence { inner: Item::RunOut { vx, vy, distance, drag, direction, direction_sd, speed_sd } }
+    }
+
+    /// The momentum model's energy loss (output `energy_loss`) against the crush energy of
+    /// the evidence profiles `profiles` (depths1, positions1, depths2, positions2) with
+    /// stiffness evidence inputs `a`, `b`, at the force direction from output `pdof` and
+    /// input `theta`.
+    #[staticmethod]
+    #[pyo3(signature = (energy_loss, pdof, theta, *, faces, a, b, profiles, rel_sd))]
+    #[allow(clippy::too_many_arguments)]
+    fn crush_energy(
+        energy_loss: usize,
+        pdof: usize,
+        theta: usize,
+        faces: (Face, Face),
+        a: [usize; 2],
+        b: [usize; 2],
+        profiles: [usize; 4],
+        rel_sd: f64,
+    ) -> Self {
+        PyEvidence {
+            inner: Item::CrushEnergy { energy_loss, pdof, theta, faces: [faces.0.into(), faces.1.into()], a, b, profiles, rel_sd },
         }
-        "normal" => {
-            need(2)?;
-            Dist::Normal { mean: p[0], sd: p[1] }
-        }
-        "truncnormal" => {
-            need(4)?;
-            Dist::truncated_normal(p[0], p[1], p[2], p[3])
-        }
-        "uniform" => {
-            need(2)?;
-            Dist::Uniform { lo: p[0], hi: p[1] }
-        }
-        "triangular" => {
-            need(3)?;
-            Dist::Triangular { lo: p[0], mode: p[1], hi: p[2] }
-        }
-        "lognormal" => {
-            need(2)?;
-            Dist::LogNormal { mu: p[0], sigma: p[1] }
-        }
-        "empirical" => {
-            let mut sorted = p.clone();
-            sorted.sort_by(f64::total_cmp);
-            Dist::Empirical { sorted }
-        }
-        other => return Err(StudyError::option("inputs", format!("unknown distribution kind {other:?}"))),
-    })
-}
+    }
 
-fn pairs(names: &[&str], descs: &[PairDesc]) -> Result<Vec<PairSpec>, StudyError> {
-    descs
-        .iter()
-        .map(|(a, b, first, second, rho, map, mass, width)| {
-            let index = |n: &str| names.iter().position(|x| *x == n).ok_or_else(|| StudyError::input(n.to_string(), "is not an input"));
-            let map = match map.as_str() {
-                "identity" => PairMap::Identity,
-                "barrier" => PairMap::Barrier { mass: *mass, width: *width },
-                "energy_line" => PairMap::EnergyLine,
-                other => return Err(StudyError::option("pairs", format!("unknown pair map {other:?}"))),
-            };
-            Ok(PairSpec { a: index(a)?, b: index(b)?, first: dist(first)?, second: dist(second)?, rho: *rho, map })
-        })
-        .collect()
-}
-
-fn profiles(descs: &[ProfileDesc]) -> Vec<ProfileSpec> {
-    descs
-        .iter()
-        .map(|(mean, sd, offset_sd, clip_zero)| ProfileSpec {
-            mean: mean.clone(),
-            sd: sd.clone(),
-            offset_sd: *offset_sd,
-            clip_zero: *clip_zero,
-        })
-        .collect()
-}
-
-fn face(s: &str) -> Result<Face, StudyError> {
-    Face::parse(s).ok_or_else(|| StudyError::option("face", format!("must be front, right, rear or left, got {s:?}")))
-}
-
-fn model(kind: &str, mode: &str, faces: &[String]) -> Result<Model, StudyError> {
-    Ok(match kind {
-        "momentum" => Model::Momentum(match mode {
-            "mu" => momentum::RatioMode::Absolute,
-            "mu_max" => momentum::RatioMode::FrictionLimit,
-            _ => momentum::RatioMode::FractionOfCritical,
-        }),
-        "energy" => Model::Energy(if mode == "sideswipe" { energy::Contact::Sideswipe } else { energy::Contact::Pinned }),
-        "crash3" => {
-            if faces.len() != 2 {
-                return Err(StudyError::option("faces", "crash3 needs two faces"));
-            }
-            Model::Crash3 { face1: face(&faces[0])?, face2: face(&faces[1])? }
-        }
-        other => return Err(StudyError::option("model", format!("unknown model {other:?}"))),
-    })
-}
-
-fn idx(v: &[i64], k: usize) -> Result<usize, StudyError> {
-    v.get(k).and_then(|&x| usize::try_from(x).ok()).ok_or_else(|| StudyError::option("evidence", "malformed item indices"))
-}
-
-fn column(v: &[i64]) -> Result<Column, StudyError> {
-    let k = idx(v, 1)?;
-    Ok(match v.first() {
-        Some(0) => Column::Input(k),
-        Some(1) => Column::Output(k),
-        Some(2) => Column::Aux(k),
-        _ => return Err(StudyError::option("evidence", "malformed column")),
-    })
-}
-
-fn item(d: &ItemDesc) -> Result<Item, StudyError> {
-    let (kind, i, p, faces) = d;
-    let par = |k: usize| p.get(k).copied().ok_or_else(|| StudyError::option("evidence", "malformed item parameters"));
-    Ok(match kind.as_str() {
-        "observe" => Item::Observe { col: column(i)?, value: par(0)?, sd: par(1)? },
-        "bounds" => Item::Bounds { col: column(i)?, lo: par(0)?, hi: par(1)? },
-        "runout" => Item::RunOut {
-            vx: idx(i, 0)?,
-            vy: idx(i, 1)?,
-            distance: idx(i, 2)?,
-            drag: idx(i, 3)?,
-            direction: par(0)?,
-            direction_sd: par(1)?,
-            speed_sd: par(2)?,
-        },
-        "crush_energy" => Item::CrushEnergy {
-            energy_loss: idx(i, 0)?,
-            pdof: idx(i, 1)?,
-            theta: idx(i, 2)?,
-            a: [idx(i, 3)?, idx(i, 5)?],
-            b: [idx(i, 4)?, idx(i, 6)?],
-            profiles: [idx(i, 7)?, idx(i, 8)?, idx(i, 9)?, idx(i, 10)?],
-            faces: [face(faces.first().map_or("front", |s| s.as_str()))?, face(faces.get(1).map_or("front", |s| s.as_str()))?],
-            rel_sd: par(0)?,
-        },
-        other => return Err(StudyError::option("evidence", format!("unknown item kind {other:?}"))),
-    })
+    fn __repr__(&self) -> String {
+        format!("Evidence({:?})", self.inner)
+    }
 }
 
 /// A validated reconstruction problem (study, evidence inputs, items): what a particle system
@@ -187,43 +119,42 @@ pub struct InferProblem {
 
 #[pymethods]
 impl InferProblem {
-    /// `inputs` holds one distribution per model input, in the model's input order (a
-    /// placeholder constant for a paired input); `aux_*` describe the evidence inputs the
-    /// same way.
+    /// The study as `McStudy` takes it (model, scalar inputs by name, pairs, profiles), the
+    /// evidence inputs the same way (names, distributions, pairs, profile names, profiles),
+    /// the items and the admitted status codes. Errors are crashmc.InputError.
     #[new]
-    #[pyo3(signature = (model, mode, faces, inputs, pairs_, profiles_, aux_names, aux_inputs, aux_pairs, aux_profile_names, aux_profiles, items, accept))]
+    #[pyo3(signature = (model, inputs, pairs, profiles, aux_names, aux_inputs, aux_pairs, aux_profile_names, aux_profiles, items, accept))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
-        model: String,
-        mode: String,
-        faces: Vec<String>,
-        inputs: Vec<DistDesc>,
-        pairs_: Vec<PairDesc>,
-        profiles_: Vec<ProfileDesc>,
+        model: PyRef<'_, PyModel>,
+        inputs: HashMap<String, PyRef<'_, PyDist>>,
+        pairs: Vec<PyRef<'_, PyPair>>,
+        profiles: Vec<PyRef<'_, PyProfileSpec>>,
         aux_names: Vec<String>,
-        aux_inputs: Vec<DistDesc>,
-        aux_pairs: Vec<PairDesc>,
+        aux_inputs: HashMap<String, PyRef<'_, PyDist>>,
+        aux_pairs: Vec<PyRef<'_, PyPair>>,
         aux_profile_names: Vec<String>,
-        aux_profiles: Vec<ProfileDesc>,
-        items: Vec<ItemDesc>,
+        aux_profiles: Vec<PyRef<'_, PyProfileSpec>>,
+        items: Vec<PyRef<'_, PyEvidence>>,
         accept: Vec<u8>,
     ) -> PyResult<Self> {
+        let m = model.inner;
         let built = (|| -> Result<Problem, StudyError> {
-            let m = self::model(&model, &mode, &faces)?;
-            let names = m.input_names();
-            let scalars = inputs.iter().map(dist).collect::<Result<Vec<_>, _>>()?;
-            let mut acc = [false; Status::ALL.len()];
-            for &s in &accept {
-                *acc.get_mut(s as usize).ok_or_else(|| StudyError::option("accept", "unknown status code"))? = true;
-            }
-            let study = Study::new(m, scalars, pairs(names, &pairs_)?, profiles(&profiles_), vec![], acc, acc, 0, 1, 1, 16)?;
+            let acc = status_table(&accept, "accept")?;
+            let (scalars, study_pairs) =
+                sampled(m.input_names(), |name| m.input_index(name), inputs, &pairs, "is a required input of the model and is missing")?;
+            let profiles: Vec<ProfileSpec> = profiles.iter().map(|p| p.inner.clone()).collect();
+            let study = Study::new(m, scalars, study_pairs, profiles, vec![], acc, acc, 0, 1, 1, 16)?;
             let an: Vec<&str> = aux_names.iter().map(|s| s.as_str()).collect();
             let apn: Vec<&str> = aux_profile_names.iter().map(|s| s.as_str()).collect();
-            let aux_scalars = aux_inputs.iter().map(dist).collect::<Result<Vec<_>, _>>()?;
-            let aux = Sampler::new(&an, &apn, aux_scalars, pairs(&an, &aux_pairs)?, profiles(&aux_profiles))?;
-            let items = items.iter().map(item).collect::<Result<Vec<_>, _>>()?;
-            Ok(Problem::new(study, aux, items, acc))
+            let aux_index = |name: &str| {
+                an.iter().position(|n| *n == name).ok_or_else(|| StudyError::input(name.to_string(), "is not an evidence input"))
+            };
+            let (aux_scalars, aux_pairs) = sampled(&an, aux_index, aux_inputs, &aux_pairs, "is an evidence input without a distribution")?;
+            let aux_profiles: Vec<ProfileSpec> = aux_profiles.iter().map(|p| p.inner.clone()).collect();
+            let aux = Sampler::new(&an, &apn, aux_scalars, aux_pairs, aux_profiles)?;
+            Problem::new(study, aux, items.iter().map(|i| i.inner.clone()).collect(), acc)
         })();
         let problem = built.map_err(|e| study_error(py, e))?;
         Ok(InferProblem { inner: Mover::new(problem) })
@@ -321,7 +252,7 @@ impl InferRun {
     fn new(py: Python<'_>, problem: &InferProblem, particles: usize, islands: usize, seed: u64, threads: Option<usize>) -> PyResult<Self> {
         let problem = problem.inner.problem.clone();
         let smc = run_detached(py, threads, move || Smc::new(problem, particles, islands, seed))?;
-        let inner = smc.map_err(|e| input_error(py, "particles".into(), e))?;
+        let inner = smc.map_err(|e| study_error(py, StudyError::option("particles", e)))?;
         Ok(InferRun { inner })
     }
 
@@ -473,6 +404,8 @@ impl InferRun {
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyColumn>()?;
+    m.add_class::<PyEvidence>()?;
     m.add_class::<InferProblem>()?;
     m.add_class::<Sweep>()?;
     m.add_class::<InferRun>()

@@ -19,7 +19,7 @@ use pyo3::types::{PyBytes, PyDict};
 use crate::run_detached;
 
 /// `crashmc.InputError(arg, rule)` of a refused study: the one conversion of [`StudyError`].
-fn study_error(py: Python<'_>, e: StudyError) -> PyErr {
+pub(crate) fn study_error(py: Python<'_>, e: StudyError) -> PyErr {
     let make = || -> PyResult<PyErr> {
         let cls = py.import("crashmc.errors")?.getattr("InputError")?;
         let kwargs = PyDict::new(py);
@@ -79,7 +79,7 @@ pub enum RatioMode {
 /// The model a study samples.
 #[pyclass(frozen, name = "Model", module = "crashmc._core")]
 pub struct PyModel {
-    inner: Model,
+    pub(crate) inner: Model,
 }
 
 #[pymethods]
@@ -131,7 +131,7 @@ impl PyModel {
 /// A scalar input's distribution; checked (naming the input) when a study is built.
 #[pyclass(frozen, name = "Dist", module = "crashmc._core")]
 pub struct PyDist {
-    inner: Dist,
+    pub(crate) inner: Dist,
 }
 
 #[pymethods]
@@ -226,7 +226,7 @@ impl PyPair {
 /// `clip_zero` (depths).
 #[pyclass(frozen, name = "ProfileSpec", module = "crashmc._core")]
 pub struct PyProfileSpec {
-    inner: ProfileSpec,
+    pub(crate) inner: ProfileSpec,
 }
 
 #[pymethods]
@@ -256,40 +256,47 @@ fn spec(
     pairs: &[PyRef<'_, PyPair>],
     outputs: &[String],
 ) -> Result<(Vec<Dist>, Vec<PairSpec>, Vec<usize>), StudyError> {
+    let (scalars, pairs) =
+        sampled(model.input_names(), |name| model.input_index(name), inputs, pairs, "is a required input of the model and is missing")?;
+    let tracked = outputs.iter().map(|o| model.output_index(o)).collect::<Result<Vec<_>, _>>()?;
+    Ok((scalars, pairs, tracked))
+}
+
+/// Scalar distributions in the order of `names` (the inputs of a pair hold placeholders) and
+/// the pairs, resolved by name with `index`; an input of `names` given neither alone nor in a
+/// pair is refused with `missing`.
+pub(crate) fn sampled(
+    names: &[&str],
+    index: impl Fn(&str) -> Result<usize, StudyError>,
+    inputs: HashMap<String, PyRef<'_, PyDist>>,
+    pairs: &[PyRef<'_, PyPair>],
+    missing: &'static str,
+) -> Result<(Vec<Dist>, Vec<PairSpec>), StudyError> {
     let pairs = pairs
         .iter()
         .map(|p| {
-            Ok(PairSpec {
-                a: model.input_index(&p.a)?,
-                b: model.input_index(&p.b)?,
-                first: p.first.clone(),
-                second: p.second.clone(),
-                rho: p.rho,
-                map: p.map,
-            })
+            Ok(PairSpec { a: index(&p.a)?, b: index(&p.b)?, first: p.first.clone(), second: p.second.clone(), rho: p.rho, map: p.map })
         })
         .collect::<Result<Vec<_>, StudyError>>()?;
     for name in inputs.keys() {
-        let k = model.input_index(name)?;
+        let k = index(name)?;
         if pairs.iter().any(|p| p.a == k || p.b == k) {
             return Err(StudyError::input(name.clone(), "is given twice (alone and in a pair)"));
         }
     }
-    let scalars = model
-        .input_names()
+    let scalars = names
         .iter()
         .enumerate()
         .map(|(k, name)| match inputs.get(*name) {
             Some(d) => Ok(d.inner.clone()),
             None if pairs.iter().any(|p| p.a == k || p.b == k) => Ok(Dist::Const(0.0)), // set by the pair
-            None => Err(StudyError::input(*name, "is a required input of the model and is missing")),
+            None => Err(StudyError::input(*name, missing)),
         })
         .collect::<Result<Vec<_>, StudyError>>()?;
-    let tracked = outputs.iter().map(|o| model.output_index(o)).collect::<Result<Vec<_>, _>>()?;
-    Ok((scalars, pairs, tracked))
+    Ok((scalars, pairs))
 }
 
-fn status_table(codes: &[u8], option: &'static str) -> Result<[bool; Status::ALL.len()], StudyError> {
+pub(crate) fn status_table(codes: &[u8], option: &'static str) -> Result<[bool; Status::ALL.len()], StudyError> {
     let mut acc = [false; Status::ALL.len()];
     for &s in codes {
         *acc.get_mut(s as usize)

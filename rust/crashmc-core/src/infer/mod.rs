@@ -30,7 +30,7 @@ use crate::lanes::LaneBuf;
 use crate::mc::dist::phi;
 use crate::mc::stream::{fill_normals, fill_uniforms, splitmix64, LaneRng};
 use crate::mc::study::Scratch;
-use crate::mc::{Sampler, Study, Tile, TILE};
+use crate::mc::{Sampler, Study, StudyError, Tile, TILE};
 use crate::status::Status;
 
 /// g (m/s²), §1.
@@ -97,9 +97,58 @@ pub struct Problem {
 }
 
 impl Problem {
-    pub fn new(study: Study, aux: Sampler, items: Vec<Item>, accept: [bool; Status::ALL.len()]) -> Problem {
+    /// Checks every item's columns against the model and the evidence inputs, and its
+    /// parameters; errors name the item (`evidence[k]`) and the rule.
+    pub fn new(study: Study, aux: Sampler, items: Vec<Item>, accept: [bool; Status::ALL.len()]) -> Result<Problem, StudyError> {
         let (n_inputs, n_outputs) = (study.model.input_names().len(), study.model.output_names().len());
-        Problem { study, aux, items, accept, n_inputs, n_outputs }
+        let (n_aux, n_profiles) = (aux.scalars.len(), aux.profiles.len());
+        for (k, item) in items.iter().enumerate() {
+            let bad = |rule: String| Err(StudyError::option("evidence", format!("item {k}: {rule}")));
+            let col_ok = |c: Column| match c {
+                Column::Input(i) => i < n_inputs,
+                Column::Output(i) => i < n_outputs,
+                Column::Aux(i) => i < n_aux,
+            };
+            let positive = |x: f64| x.is_finite() && x > 0.0;
+            match *item {
+                Item::Observe { col, value, sd } => {
+                    if !col_ok(col) {
+                        return bad(format!("{col:?} is out of range"));
+                    }
+                    if !(value.is_finite() && positive(sd)) {
+                        return bad("needs a finite value and a finite sd > 0".into());
+                    }
+                }
+                Item::Bounds { col, lo, hi } => {
+                    if !col_ok(col) {
+                        return bad(format!("{col:?} is out of range"));
+                    }
+                    if !(lo < hi) {
+                        return bad("needs lo < hi".into());
+                    }
+                }
+                Item::RunOut { vx, vy, distance, drag, direction, direction_sd, speed_sd } => {
+                    if vx >= n_outputs || vy >= n_outputs || distance >= n_aux || drag >= n_aux {
+                        return bad("a velocity output or an evidence input is out of range".into());
+                    }
+                    if !positive(speed_sd) || (direction.is_finite() && !positive(direction_sd)) || direction.is_infinite() {
+                        return bad("needs speed_sd > 0, and direction_sd > 0 with a direction".into());
+                    }
+                }
+                Item::CrushEnergy { energy_loss, pdof, theta, a, b, profiles, rel_sd, .. } => {
+                    if energy_loss >= n_outputs || pdof >= n_outputs || theta >= n_inputs {
+                        return bad("an output or input is out of range".into());
+                    }
+                    if a.iter().chain(&b).any(|&i| i >= n_aux) || profiles.iter().any(|&p| p >= n_profiles) {
+                        return bad("a stiffness input or a profile is out of range".into());
+                    }
+                    if !positive(rel_sd) {
+                        return bad("needs rel_sd > 0".into());
+                    }
+                }
+            }
+        }
+        Ok(Problem { study, aux, items, accept, n_inputs, n_outputs })
     }
 
     /// Latent coordinates of a particle: the study's normals, its uniforms, the evidence
@@ -958,7 +1007,7 @@ mod tests {
             let (vx, vy) = (out("v2x_after"), out("v2y_after"));
             items.push(Item::RunOut { vx, vy, distance: 0, drag: 1, direction: -0.6, direction_sd: 0.1, speed_sd: 0.5 });
         }
-        Problem::new(study, aux, items, ok)
+        Problem::new(study, aux, items, ok).unwrap()
     }
 
     fn tempered(threads: usize) -> Smc {
