@@ -25,3 +25,8 @@ def test_readme_python_examples_run_and_agree_with_their_comments(capsys):
     # the known-speed example: vehicle 2 stopped, near head-on, the other speed determined
     assert ns["r"].status == crashmc.Status.OK and ns["r"].v1 > 0
     assert ns["result"].complete and ns["result"].n == 10_000_000
+    # the reconstruction: a usable posterior, much narrower than the prior
+    post = ns["post"]
+    lo, _, hi = post.quantile("v1", [0.05, 0.5, 0.95])
+    plo, _, phi = post.prior_quantile("v1", [0.05, 0.5, 0.95])
+    assert post.ok and hi - lo < 0.5 * (phi - plo)
