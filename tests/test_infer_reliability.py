@@ -180,3 +180,62 @@ def test_foreign_and_damaged_reconstruction_checkpoints_are_refused(tmp_path):
     ck.write_bytes(good)
     again = infer.run("crash3", inputs, ev, n=200_000, seed=1, checkpoint=ck, warn=False)
     np.testing.assert_array_equal(again.samples(resample=False)["v1"], post.samples(resample=False)["v1"])
+
+
+def test_dask_workers_with_several_threads_give_the_same_bits():
+    """Tasks on one multi-threaded worker share its cached problem and take turns."""
+    distributed = pytest.importorskip("distributed")
+    local = infer.run("crash3", example_inputs(), evidence(), n=300_000, seed=5, warn=False)
+    with (
+        distributed.LocalCluster(
+            n_workers=1, threads_per_worker=2, processes=True, host="127.0.0.1", dashboard_address=None
+        ) as c,
+        distributed.Client(c) as client,
+    ):
+        dask = infer.run("crash3", example_inputs(), evidence(), n=300_000, seed=5, engine=client, warn=False)
+    assert bits(dask) == bits(local)
+
+
+def test_an_altered_checkpoint_of_the_right_length_is_refused(tmp_path):
+    ck = tmp_path / "rec.ckpt"
+    ev = [infer.Observe("delta_v1", 6.5, 0.25)]
+    infer.run("crash3", example_inputs(), ev, n=200_000, seed=1, checkpoint=ck, warn=False)
+    good = ck.read_bytes()
+    for at in (len(CHECKPOINT_MAGIC) + 64 + 40, len(good) // 2, len(good) - 3):
+        bad = bytearray(good)
+        bad[at] ^= 0x10
+        ck.write_bytes(bytes(bad))
+        with pytest.raises(InputError, match="is damaged"):
+            infer.run("crash3", example_inputs(), ev, n=200_000, seed=1, checkpoint=ck, warn=False)
+
+
+def test_malformed_engine_calls_raise_instead_of_panicking():
+    from crashmc import _core
+    from crashmc.infer.engine import core_problem
+    from crashmc.infer.evidence import compile_evidence
+    from crashmc.mc.plan import make_plan
+
+    plan = make_plan("crash3", example_inputs(), n=1, seed=0, outputs="all")
+    compiled = compile_evidence("crash3", plan.input_names, plan.outputs, evidence())
+    problem = core_problem(plan, compiled, (0,))
+    run = _core.InferRun(problem, particles=512, islands=4, seed=1)
+    z, rec = run.latent_rows(0, 256), run.record_rows(0, 256)
+    with pytest.raises(ValueError, match="out of range"):
+        run.set_rows(2**64 - 1, z, rec)
+    for sweep in (
+        _core.Sweep(1, 0.5, 0.3, []),
+        _core.Sweep(1, 1.5, 0.3, [0.0] * problem.dim**2),
+        _core.Sweep(1, 0.5, float("nan"), [0.0] * problem.dim**2),
+    ):
+        with pytest.raises(ValueError, match="sweep"):
+            problem.sweep(sweep, 0, z.copy(), rec.copy())
+    # more evidence inputs than a tile holds: refused by name
+    many = [infer.RunOut(2, distance=mc.Normal(1.0 + k, 0.2), drag=0.7, speed_sd=0.5, label=f"r{k}") for k in range(11)]
+    with pytest.raises(InputError, match="evidence inputs; at most"):
+        infer.run("crash3", example_inputs(), many, n=10_000, seed=1, warn=False)
+
+
+def test_weak_evidence_counts_each_evaluation_once():
+    post = infer.run("crash3", example_inputs(), [infer.Observe("delta_v1", 8.7, 20.0)], n=5_000_000, seed=1, warn=False)
+    assert post.info["betas"] == [0.0, 1.0] and post.particles == 1 << 16
+    assert post.evals == post.particles  # one system of 65536 proposals, evaluated once

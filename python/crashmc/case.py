@@ -523,14 +523,18 @@ def _evidence(case: Case, raw: Any) -> list:
                 raise CaseError(src, path, "must be a table { rel_sd = ..., label = ... }", line)
             for k in spec:
                 if k not in ("rel_sd", "label"):
-                    raise CaseError(src, f"{path}.{k}", "is not a crush-energy field (fields: rel_sd, label)", line)
+                    raise CaseError(
+                        src, f"{path}.{k}", "is not a crush-energy field (fields: rel_sd, label)", _line_of(text, f"{path}.{k}")
+                    )
             if "rel_sd" not in spec:
                 raise CaseError(
                     src, f"{path}.rel_sd", "is required: the relative model error of the crush energy (e.g. 0.10)", line
                 )
             rel = spec["rel_sd"]
             if isinstance(rel, bool) or not isinstance(rel, (int, float)) or not 0 < rel < 10:
-                raise CaseError(src, f"{path}.rel_sd", "must be a number in (0, 10) (dimensionless)", line)
+                raise CaseError(
+                    src, f"{path}.rel_sd", "must be a number in (0, 10) (dimensionless)", _line_of(text, f"{path}.rel_sd")
+                )
             for i in (1, 2):
                 v = case.vehicles[i - 1] if len(case.vehicles) >= i else None
                 if v is None or v.barrier or v.crush is None or not v.stiffness:

@@ -135,9 +135,9 @@ def run(
     spent = 0
     if not fixed and r.ess_fraction_at(1.0) >= TARGET_ESS and n >= 2 * particles + 256:
         # weak evidence: weighted prior proposals are enough; spend the budget on them
-        spent = r.evals
-        big = min(MAX_PARTICLES, (n - spent) // 256 * 256)
+        big = min(MAX_PARTICLES, (n - r.evals) // 256 * 256)
         if big > particles:
+            spent = r.evals  # the first system's evaluations, discarded
             particles, islands = big, default_islands(big)
             r = build(problem, particles=particles, islands=islands, seed=seed, threads=threads)
     prior = r.records()
@@ -150,7 +150,7 @@ def run(
         k = kept_sweeps(r, n=n - spent)
         if k > 0:
             system_w = r.weights()
-            draws = (*rejuvenate(r, sweeps=k, sweep=sweep), system_w)
+            draws = (*rejuvenate(r, sweeps=k, sweep=sweep, progress=progress), system_w)
             info["kept_sweeps"] = k
     post = _posterior(model, plan, compiled, r, prior, info, seed, spent, codes, input_names, output_names, draws)
     if warn:

@@ -16,6 +16,7 @@ import json
 import math
 import pickle
 import struct
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Optional
@@ -107,13 +108,20 @@ TILE = 256
 _WORKER_PROBLEMS: dict = {}
 
 
+_WORKER_LOCK = threading.Lock()
+
+
 def _worker_problem(digest: str, spec: tuple):
-    problem = _WORKER_PROBLEMS.get(digest)
-    if problem is None:
-        if len(_WORKER_PROBLEMS) >= 8:
-            _WORKER_PROBLEMS.pop(next(iter(_WORKER_PROBLEMS)))
-        problem = _WORKER_PROBLEMS[digest] = core_problem(*spec)
-    return problem
+    """The worker's problem for ``digest`` and the lock its sweeps take: tasks on a worker's
+    threads share one problem, whose sweep borrows it mutably (and uses all the worker's
+    threads through rayon anyway)."""
+    with _WORKER_LOCK:
+        entry = _WORKER_PROBLEMS.get(digest)
+        if entry is None:
+            if len(_WORKER_PROBLEMS) >= 8:
+                _WORKER_PROBLEMS.pop(next(iter(_WORKER_PROBLEMS)))
+            entry = _WORKER_PROBLEMS[digest] = (core_problem(*spec), threading.Lock())
+    return entry
 
 
 def problem_digest(spec: tuple) -> str:
@@ -130,7 +138,9 @@ def _sweep_task(digest: str, spec: tuple, sweep, first_tile: int, z, rec):
     except (ImportError, ValueError, AttributeError):
         threads = None
     z, rec = np.array(z, dtype=float, order="C"), np.array(rec, dtype=float, order="C")
-    accepted = _worker_problem(digest, spec).sweep(sweep, first_tile, z, rec, threads)
+    problem, lock = _worker_problem(digest, spec)
+    with lock:
+        accepted = problem.sweep(sweep, first_tile, z, rec, threads)
     return z, rec, accepted
 
 
@@ -175,7 +185,9 @@ def kept_sweeps(run, *, n: int) -> int:
     return int(max(0, min((n - run.evals) // run.particles, MAX_PARTICLES // run.particles)))
 
 
-def rejuvenate(run, *, sweeps: int, sweep: Callable[[Any], float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def rejuvenate(
+    run, *, sweeps: int, sweep: Callable[[Any], float], progress: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Resamples the tempered system at β = 1 and keeps the particles after each of
     ``sweeps`` Metropolis sweeps: every state is a draw of the posterior, so the budget left
     after tempering becomes more draws. Returns (records, combined weights, within-island
@@ -186,12 +198,23 @@ def rejuvenate(run, *, sweeps: int, sweep: Callable[[Any], float]) -> tuple[np.n
     island_w /= island_w.sum()
     run.resample()
     out = np.empty((g, sweeps, per, run.record_len))  # island-major, filled in place
-    with deferred_interrupt() as interrupted:
-        for s in range(sweeps):
-            if interrupted["hit"]:
-                raise KeyboardInterrupt
-            sweep(run)
-            out[:, s] = run.records().reshape(g, per, -1)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=sweeps * run.particles, unit="draws", unit_scale=True, desc="crashmc infer, draws at β = 1")
+    try:
+        with deferred_interrupt() as interrupted:
+            for s in range(sweeps):
+                if interrupted["hit"]:
+                    raise KeyboardInterrupt
+                sweep(run)
+                out[:, s] = run.records().reshape(g, per, -1)
+                if bar is not None:
+                    bar.update(run.particles)
+    finally:
+        if bar is not None:
+            bar.close()
     rec = out.reshape(g * sweeps * per, -1)
     within = np.full(len(rec), 1.0 / (sweeps * per))
     combined = np.repeat(island_w, sweeps * per) * within
@@ -210,7 +233,8 @@ def fingerprint(spec: tuple, *, n: int, particles: int, islands: int, seed: int,
 
 def _save(path: Path, fp: str, run, info: dict, acc: float) -> None:
     meta = json.dumps({"info": info, "acc": acc}).encode()
-    atomic_write(path, CHECKPOINT_MAGIC + fp.encode() + struct.pack("<Q", len(meta)) + meta + run.state_bytes())
+    body = struct.pack("<Q", len(meta)) + meta + run.state_bytes()
+    atomic_write(path, CHECKPOINT_MAGIC + fp.encode() + hashlib.sha256(body).digest() + body)
 
 
 def _load(path: Path, fp: str, run) -> tuple[dict, float]:
@@ -228,10 +252,13 @@ def _load(path: Path, fp: str, run) -> tuple[dict, float]:
             "checkpoint", "belongs to a different reconstruction (model, inputs, evidence, seed or n differ)", str(path)
         )
     corrupt = InputError("checkpoint", "is damaged (truncated or altered); delete it to start over", str(path))
+    digest, rest = body[64:96], body[96:]
+    if hashlib.sha256(rest).digest() != digest:
+        raise corrupt
     try:
-        (k,) = struct.unpack("<Q", body[64:72])
-        meta = json.loads(body[72 : 72 + k])
-        run.restore(body[72 + k :])
+        (k,) = struct.unpack("<Q", rest[:8])
+        meta = json.loads(rest[8 : 8 + k])
+        run.restore(rest[8 + k :])
         return meta["info"], float(meta["acc"])
     except (struct.error, ValueError, KeyError, TypeError):
         raise corrupt from None

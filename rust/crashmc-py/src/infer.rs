@@ -194,7 +194,7 @@ impl InferProblem {
         let z = z.as_slice_mut().map_err(|_| bad("arrays must be C-contiguous"))?;
         let rec = rec.as_slice_mut().map_err(|_| bad("arrays must be C-contiguous"))?;
         let (mover, sw) = (&mut self.inner, sweep.inner.clone());
-        run_detached(py, threads, move || mover.sweep(&sw, first_tile, z, rec))
+        run_detached(py, threads, move || mover.sweep(&sw, first_tile, z, rec))?.map_err(pyo3::exceptions::PyValueError::new_err)
     }
 }
 
@@ -297,7 +297,7 @@ impl InferRun {
             rec.as_slice().map_err(|_| bad("arrays must be C-contiguous"))?,
         );
         let m = rec.len() / r.max(1);
-        if z.len() != m * d || rec.len() != m * r || start + m > self.inner.particles {
+        if z.len() != m * d || rec.len() != m * r || start.checked_add(m).is_none_or(|end| end > self.inner.particles) {
             return Err(bad("rows out of range or of the wrong shape"));
         }
         self.inner.z[start * d..(start + m) * d].copy_from_slice(z);

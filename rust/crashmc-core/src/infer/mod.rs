@@ -17,8 +17,8 @@
 //!   ([`Smc::moves`]).
 //!
 //! Reproducibility: each tile of particles draws from a generator keyed by (seed, call,
-//! tile), every reduction runs in particle order on one thread, so a run gives the same
-//! bits for any thread count.
+//! tile), and every reduction runs per island in particle order, then in island order, so a
+//! run gives the same bits for any thread count or split of the tiles over calls.
 
 use std::sync::Mutex;
 
@@ -30,7 +30,7 @@ use crate::lanes::LaneBuf;
 use crate::mc::dist::phi;
 use crate::mc::stream::{fill_normals, fill_uniforms, splitmix64, LaneRng};
 use crate::mc::study::Scratch;
-use crate::mc::{Sampler, Study, StudyError, Tile, TILE};
+use crate::mc::{Sampler, Study, StudyError, Tile, MAX_IN, TILE};
 use crate::status::Status;
 
 /// g (m/s²), §1.
@@ -102,6 +102,12 @@ impl Problem {
     pub fn new(study: Study, aux: Sampler, items: Vec<Item>, accept: [bool; Status::ALL.len()]) -> Result<Problem, StudyError> {
         let (n_inputs, n_outputs) = (study.model.input_names().len(), study.model.output_names().len());
         let (n_aux, n_profiles) = (aux.scalars.len(), aux.profiles.len());
+        if n_aux > MAX_IN {
+            return Err(StudyError::option(
+                "evidence",
+                format!("has {n_aux} evidence inputs; at most {MAX_IN} (a run-out has 2, a crush-energy item 4)"),
+            ));
+        }
         for (k, item) in items.iter().enumerate() {
             let bad = |rule: String| Err(StudyError::option("evidence", format!("item {k}: {rule}")));
             let col_ok = |c: Column| match c {
@@ -541,10 +547,22 @@ impl Mover {
     }
 
     /// [`Problem::sweep_tiles`] on particles `z`, `rec` starting at tile `first_tile`, on the
-    /// current rayon pool. `z` and `rec` must hold whole tiles but for the system's last.
-    pub fn sweep(&mut self, sweep: &Sweep, first_tile: usize, z: &mut [f64], rec: &mut [f64]) -> usize {
+    /// current rayon pool. `z` and `rec` must hold whole tiles but for the system's last; a
+    /// sweep of another dimension or with β outside [0, 1] or a scale that is not positive is
+    /// refused.
+    pub fn sweep(&mut self, sweep: &Sweep, first_tile: usize, z: &mut [f64], rec: &mut [f64]) -> Result<usize, String> {
+        let (d, r) = (self.problem.dim(), self.problem.record_len());
+        if sweep.chol.len() != d * d || !sweep.chol.iter().all(|v| v.is_finite()) {
+            return Err(format!("the sweep's Cholesky factor must hold {d} x {d} finite values"));
+        }
+        if !((0.0..=1.0).contains(&sweep.beta) && sweep.scale.is_finite() && sweep.scale > 0.0) {
+            return Err("the sweep needs beta in [0, 1] and a finite scale > 0".into());
+        }
+        if d == 0 || !z.len().is_multiple_of(d) || !rec.len().is_multiple_of(r) || z.len() / d != rec.len() / r {
+            return Err("z and rec must hold the same particles".into());
+        }
         self.pool.fit();
-        self.problem.sweep_tiles(sweep, first_tile, z, rec, &self.pool)
+        Ok(self.problem.sweep_tiles(sweep, first_tile, z, rec, &self.pool))
     }
 }
 
@@ -754,11 +772,17 @@ impl Smc {
                             cum += w[j];
                             j += 1;
                         }
-                        // skip zero-weight particles at the end of the cumulative sum
+                        // skip zero-weight particles at the end of the cumulative sum (where
+                        // rounding leaves it short of the last targets), forwards, then back
+                        // to the last particle with weight
                         while j < n - 1 && logw[base + j] == f64::NEG_INFINITY {
                             j += 1;
                         }
-                        base + j
+                        let mut i = j;
+                        while i > 0 && logw[base + i] == f64::NEG_INFINITY {
+                            i -= 1;
+                        }
+                        base + i
                     })
                     .collect()
             })
@@ -1045,7 +1069,7 @@ mod tests {
         let at = 3 * TILE; // tiles 0-2 in one call, 3 in another
         let (z0, z1) = split.z.split_at_mut(at * d);
         let (r0, r1) = split.rec.split_at_mut(at * r);
-        let accepted = mover.sweep(&sweep, 0, z0, r0) + mover.sweep(&sweep, 3, z1, r1);
+        let accepted = mover.sweep(&sweep, 0, z0, r0).unwrap() + mover.sweep(&sweep, 3, z1, r1).unwrap();
         split.end_sweep(accepted);
         assert_eq!(whole.state_bytes(), split.state_bytes());
     }
