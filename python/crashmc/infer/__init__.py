@@ -1,8 +1,9 @@
-"""Reconstruction from evidence (MODEL.md §13): the posterior of the pre-impact speeds (and
+"""Reconstruction from evidence (docs/model.md §13): the posterior of the pre-impact speeds (and
 every other input and output) given what was found at the scene.
 
     from crashmc import infer, mc
-    post = infer.run("crash3", mc.example.example_inputs(),
+    from crashmc.mc.example import example_inputs
+    post = infer.run("crash3", example_inputs(),
                      [infer.Observe("delta_v1", 7.2, 0.36),
                       infer.RunOut(2, distance=mc.Normal(14.0, 0.5), drag=mc.Normal(0.7, 0.05),
                                    direction=-2.2, direction_sd=0.1, speed_sd=0.5)],

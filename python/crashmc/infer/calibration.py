@@ -1,4 +1,4 @@
-"""Simulation-based calibration of crashmc.infer (MODEL.md §13, docs/reconstruction.md).
+"""Simulation-based calibration of crashmc.infer (docs/model.md §13, docs/reconstruction.md).
 
     python -m crashmc.infer.calibration [--truths 500] [--samples 200000] [--seed 11] [--out DIR]
 

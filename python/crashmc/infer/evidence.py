@@ -1,4 +1,4 @@
-"""Evidence items of a reconstruction (MODEL.md §13), checked before any work.
+"""Evidence items of a reconstruction (docs/model.md §13), checked before any work.
 
 Every item is a likelihood factor of a sample's outputs (and, for run-out and crush energy,
 of latent inputs of its own, with priors like any study input). SI units: m, m/s, rad, J.

@@ -1,5 +1,5 @@
 """The posterior of a reconstruction: weighted particles, their Monte Carlo errors (from the
-independent islands), the log evidence and the evidence checks (MODEL.md §13)."""
+independent islands), the log evidence and the evidence checks (docs/model.md §13)."""
 
 from __future__ import annotations
 
