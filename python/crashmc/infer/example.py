@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from typing import Any
 
 import numpy as np
 
@@ -49,46 +50,28 @@ def prior() -> dict:
     )
 
 
+def _centre(v) -> float:
+    """A prior's nominal value: a normal's mean (truncated ones too) or the constant."""
+    return float(v.mean) if isinstance(v, (mc.Normal, mc.TruncatedNormal)) else float(v)
+
+
 def truth() -> dict:
     """The true crash: nominal inputs, speeds (v, RATIO v) with the energy loss of the nominal crush."""
-    nominal = {
-        "m1": 1650.0,
-        "m2": 1420.0,
-        "k1": 1.35,
-        "k2": 1.28,
-        "x1": 0.0,
-        "y1": 1.6,
-        "x2": 0.1,
-        "y2": 1.5,
-        "theta": -2.40,
-        "theta_n": 0.4,
-        "e": 0.10,
-    }
-    ex = example_inputs()
-    a1, b1 = _barrier_ab(2.2, 22.0)
-    a2, b2 = _barrier_ab(2.2, 24.0)
+    p, ex = prior(), example_inputs()
+    nominal = {k: _centre(p[k]) for k in ("m1", "m2", "k1", "k2", "x1", "y1", "x2", "y2", "theta", "theta_n", "e")}
+    stiffness = {}
+    for i in (1, 2):
+        line = ex[(f"A{i}", f"B{i}")]
+        s = crashmc.stiffness_from_barrier(line.mass, _centre(line.first), _centre(line.second), line.width)
+        stiffness.update({f"A{i}": float(s.A), f"B{i}": float(s.B)})
+    kw: dict[str, Any] = {k: nominal[k] for k in ("m1", "m2", "k1", "k2", "theta", "e")}
+    kw.update({k: _centre(ex[k]) for k in ("width1", "a1", "b1", "width2", "a2", "b2", "theta_e")}, **stiffness)
     c3 = crashmc.crash3(
         np.asarray(ex["depths1"].mean),
         np.asarray(ex["positions1"].mean),
         np.asarray(ex["depths2"].mean),
         np.asarray(ex["positions2"].mean),
-        m1=1650.0,
-        m2=1420.0,
-        k1=1.35,
-        k2=1.28,
-        width1=1.80,
-        a1=1.85,
-        b1=2.70,
-        width2=1.75,
-        a2=1.75,
-        b2=2.55,
-        A1=a1,
-        B1=b1,
-        A2=a2,
-        B2=b2,
-        theta_e=0.40,
-        theta=-2.40,
-        e=0.10,
+        **kw,
     )
     target = float(c3.energy)
 
@@ -118,11 +101,6 @@ def truth() -> dict:
         out[f"direction{i}"] = math.atan2(-vx, vy)
         out[f"distance{i}"] = out[f"speed{i}"] ** 2 / (2 * DRAG * G)
     return out
-
-
-def _barrier_ab(b0: float, b1: float, mass: float = 1500.0, width: float = 1.7):
-    """(A, B) of a barrier line b0 + b1 · crush (§7)."""
-    return mass * b0 * b1 / width, mass * b1**2 / width
 
 
 def evidence(t: dict) -> dict:
