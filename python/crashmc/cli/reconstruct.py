@@ -64,13 +64,7 @@ def displayer(system: str):
     from crashmc.cli import report
 
     def display(name: str):
-        kind = report.FIELDS.get(name, (name, "dimensionless"))[1]
-        if name.startswith(("alpha", "pdof", "theta")) or name.endswith("heading"):
-            kind = "angle"
-        elif name.endswith(".speed") or name.endswith(".runout_speed"):
-            kind = "speed"
-        elif "energy" in name:
-            kind = "energy"
+        kind = report.kind_of(name)
         return report.unit(kind, system), lambda v: report.show(v, kind, system)
 
     return display

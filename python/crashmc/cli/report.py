@@ -47,7 +47,10 @@ FIELDS = {
     "separation_vy": ("separation velocity y", "speed"),
     "speed_amplification": ("speed error amplification", "dimensionless"),
     "speed_consistency": ("known less solved speed", "speed"),
+    "crush_energy": ("crush energy of the evidence profiles", "energy"),
 }
+#: parts of a reconstruction's derived run-out values ("runout2.speed"), by unit kind
+RUNOUT_PARTS = {"speed": "speed", "model_speed": "speed", "model_direction": "angle"}
 SOLVE_ROWS = (
     "v1",
     "v2",
@@ -77,6 +80,16 @@ def show(value: float, kind: str, system: str) -> float:
 
 def unit(kind: str, system: str) -> str:
     return units.display_unit(kind, system)[1]
+
+
+def kind_of(name: str) -> str:
+    """The unit kind of an output, input or derived quantity: angles by prefix, then
+    :data:`FIELDS`, a run-out's parts, else dimensionless."""
+    if name.startswith(("alpha", "pdof", "theta")):
+        return "angle"
+    if "." in name:
+        return RUNOUT_PARTS.get(name.rsplit(".", 1)[1], "dimensionless")
+    return FIELDS.get(name, (name, "dimensionless"))[1]
 
 
 def fmt(x: Optional[float], width: int = 12) -> str:
@@ -339,9 +352,7 @@ def vehicles_json(rows: list[dict], system: str) -> list[dict]:
 def mc_summary(result, system: str) -> dict:
     rows = {}
     for r in result.summary():
-        label, kind = FIELDS.get(r["output"], (r["output"], "dimensionless"))
-        if r["output"].startswith(("alpha", "pdof", "theta")):
-            kind = "angle"
+        label, kind = FIELDS.get(r["output"], (r["output"], ""))[0], kind_of(r["output"])
         conv = lambda x: show(x, kind, system)  # noqa: E731
         rows[r["output"]] = dict(
             label=label,
