@@ -194,9 +194,8 @@ def rejuvenate(
     weights), island-major (island g's draws of every sweep together, as the islands'
     standard errors need)."""
     g, per = run.islands, run.particles // run.islands
-    island_w = np.exp(np.asarray(run.log_z) - np.max(run.log_z))
-    island_w /= island_w.sum()
-    run.resample()
+    run.resample()  # equal weights within each island; islands keep theirs (∝ Ẑ_g)
+    w, within_w = run.weights(), np.exp(run.island_log_weights())
     out = np.empty((g, sweeps, per, run.record_len))  # island-major, filled in place
     bar = None
     if progress:
@@ -216,9 +215,11 @@ def rejuvenate(
         if bar is not None:
             bar.close()
     rec = out.reshape(g * sweeps * per, -1)
-    within = np.full(len(rec), 1.0 / (sweeps * per))
-    combined = np.repeat(island_w, sweeps * per) * within
-    return rec, combined, within
+
+    def per_draw(x):  # a particle's weight shared by its island's draws of every sweep
+        return np.broadcast_to(x.reshape(g, 1, per), (g, sweeps, per)).ravel() / sweeps
+
+    return rec, per_draw(w), per_draw(within_w)
 
 
 # ---- checkpoints --------------------------------------------------------------------------------
