@@ -53,6 +53,31 @@ def geometry_si(i: dict) -> dict:
     )
 
 
+#: A crash3 test impact (SI): the two vehicles with stated stiffness, vehicle 2's heading;
+#: tests add the force direction, restitution and yaw rates they need.
+CRASH3_VEHICLES = dict(
+    m1=1800.0,
+    m2=1450.0,
+    k1=1.35,
+    k2=1.25,
+    width1=1.8,
+    a1=1.9,
+    b1=2.6,
+    width2=1.75,
+    a2=1.7,
+    b2=2.4,
+    A1=52_000.0,
+    B1=1.1e6,
+    A2=40_000.0,
+    B2=8.5e5,
+    theta=-2.6,
+)
+#: CRASH3_VEHICLES with a force direction and restitution: a complete crash3 call
+CRASH3_KW = dict(CRASH3_VEHICLES, theta_e=0.25, e=0.1)
+#: a crush profile (depths, positions) both vehicles can carry (m)
+PROFILE = ([0.05, 0.25, 0.40, 0.42, 0.30, 0.10], [0.0, 0.34, 0.68, 1.02, 1.36, 1.70])
+
+
 def published_tolerance(value: float) -> float:
     """validation/published_cases.json: 0.1 % relative, 0.02 absolute near zero."""
     return max(1e-3 * abs(value), 0.02)

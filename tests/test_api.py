@@ -13,28 +13,7 @@ import crashmc
 from crashmc import _core, units as u
 from crashmc.results import Crash3Result, EnergyResult, MomentumResult, NondimResult
 
-from conftest import random_momentum_inputs
-
-PROFILE = ([0.05, 0.25, 0.40, 0.42, 0.30, 0.10], [0.0, 0.34, 0.68, 1.02, 1.36, 1.70])
-CRASH3_KW = dict(
-    m1=1800.0,
-    m2=1450.0,
-    k1=1.35,
-    k2=1.25,
-    width1=1.8,
-    a1=1.9,
-    b1=2.6,
-    width2=1.75,
-    a2=1.7,
-    b2=2.4,
-    A1=52_000.0,
-    B1=1.1e6,
-    A2=40_000.0,
-    B2=8.5e5,
-    theta_e=0.25,
-    theta=-2.6,
-    e=0.1,
-)
+from conftest import CRASH3_KW, PROFILE, random_momentum_inputs
 
 
 def _fields(cls):

@@ -11,7 +11,7 @@ import pytest
 
 import crashmc
 
-from conftest import random_momentum_inputs
+from conftest import CRASH3_VEHICLES, random_momentum_inputs
 
 _spec = importlib.util.spec_from_file_location("numpy_baseline", Path(__file__).parents[1] / "benches" / "numpy_baseline.py")
 baseline = importlib.util.module_from_spec(_spec)
@@ -44,24 +44,9 @@ def test_energy_baseline_equals_crashmc(rng):
 def test_crash3_baseline_equals_crashmc(rng, n):
     d = np.array([0.05, 0.25, 0.40, 0.42, 0.30, 0.10]) * rng.uniform(0.5, 1.5, (n, 1))
     w = np.linspace(0, 1.7, 6)
-    kw = dict(
-        m1=1800.0,
-        m2=1450.0,
-        k1=1.35,
-        k2=1.25,
-        width1=1.8,
-        a1=1.9,
-        width2=1.75,
-        a2=1.7,
-        A1=5.2e4,
-        B1=1.1e6,
-        A2=4e4,
-        B2=8.5e5,
-        theta_e=rng.uniform(0, 0.4, n),
-        theta=-2.6,
-        e=0.1,
-    )
-    r = crashmc.crash3(d, w, d[::-1], w, b1=2.6, b2=2.4, **kw)
-    b = baseline.crash3(d, w, d[::-1], w, **kw)
+    kw = dict(CRASH3_VEHICLES, theta_e=rng.uniform(0, 0.4, n), e=0.1)
+    r = crashmc.crash3(d, w, d[::-1], w, **kw)
+    # the baseline's front crushes take no distances to the rear (b1, b2)
+    b = baseline.crash3(d, w, d[::-1], w, **{k: v for k, v in kw.items() if k not in ("b1", "b2")})
     for f in ("energy1", "energy2", "x1", "y2", "delta_v1", "v1", "v2"):
         np.testing.assert_allclose(b[f], getattr(r, f), rtol=1e-9)

@@ -13,10 +13,11 @@ import pytest
 import crashmc
 from crashmc import Status, _core
 
+from conftest import CRASH3_VEHICLES, PROFILE
+
 GEOMETRY = dict(m1=1500.0, m2=1200.0, k1=1.2, k2=1.1, x1=2.0, y1=0.3, x2=-2.2, y2=0.1, theta=1.3)
 MOM = dict(GEOMETRY, v1=20.0, v2=12.0, theta_n=0.2, e=0.2)
 EN = dict(GEOMETRY, energy=8e4, theta_e=0.3)
-PROFILE = ([0.05, 0.25, 0.40, 0.42, 0.30, 0.10], [0.0, 0.34, 0.68, 1.02, 1.36, 1.70])
 
 
 def _momentum_sums(r, kw):
@@ -99,23 +100,7 @@ def test_force_at_90_degrees_to_a_face_is_flagged_at_the_documented_threshold():
     assert energy[1] == pytest.approx(e0 / math.cos(alphas[1]) ** 2, rel=1e-9)
     assert np.isnan(energy[[0, 2, 4, 5]]).all()
     # In crash3 the flag comes from vehicle 1's face when theta_e is ±90° off its front.
-    c3 = dict(
-        m1=1800.0,
-        m2=1450.0,
-        k1=1.35,
-        k2=1.25,
-        width1=1.8,
-        a1=1.9,
-        b1=2.6,
-        width2=1.75,
-        a2=1.7,
-        b2=2.4,
-        A1=52_000.0,
-        B1=1.1e6,
-        A2=40_000.0,
-        B2=8.5e5,
-        theta=-2.6,
-    )
+    c3 = CRASH3_VEHICLES
     r = crashmc.crash3(*PROFILE, *PROFILE, **c3, theta_e=np.array([math.pi / 2, -math.pi / 2, math.pi / 2 - 0.01]))
     assert list(r.status[:2]) == [Status.FORCE_PARALLEL_TO_FACE] * 2
     # 0.57° inside parallel: computed, and flagged as beyond CRASH3's 45° (§6)

@@ -20,6 +20,8 @@ import crashmc
 from crashmc import InputError, Status
 from crashmc.status import UNDEFINED_OUTPUTS, VALID_STATUSES
 
+from conftest import CRASH3_KW, PROFILE
+
 EXTREMES = [math.nan, math.inf, -math.inf, 0.0, -0.0, 1e-300, -1e-300, 1e300, -1e300, 5e-324, -1.0, 1.7976931348623157e308]
 
 # Per function: the array arguments with a plausible value each (SI).
@@ -61,29 +63,8 @@ CRUSH = dict(A=5e4, B=1e6, alpha=0.2)
 CONTACT = dict(width=1.8, a=1.9, b=2.6)
 BARRIER = dict(mass=1500.0, b0=2.2, b1=30.0, width=1.7)
 ENERGY_LINE = dict(d0=220.0, d1=1000.0)
-CRASH3 = dict(
-    m1=1800.0,
-    m2=1450.0,
-    k1=1.35,
-    k2=1.25,
-    width1=1.8,
-    a1=1.9,
-    b1=2.6,
-    width2=1.75,
-    a2=1.7,
-    b2=2.4,
-    A1=52_000.0,
-    B1=1.1e6,
-    A2=40_000.0,
-    B2=8.5e5,
-    theta_e=0.25,
-    theta=-2.6,
-    e=0.1,
-    omega1=0.0,
-    omega2=0.0,
-)
-DEPTHS = [0.05, 0.25, 0.40, 0.42, 0.30, 0.10]
-POSITIONS = [0.0, 0.34, 0.68, 1.02, 1.36, 1.70]
+CRASH3 = dict(CRASH3_KW, omega1=0.0, omega2=0.0)
+DEPTHS, POSITIONS = (list(p) for p in PROFILE)
 
 N = 4  # samples per fuzzed batch
 

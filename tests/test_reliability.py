@@ -25,6 +25,7 @@ from crashmc import cli, mc
 from crashmc.mc.engine import CHECKPOINT_MAGIC, OLDER_CHECKPOINT_MAGICS
 from crashmc.mc.example import example_inputs
 
+from conftest import CRASH3_VEHICLES
 from test_mc import _fingerprint
 
 PY = sys.executable
@@ -187,24 +188,7 @@ def test_calls_from_several_python_threads_equal_sequential_calls(rng):
 
     inputs = [random_momentum_inputs(np.random.default_rng(i), 50_000) for i in range(6)]
     p = ([0.1, 0.3, 0.4, 0.2], [0.0, 0.5, 1.0, 1.5])
-    c3 = dict(
-        m1=1800.0,
-        m2=1450.0,
-        k1=1.35,
-        k2=1.25,
-        width1=1.8,
-        a1=1.9,
-        b1=2.6,
-        width2=1.75,
-        a2=1.7,
-        b2=2.4,
-        A1=52_000.0,
-        B1=1.1e6,
-        A2=40_000.0,
-        B2=8.5e5,
-        theta=-2.6,
-        e=0.1,
-    )
+    c3 = dict(CRASH3_VEHICLES, e=0.1)
 
     def job(i):
         if i % 3 == 0:

@@ -11,31 +11,14 @@ import crashmc
 from crashmc import Status, _core
 from crashmc.status import UNDEFINED_OUTPUTS
 
+from conftest import CRASH3_KW as C3
+from conftest import PROFILE
+
 MOM = dict(
     m1=1500.0, m2=1200.0, k1=1.3, k2=1.2, x1=0.4, y1=2.0, x2=-0.3, y2=2.1, theta=1.4, v1=12.0, v2=15.0, theta_n=-1.0, e=0.1
 )
 GEO = {k: MOM[k] for k in ("m1", "m2", "k1", "k2", "x1", "y1", "x2", "y2", "theta")}
 EN = dict(GEO, energy=8e4, theta_e=-0.6, e=0.1)  # force from the front-right: both speeds > 0
-PROFILE = ([0.05, 0.25, 0.40, 0.42, 0.30, 0.10], [0.0, 0.34, 0.68, 1.02, 1.36, 1.70])
-C3 = dict(
-    m1=1800.0,
-    m2=1450.0,
-    k1=1.35,
-    k2=1.25,
-    width1=1.8,
-    a1=1.9,
-    b1=2.6,
-    width2=1.75,
-    a2=1.7,
-    b2=2.4,
-    A1=52_000.0,
-    B1=1.1e6,
-    A2=40_000.0,
-    B2=8.5e5,
-    theta_e=0.25,
-    theta=-2.6,
-    e=0.1,
-)
 
 BAD_FLOATS = [math.nan, math.inf, -math.inf]
 
