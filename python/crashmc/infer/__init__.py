@@ -144,7 +144,7 @@ def run(
     prior = r.records()
     sweep = local_sweeps(threads) if client is None else dask_sweeps(client, spec)
     path = None if checkpoint is None else Path(checkpoint)
-    fp = fingerprint(spec, n=n, particles=particles, islands=islands, seed=seed, spent=spent)
+    fp = "" if path is None else fingerprint(spec, n=n, particles=particles, islands=islands, seed=seed, spent=spent)
     info = temper(r, n=n - spent, sweep=sweep, progress=progress, checkpoint=path, fp=fp)
     draws = None
     if info["moves"] and not info["budget_exhausted"]:

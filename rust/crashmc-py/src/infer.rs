@@ -393,14 +393,6 @@ impl InferRun {
             .map(|a| a.into_pyarray(py))
             .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
     }
-
-    /// The particles' latent coordinates, (particles, dim).
-    fn latent<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let d = self.inner.problem.dim();
-        Array2::from_shape_vec((self.inner.particles, d), self.inner.z.clone())
-            .map(|a| a.into_pyarray(py))
-            .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
-    }
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
