@@ -198,6 +198,9 @@ impl InferProblem {
     }
 }
 
+/// A sweep's constructor arguments (key, beta, scale, chol), for pickling.
+type SweepArgs = (u64, f64, f64, Vec<f64>);
+
 /// One Metropolis sweep's parameters: the random-stream key, β, the proposal scale and the
 /// proposal covariance's Cholesky factor (row-major). Picklable, for distributed sweeps.
 #[pyclass(module = "crashmc._core", frozen)]
@@ -232,7 +235,7 @@ impl Sweep {
         self.inner.chol.clone()
     }
 
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (u64, f64, f64, Vec<f64>))> {
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, SweepArgs)> {
         let s = &slf.get().inner;
         Ok((slf.get_type().into_any(), (s.key, s.beta, s.scale, s.chol.clone())))
     }

@@ -248,6 +248,13 @@ pub struct McStudy {
     inner: Study,
 }
 
+/// A study's scalar distributions, pairs and tracked outputs.
+type StudySpec = (Vec<Dist>, Vec<PairSpec>, Vec<usize>);
+/// Output columns and the statuses of solved design rows.
+type SolvedColumns<'py> = (Vec<Bound<'py, PyArray1<f64>>>, Bound<'py, PyArray1<u8>>);
+/// A histogram: counts, range (lo, hi), under- and overflow counts.
+type Histogram<'py> = (Bound<'py, PyArray1<u64>>, f64, f64, u64, u64);
+
 /// The core's spec of a study from its typed parts: scalars in the model's input order (the
 /// inputs of a pair hold placeholders), pairs and tracked outputs resolved by name.
 fn spec(
@@ -255,7 +262,7 @@ fn spec(
     inputs: HashMap<String, PyRef<'_, PyDist>>,
     pairs: &[PyRef<'_, PyPair>],
     outputs: &[String],
-) -> Result<(Vec<Dist>, Vec<PairSpec>, Vec<usize>), StudyError> {
+) -> Result<StudySpec, StudyError> {
     let (scalars, pairs) =
         sampled(model.input_names(), |name| model.input_index(name), inputs, pairs, "is a required input of the model and is missing")?;
     let tracked = outputs.iter().map(|o| model.output_index(o)).collect::<Result<Vec<_>, _>>()?;
@@ -397,12 +404,7 @@ impl McStudy {
     /// The tracked outputs (one array each) and statuses of a design's samples, as
     /// `run_uniforms` maps and solves them.
     #[pyo3(signature = (u, threads=None))]
-    fn solve_uniforms<'py>(
-        &self,
-        py: Python<'py>,
-        u: PyReadonlyArray2<'py, f64>,
-        threads: Option<usize>,
-    ) -> PyResult<(Vec<Bound<'py, PyArray1<f64>>>, Bound<'py, PyArray1<u8>>)> {
+    fn solve_uniforms<'py>(&self, py: Python<'py>, u: PyReadonlyArray2<'py, f64>, threads: Option<usize>) -> PyResult<SolvedColumns<'py>> {
         let study = &self.inner;
         let u = design(study, &u).map_err(|e| study_error(py, e))?;
         let s = run_detached(py, threads, || study.solve_uniforms(u))?.map_err(|e| study_error(py, e))?;
@@ -501,7 +503,7 @@ impl McAccumulator {
     }
 
     /// (counts, lo, hi, under, over) of output k's histogram.
-    fn histogram<'py>(&self, py: Python<'py>, k: usize) -> PyResult<(Bound<'py, PyArray1<u64>>, f64, f64, u64, u64)> {
+    fn histogram<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Histogram<'py>> {
         let o = self.output(k)?;
         let (lo, hi) = self.inner.ranges[k];
         Ok((o.hist().to_vec().into_pyarray(py), lo, hi, o.under(), o.over()))
