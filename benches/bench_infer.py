@@ -1,7 +1,7 @@
 """Reconstruction benchmark: crashmc.infer against emcee and pyabc on one tight-evidence
 reconstruction, and the weighted engine's proposals/s against the forward engine's samples/s.
 
-    python benches/bench_infer.py [--reps 5] [--quick]
+    python benches/bench_infer.py [--reps 5] [--quick] [--rounds 7] [--throughput-only]
 
 The problem: the momentum model (benches/numpy_baseline.py has the same kernel in numpy) with
 v1 ~ N(13, 3), v2 ~ N(11, 3) m/s, theta_n ~ N(0.3, 0.1) rad uncertain, and vehicle 2's run-out
@@ -14,6 +14,9 @@ Accuracy: the RMS error of the posterior 5/50/95 % quantiles of v1 and v2 agains
 over ``reps`` seeds. Effective samples: n_eff = mean over (v1, v2) of posterior variance /
 MSE of the posterior mean (the number of independent posterior draws that would give the same
 error); effective samples per second = n_eff / wall time.
+
+Throughput: the weighted engine (weak evidence: ``weak_items``) against the forward engine
+(``mc.run``) on the same model, in alternating rounds (see ``throughput``).
 """
 
 from __future__ import annotations
@@ -175,11 +178,86 @@ def error(st, ref):
     return float(np.sqrt(np.mean(q**2)))
 
 
+def weak_items():
+    """Weak evidence, which the weighted engine carries: a crush-based ΔV_1 ± 1 m/s and vehicle
+    2's run-out speed ± 1.5 m/s (distance ± 0.5 m, drag ± 0.08)."""
+    return [
+        infer.Observe("delta_v1", EV["dv1"], 1.0),
+        infer.RunOut(2, distance=mc.Normal(EV["d"], 0.5), drag=mc.Normal(0.7, 0.08), speed_sd=1.5),
+    ]
+
+
+def throughput(rounds: int, quick: bool = False) -> None:
+    """Proposals per second of the weighted engine against samples per second of the forward
+    engine on the same model and seed, in alternating rounds (best and median of the rounds'
+    ratios): the engines alone (the core's runs of blocks, through the same local driver, after
+    each has built its study), and whole calls (infer.run, its pilot system and kept proposals
+    included, against mc.run). The tempered engine on the tight evidence is timed alongside."""
+    from crashmc.infer.engine import StreamPlan, run_stream
+    from crashmc.infer.evidence import compile_evidence
+    from crashmc.mc.engine import run_local
+    from crashmc.mc.plan import DEFAULT_ACCEPT, DEFAULT_OUTPUTS, _status_codes, make_plan
+
+    plan = make_plan("momentum", prior(), n=1, seed=0, outputs="all")
+    ins, outs = list(plan.input_names), list(plan.outputs)
+    comp = compile_evidence("momentum", ins, outs, weak_items())
+    spec = (plan, comp, tuple(_status_codes(DEFAULT_ACCEPT)))
+    ni = len(ins)
+    cols = (*range(ni), *(ni + outs.index(o) for o in DEFAULT_OUTPUTS["momentum"]))  # as infer.run's
+    print(f"{'n':>12}{'weighted M/s':>14}{'forward M/s':>13}{'ratio best':>12}{'ratio median':>14}   (engines alone)")
+    for n in (4 * 10**6,) if quick else (4 * 10**6, 4 * 10**7):
+        sp = StreamPlan(spec, cols, n=n, seed=1, keep=1 << 14)
+        stream, fplan = sp.study(), make_plan("momentum", prior(), n=n, seed=1)
+        study = fplan.study()
+        tw, tf = [], []
+        for _ in range(rounds):
+            t = time.perf_counter()
+            run_stream(sp, stream, threads=None)
+            tw.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            run_local(fplan, study, threads=None, progress=False, checkpoint=None, blocks_per_call=None)
+            tf.append(time.perf_counter() - t)
+        tw, tf = np.array(tw), np.array(tf)
+        print(
+            f"{n:>12,}{n / tw.min() / 1e6:>14.1f}{n / tf.min() / 1e6:>13.1f}{tf.min() / tw.min():>12.2f}{np.median(tf / tw):>14.2f}"
+        )
+    print(f"{'n':>12}{'infer.run M/s':>14}{'mc.run M/s':>13}{'ratio best':>12}{'ratio median':>14}   (whole calls)")
+    for n in (4 * 10**6,) if quick else (4 * 10**6, 4 * 10**7):
+        tw, tf, evals = [], [], 0
+        for _ in range(rounds):
+            t = time.perf_counter()
+            post = infer.run("momentum", prior(), weak_items(), n=n, seed=1, warn=False)
+            tw.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            mc.run("momentum", prior(), n=n, seed=1)
+            tf.append(time.perf_counter() - t)
+            evals = post.evals
+        assert post.engine == "weighted", "the weak evidence must run the weighted engine"
+        rw, rf = evals / np.array(tw), n / np.array(tf)
+        print(f"{n:>12,}{rw.max() / 1e6:>14.1f}{rf.max() / 1e6:>13.1f}{rw.max() / rf.max():>12.2f}{np.median(rw / rf):>14.2f}")
+    n = 4 * 10**6
+    t = time.perf_counter()
+    p2 = infer.run("momentum", prior(), items(), n=n, seed=1, warn=False)
+    dt_t = time.perf_counter() - t
+    t = time.perf_counter()
+    mc.run("momentum", prior(), n=n, seed=1)
+    fwd = n / (time.perf_counter() - t)
+    print(
+        f"tempered engine (tight evidence, {p2.evals:,} evaluations): {p2.evals / dt_t / 1e6:.2f} M/s "
+        f"({p2.evals / dt_t / fwd:.2f}x forward mc.run, {fwd / 1e6:.1f} M samples/s)"
+    )
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--rounds", type=int, default=7, help="alternating rounds of the throughput comparison")
+    ap.add_argument("--throughput-only", action="store_true")
     a = ap.parse_args(argv)
+    if a.throughput_only:
+        throughput(a.rounds, quick=a.quick)
+        return 0
     print(
         f"evidence: ΔV1 = {EV['dv1']:.3f} ± 0.25 m/s, run-out {EV['d']:.2f} ± 0.3 m at drag 0.70 ± 0.05, "
         f"direction {EV['phi']:.3f} ± 0.05 rad (truth v1 = {TRUE['v1']}, v2 = {TRUE['v2']})"
@@ -231,23 +309,7 @@ def main(argv=None) -> int:
     for name, r in rates.items():
         if name != "crashmc.infer":
             print(f"crashmc.infer / {name}: {ours / max(r):.0f}x effective samples per second (best budget of each)")
-    # proposals per second of the weighted engine against the forward engine on the same model
-    n = 4 * 10**6
-    t = time.perf_counter()
-    p = infer.run("momentum", prior(), [infer.Observe("delta_v1", EV["dv1"], 50.0)], n=n, seed=1, warn=False)
-    dt_w = time.perf_counter() - t
-    t = time.perf_counter()
-    mc.run("momentum", prior(), n=n, seed=1)
-    dt_f = time.perf_counter() - t
-    t = time.perf_counter()
-    p2 = infer.run("momentum", prior(), items(), n=n, seed=1, warn=False)
-    dt_t = time.perf_counter() - t
-    fwd = n / dt_f
-    print(
-        f"weighted proposals (weak evidence, one weighted prior sample of {p.evals:,}): {p.evals / dt_w / 1e6:.2f} M/s "
-        f"({p.evals / dt_w / fwd:.2f}x forward); tempered run ({p2.evals:,} evaluations): {p2.evals / dt_t / 1e6:.2f} M/s "
-        f"({p2.evals / dt_t / fwd:.2f}x forward); forward mc.run: {fwd / 1e6:.2f} M samples/s"
-    )
+    throughput(a.rounds, quick=a.quick)
     return 0
 
 

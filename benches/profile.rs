@@ -6,16 +6,20 @@
 //!     callgrind_annotate callgrind.out.<pid> | head -30
 //!
 //! Kernels: momentum, energy, crash3 (batch driver, one thread), mc (the illustrative crash3
-//! study), normals (the Monte Carlo stream's standard normals), accum (its statistics) and
-//! infer (Metropolis sweeps of a reconstruction's particles).
+//! study), normals (the Monte Carlo stream's standard normals), accum (its statistics), waccum
+//! (the weighted engine's statistics), infer (Metropolis sweeps of a reconstruction's
+//! particles), stream (the weighted engine on the same reconstruction) and forward (the
+//! forward engine on its study).
 //! Prints a checksum so that the work cannot be optimized away.
 
 use crashmc_core::batch::{self, Col};
 use crashmc_core::crash3::{self, Crash3Input};
 use crashmc_core::energy::{self, Contact, EnergyInput};
+use crashmc_core::infer::stream::Stream;
 use crashmc_core::infer::{Column, Item, Problem, Smc};
 use crashmc_core::mc::accum::{Accumulator, BlockSums};
 use crashmc_core::mc::stream::{self, LaneRng};
+use crashmc_core::mc::weighted::{quantize_all, WeightedAccumulator, WeightedBlockSums};
 use crashmc_core::mc::{Dist, Model, Sampler, Study};
 use crashmc_core::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
 use crashmc_core::status::Status;
@@ -26,6 +30,23 @@ use inputs::{crash3_depths, crash3_profiles, crash3_row, energy_pool, example_st
 
 fn columns<const N: usize>(rows: &[[f64; N]], n: usize) -> Vec<Vec<f64>> {
     (0..N).map(|k| (0..n).map(|i| rows[i % rows.len()][k]).collect()).collect()
+}
+
+/// The momentum outputs `mc.run` follows by default (python/crashmc/mc/plan.py), as indices.
+fn default_outputs() -> Vec<usize> {
+    let names = [
+        "delta_v1",
+        "delta_v2",
+        "energy_loss",
+        "pdof_x",
+        "v1x_after",
+        "v1y_after",
+        "v2x_after",
+        "v2y_after",
+        "omega1_after",
+        "omega2_after",
+    ];
+    names.iter().map(|o| MomentumOutput::NAMES.iter().position(|x| x == o).expect("an output")).collect()
 }
 
 /// The momentum reconstruction of benches/bench_infer.py (v1, v2, theta_n and vehicle 2's
@@ -138,6 +159,52 @@ fn main() {
             acc.end_block(&mut sums);
             acc.mean(0)
         }
+        "waccum" => {
+            // the weighted engine's statistics alone, as "accum" with weights
+            let (k, tile) = (12, 128);
+            let mut rng = LaneRng::new(2);
+            let mut z = vec![0.0; k * tile];
+            let mut acc = WeightedAccumulator::new(vec![0.0; k], vec![(-4.0, 4.0); k], 8192);
+            let mut sums = WeightedBlockSums::new(k);
+            let (mut wq, mut wf) = (vec![0; tile], vec![0.0; tile]);
+            let log_w: Vec<f64> = (0..tile).map(|i| -0.01 * i as f64).collect();
+            quantize_all(&log_w, 0.0, &mut wq, &mut wf);
+            for t in 0..n.div_ceil(tile) {
+                if t % 64 == 0 {
+                    stream::fill_normals(&mut rng, &mut z);
+                }
+                acc.push_weights(&wq, &wf, 0, &mut sums);
+                for (c, col) in z.chunks_exact(tile).enumerate() {
+                    acc.push_column(c, col, &wq, &wf, &mut sums);
+                }
+            }
+            acc.end_block(&mut sums);
+            acc.mean(0)
+        }
+        "stream" => {
+            // the weighted engine on infer's problem, following v1, v2, theta_n and the 10
+            // outputs mc.run follows by default
+            let problem = infer_problem(256).problem;
+            let ni = problem.n_inputs();
+            let inputs: Vec<usize> =
+                ["v1", "v2", "theta_n"].iter().map(|v| MomentumInput::NAMES.iter().position(|x| x == v).expect("an input")).collect();
+            let mut columns = inputs;
+            columns.extend(default_outputs().into_iter().map(|o| ni + o));
+            let s = Stream::new(problem, columns, 7, n as u64, 4096, 8192, 256).expect("a stream");
+            let acc = s.run(0..s.n_blocks());
+            acc.mean(0)
+        }
+        "forward" => {
+            // the forward engine on stream's study and outputs: what the weighted engine is
+            // measured against
+            let p = infer_problem(256).problem;
+            let tracked = default_outputs();
+            let st = &p.study;
+            let study =
+                Study::new(st.model, st.sampler.scalars.clone(), vec![], vec![], tracked, p.accept, p.accept, 7, n as u64, 4096, 8192)
+                    .expect("a study");
+            study.run(0..study.n_blocks()).mean(0)
+        }
         "infer" => {
             // bench_infer.py's tight-evidence momentum reconstruction: Metropolis sweeps of
             // 16384 particles at β = 1, n / 16384 of them
@@ -146,7 +213,7 @@ fn main() {
             smc.moves(sweeps);
             smc.ll(0) + smc.ll(16383)
         }
-        other => panic!("unknown kernel {other}: momentum, energy, crash3, mc, normals, accum or infer"),
+        other => panic!("unknown kernel {other}: momentum, energy, crash3, mc, normals, accum, waccum, infer, stream or forward"),
     })
     .expect("a thread pool");
     println!("{kernel} {n}: checksum {checksum}");

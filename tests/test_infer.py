@@ -68,10 +68,66 @@ def test_same_seed_same_bits_for_any_thread_count():
     assert c.quantile("v1", 0.5) != a.quantile("v1", 0.5)
 
 
-def test_weak_evidence_is_one_weighted_prior_sample():
-    post = infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", 6.0, 5.0)], n=100_000, seed=1)
-    assert post.info["betas"] == [0.0, 1.0]
-    assert post.particles > 50_000 and post.ess > 0.5 * post.particles
+def test_weak_evidence_runs_the_weighted_engine_on_the_whole_budget():
+    n = 300_000
+    post = infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", 6.0, 5.0)], n=n, seed=1)
+    assert post.engine == "weighted" and post.stream is not None
+    # every evaluation is accounted for: the pilot system, the kept proposals, the stream
+    assert post.evals == n and post.stream.acc.n == post.info["proposals"] > 0.9 * n
+    assert post.ess > 0.5 * post.stream.acc.n and post.ok
+    # the followed quantities: the uncertain inputs and the default outputs, not the constants
+    assert {"v1", "v2", "delta_v1", "pdof_x"} <= set(post.stream.columns) and "m1" not in post.stream.columns
+    # histogram statistics agree with the kept draws' within the draws' Monte Carlo error
+    w = post.weights / post.weights.sum()
+    for name in ("v1", "delta_v2"):
+        x = post.samples(resample=False)[name]
+        ok = np.isfinite(x)
+        kept_mean = np.sum(w[ok] * x[ok]) / np.sum(w[ok])
+        assert abs(post.mean(name) - kept_mean) < 4 * post.std(name) / math.sqrt(post.particles)
+        q30 = post.quantile(name, 0.3)
+        assert abs(post.cdf(name, q30) - 0.3) < 1e-6
+    # a quantity the stream does not follow comes from the kept draws
+    assert "energy" not in post.stream.columns and np.isfinite(post.quantile("v1x_after", 0.5))
+
+
+def test_weighted_engine_matches_quadrature_within_monte_carlo_error():
+    value, sd = 6.5, 3.0  # weak: the prior proposals keep most of their ESS
+    post = infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", value, sd)], n=2_000_000, seed=4)
+    assert post.stream is not None and post.ok, post.warnings
+    v1, v2, w = quadrature(value, sd)
+    q = [0.05, 0.5, 0.95]
+    for name, x in (("v1", v1), ("v2", v2)):
+        exact_mean = np.sum(w * x) / np.sum(w)
+        assert abs(post.mean(name) - exact_mean) < 4 * post.mean_se(name) + 1e-3, (name, post.mean(name), exact_mean)
+        exact_q = weighted_quantile(x, w, q)
+        est, se = post.quantile(name, q), post.quantile_se(name, q)
+        # a bin of the histogram is 1/8192 of twice the prior pilot's span: about 0.01 m/s here
+        assert np.all(np.abs(est - exact_q) < 4 * se + 0.02), (name, est, exact_q, se)
+        exact_sd = math.sqrt(np.sum(w * (x - exact_mean) ** 2) / np.sum(w))
+        assert abs(post.std(name) - exact_sd) < 0.01 * exact_sd
+
+
+def test_weighted_engine_same_bits_for_any_thread_count():
+    ev = [infer.Observe("delta_v1", 6.0, 4.0)]
+    a = infer.run("momentum", momentum_inputs(), ev, n=400_000, seed=5, threads=1)
+    b = infer.run("momentum", momentum_inputs(), ev, n=400_000, seed=5, threads=2)
+    assert a.stream is not None and a.stream.acc.to_bytes() == b.stream.acc.to_bytes()
+    assert a.quantile("v1", 0.5) == b.quantile("v1", 0.5) and a.log_evidence == b.log_evidence
+    np.testing.assert_array_equal(a.weights, b.weights)
+    c = infer.run("momentum", momentum_inputs(), ev, n=400_000, seed=6, threads=2)
+    assert c.quantile("v1", 0.5) != a.quantile("v1", 0.5)
+
+
+def test_weighted_engine_proposals_are_mc_runs_samples():
+    # the weighted engine's prior proposals are mc.run's own samples with the same seed: with
+    # evidence every admitted sample meets, its weighted mean is mc.run's mean
+    n = 200_000
+    ev = [infer.Bounds("v1", -1e3, 1e3)]
+    post = infer.run("momentum", momentum_inputs(), ev, n=n, seed=7)
+    assert post.stream is not None
+    res = mc.run("momentum", momentum_inputs(), n=post.stream.acc.n, seed=7)
+    assert abs(post.mean("delta_v1") - res.mean("delta_v1")) < 1e-12 * abs(res.mean("delta_v1"))
+    assert abs(post.quantile("delta_v1", 0.5) - res.quantile("delta_v1", 0.5)) < 1e-3
 
 
 def test_log_evidence_of_a_gaussian_observation_of_an_input():
@@ -219,6 +275,24 @@ def test_shipped_reconstruction_case_runs_from_the_command_line(tmp_path, capsys
     lo, mid, hi = doc["quantities"]["v1"]["posterior"]
     plo, _, phi = doc["quantities"]["v1"]["prior"]
     assert hi - lo < 0.5 * (phi - plo)
+    assert doc["engine"] == "tempered"
+
+
+def test_weak_evidence_case_runs_the_weighted_engine_from_the_command_line(tmp_path, capsys):
+    import json
+
+    from crashmc.cli import main
+
+    text = CASE.read_text()
+    weak = text[: text.index("[evidence]")] + '[evidence]\n"delta_v1" = { value = "19.5 mph", sd = "6 mph" }\n'
+    case = tmp_path / "weak.toml"
+    case.write_text(weak)
+    assert main(["reconstruct", str(case), "--samples", "300000", "--json", "--out", str(tmp_path / "out")]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["engine"] == "weighted" and doc["ok"] and doc["evaluations"] == 300_000
+    assert doc["ess"] > 100_000 and (tmp_path / "out" / "reconstruction_corner.png").exists()
+    assert main(["reconstruct", str(case), "--samples", "300000"]) == 0
+    assert "weighted engine" in capsys.readouterr().out
 
 
 def test_evidence_section_errors_name_the_line():

@@ -121,8 +121,10 @@ except KeyboardInterrupt:
 """
 
 
-def _interrupt_after_first_stage(ck, sig):
-    proc = _spawn(CHECKPOINTED, str(ck))
+def _interrupt_after_first_stage(ck, sig, script=CHECKPOINTED):
+    """Runs ``script`` with checkpoint ``ck`` in a subprocess and sends it ``sig`` once the
+    checkpoint exists (after the first stage or call); (return code, stdout, stderr)."""
+    proc = _spawn(script, str(ck))
     try:
         _wait_for_line(proc, "start")
         deadline = time.monotonic() + 120
@@ -235,7 +237,71 @@ def test_malformed_engine_calls_raise_instead_of_panicking():
         infer.run("crash3", example_inputs(), many, n=10_000, seed=1, warn=False)
 
 
-def test_weak_evidence_counts_each_evaluation_once():
-    post = infer.run("crash3", example_inputs(), [infer.Observe("delta_v1", 8.7, 20.0)], n=5_000_000, seed=1, warn=False)
-    assert post.info["betas"] == [0.0, 1.0] and post.particles == 1 << 16
-    assert post.evals == post.particles  # one system of 65536 proposals, evaluated once
+# -- the weighted engine (weak evidence) ------------------------------------------------------
+
+WEAK = '[infer.Observe("delta_v1", 8.7, 20.0)]'
+
+
+def weak(**kw):
+    return infer.run("crash3", example_inputs(), eval(WEAK, {"infer": infer}), warn=False, **kw)
+
+
+def stream_bits(post) -> tuple:
+    return (*bits(post), post.stream.acc.to_bytes())
+
+
+def test_weighted_engine_on_dask_is_bit_identical_to_local(cluster, tmp_path):
+    local = weak(n=3_000_000, seed=2)
+    assert local.engine == "weighted"
+    assert stream_bits(weak(n=3_000_000, seed=2, engine=cluster)) == stream_bits(local)
+    # and in rounds with a checkpoint, which a second run finds complete
+    ck = tmp_path / "weak.ckpt"
+    assert stream_bits(weak(n=3_000_000, seed=2, engine=cluster, checkpoint=ck)) == stream_bits(local)
+    again = weak(n=3_000_000, seed=2, engine=cluster, checkpoint=ck)
+    assert again.info["resumed_at_block"] > 0 and stream_bits(again) == stream_bits(local)
+
+
+def test_a_dask_worker_killed_mid_weighted_run_changes_no_bit(cluster):
+    reference = weak(n=30_000_000, seed=3)
+    cluster.wait_for_workers(2)
+    killed: dict = {}
+    killer = threading.Thread(target=_kill_a_busy_worker, args=(cluster, killed))
+    killer.start()
+    disturbed = weak(n=30_000_000, seed=3, engine=cluster)
+    done = time.monotonic()
+    killer.join()
+    assert "pid" in killed and killed["t"] < done, "no worker was killed during the run"
+    assert stream_bits(disturbed) == stream_bits(reference)
+    cluster.wait_for_workers(2, timeout=60)
+
+
+WEAK_CHECKPOINTED = f"""
+import sys
+from crashmc import infer
+from crashmc.mc.example import example_inputs
+print("start", flush=True)
+try:
+    infer.run("crash3", example_inputs(), {WEAK}, n=20_000_000, seed=4, threads=1, checkpoint=sys.argv[1], warn=False)
+    print("finished", flush=True)
+except KeyboardInterrupt:
+    print("interrupted", flush=True)
+"""
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+def test_a_checkpointed_weighted_run_stopped_midway_resumes_to_the_same_bits(tmp_path, sig):
+    from crashmc.infer.engine import STREAM_MAGIC
+
+    ck = tmp_path / "weak.ckpt"
+    code, out, err = _interrupt_after_first_stage(ck, sig, WEAK_CHECKPOINTED)
+    if sig == signal.SIGKILL:
+        assert code == -signal.SIGKILL, ("the run ended before it could be killed", out, err)
+    else:
+        assert out.splitlines()[-1] == "interrupted", (out, err)
+    assert ck.read_bytes().startswith(STREAM_MAGIC)
+    resumed = weak(n=20_000_000, seed=4, checkpoint=ck)
+    assert resumed.info["resumed_at_block"] > 0
+    assert stream_bits(resumed) == stream_bits(weak(n=20_000_000, seed=4))
+    # a tempered reconstruction's checkpoint is not a weighted one
+    with pytest.raises(InputError, match="checkpoint"):
+        infer.run("crash3", example_inputs(), evidence(), n=300_000, seed=4, checkpoint=ck, warn=False)

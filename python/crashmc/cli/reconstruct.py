@@ -107,6 +107,7 @@ def cmd_reconstruct(args) -> int:
             "seed": seed,
             "units": system,
             "evaluations": post.evals,
+            "engine": post.engine,
             "ess": post.ess,
             "prior_ess": post.prior_ess,
             "log_evidence": post.log_evidence,

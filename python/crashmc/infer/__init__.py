@@ -14,9 +14,10 @@ every other input and output) given what was found at the scene.
 ``model`` and ``inputs`` are those of :func:`crashmc.mc.run` (the prior); ``evidence`` a list
 of :class:`Observe`, :class:`Bounds`, :class:`RunOut` and :class:`CrushEnergy` items. The
 Rust engine runs sequential Monte Carlo with likelihood tempering over the latent standard
-normals of every uncertain input (docs/reconstruction.md); weak evidence ends in one step
-(weighted prior proposals), tight evidence is reached through adaptive temperatures with
-resampling and Metropolis moves. Failure (few effective samples, a dominant weight, evidence
+normals of every uncertain input (docs/reconstruction.md): tight evidence is reached through
+adaptive temperatures with resampling and Metropolis moves; weak evidence goes to the weighted
+engine, the forward engine's own proposals weighted in place (all of the budget, memory flat
+in n). Failure (few effective samples, a dominant weight, evidence
 that contradicts the model) is a warning and a flag on the :class:`Posterior`.
 """
 
@@ -34,7 +35,9 @@ from crashmc._arrays import threads_arg
 from crashmc.errors import InputError
 from crashmc.infer.engine import (
     MAX_PARTICLES,
+    STREAM_KEEP,
     TARGET_ESS,
+    StreamPlan,
     build,
     core_problem,
     dask_sweeps,
@@ -44,11 +47,12 @@ from crashmc.infer.engine import (
     kept_sweeps,
     local_sweeps,
     rejuvenate,
+    run_stream,
     temper,
 )
 from crashmc.infer.evidence import Bounds, CrushEnergy, Observe, RunOut, compile_evidence
-from crashmc.infer.posterior import CHECK_TAIL, Check, Posterior, weighted_quantile
-from crashmc.mc.plan import DEFAULT_ACCEPT, MODELS, _status_codes, make_plan
+from crashmc.infer.posterior import CHECK_TAIL, Check, Posterior, StreamStats, weighted_quantile
+from crashmc.mc.plan import DEFAULT_ACCEPT, DEFAULT_OUTPUTS, MODELS, _status_codes, make_plan
 
 __all__ = [
     "Bounds",
@@ -100,10 +104,12 @@ def run(
     * ``particles``: the size of the particle system (default n/64 in [512, 65536], a multiple
       of 256); ``islands``: independent particle systems it is split into (default 16), whose
       spread gives every Monte Carlo error. With weak evidence (the prior proposals keep half
-      their ESS at the posterior) the budget goes into one large weighted prior sample.
+      their ESS at the posterior) the rest of the budget goes to the weighted engine
+      (``Posterior.stream``); fixing ``particles`` keeps the tempered engine.
     * ``accept``: statuses admitted to the posterior (default as mc.run: ok, ill_conditioned).
     * Ctrl-C stops between core calls with KeyboardInterrupt (a system short of β = 1 is not a
-      posterior, so none is returned); with ``checkpoint`` the run resumes from the last stage.
+      posterior, so none is returned); with ``checkpoint`` the run resumes from the last stage
+      (the weighted engine: from the last call's blocks).
     """
     if model not in MODELS:
         raise InputError("model", f"must be one of {', '.join(MODELS)}", model)
@@ -133,40 +139,66 @@ def run(
     spec = (plan, compiled, tuple(codes))
     problem = core_problem(*spec)
     r = build(problem, particles=particles, islands=islands, seed=seed, threads=threads)
-    spent = 0
-    if not fixed and r.ess_fraction_at(1.0) >= TARGET_ESS and n >= 2 * particles + 256:
-        # weak evidence: weighted prior proposals are enough; spend the budget on them
-        big = min(MAX_PARTICLES, (n - r.evals) // 256 * 256)
-        if big > particles:
-            spent = r.evals  # the first system's evaluations, discarded
-            particles, islands = big, default_islands(big)
-            r = build(problem, particles=particles, islands=islands, seed=seed, threads=threads)
-    prior = r.records()
-    sweep = local_sweeps(threads) if client is None else dask_sweeps(client, spec)
     path = None if checkpoint is None else Path(checkpoint)
-    fp = "" if path is None else fingerprint(spec, n=n, particles=particles, islands=islands, seed=seed, spent=spent)
-    info = temper(r, n=n - spent, sweep=sweep, progress=progress, checkpoint=path, fp=fp)
-    draws = None
-    if info["moves"] and not info["budget_exhausted"]:
-        k = kept_sweeps(r, n=n - spent)
-        if k > 0:
-            system_w = r.weights()
-            draws = (*rejuvenate(r, sweeps=k, sweep=sweep, progress=progress), system_w)
-            info["kept_sweeps"] = k
-    post = _posterior(model, plan, compiled, r, prior, info, seed, spent, codes, input_names, output_names, draws)
+    if not fixed and r.ess_fraction_at(1.0) >= TARGET_ESS and n >= 4 * particles:
+        # weak evidence: the forward engine's proposals weighted in place carry it
+        post = _weighted(spec, problem, r, n=n, seed=seed, threads=threads, client=client, progress=progress, checkpoint=path)
+    else:
+        post = _tempered(spec, r, n=n, seed=seed, client=client, threads=threads, progress=progress, checkpoint=path)
     if warn:
         for w in post.warnings:
             warnings.warn(w, ReconstructionWarning, stacklevel=2)
     return post
 
 
-def _posterior(model, plan, compiled, r, prior, info, seed, spent, codes, input_names, output_names, draws=None) -> Posterior:
-    """The Posterior of the tempered system ``r`` or, when given, of its kept draws at β = 1
-    (records, combined weights, within-island weights, the system's own weights)."""
-    if draws is None:
-        rec, w, island_w, system_w = r.records(), r.weights(), np.exp(r.island_log_weights()), None
-    else:
-        rec, w, island_w, system_w = draws
+def _tempered(spec, r, *, n, seed, client, threads, progress, checkpoint) -> Posterior:
+    """Tempers the particle system ``r`` to the posterior, then spends what is left of ``n`` on
+    kept sweeps at β = 1."""
+    prior = r.records()
+    sweep = local_sweeps(threads) if client is None else dask_sweeps(client, spec)
+    fp = "" if checkpoint is None else fingerprint(spec, n=n, particles=r.particles, islands=r.islands, seed=seed)
+    info = temper(r, n=n, sweep=sweep, progress=progress, checkpoint=checkpoint, fp=fp)
+    if info["moves"] and not info["budget_exhausted"]:
+        k = kept_sweeps(r, n=n)
+        if k > 0:
+            system_w = r.weights()
+            rec, w, island_w = rejuvenate(r, sweeps=k, sweep=sweep, progress=progress)
+            info["kept_sweeps"] = k
+            return _posterior(spec, rec, w, island_w, prior, info, seed=seed, r=r, system_w=system_w)
+    return _posterior(spec, r.records(), r.weights(), np.exp(r.island_log_weights()), prior, info, seed=seed, r=r)
+
+
+def _weighted(spec, problem, r, *, n, seed, threads, client, progress, checkpoint) -> Posterior:
+    """The weighted engine on the rest of the budget: the first proposals kept whole (the
+    draws, the checks, the prior sample and every other quantity), every proposal folded into
+    the statistics of the uncertain inputs and the model's default outputs (mc.run's)."""
+    plan, compiled, _ = spec
+    ni, no, na = len(plan.input_names), len(plan.outputs), len(compiled.aux_names)
+    outputs = list(plan.outputs)
+    columns = list(range(ni)) + [ni + outputs.index(o) for o in DEFAULT_OUTPUTS[plan.model]]
+    keep = int(min(STREAM_KEEP, (n - r.evals) // 2))
+    sp = StreamPlan(spec, tuple(columns), n=n - r.evals - keep, seed=seed, keep=keep)
+    stream = sp.study(problem, threads)
+    acc, resumed = run_stream(sp, stream, threads=threads, client=client, progress=progress, checkpoint=checkpoint)
+    kept = stream.kept()
+    ll = kept[:, ni + no + na]
+    w = np.where(np.isfinite(ll), np.exp(np.minimum(ll - stream.ll_ref, 700.0)), 0.0)
+    info = {"betas": [0.0, 1.0], "acceptance": [], "moves": [], "budget_exhausted": False}
+    info.update(proposals=sp.n, kept=keep)
+    if resumed is not None:
+        info["resumed_at_block"] = resumed
+    names = list(plan.input_names) + outputs + list(compiled.aux_names)
+    stats = StreamStats(acc, {names[c]: k for k, c in enumerate(stream.columns)}, stream.ll_ref)
+    evals = r.evals + keep + sp.n
+    return _posterior(spec, kept, w, w, kept, info, seed=seed, stream=stats, evals=evals)
+
+
+def _posterior(spec, rec, w, island_w, prior, info, *, seed, r=None, system_w=None, stream=None, evals=None) -> Posterior:
+    """The Posterior of records ``rec`` with weights ``w`` (``island_w`` within each of ``r``'s
+    islands; one island without ``r``), ``prior`` the prior sample's records; ``stream``: the
+    weighted engine's statistics."""
+    plan, compiled, codes = spec
+    model, input_names, output_names = plan.model, list(plan.input_names), list(plan.outputs)
     ni, no, na = len(input_names), len(output_names), len(compiled.aux_names)
     at = ni + no + na
     k_items = len(compiled.items)
@@ -178,8 +210,14 @@ def _posterior(model, plan, compiled, r, prior, info, seed, spent, codes, input_
             cols.append(at + 2 + k * ITEM_SLOTS + 3 + j)
     values = rec[:, cols]
     admitted = np.isin(prior[:, at + 1].astype(int), codes) & np.isfinite(prior[:, at])
-    prior_values = prior[:, cols].copy()
-    prior_values[~admitted] = np.nan
+    if prior is rec:
+        # the weighted engine's kept proposals are prior and posterior draws at once: the
+        # rows not admitted weigh 0 in the posterior, so one array serves both
+        values[~admitted] = np.nan
+        prior_values = values
+    else:
+        prior_values = prior[:, cols]
+        prior_values[~admitted] = np.nan
     ll0 = prior[:, at]
     lw = np.where(np.isfinite(ll0), ll0, -np.inf)
     if np.isfinite(lw).any():
@@ -210,17 +248,18 @@ def _posterior(model, plan, compiled, r, prior, info, seed, spent, codes, input_
         values=values,
         weights=w,
         island_weights=island_w,
-        islands=r.islands,
-        log_z=np.asarray(r.log_z),
+        islands=1 if r is None else r.islands,
+        log_z=np.zeros(1) if r is None else np.asarray(r.log_z),
         checks=checks,
         info=info,
         prior_values=prior_values,
-        evals=int(r.evals + spent),
-        particles=r.particles,
+        evals=int(r.evals if evals is None else evals),
+        particles=len(w) if r is None else r.particles,
         seed=seed,
         labels=compiled.labels,
         prior_ess=prior_ess,
         input_names=input_names,
         output_names=output_names,
         system_weights=system_w,
+        stream=stream,
     )

@@ -1,4 +1,7 @@
-"""Driving the core's tempered particle system (``_core.InferRun``) a call at a time.
+"""Driving the core's engines a call at a time: the tempered particle system
+(``_core.InferRun``) and, for weak evidence, the weighted stream (``_core.WeightedStream``,
+run by the forward engine's drivers, so it has the same engines, progress, checkpoints and
+Ctrl-C).
 
 Each call (the prior draw, a temperature, a resampling, one Metropolis sweep) is one core
 call with the GIL released; Ctrl-C is turned into a flag checked between calls, and the run
@@ -18,6 +21,8 @@ import pickle
 import struct
 import threading
 from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Optional
 
@@ -26,7 +31,8 @@ import numpy as np
 from crashmc import _core
 from crashmc.errors import InputError
 from crashmc.mc.distributions import core_dist
-from crashmc.mc.engine import atomic_write, deferred_interrupt
+from crashmc.mc.engine import atomic_write, deferred_interrupt, load_checkpoint, run_dask, run_local, save_checkpoint
+from crashmc.mc.plan import DEFAULT_BLOCK_SIZE
 
 #: Target ESS fraction of each tempering step (of the incremental weights within an island).
 TARGET_ESS = 0.5
@@ -227,9 +233,9 @@ def rejuvenate(
 CHECKPOINT_MAGIC = b"CRASHMC-INFER-CHECKPOINT-1\n"
 
 
-def fingerprint(spec: tuple, *, n: int, particles: int, islands: int, seed: int, spent: int) -> str:
-    """What fixes a reconstruction's bits: its problem, budget, particle system and seed."""
-    return hashlib.sha256(pickle.dumps((problem_digest(spec), n, particles, islands, seed, spent))).hexdigest()
+def fingerprint(spec: tuple, *, n: int, particles: int, islands: int, seed: int) -> str:
+    """What fixes a tempered reconstruction's bits: its problem, budget, particle system and seed."""
+    return hashlib.sha256(pickle.dumps((problem_digest(spec), n, particles, islands, seed))).hexdigest()
 
 
 def _save(path: Path, fp: str, run, info: dict, acc: float) -> None:
@@ -325,3 +331,92 @@ def temper(
         if bar is not None:
             bar.close()
     return info
+
+
+# ---- the weighted engine ---------------------------------------------------------------------
+
+#: Histogram bins of each column the weighted engine follows (as mc.run's).
+STREAM_BINS = 8192
+#: Proposals the weighted engine keeps whole (draws, checks, prior sample): few enough that
+#: their records (about 0.5 kB each) stay small beside the engine's time.
+STREAM_KEEP = 1 << 14
+STREAM_MAGIC = b"CRASHMC-INFER-STREAM-1\n"
+#: Rounds of tasks a checkpointed run on Dask is split into (a checkpoint after each).
+DASK_ROUNDS = 16
+
+
+@dataclass(frozen=True)
+class StreamPlan:
+    """What fixes a weighted stream's bits: the problem (``spec`` = plan, compiled evidence,
+    admitted codes), the record columns it follows, its proposals, seed, block size, bins
+    and kept proposals. Picklable: a Dask worker builds the stream from it."""
+
+    spec: tuple
+    columns: tuple
+    n: int
+    seed: int
+    keep: int
+    block_size: int = DEFAULT_BLOCK_SIZE
+    bins: int = STREAM_BINS
+    model: str = "infer"
+
+    @cached_property
+    def fingerprint(self) -> str:
+        fields = (problem_digest(self.spec), self.columns, self.n, self.seed, self.keep, self.block_size, self.bins)
+        return hashlib.sha256(pickle.dumps(fields)).hexdigest()
+
+    def study(self, problem: Optional[_core.InferProblem] = None, threads: Optional[int] = None) -> _core.WeightedStream:
+        """The core's stream (draws and evaluates the kept proposals)."""
+        return _core.WeightedStream(
+            core_problem(*self.spec) if problem is None else problem,
+            list(self.columns),
+            seed=self.seed,
+            n=self.n,
+            block_size=self.block_size,
+            bins=self.bins,
+            keep=self.keep,
+            threads=threads,
+        )
+
+
+def run_stream(plan: StreamPlan, stream, *, threads, client=None, progress: bool = False, checkpoint=None):
+    """All of ``stream``'s proposals, locally (a few blocks a call) or on ``client``'s workers;
+    with ``checkpoint``, the statistics are saved after every call (locally) or round of
+    tasks (on Dask) and a run that finds them continues from them. Returns the accumulator
+    and the block a checkpoint resumed at (None); KeyboardInterrupt if Ctrl-C stopped it."""
+    decode = _core.WeightedAccumulator.from_bytes
+    if client is None:
+        acc, complete, resumed = run_local(
+            plan,
+            stream,
+            threads=threads,
+            progress=progress,
+            checkpoint=checkpoint,
+            blocks_per_call=None,
+            decode=decode,
+            magic=STREAM_MAGIC,
+        )
+        if not complete:
+            raise KeyboardInterrupt
+        return acc, resumed
+    if checkpoint is None:
+        return run_dask(plan, stream, client, decode=decode), None
+    acc, start, resumed = None, 0, None
+    if checkpoint.exists():
+        acc, start = load_checkpoint(checkpoint, plan, stream, decode=decode, magic=STREAM_MAGIC)
+        resumed = start
+    n_blocks = stream.n_blocks
+    per_round = max(1, -(-n_blocks // DASK_ROUNDS))
+    with deferred_interrupt() as interrupted:
+        while start < n_blocks:
+            if interrupted["hit"]:
+                raise KeyboardInterrupt
+            end = min(start + per_round, n_blocks)
+            part = run_dask(plan, stream, client, decode=decode, blocks=(start, end))
+            if acc is None:
+                acc = part
+            else:
+                acc.merge(part)
+            start = end
+            save_checkpoint(checkpoint, plan, acc, start, STREAM_MAGIC)
+    return (acc if acc is not None else stream.empty()), resumed

@@ -33,17 +33,19 @@ def speeds(post, names=("v1", "v2"), display=None):
     display = display or _si
     plt = _plt()
     fig, axes = plt.subplots(1, len(names), figsize=(8.5, 3.6), constrained_layout=True)
-    w = post.weights / post.weights.sum()
     for ax, name in zip(np.atleast_1d(axes), names):
         unit, conv = display(name)
         f = np.vectorize(conv, otypes=[float])
-        x = f(post._column(name))
-        xp = f(post._prior[:, post._col[name]])
-        lo, hi = np.nanpercentile(np.r_[xp, x], [0.5, 99.5])
-        edges = np.linspace(lo, hi, 81)
+        x_si, xp_si = post._column(name), post._prior[:, post._col[name]]
+        lo, hi = np.nanpercentile(np.r_[xp_si, x_si], [0.5, 99.5])
+        edges_si = np.linspace(lo, hi, 81)
+        edges = f(edges_si)
+        xp = f(xp_si)
         ax.hist(xp[np.isfinite(xp)], bins=edges, density=True, histtype="step", color="0.5", lw=1.3, label="prior")
-        ok = np.isfinite(x)
-        ax.hist(x[ok], bins=edges, weights=w[ok], density=True, color="C0", alpha=0.45, label="posterior")
+        # the posterior's mass per bin from its cdf: the weighted engine's histograms of every
+        # proposal where it follows the quantity, the weighted draws otherwise
+        mass = np.diff([post.cdf(name, e) for e in edges_si])
+        ax.stairs(mass / max(mass.sum(), 1e-300) / np.diff(edges), edges, fill=True, color="C0", alpha=0.45, label="posterior")
         q = f(post.quantile(name, [0.05, 0.5, 0.95]))
         for v, ls in zip(q, (":", "-", ":")):
             ax.axvline(v, color="C0", ls=ls, lw=1)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -48,6 +48,28 @@ def weighted_quantile(x: np.ndarray, w: np.ndarray, q) -> np.ndarray:
     return np.interp(q, c, x)
 
 
+class StreamStats:
+    """The weighted engine's statistics of every proposal: its accumulator
+    (``_core.WeightedAccumulator``), the names of the columns it follows (name -> column) and
+    the log likelihood its weights are relative to."""
+
+    def __init__(self, acc, columns: dict, ll_ref: float):
+        self.acc, self.columns, self.ll_ref = acc, dict(columns), float(ll_ref)
+
+    @property
+    def log_evidence(self) -> float:
+        """log of the mean likelihood over all proposals (rejected ones count as zero)."""
+        m = self.acc.weight_sum / self.acc.n
+        return self.ll_ref + math.log(m) if m > 0 else -math.inf
+
+    @property
+    def log_evidence_se(self) -> float:
+        """Delta method: sd(w) / (sqrt(n) mean(w))."""
+        n, m = self.acc.n, self.acc.weight_sum / self.acc.n
+        var = max(0.0, self.acc.weight_sum_sq / n - m * m)
+        return math.sqrt(var / n) / m if m > 0 else math.nan
+
+
 class Posterior:
     """Weighted posterior particles of a reconstruction (see :func:`crashmc.infer.run`).
 
@@ -77,6 +99,7 @@ class Posterior:
         input_names: Sequence[str],
         output_names: Sequence[str],
         system_weights: Optional[np.ndarray] = None,
+        stream: Optional[StreamStats] = None,
     ):
         self.model = model
         self.names = tuple(names)
@@ -108,7 +131,23 @@ class Posterior:
         r = np.exp(g)
         self.log_evidence = float(np.max(log_z) + math.log(r.mean())) if np.isfinite(log_z).any() else -math.inf
         self.log_evidence_se = float(r.std(ddof=1) / math.sqrt(islands) / r.mean()) if islands > 1 and r.mean() > 0 else math.nan
+        #: the weighted engine's statistics of every proposal (None for a tempered run)
+        self.stream = stream
         self.warnings = []
+        #: "tempered" (sequential Monte Carlo) or "weighted" (the forward engine's proposals
+        #: weighted in place)
+        self.engine = "tempered" if stream is None else "weighted"
+        if stream is not None:
+            acc = stream.acc
+            self.ess = float(acc.ess)
+            self.prior_ess = self.ess  # the proposals are the prior's: their ESS is the run's
+            self.max_weight = float(acc.largest_fraction) if acc.weight_sum > 0 else 1.0
+            self.log_evidence, self.log_evidence_se = stream.log_evidence, stream.log_evidence_se
+            if acc.saturated:
+                self.warnings.append(
+                    f"{acc.saturated:,} proposals' likelihood exceeded the reference (the best of the kept "
+                    "proposals) by more than e^9 and their weights were clamped"
+                )
         if self.ess < MIN_ESS:
             self.warnings.append(f"low effective sample size: ESS = {self.ess:.0f} < {MIN_ESS}")
         if self.max_weight > MAX_WEIGHT:
@@ -127,7 +166,12 @@ class Posterior:
                 + ", ".join(f"{c.item} ({c.quantity}, predictive quantile {c.quantile:.2g})" for c in flagged)
             )
         #: True when the run is usable: enough effective samples, no dominant weight, budget met
-        self.degenerate = self.ess < MIN_ESS or self.max_weight > MAX_WEIGHT or bool(info.get("budget_exhausted"))
+        self.degenerate = (
+            self.ess < MIN_ESS
+            or self.max_weight > MAX_WEIGHT
+            or bool(info.get("budget_exhausted"))
+            or bool(stream is not None and stream.acc.saturated)
+        )
         self.contradiction = bool(flagged)
         self.ok = not (self.degenerate or self.contradiction)
 
@@ -138,12 +182,25 @@ class Posterior:
         except KeyError:
             raise InputError("name", f"is not a quantity of this posterior ({', '.join(self.names)})", name) from None
 
+    def _streamed(self, name: str) -> Optional[tuple[Any, int]]:
+        """The weighted engine's statistics and column of ``name``, when it follows it."""
+        k = None if self.stream is None else self.stream.columns.get(name)
+        return None if self.stream is None or k is None else (self.stream.acc, k)
+
     def mean(self, name: str) -> float:
+        streamed = self._streamed(name)
+        if streamed is not None:
+            acc, k = streamed
+            return float(acc.mean(k))
         x = self._column(name)
         ok = np.isfinite(x)
         return float(np.sum(self.weights[ok] * x[ok]) / np.sum(self.weights[ok]))
 
     def std(self, name: str) -> float:
+        streamed = self._streamed(name)
+        if streamed is not None:
+            acc, k = streamed
+            return float(acc.std(k))
         x = self._column(name)
         ok = np.isfinite(x)
         w = self.weights[ok] / np.sum(self.weights[ok])
@@ -151,6 +208,11 @@ class Posterior:
         return float(math.sqrt(max(0.0, np.sum(w * (x[ok] - m) ** 2))))
 
     def quantile(self, name: str, q):
+        streamed = self._streamed(name)
+        if streamed is not None:
+            acc, k = streamed
+            out = np.array([acc.quantile(k, float(v)) for v in np.atleast_1d(q)])
+            return float(out[0]) if np.ndim(q) == 0 else out
         out = weighted_quantile(self._column(name), self.weights, q)
         return float(out) if np.ndim(q) == 0 else out
 
@@ -169,7 +231,10 @@ class Posterior:
             yield slice(g * n, (g + 1) * n)
 
     def mean_se(self, name: str) -> float:
-        """Monte Carlo standard error of the posterior mean (spread of the islands' means)."""
+        """Monte Carlo standard error of the posterior mean: the spread of the islands' means;
+        for the weighted engine's quantities std / sqrt(ESS) (Kish)."""
+        if self._streamed(name) is not None:
+            return self.std(name) / math.sqrt(self.ess) if self.ess > 0 else math.nan
         x = self._column(name)
         m = []
         for s in self._islands():
@@ -179,13 +244,27 @@ class Posterior:
         return float(np.std(m, ddof=1) / math.sqrt(self.islands)) if self.islands > 1 else math.nan
 
     def quantile_se(self, name: str, q) -> np.ndarray | float:
+        """Monte Carlo standard error of quantiles: the spread of the islands' estimates; for
+        the weighted engine's quantities sqrt(q (1 - q) / ESS) / f(x_q), the density f from the
+        quantiles at q ± δ (δ = min(0.02, q/2, (1 - q)/2))."""
+        if self._streamed(name) is not None:
+            qs = np.atleast_1d(np.asarray(q, dtype=float))
+            d = np.minimum(0.02, np.minimum(qs, 1 - qs) / 2)
+            spread = (self.quantile(name, qs + d) - self.quantile(name, qs - d)) / (2 * d)
+            se = np.sqrt(qs * (1 - qs) / max(self.ess, 1e-300)) * spread
+            return float(se[0]) if np.ndim(q) == 0 else se
         x = self._column(name)
         est = np.array([weighted_quantile(x[s], self._island_w[s], np.atleast_1d(q)) for s in self._islands()])
         se = est.std(axis=0, ddof=1) / math.sqrt(self.islands) if self.islands > 1 else np.full(np.size(q), np.nan)
         return float(se[0]) if np.ndim(q) == 0 else se
 
     def cdf(self, name: str, value: float) -> float:
-        """Posterior probability that ``name`` is below ``value`` (ties count half)."""
+        """Posterior probability that ``name`` is below ``value`` (ties count half; for the
+        weighted engine's quantities, from its histogram)."""
+        streamed = self._streamed(name)
+        if streamed is not None:
+            acc, k = streamed
+            return float(acc.cdf(k, float(value)))
         x = self._column(name)
         ok = np.isfinite(x)
         w = self.weights[ok] / self.weights[ok].sum()
@@ -249,11 +328,17 @@ class Posterior:
     def format(self, display: Optional[Callable[[str], tuple[str, Callable[[float], float]]]] = None) -> str:
         """The printed summary; ``display(name)`` gives a quantity's unit label and the map from
         its SI value to the displayed one (default: SI, no unit column)."""
+        if self.stream is None:
+            engine = f"{self.particles:,} particles in {self.islands} islands"
+            ess = f"ESS {self.ess:,.0f} (prior proposals alone: {self.prior_ess:,.1f})"
+            stages = f"; tempering stages {len(self.info.get('betas', [])) - 1}"
+        else:
+            engine = f"weighted engine: {self.stream.acc.n:,} proposals weighted in place, {self.particles:,} kept as draws"
+            ess = f"ESS {self.ess:,.0f} of {self.stream.acc.n:,} proposals"
+            stages = ""
         lines = [
-            f"crashmc reconstruction ({self.model}): {self.evals:,} model evaluations, {self.particles:,} particles "
-            f"in {self.islands} islands, seed {self.seed}",
-            f"ESS {self.ess:,.0f} (prior proposals alone: {self.prior_ess:,.1f}); log evidence "
-            f"{self.log_evidence:.3f} ± {self.log_evidence_se:.3f}; tempering stages {len(self.info.get('betas', [])) - 1}",
+            f"crashmc reconstruction ({self.model}): {self.evals:,} model evaluations, {engine}, seed {self.seed}",
+            f"{ess}; log evidence {self.log_evidence:.3f} ± {self.log_evidence_se:.3f}{stages}",
             "",
             f"{'quantity':<16}{'unit' if display else '':>7}{'prior 5%':>10}{'50%':>10}{'95%':>10}   "
             f"{'post. 5%':>10}{'50%':>10}{'95%':>10}{'mean':>10}",

@@ -124,7 +124,7 @@ def run(
             raise InputError("sampler", "quasi-Monte Carlo designs run locally without checkpoints", sampler)
         acc, complete, label = run_qmc(plan, study, sampler=sampler, threads=threads), True, sampler
     elif engine is None or engine == "local":
-        acc, complete = run_local(
+        acc, complete, _ = run_local(
             plan, study, threads=threads, progress=progress, checkpoint=checkpoint, blocks_per_call=blocks_per_call
         )
         label = "local"

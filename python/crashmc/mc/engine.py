@@ -53,7 +53,7 @@ def deferred_interrupt():
         signal.signal(signal.SIGINT, old)
 
 
-def _load_checkpoint(path: Path, plan, study):
+def load_checkpoint(path: Path, plan, study, *, decode, magic: bytes):
     """The accumulator and next block of a checkpoint, after checking that it belongs to this
     study and is intact: a damaged file is refused with InputError, never trusted."""
     try:
@@ -66,9 +66,9 @@ def _load_checkpoint(path: Path, plan, study):
             "was written by an older crashmc whose random stream differs; delete it to start the study over",
             str(path),
         )
-    if not data.startswith(CHECKPOINT_MAGIC):
-        raise InputError("checkpoint", "is not a crashmc checkpoint file", str(path))
-    body = data[len(CHECKPOINT_MAGIC) :]
+    if not data.startswith(magic):
+        raise InputError("checkpoint", "is not a crashmc checkpoint file of this kind of run", str(path))
+    body = data[len(magic) :]
     corrupt = InputError("checkpoint", "is damaged (truncated or altered); delete it to start the study over", str(path))
     try:
         fp = body[:64].decode("ascii")
@@ -78,7 +78,7 @@ def _load_checkpoint(path: Path, plan, study):
         raise InputError("checkpoint", "belongs to a different study (model, inputs, seed, n or options differ)", str(path))
     try:
         (next_block,) = struct.unpack("<Q", body[64:72])
-        acc = _core.McAccumulator.from_bytes(body[72:])
+        acc = decode(body[72:])
         study.empty().merge(acc)  # the same outputs, shifts, ranges and bins as this study
     except (struct.error, ValueError):
         raise corrupt from None
@@ -88,8 +88,8 @@ def _load_checkpoint(path: Path, plan, study):
     return acc, next_block
 
 
-def _save_checkpoint(path: Path, plan, acc, next_block: int) -> None:
-    atomic_write(path, CHECKPOINT_MAGIC + plan.fingerprint.encode() + struct.pack("<Q", next_block) + acc.to_bytes())
+def save_checkpoint(path: Path, plan, acc, next_block: int, magic: bytes) -> None:
+    atomic_write(path, magic + plan.fingerprint.encode() + struct.pack("<Q", next_block) + acc.to_bytes())
 
 
 def atomic_write(path: Path, payload: bytes) -> None:
@@ -125,12 +125,28 @@ def _fsync_dir(folder: Path) -> None:
 SAMPLES_PER_THREAD_CALL = 1 << 18
 
 
-def run_local(plan, study, *, threads: Optional[int], progress: bool, checkpoint, blocks_per_call: Optional[int]):
+def run_local(
+    plan,
+    study,
+    *,
+    threads: Optional[int],
+    progress: bool,
+    checkpoint,
+    blocks_per_call: Optional[int],
+    decode=_core.McAccumulator.from_bytes,
+    magic: bytes = CHECKPOINT_MAGIC,
+):
+    """Runs ``study``'s blocks a few at a time (see the module's docstring); returns the
+    accumulator and whether every block ran. ``plan`` gives n, block_size, model and
+    fingerprint; ``decode`` and ``magic`` the accumulator's type and the checkpoint's kind
+    (the forward engine's, or the weighted engine's). Also returns the block a checkpoint
+    resumed the run at (None without one)."""
     n_blocks = study.n_blocks
-    acc, start = None, 0  # the first call's statistics start the sum (no empty one to merge into)
+    acc, start, resumed = None, 0, None  # the first call's statistics start the sum (no empty one to merge into)
     path = Path(checkpoint) if checkpoint is not None else None
     if path is not None and path.exists():
-        acc, start = _load_checkpoint(path, plan, study)
+        acc, start = load_checkpoint(path, plan, study, decode=decode, magic=magic)
+        resumed = start
     # 2^18 samples a thread per call (20 to 40 ms here), whatever the block size: each call's fold
     # starts fresh per-thread accumulators (12 outputs x 8192 bins to zero and merge), so few,
     # long calls; Ctrl-C, the progress bar and checkpoints still act within a fraction of a
@@ -154,13 +170,13 @@ def run_local(plan, study, *, threads: Optional[int], progress: bool, checkpoint
                     acc.merge(part)
                 start = end
                 if path is not None:
-                    _save_checkpoint(path, plan, acc, start)
+                    save_checkpoint(path, plan, acc, start, magic)
                 if bar is not None:
                     bar.update(part.n)
     finally:
         if bar is not None:
             bar.close()
-    return (acc if acc is not None else study.empty()), start >= n_blocks
+    return (acc if acc is not None else study.empty()), start >= n_blocks, resumed
 
 
 # ---- Dask ------------------------------------------------------------------------------------
@@ -190,15 +206,17 @@ def _dask_task(plan, start: int, end: int) -> bytes:
     return _worker_study(plan).run(start, end, threads).to_bytes()
 
 
-def run_dask(plan, study, client, *, tasks_per_worker: int = 4):
-    n_blocks = study.n_blocks
+def run_dask(plan, study, client, *, tasks_per_worker: int = 4, decode=_core.McAccumulator.from_bytes, blocks=None):
+    """Blocks ``blocks`` (default all) as tasks on ``client``'s workers, merged here in block
+    order; ``decode`` reads a task's accumulator."""
+    first, n_blocks = (0, study.n_blocks) if blocks is None else blocks
     workers = max(1, len(client.scheduler_info().get("workers", {})))
-    per_task = max(1, -(-n_blocks // (workers * tasks_per_worker)))
-    starts = list(range(0, n_blocks, per_task))
+    per_task = max(1, -(-(n_blocks - first) // (workers * tasks_per_worker)))
+    starts = list(range(first, n_blocks, per_task))
     futures = [client.submit(_dask_task, plan, s, min(s + per_task, n_blocks), pure=False) for s in starts]
     acc = study.empty()
     for blob in client.gather(futures):  # in block order
-        acc.merge(_core.McAccumulator.from_bytes(blob))
+        acc.merge(decode(blob))
     return acc
 
 

@@ -63,6 +63,33 @@ pub fn ln_positive(x: f64) -> f64 {
     s * (hfsq + r) + dk * LN2_LO - hfsq + f + dk * LN2_HI
 }
 
+/// exp x for x in [-708, 709], clamped to that range outside it: fdlibm's `exp` (its
+/// reduction x = k ln 2 + r and its rational approximation on |r| <= ln 2 / 2), branch-free so
+/// that a loop of it vectorizes (the weighted engine's weights). A NaN gives garbage, which
+/// the callers mask.
+#[inline(always)]
+pub fn exp_clamped(x: f64) -> f64 {
+    const LN2_HI: f64 = 6.93147180369123816490e-01;
+    const LN2_LO: f64 = 1.90821492927058770002e-10;
+    const P1: f64 = 1.66666666666666019037e-01;
+    const P2: f64 = -2.77777777770155933842e-03;
+    const P3: f64 = 6.61375632143793436117e-05;
+    const P4: f64 = -1.65339022054652515390e-06;
+    const P5: f64 = 4.13813679705723846039e-08;
+    let x = x.clamp(-708.0, 709.0);
+    // k = round(x / ln 2), as an f64 and as an integer (k in [-1022, 1023])
+    let t = x * core::f64::consts::LOG2_E + TO_INT;
+    let kf = t - TO_INT;
+    let k = (t.to_bits() as i64).wrapping_sub(TO_INT.to_bits() as i64);
+    let hi = x - kf * LN2_HI;
+    let lo = kf * LN2_LO;
+    let r = hi - lo;
+    let rr = r * r;
+    let c = r - rr * (P1 + rr * (P2 + rr * (P3 + rr * (P4 + rr * P5))));
+    let y = 1.0 + (r * c / (2.0 - c) - lo + hi);
+    y * f64::from_bits(((k + 1023) as u64) << 52)
+}
+
 /// sin on |x| <= π/4 (fdlibm's __kernel_sin with no tail).
 #[inline(always)]
 pub(crate) fn kernel_sin<T: Real>(x: T) -> T {

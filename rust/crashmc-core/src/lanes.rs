@@ -304,7 +304,7 @@ impl F64x8 {
     /// The lanes of `self` where `m`, the lanes of `f` (a scalar per lane) elsewhere: patches
     /// the lanes a vector formula does not cover with the scalar code's answer.
     #[inline(always)]
-    fn patch(self, m: M64x8, f: impl Fn(usize) -> f64) -> Self {
+    pub(crate) fn patch(self, m: M64x8, f: impl Fn(usize) -> f64) -> Self {
         let mut r = self;
         for i in 0..LANES {
             if !m.get(i) {

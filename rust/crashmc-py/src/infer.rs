@@ -5,11 +5,15 @@
 
 use std::collections::HashMap;
 
+use crashmc_core::infer::stream::Stream;
 use crashmc_core::infer::{Column, Item, Mover, Problem, Smc, Sweep as CoreSweep};
+use crashmc_core::mc::weighted::{WeightedAccumulator as CoreWeighted, WeightedColumn};
 use crashmc_core::mc::{ProfileSpec, Sampler, Study, StudyError};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyReadwriteArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyBytes;
 
 use crate::mc::{sampled, status_table, study_error, Face, PyDist, PyModel, PyPair, PyProfileSpec};
 use crate::run_detached;
@@ -398,10 +402,205 @@ impl InferRun {
     }
 }
 
+/// The weighted engine on one problem (see `crashmc_core::infer::stream`): `n` of the forward
+/// engine's proposals in blocks of `block_size`, weighted by the evidence, the record columns
+/// of `columns` that vary followed in histograms of `bins`; the first `keep` proposals kept
+/// whole.
+#[pyclass(module = "crashmc._core", frozen)]
+pub struct WeightedStream {
+    inner: Stream,
+}
+
+#[pymethods]
+impl WeightedStream {
+    /// Draws and evaluates the kept proposals (GIL released); errors are crashmc.InputError.
+    #[new]
+    #[pyo3(signature = (problem, columns, *, seed, n, block_size, bins, keep, threads=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        problem: &InferProblem,
+        columns: Vec<usize>,
+        seed: u64,
+        n: u64,
+        block_size: usize,
+        bins: usize,
+        keep: usize,
+        threads: Option<usize>,
+    ) -> PyResult<Self> {
+        let problem = problem.inner.problem.clone();
+        let built = run_detached(py, threads, move || Stream::new(problem, columns, seed, n, block_size, bins, keep))?;
+        Ok(WeightedStream { inner: built.map_err(|e| study_error(py, e))? })
+    }
+
+    #[getter]
+    fn n_blocks(&self) -> u64 {
+        self.inner.n_blocks()
+    }
+
+    #[getter]
+    fn n(&self) -> u64 {
+        self.inner.n()
+    }
+
+    /// The record columns followed (those asked for that vary over the kept proposals).
+    #[getter]
+    fn columns(&self) -> Vec<usize> {
+        self.inner.columns.clone()
+    }
+
+    /// log L of the reference the weights are relative to.
+    #[getter]
+    fn ll_ref(&self) -> f64 {
+        self.inner.ll_ref
+    }
+
+    /// Runs blocks [start, end) with the GIL released; returns their statistics.
+    #[pyo3(signature = (start, end, threads=None))]
+    fn run(&self, py: Python<'_>, start: u64, end: u64, threads: Option<usize>) -> PyResult<WeightedAccumulator> {
+        let stream = &self.inner;
+        Ok(WeightedAccumulator { inner: run_detached(py, threads, || stream.run(start..end))? })
+    }
+
+    fn empty(&self) -> WeightedAccumulator {
+        WeightedAccumulator { inner: self.inner.empty() }
+    }
+
+    /// The kept proposals' records, (keep, record_len), with the predictive CDF values in
+    /// place of the residuals.
+    fn kept<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let r = self.inner.problem.record_len();
+        let mut rec = self.inner.kept().to_vec();
+        self.inner.problem.finish_records(&mut rec);
+        Array2::from_shape_vec((rec.len() / r, r), rec).map(|a| a.into_pyarray(py)).map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+}
+
+/// Mergeable statistics of a weighted stream's blocks.
+#[pyclass(module = "crashmc._core")]
+pub struct WeightedAccumulator {
+    inner: CoreWeighted,
+}
+
+#[pymethods]
+impl WeightedAccumulator {
+    fn merge(&mut self, other: PyRef<'_, WeightedAccumulator>) -> PyResult<()> {
+        self.inner.merge(&other.inner).map_err(PyValueError::new_err)
+    }
+
+    fn to_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        PyBytes::new(py, &self.inner.to_bytes())
+    }
+
+    #[staticmethod]
+    fn from_bytes(data: &[u8]) -> PyResult<Self> {
+        CoreWeighted::from_bytes(data).map(|inner| WeightedAccumulator { inner }).map_err(PyValueError::new_err)
+    }
+
+    #[getter]
+    fn n(&self) -> u64 {
+        self.inner.n
+    }
+
+    #[getter]
+    fn status_counts(&self) -> Vec<u64> {
+        self.inner.status_counts.to_vec()
+    }
+
+    /// Σ w over all proposals (w relative to the reference likelihood).
+    #[getter]
+    fn weight_sum(&self) -> f64 {
+        self.inner.weight_sum()
+    }
+
+    #[getter]
+    fn weight_sum_sq(&self) -> f64 {
+        self.inner.weight_sum_sq()
+    }
+
+    /// The largest single weight over Σ w (NaN without weight).
+    #[getter]
+    fn largest_fraction(&self) -> f64 {
+        if self.inner.total == 0 {
+            f64::NAN
+        } else {
+            self.inner.largest as f64 / self.inner.total as f64
+        }
+    }
+
+    /// Proposals of positive weight.
+    #[getter]
+    fn positive(&self) -> u64 {
+        self.inner.positive
+    }
+
+    /// Proposals whose weight was clamped (a likelihood far above the reference).
+    #[getter]
+    fn saturated(&self) -> u64 {
+        self.inner.saturated
+    }
+
+    #[getter]
+    fn ess(&self) -> f64 {
+        self.inner.ess()
+    }
+
+    /// Σ w of column k's finite values.
+    fn weight(&self, k: usize) -> PyResult<f64> {
+        Ok(self.column(k)?.total() as f64 * crashmc_core::mc::weighted::WEIGHT_UNIT)
+    }
+
+    fn mean(&self, k: usize) -> PyResult<f64> {
+        self.column(k)?;
+        Ok(self.inner.mean(k))
+    }
+
+    fn std(&self, k: usize) -> PyResult<f64> {
+        self.column(k)?;
+        Ok(self.inner.std(k))
+    }
+
+    fn min(&self, k: usize) -> PyResult<f64> {
+        let c = self.column(k)?;
+        Ok(if c.total() == 0 { f64::NAN } else { c.min })
+    }
+
+    fn max(&self, k: usize) -> PyResult<f64> {
+        let c = self.column(k)?;
+        Ok(if c.total() == 0 { f64::NAN } else { c.max })
+    }
+
+    fn quantile(&self, k: usize, q: f64) -> PyResult<f64> {
+        self.column(k)?;
+        Ok(self.inner.quantile(k, q))
+    }
+
+    fn cdf(&self, k: usize, x: f64) -> PyResult<f64> {
+        self.column(k)?;
+        Ok(self.inner.cdf(k, x))
+    }
+
+    /// (weights, lo, hi) of column k's histogram: Σ w per bin.
+    fn histogram<'py>(&self, py: Python<'py>, k: usize) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, f64)> {
+        let c = self.column(k)?;
+        let (lo, hi) = self.inner.ranges[k];
+        let w: Vec<f64> = c.hist().iter().map(|&v| v as f64 * crashmc_core::mc::weighted::WEIGHT_UNIT).collect();
+        Ok((w.into_pyarray(py), lo, hi))
+    }
+}
+
+impl WeightedAccumulator {
+    fn column(&self, k: usize) -> PyResult<&WeightedColumn> {
+        self.inner.columns.get(k).ok_or_else(|| PyValueError::new_err(format!("no followed column {k}")))
+    }
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyColumn>()?;
     m.add_class::<PyEvidence>()?;
     m.add_class::<InferProblem>()?;
     m.add_class::<Sweep>()?;
-    m.add_class::<InferRun>()
+    m.add_class::<InferRun>()?;
+    m.add_class::<WeightedStream>()?;
+    m.add_class::<WeightedAccumulator>()
 }

@@ -61,17 +61,21 @@ pub fn isa() -> Isa {
 ///
 /// ```text
 /// with_isa!(isa; rng: &mut LaneRng = rng, out: &mut [f64] = out => { fill(rng, out) })
+/// with_isa!(isa; x: &[f64] = x; f64 => { x.iter().sum() })  // a block with a value
 /// ```
 macro_rules! with_isa {
-    ($isa:expr; $($arg:ident: $ty:ty = $val:expr),+ => $body:block) => {{
+    ($isa:expr; $($arg:ident: $ty:ty = $val:expr),+ => $body:block) => {
+        $crate::batch::with_isa!($isa; $($arg: $ty = $val),+; () => $body)
+    };
+    ($isa:expr; $($arg:ident: $ty:ty = $val:expr),+; $ret:ty => $body:block) => {{
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx")]
-        unsafe fn avx512($($arg: $ty),*) $body
+        unsafe fn avx512($($arg: $ty),*) -> $ret $body
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2,avx")]
-        unsafe fn avx2($($arg: $ty),*) $body
+        unsafe fn avx2($($arg: $ty),*) -> $ret $body
         #[inline(always)]
-        fn baseline($($arg: $ty),*) $body
+        fn baseline($($arg: $ty),*) -> $ret $body
         match $isa {
             // SAFETY: the caller passes an instruction set this CPU supports.
             #[cfg(target_arch = "x86_64")]

@@ -24,13 +24,17 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
+use crate::batch::{isa, with_isa};
 use crate::crush::{self, Face};
 use crate::fastmath;
-use crate::lanes::LaneBuf;
+use crate::lanes::{F64x8, LaneBuf, Real, LANES};
 use crate::mc::dist::phi;
 use crate::mc::stream::{fill_normals, fill_uniforms, splitmix64, LaneRng};
 use crate::mc::study::Scratch;
 use crate::mc::{Sampler, Study, StudyError, Tile, MAX_IN, TILE};
+use num_traits::Zero;
+
+pub mod stream;
 use crate::status::Status;
 
 /// g (m/s²), §1.
@@ -82,6 +86,18 @@ pub enum Item {
         profiles: [usize; 4],
         rel_sd: f64,
     },
+}
+
+impl Item {
+    /// The model outputs the item reads.
+    pub fn outputs(&self) -> Vec<usize> {
+        match *self {
+            Item::Observe { col: Column::Output(k), .. } | Item::Bounds { col: Column::Output(k), .. } => vec![k],
+            Item::Observe { .. } | Item::Bounds { .. } => vec![],
+            Item::RunOut { vx, vy, .. } => vec![vx, vy],
+            Item::CrushEnergy { energy_loss, pdof, .. } => vec![energy_loss, pdof],
+        }
+    }
 }
 
 /// A reconstruction problem: the study (model and prior), the evidence's own inputs, the
@@ -275,6 +291,17 @@ fn wrap(a: f64) -> f64 {
     }
 }
 
+/// [`wrap`] lane by lane: the same bits (lanes already in (−π, π], nearly all, as they are).
+#[inline(always)]
+fn wrap_lanes(a: F64x8) -> F64x8 {
+    use std::f64::consts::PI;
+    let inside = a.gt(F64x8::splat(-PI)) & a.le(F64x8::splat(PI));
+    if F64x8::all(inside) {
+        return a;
+    }
+    a.patch(inside, |i| wrap(a.0[i]))
+}
+
 impl Problem {
     fn buffers(&self) -> Buffers {
         let (az, au) = self.aux.latent_buffers();
@@ -318,21 +345,102 @@ impl Problem {
         s.fill(&b.sc.z, &b.sc.u, &mut b.sc.tile);
         self.study.solve_tile(m, &mut b.sc, true);
         self.aux.fill(&b.az, &b.au, &mut b.aux);
-        let k_items = self.items.len();
+        self.evaluate_items(m, b, true);
+    }
+
+    /// Each of the first `m` samples' log L and item slots, from the drawn and solved tile in
+    /// `b`: item by item over the tile, in vector lanes for the observations, bounds and
+    /// run-outs (the same bits as sample by sample: the lane arithmetic equals the scalar).
+    /// With `derived` false a run-out's derived values (s, speed, heading) are left unwritten
+    /// and its heading is computed only for a direction: the weighted engine's blocks write no
+    /// records.
+    fn evaluate_items(&self, m: usize, b: &mut Buffers, derived: bool) {
+        with_isa!(isa(); p: &Problem = self, m: usize = m, b: &mut Buffers = b, derived: bool = derived => {
+            p.evaluate_items_body(m, b, derived)
+        })
+    }
+
+    #[inline(always)]
+    fn evaluate_items_body(&self, m: usize, b: &mut Buffers, derived: bool) {
         let Buffers { sc, aux, ll, slots, points, .. } = b;
-        for i in 0..m {
-            let valid = self.accept[sc.status[i] as usize];
-            let mut l_total = if valid { 0.0 } else { f64::NEG_INFINITY };
-            for (k, item) in self.items.iter().enumerate() {
-                let slot = &mut slots[(i * k_items + k) * ITEM_SLOTS..(i * k_items + k + 1) * ITEM_SLOTS];
-                let (l, r1, r2, x) = self.item(item, sc, aux, i, points);
-                slot[0] = l;
-                slot[1] = r1;
-                slot[2] = r2;
-                slot[3..6].copy_from_slice(&x);
-                l_total += if l.is_nan() { f64::NEG_INFINITY } else { l };
+        for (l, &st) in ll[..m].iter_mut().zip(&sc.status[..m]) {
+            *l = if self.accept[st as usize] { 0.0 } else { f64::NEG_INFINITY };
+        }
+        for (k, item) in self.items.iter().enumerate() {
+            // slot j of item k for the tile's samples: TILE values from (k · ITEM_SLOTS + j) · TILE
+            let base = k * ITEM_SLOTS * TILE;
+            let (sc, aux): (&Scratch, &Tile) = (sc, aux);
+            let column = |c: Column| -> &[f64] {
+                match c {
+                    Column::Input(k) => &sc.tile.inputs[k * TILE..(k + 1) * TILE],
+                    Column::Output(k) => &sc.outputs[k * TILE..(k + 1) * TILE],
+                    Column::Aux(k) => &aux.inputs[k * TILE..(k + 1) * TILE],
+                }
+            };
+            let slot = &mut slots[base..base + ITEM_SLOTS * TILE];
+            match *item {
+                Item::Observe { col, value, sd } => {
+                    let y = column(col);
+                    let (own, rest) = slot.split_at_mut(TILE);
+                    for i in 0..m {
+                        let r = (y[i] - value) / sd;
+                        let ok = y[i].is_finite();
+                        let l = if ok { -0.5 * r * r } else { f64::NEG_INFINITY };
+                        (own[i], rest[i]) = (l, if ok { r } else { f64::NAN });
+                        ll[i] += l;
+                    }
+                }
+                Item::Bounds { col, lo, hi } => {
+                    let y = column(col);
+                    let (own, rest) = slot.split_at_mut(TILE);
+                    for i in 0..m {
+                        let l = if y[i] >= lo && y[i] <= hi { 0.0 } else { f64::NEG_INFINITY };
+                        (own[i], rest[i]) = (l, f64::from(u8::from(y[i] <= hi)));
+                        ll[i] += l;
+                    }
+                }
+                Item::RunOut { vx, vy, distance, drag, direction, direction_sd, speed_sd } => {
+                    let (vx, vy) = (column(Column::Output(vx)), column(Column::Output(vy)));
+                    let (d, f) = (column(Column::Aux(distance)), column(Column::Aux(drag)));
+                    for g in 0..m.div_ceil(LANES) {
+                        let at = g * LANES..(g + 1) * LANES;
+                        let (x, y) = (F64x8::load(&vx[at.clone()]), F64x8::load(&vy[at.clone()]));
+                        let (d, f) = (F64x8::load(&d[at.clone()]), F64x8::load(&f[at.clone()]));
+                        let ok = x.is_finite() & y.is_finite() & d.ge(F64x8::zero()) & f.gt(F64x8::zero());
+                        let s = (f * (2.0 * G) * d).sqrt();
+                        let speed = (x * x + y * y).sqrt();
+                        let rs = (speed - s) / speed_sd;
+                        let heading = if direction.is_finite() || derived { (-x).atan2(y) } else { F64x8::zero() };
+                        let mut l = -(rs * rs) * 0.5;
+                        let none = F64x8::splat(f64::NAN);
+                        if direction.is_finite() {
+                            let r2 = wrap_lanes(heading - direction) / direction_sd;
+                            l -= r2 * r2 * 0.5;
+                            F64x8::select(ok, r2, none).store(&mut slot[2 * TILE + at.start..]);
+                        }
+                        F64x8::select(ok, l, F64x8::splat(f64::NEG_INFINITY)).store(&mut slot[at.start..]);
+                        F64x8::select(ok, rs, none).store(&mut slot[TILE + at.start..]);
+                        if derived {
+                            F64x8::select(ok, s, none).store(&mut slot[3 * TILE + at.start..]);
+                            F64x8::select(ok, speed, none).store(&mut slot[4 * TILE + at.start..]);
+                            F64x8::select(ok, heading, none).store(&mut slot[5 * TILE + at.start..]);
+                        }
+                    }
+                    for i in 0..m {
+                        ll[i] += slot[i];
+                    }
+                }
+                Item::CrushEnergy { .. } => {
+                    for i in 0..m {
+                        let (l, r1, r2, x) = self.item(item, sc, aux, i, points);
+                        let l = if l.is_nan() { f64::NEG_INFINITY } else { l };
+                        for (j, v) in [l, r1, r2, x[0], x[1], x[2]].into_iter().enumerate() {
+                            slot[j * TILE + i] = v;
+                        }
+                        ll[i] += l;
+                    }
+                }
             }
-            ll[i] = l_total;
         }
     }
 
@@ -352,7 +460,9 @@ impl Problem {
         row[at] = b.ll[i];
         row[at + 1] = f64::from(b.sc.status[i]);
         let w = ITEM_SLOTS * self.items.len();
-        row[at + 2..at + 2 + w].copy_from_slice(&b.slots[i * w..(i + 1) * w]);
+        for (j, x) in row[at + 2..at + 2 + w].iter_mut().enumerate() {
+            *x = b.slots[j * TILE + i];
+        }
     }
 
     /// (log L, residual or indicator 1, residual 2, derived values) of one item for sample
@@ -999,7 +1109,7 @@ mod tests {
 
     /// Momentum with v1 ~ N(13, 3), v2 ~ N(11, 3), vehicle 2's run-out distance and drag
     /// uncertain; ΔV_1 observed as `dv1` ± `sd`, vehicle 2's run-out when `runout`.
-    fn problem(dv1: f64, sd: f64, runout: bool) -> Problem {
+    pub(crate) fn problem(dv1: f64, sd: f64, runout: bool) -> Problem {
         let model = Model::Momentum(RatioMode::FractionOfCritical);
         let scalars = MomentumInput::NAMES
             .iter()

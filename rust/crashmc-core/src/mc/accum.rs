@@ -19,6 +19,74 @@ fn checked_sum(mut it: impl Iterator<Item = u64>) -> Option<u64> {
     it.try_fold(0u64, |a, c| a.checked_add(c))
 }
 
+/// The slot of `x` in a histogram's counts (under, bins, over): floor(pos) + 1 with pos =
+/// (x - lo) · scale clamped to [-1, bins], so 0 below the range and bins + 1 from its upper
+/// end on. floor in lane arithmetic (a float-to-integer `as` is a saturating conversion,
+/// scalar lane by lane): adding 1.5 · 2^52 to |p| <= 2^51 rounds it to the integer r in the
+/// low significand bits, offset by 2^51; less one where it rounded up. (A NaN pos, 0 · inf on
+/// a range so narrow that bins / (hi - lo) overflows, takes slot 1: bin 0, where x = lo
+/// belongs.)
+#[inline(always)]
+pub(crate) fn bin_slot(x: f64, lo: f64, scale: f64, bins: f64) -> usize {
+    let pos = (x - lo) * scale;
+    let p = if pos < -1.0 {
+        -1.0
+    } else if pos > bins {
+        bins
+    } else {
+        pos
+    };
+    let t = p + TO_INT;
+    let up = u64::from(t - TO_INT > p);
+    (t.to_bits() & SIGNIFICAND).wrapping_add(1).wrapping_sub(up).wrapping_sub(1 << 51) as usize
+}
+
+/// Quantile q in [0, 1] of a histogram's `counts` (under, bins, over) over `range`,
+/// interpolated linearly within a bin and clamped to the exact [min, max]: the error is at
+/// most one bin width. NaN where the quantile falls outside the range.
+pub(crate) fn hist_quantile(counts: &[f64], range: (f64, f64), min: f64, max: f64, q: f64) -> f64 {
+    let total: f64 = counts.iter().sum();
+    if !(total > 0.0) || !(0.0..=1.0).contains(&q) {
+        return f64::NAN;
+    }
+    if q == 0.0 {
+        return min;
+    }
+    if q == 1.0 {
+        return max;
+    }
+    let (under, over, hist) = (counts[0], counts[counts.len() - 1], &counts[1..counts.len() - 1]);
+    let target = q * total;
+    if target <= under || target > total - over {
+        return f64::NAN;
+    }
+    let (lo, hi) = range;
+    let width = (hi - lo) / hist.len() as f64;
+    let mut cum = under;
+    for (b, &c) in hist.iter().enumerate() {
+        let next = cum + c;
+        if next >= target && c > 0.0 {
+            let x = lo + (b as f64 + (target - cum) / c) * width;
+            return x.clamp(min, max);
+        }
+        cum = next;
+    }
+    max
+}
+
+/// Counts each sample's status code into `counts` (a code at or above [`Status::ALL`]'s
+/// length is not counted; the engine makes none): a pass per code of byte compares, not an
+/// increment per sample (a chain through one counter in memory, 2% of a study in `perf`).
+pub(crate) fn count_status_codes(counts: &mut [u64; Status::ALL.len()], status: &[u8]) {
+    // byte counters, so that a vector compare-and-add covers 16 to 64 samples; at most 255
+    // samples a chunk, so they cannot wrap
+    for chunk in status.chunks(255) {
+        for (code, count) in counts.iter_mut().enumerate() {
+            *count += u64::from(chunk.iter().fold(0u8, |n, &s| n + u8::from(usize::from(s) == code)));
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct OutputStats {
     pub count: u64,
@@ -153,25 +221,10 @@ impl Tally<'_> {
                     // plain compares: x is finite where ok (f64::min's NaN rule costs a blend)
                     min[l] = if ok & (x < min[l]) { x } else { min[l] };
                     max[l] = if ok & (x > max[l]) { x } else { max[l] };
-                    // The slot is floor(pos) + 1 with pos clamped to [-1, bins]: 0 below the
-                    // range, bins + 1 from its upper end on. floor in lane arithmetic (a
-                    // float-to-integer `as` is a saturating conversion, scalar lane by lane):
-                    // adding 1.5 · 2^52 to |p| <= 2^51 rounds it to the integer r in the low
-                    // significand bits, offset by 2^51; less one where it rounded up. (A NaN
-                    // pos, 0 · inf on a range so narrow that bins / (hi - lo) overflows, takes
-                    // slot 1: bin 0, where x = lo belongs.)
-                    let pos = (x - lo) * scale;
-                    let p = if pos < -1.0 {
-                        -1.0
-                    } else if pos > bins {
-                        bins
-                    } else {
-                        pos
-                    };
-                    let t = p + TO_INT;
-                    let up = u64::from(t - TO_INT > p);
-                    let floor_plus_1 = (t.to_bits() & SIGNIFICAND).wrapping_add(1).wrapping_sub(up).wrapping_sub(1 << 51);
-                    slot[l] = if ok { floor_plus_1 as usize } else { skipped };
+                    // computed for every lane, then selected: a select stays in vector lanes,
+                    // a call in one arm of the `if` became a branch per value
+                    let b = bin_slot(x, lo, scale, bins);
+                    slot[l] = if ok { b } else { skipped };
                 }
             }
             for slot in &slot_buf[..span] {
@@ -202,18 +255,9 @@ impl Accumulator {
         Accumulator { n: 0, status_counts: [0; Status::ALL.len()], outputs, shifts, ranges, bins, scale }
     }
 
-    /// Counts each sample's status code (a code at or above [`Status::ALL`]'s length is not
-    /// counted; the engine makes none): a pass
-    /// per code of byte compares, not an increment per sample (a chain through one counter
-    /// in memory, 2% of a study in `perf`).
+    /// Counts each sample's status code ([`count_status_codes`]).
     pub fn count_statuses(&mut self, status: &[u8]) {
-        // byte counters, so that a vector compare-and-add covers 16 to 64 samples; at most
-        // 255 samples a chunk, so they cannot wrap
-        for chunk in status.chunks(255) {
-            for (code, count) in self.status_counts.iter_mut().enumerate() {
-                *count += u64::from(chunk.iter().fold(0u8, |n, &s| n + u8::from(usize::from(s) == code)));
-            }
-        }
+        count_status_codes(&mut self.status_counts, status)
     }
 
     /// Records every accepted finite value of `values` for output `k`: partial sums about
@@ -309,31 +353,8 @@ impl Accumulator {
     /// (range / bins). NaN where the quantile falls outside the histogram range.
     pub fn quantile(&self, k: usize, q: f64) -> f64 {
         let o = &self.outputs[k];
-        if o.count == 0 || !(0.0..=1.0).contains(&q) {
-            return f64::NAN;
-        }
-        if q == 0.0 {
-            return o.min;
-        }
-        if q == 1.0 {
-            return o.max;
-        }
-        let target = q * o.count as f64;
-        if target <= o.under() as f64 || target > (o.count - o.over()) as f64 {
-            return f64::NAN;
-        }
-        let (lo, hi) = self.ranges[k];
-        let width = (hi - lo) / self.bins as f64;
-        let mut cum = o.under() as f64;
-        for (b, &c) in o.hist().iter().enumerate() {
-            let next = cum + c as f64;
-            if next >= target && c > 0 {
-                let x = lo + (b as f64 + (target - cum) / c as f64) * width;
-                return x.clamp(o.min, o.max);
-            }
-            cum = next;
-        }
-        o.max
+        let counts: Vec<f64> = o.counts.iter().map(|&c| c as f64).collect();
+        hist_quantile(&counts, self.ranges[k], o.min, o.max, q)
     }
 
     /// The invariants every accumulator built by [`Self::new`] and [`Self::push`] keeps: finite

@@ -9,6 +9,7 @@
 //! * [`run`]: runs of blocks, designs of uniforms, raw samples;
 //! * [`exact`]: an exact (fixed-point) summation accumulator;
 //! * [`accum`]: mergeable streaming statistics (moments, min/max, fine histograms);
+//! * [`weighted`]: the same for weighted samples (quantized weights, weighted histograms);
 //! * [`stream`]: the random stream (eight xoshiro256++ lanes, ziggurat normals).
 //!
 //! Dependencies point down: `run` → `study` → `sampling` → `spec` → `dist`.
@@ -26,6 +27,7 @@ pub mod sampling;
 pub mod spec;
 pub mod stream;
 pub mod study;
+pub mod weighted;
 mod ziggurat_tables;
 
 pub use accum::Accumulator;

@@ -33,32 +33,16 @@ impl Study {
         Accumulator::new(self.shifts.clone(), self.ranges.clone(), self.bins)
     }
 
-    /// Runs `work(i, acc, scratch)` for every `i` in `items` on the current rayon pool, with one
-    /// accumulator and scratch per worker thread, whichever items it takes; returns the sum of
-    /// the workers' accumulators (or None when no item ran). Items are handed out one by one,
-    /// so a thread slowed by the VM's neighbours gets fewer of them. (rayon's fold made a fresh
-    /// accumulator, bins × outputs × 8 bytes, per piece, so its pieces had to be few and large,
-    /// and the last one ran alone.) Merges are exact, so which thread ran which item does not
-    /// change the bits.
+    /// [`per_worker`] with this study's accumulators and scratch.
     fn per_worker(&self, items: Range<u64>, work: impl Fn(u64, &mut Accumulator, &mut Scratch) + Sync) -> Option<Accumulator> {
-        let slots: Vec<Mutex<Option<(Accumulator, Scratch)>>> =
-            (0..rayon::current_num_threads().max(1)).map(|_| Mutex::new(None)).collect();
-        items.into_par_iter().for_each(|i| {
-            let slot = &slots[rayon::current_thread_index().unwrap_or(0) % slots.len()];
-            let mut slot = slot.lock().unwrap_or_else(|e| e.into_inner());
-            let (acc, sc) = slot.get_or_insert_with(|| (self.empty_accumulator(), self.scratch()));
-            work(i, acc, sc);
-        });
-        // The first worker's accumulator is the sum the others join: no fresh one (bins ×
-        // outputs × 8 bytes to zero) and merge pass (with the same change in `run_local`, a
-        // one-sample `mc.run` went from 0.84 to 0.43 ms).
-        let mut parts = slots.into_iter().filter_map(|s| s.into_inner().unwrap_or_else(|e| e.into_inner()).map(|(a, _)| a));
-        let mut acc = parts.next()?;
-        // Same study, so merge cannot fail.
-        for a in parts {
-            let _ = acc.merge(&a);
-        }
-        Some(acc)
+        per_worker(
+            items,
+            || (self.empty_accumulator(), self.scratch()),
+            work,
+            |acc, a| {
+                let _ = acc.merge(a); // same study, so merge cannot fail
+            },
+        )
     }
 
     fn run_block(&self, b: u64, acc: &mut Accumulator, sc: &mut Scratch) {
@@ -200,6 +184,37 @@ impl Study {
         }
         s
     }
+}
+
+/// Runs `work(i, acc, scratch)` for every `i` in `items` on the current rayon pool, with one
+/// accumulator and scratch per worker thread (made by `init`), whichever items it takes;
+/// returns the sum of the workers' accumulators (or None when no item ran). Items are handed
+/// out one by one, so a thread slowed by the VM's neighbours gets fewer of them. (rayon's fold
+/// made a fresh accumulator, bins × outputs × 8 bytes, per piece, so its pieces had to be few
+/// and large, and the last one ran alone.) Merges must be exact, so that which thread ran
+/// which item does not change the bits.
+pub(crate) fn per_worker<A: Send, S: Send>(
+    items: Range<u64>,
+    init: impl Fn() -> (A, S) + Sync,
+    work: impl Fn(u64, &mut A, &mut S) + Sync,
+    merge: impl Fn(&mut A, &A),
+) -> Option<A> {
+    let slots: Vec<Mutex<Option<(A, S)>>> = (0..rayon::current_num_threads().max(1)).map(|_| Mutex::new(None)).collect();
+    items.into_par_iter().for_each(|i| {
+        let slot = &slots[rayon::current_thread_index().unwrap_or(0) % slots.len()];
+        let mut slot = slot.lock().unwrap_or_else(|e| e.into_inner());
+        let (acc, sc) = slot.get_or_insert_with(&init);
+        work(i, acc, sc);
+    });
+    // The first worker's accumulator is the sum the others join: no fresh one (bins ×
+    // outputs × 8 bytes to zero) and merge pass (with the same change in `run_local`, a
+    // one-sample `mc.run` went from 0.84 to 0.43 ms).
+    let mut parts = slots.into_iter().filter_map(|s| s.into_inner().unwrap_or_else(|e| e.into_inner()).map(|(a, _)| a));
+    let mut acc = parts.next()?;
+    for a in parts {
+        merge(&mut acc, &a);
+    }
+    Some(acc)
 }
 
 #[cfg(test)]

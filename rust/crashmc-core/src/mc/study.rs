@@ -68,6 +68,28 @@ struct Pilot {
     outputs: Vec<f64>,
 }
 
+/// Draws a whole tile of `sampler`'s inputs from `rng`: all its normals into `z`, then all its
+/// uniforms into `u`, mapped to inputs by [`Sampler::fill`].
+pub(crate) fn draw_tile(sampler: &Sampler, rng: &mut LaneRng, z: &mut LaneBuf, u: &mut LaneBuf, tile: &mut Tile) {
+    let isa = isa();
+    normals_into(isa, rng, z);
+    with_isa!(isa; sampler: &Sampler = sampler, rng: &mut LaneRng = rng, z: &LaneBuf = z, u: &mut LaneBuf = u, tile: &mut Tile = tile => {
+        // this body is compiled for the ISA: the fill inlines into it
+        uniforms_generic(rng, u);
+        sampler.fill(z, u, tile)
+    })
+}
+
+/// A histogram range from a pilot's [min, max]: widened by half its span on either side.
+pub(crate) fn pilot_range(lo: f64, hi: f64) -> (f64, f64) {
+    if !(lo <= hi) {
+        return (-1.0, 1.0); // no pilot value: any range will do
+    }
+    let span = hi - lo;
+    let pad = if span > 0.0 { 0.5 * span } else { 1e-6 * lo.abs().max(1e-300) };
+    (lo - pad, hi + pad)
+}
+
 impl Study {
     /// Validates the study, then fixes the statistics' shifts (the nominal solve) and
     /// histogram ranges (a pilot over block 0, widened by half its span on each side); the
@@ -129,6 +151,16 @@ impl Study {
         Ok(study)
     }
 
+    /// Stores `outputs` too (indices into [`Model::output_names`]) when a tile is solved with
+    /// `all` false, beside those the statistics read.
+    pub(crate) fn store_outputs(&mut self, outputs: impl IntoIterator<Item = usize>) {
+        for k in outputs {
+            if let Some(s) = self.stored.get_mut(k) {
+                *s = true;
+            }
+        }
+    }
+
     /// The crush profiles' specs (crash3), in [`crate::mc::spec::PROFILE_NAMES`] order.
     pub fn profiles(&self) -> &[ProfileSpec] {
         &self.sampler.profiles
@@ -143,7 +175,7 @@ impl Study {
         self.n.div_ceil(self.block_size as u64)
     }
 
-    pub(super) fn block_len(&self, b: u64) -> usize {
+    pub(crate) fn block_len(&self, b: u64) -> usize {
         let start = b * self.block_size as u64;
         (self.n.saturating_sub(start)).min(self.block_size as u64) as usize
     }
@@ -167,14 +199,8 @@ impl Study {
 
     /// Draws a whole tile from the block's stream: all its normals, then all its uniforms,
     /// mapped to inputs by [`Sampler::fill`].
-    fn sample_tile(&self, rng: &mut LaneRng, sc: &mut Scratch) {
-        let isa = isa();
-        normals_into(isa, rng, &mut sc.z);
-        with_isa!(isa; sampler: &Sampler = &self.sampler, rng: &mut LaneRng = rng, sc: &mut Scratch = sc => {
-            // this body is compiled for the ISA: the fill inlines into it
-            uniforms_generic(rng, &mut sc.u);
-            sampler.fill(&sc.z, &sc.u, &mut sc.tile)
-        })
+    pub(crate) fn sample_tile(&self, rng: &mut LaneRng, sc: &mut Scratch) {
+        draw_tile(&self.sampler, rng, &mut sc.z, &mut sc.u, &mut sc.tile)
     }
 
     /// Maps up to [`TILE`] rows of a design into the tile's inputs ([`Sampler::map_uniforms`]).
@@ -349,16 +375,7 @@ impl Study {
                 }
             }
         });
-        let ranges = (0..k)
-            .map(|j| {
-                if !(lo[j] <= hi[j]) {
-                    return (-1.0, 1.0); // no pilot value: any range will do
-                }
-                let span = hi[j] - lo[j];
-                let pad = if span > 0.0 { 0.5 * span } else { 1e-6 * lo[j].abs().max(1e-300) };
-                (lo[j] - pad, hi[j] + pad)
-            })
-            .collect();
+        let ranges = (0..k).map(|j| pilot_range(lo[j], hi[j])).collect();
         (ranges, keep.then_some(kept))
     }
 

@@ -44,7 +44,7 @@ fx = [f(e) for e in x[:-1]] + [mp.mpf(1)]
 
 
 def table(name, values):
-    rows = [", ".join(repr(float(e)) for e in values[k:k + 4]) for k in range(0, len(values), 4)]
+    rows = [", ".join(repr(float(e)) for e in values[k : k + 4]) for k in range(0, len(values), 4)]
     return f"pub(crate) static {name}: [f64; {len(values)}] = [\n    " + ",\n    ".join(rows) + ",\n];\n"
 
 

@@ -1,0 +1,319 @@
+//! The weighted engine (§13, docs/reconstruction.md): the forward engine's proposals weighted
+//! in place by the evidence, for evidence weak enough that the prior's own draws carry it.
+//!
+//! Block `b` of a stream with seed `s` draws the study's samples exactly as block `b` of the
+//! forward engine (`mc.run` with seed `s` and the same block size), tile by tile; the
+//! evidence inputs come from a second stream keyed by (s, b). Each sample's likelihood
+//! relative to the largest among the first `keep` proposals is its weight ([`crate::mc::weighted::quantize`]), and
+//! the tracked columns fold into a [`WeightedAccumulator`]: memory is one accumulator per
+//! worker, whatever n. The first `keep` proposals are also kept whole, a weighted sample for
+//! what the statistics do not cover (other quantities, joint draws, the evidence checks).
+//!
+//! Reproducibility: every block's draws depend on (seed, block) only and the accumulators
+//! merge exactly, so a stream gives the same bits for any thread count, split into calls or
+//! engine.
+
+use core::ops::Range;
+
+use rayon::prelude::*;
+
+use super::{Buffers, Item, Problem};
+use crate::mc::run::per_worker;
+use crate::mc::stream::{splitmix64, LaneRng};
+use crate::mc::study::{draw_tile, pilot_range};
+use crate::mc::weighted::{quantize_all, WeightedAccumulator, WeightedBlockSums};
+use crate::mc::{Study, StudyError, TILE};
+
+/// Salt of the evidence inputs' stream (distinct from every study block's).
+const AUX_STREAM: u64 = 0xA0C5_5EED_0000_0001;
+
+/// A validated weighted stream: the problem, the record columns it follows, its size, and
+/// what its first `keep` proposals fixed (the reference likelihood, histogram ranges, shifts).
+#[derive(Clone, Debug)]
+pub struct Stream {
+    pub problem: Problem,
+    /// the problem's study with this stream's seed, size and block size
+    study: Study,
+    /// record columns ([`Problem::record_len`] layout: inputs, outputs, evidence inputs)
+    /// followed: those asked for that vary over the kept proposals
+    pub columns: Vec<usize>,
+    /// log L of the reference: the largest among the kept proposals (0 when none is finite)
+    pub ll_ref: f64,
+    pub keep: usize,
+    /// raw records of the first `keep` proposals
+    kept: Vec<f64>,
+    shifts: Vec<f64>,
+    ranges: Vec<(f64, f64)>,
+    bins: usize,
+}
+
+/// Per-thread buffers of a stream's blocks.
+pub struct StreamScratch {
+    b: Buffers,
+    sums: WeightedBlockSums,
+    wq: Vec<u64>,
+    wf: Vec<f64>,
+}
+
+impl Stream {
+    /// `n` proposals of `problem` with `seed` in blocks of `block_size`, following those of
+    /// record columns `columns` that vary, in histograms of `bins`; the first `keep` (at most
+    /// n) are kept whole and fix the reference likelihood, the followed columns and the
+    /// histogram ranges.
+    pub fn new(
+        problem: Problem,
+        columns: Vec<usize>,
+        seed: u64,
+        n: u64,
+        block_size: usize,
+        bins: usize,
+        keep: usize,
+    ) -> Result<Stream, StudyError> {
+        let width = problem.ll_at();
+        if let Some(c) = columns.iter().find(|&&c| c >= width) {
+            return Err(StudyError::option("columns", format!("column {c} is not an input, output or evidence input")));
+        }
+        if block_size == 0 {
+            return Err(StudyError::option("block_size", "must be > 0"));
+        }
+        if bins == 0 || bins > 1 << 24 {
+            return Err(StudyError::option("bins", "must be in [1, 2^24]"));
+        }
+        if n == 0 || keep == 0 || keep as u64 > n {
+            return Err(StudyError::option("keep", "must be in [1, n] with n >= 1"));
+        }
+        let mut study = problem.study.clone();
+        (study.seed, study.n, study.block_size) = (seed, n, block_size);
+        // the blocks store only the outputs the columns and the items read
+        let (ni, no) = (problem.n_inputs(), problem.n_outputs());
+        study.store_outputs(columns.iter().filter(|&&c| c >= ni && c < ni + no).map(|&c| c - ni));
+        study.store_outputs(problem.items.iter().flat_map(Item::outputs));
+        let mut s = Stream { problem, study, columns, ll_ref: 0.0, keep, kept: Vec::new(), shifts: Vec::new(), ranges: Vec::new(), bins };
+        s.kept = s.first_records(keep);
+        let (r, at) = (s.problem.record_len(), s.problem.ll_at());
+        // columns constant over the kept proposals are constants of the prior: not followed
+        let varies = |c: usize| {
+            let mut values = s.kept.chunks_exact(r).map(|row| row[c]).filter(|x| x.is_finite());
+            values.next().is_some_and(|first| values.any(|x| x != first))
+        };
+        s.columns.retain(|&c| varies(c));
+        let max_ll = s.kept.chunks_exact(r).map(|row| row[at]).filter(|l| l.is_finite()).fold(f64::NEG_INFINITY, f64::max);
+        s.ll_ref = if max_ll.is_finite() { max_ll } else { 0.0 };
+        // ranges and shifts from the prior values of the admitted kept proposals
+        let admitted = |row: &&[f64]| s.problem.accept.get(row[at + 1] as usize).copied().unwrap_or(false);
+        let spans: Vec<(f64, f64)> = s
+            .columns
+            .iter()
+            .map(|&c| {
+                s.kept
+                    .chunks_exact(r)
+                    .filter(admitted)
+                    .map(|row| row[c])
+                    .filter(|x| x.is_finite())
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)))
+            })
+            .collect();
+        s.ranges = spans.iter().map(|&(lo, hi)| pilot_range(lo, hi)).collect();
+        s.shifts = spans.iter().map(|&(lo, hi)| if lo <= hi { 0.5 * (lo + hi) } else { 0.0 }).collect();
+        Ok(s)
+    }
+
+    pub fn n(&self) -> u64 {
+        self.study.n
+    }
+
+    pub fn n_blocks(&self) -> u64 {
+        self.study.n_blocks()
+    }
+
+    pub fn empty(&self) -> WeightedAccumulator {
+        WeightedAccumulator::new(self.shifts.clone(), self.ranges.clone(), self.bins)
+    }
+
+    /// Raw records ([`Problem::record_len`] each) of the first `keep` proposals.
+    pub fn kept(&self) -> &[f64] {
+        &self.kept
+    }
+
+    fn scratch(&self) -> StreamScratch {
+        StreamScratch {
+            b: self.problem.buffers(),
+            sums: WeightedBlockSums::new(self.columns.len()),
+            wq: vec![0; TILE],
+            wf: vec![0.0; TILE],
+        }
+    }
+
+    /// Draws, solves and evaluates block `b` a tile at a time, handing each tile (its first
+    /// `m` proposals in `buf`) to `f`: the one place a stream's proposals come from.
+    /// With `all` false only the outputs the stream reads are stored (the records need all).
+    fn tiles(&self, b: u64, buf: &mut Buffers, all: bool, mut f: impl FnMut(&Buffers, usize)) {
+        let mut rng = self.study.block_stream(b);
+        let mut aux_rng = LaneRng::new(splitmix64(splitmix64(splitmix64(splitmix64(self.study.seed) ^ b) ^ AUX_STREAM)));
+        let len = self.study.block_len(b);
+        let mut start = 0;
+        while start < len {
+            let m = TILE.min(len - start);
+            self.study.sample_tile(&mut rng, &mut buf.sc);
+            draw_tile(&self.problem.aux, &mut aux_rng, &mut buf.az, &mut buf.au, &mut buf.aux);
+            self.study.solve_tile(m, &mut buf.sc, all);
+            self.problem.evaluate_items(m, buf, all);
+            f(buf, m);
+            start += m;
+        }
+    }
+
+    /// Raw records of the first `k` proposals (blocks in parallel).
+    fn first_records(&self, k: usize) -> Vec<f64> {
+        let (r, bs) = (self.problem.record_len(), self.study.block_size);
+        let mut out = vec![f64::NAN; k * r];
+        out.par_chunks_mut(bs * r).enumerate().for_each_init(
+            || self.problem.buffers(),
+            |buf, (b, chunk)| {
+                let mut done = 0;
+                self.tiles(b as u64, buf, true, |buf, m| {
+                    let m = m.min(chunk.len() / r - done);
+                    for i in 0..m {
+                        self.problem.write_record(buf, i, &mut chunk[(done + i) * r..(done + i + 1) * r]);
+                    }
+                    done += m;
+                });
+            },
+        );
+        out
+    }
+
+    /// Values of record column `c` of the first `m` proposals of the evaluated tile.
+    fn column<'a>(&self, buf: &'a Buffers, c: usize, m: usize) -> &'a [f64] {
+        let (ni, no) = (self.problem.n_inputs(), self.problem.n_outputs());
+        let (data, k) = if c < ni {
+            (&buf.sc.tile.inputs[..], c)
+        } else if c < ni + no {
+            (&buf.sc.outputs[..], c - ni)
+        } else {
+            (&buf.aux.inputs[..], c - ni - no)
+        };
+        &data[k * TILE..k * TILE + m]
+    }
+
+    fn run_block(&self, b: u64, acc: &mut WeightedAccumulator, sc: &mut StreamScratch) {
+        let StreamScratch { b: buf, sums, wq, wf } = sc;
+        self.tiles(b, buf, false, |buf, m| {
+            acc.count_statuses(&buf.sc.status[..m]);
+            let saturated = quantize_all(&buf.ll[..m], self.ll_ref, &mut wq[..m], &mut wf[..m]);
+            acc.push_weights(&wq[..m], &wf[..m], saturated, sums);
+            for (k, &c) in self.columns.iter().enumerate() {
+                acc.push_column(k, self.column(buf, c, m), &wq[..m], &wf[..m], sums);
+            }
+        });
+        acc.n += self.study.block_len(b) as u64;
+        acc.end_block(sums);
+    }
+
+    /// Runs blocks `blocks` (clipped to the stream) on the current rayon pool.
+    pub fn run(&self, blocks: Range<u64>) -> WeightedAccumulator {
+        let blocks = blocks.start.min(self.n_blocks())..blocks.end.min(self.n_blocks());
+        per_worker(
+            blocks,
+            || (self.empty(), self.scratch()),
+            |b, acc, sc| self.run_block(b, acc, sc),
+            |acc, a| {
+                let _ = acc.merge(a); // same stream, so merge cannot fail
+            },
+        )
+        .unwrap_or_else(|| self.empty())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::infer::tests::problem;
+    use crate::infer::{Column, Item};
+    use crate::mc::weighted::quantize;
+    use crate::mc::Accumulator;
+    use crate::momentum::{MomentumInput, MomentumOutput};
+    use crate::status::Status;
+
+    fn stream(p: Problem, columns: Vec<usize>, n: u64, keep: usize) -> Stream {
+        Stream::new(p, columns, 7, n, 1000, 512, keep).unwrap()
+    }
+
+    /// The proposals are the forward engine's samples: the kept records' inputs and outputs
+    /// are those of the study's first samples with the same seed and block size, bit for bit.
+    #[test]
+    fn the_proposals_are_the_forward_engines_samples() {
+        let p = problem(6.5, 0.5, true);
+        let s = stream(p.clone(), vec![], 5000, 2500);
+        let mut study = p.study.clone();
+        (study.seed, study.n, study.block_size) = (7, 5000, 1000);
+        let forward = study.samples(2500);
+        let (r, ni, no) = (p.record_len(), p.n_inputs(), p.n_outputs());
+        for (j, row) in s.kept().chunks_exact(r).enumerate() {
+            for (k, (x, col)) in row[..ni].iter().zip(&forward.inputs).enumerate() {
+                assert_eq!(x.to_bits(), col[j].to_bits(), "input {k} of sample {j}");
+            }
+            for (k, (x, col)) in row[ni..ni + no].iter().zip(&forward.outputs).enumerate() {
+                assert_eq!(x.to_bits(), col[j].to_bits(), "output {k} of sample {j}");
+            }
+            assert_eq!(row[p.ll_at() + 1], f64::from(forward.status[j]));
+        }
+    }
+
+    /// The weights and statistics of the blocks (which store only the outputs they read) are
+    /// those of the kept records (which store all): with every proposal kept, the weight total
+    /// is the records' exactly, and the weighted mean theirs to rounding.
+    #[test]
+    fn the_blocks_weigh_as_the_records_do() {
+        let p = problem(6.5, 0.5, true);
+        let (ni, r, at) = (p.n_inputs(), p.record_len(), p.ll_at());
+        let dv1 = ni + MomentumOutput::NAMES.iter().position(|x| *x == "delta_v1").unwrap();
+        let s = stream(p, vec![dv1], 6000, 6000);
+        let acc = s.run(0..s.n_blocks());
+        let rows: Vec<&[f64]> = s.kept().chunks_exact(r).collect();
+        let w: Vec<(u64, f64)> = rows.iter().map(|row| quantize(row[at] - s.ll_ref)).map(|(q, f, _)| (q, f)).collect();
+        assert_eq!(acc.total, w.iter().map(|&(q, _)| u128::from(q)).sum::<u128>());
+        assert!(acc.positive > 100 && acc.positive < 6000, "{} proposals of positive weight", acc.positive);
+        let sw: f64 = w.iter().map(|x| x.1).sum();
+        let mean = rows.iter().zip(&w).map(|(row, x)| x.1 * row[dv1]).sum::<f64>() / sw;
+        assert!((acc.mean(0) - mean).abs() < 1e-12 * mean.abs(), "{} against {mean}", acc.mean(0));
+    }
+
+    /// Any split of the blocks over calls and any thread count gives the same bits; with
+    /// evidence that every admitted sample meets, the weighted statistics are the forward
+    /// engine's (counts as weights), within rounding of the different shifts.
+    #[test]
+    fn streams_merge_exactly_and_uniform_weights_give_the_forward_statistics() {
+        let mut p = problem(6.5, 0.5, false);
+        let dv1 = MomentumOutput::NAMES.iter().position(|x| *x == "delta_v1").unwrap();
+        let v1 = MomentumInput::NAMES.iter().position(|x| *x == "v1").unwrap();
+        p.items = vec![Item::Bounds { col: Column::Input(v1), lo: -1e9, hi: 1e9 }];
+        let ni = p.n_inputs();
+        let s = stream(p.clone(), vec![v1, ni + dv1], 20_000, 3000);
+        let run = |threads: usize, splits: &[u64]| {
+            crate::batch::install(Some(threads), || {
+                let mut acc = s.empty();
+                for w in splits.windows(2) {
+                    acc.merge(&s.run(w[0]..w[1])).unwrap();
+                }
+                acc
+            })
+            .unwrap()
+        };
+        let whole = run(1, &[0, 20]);
+        assert_eq!(whole.to_bytes(), run(2, &[0, 20]).to_bytes());
+        assert_eq!(whole.to_bytes(), run(2, &[0, 3, 4, 11, 20]).to_bytes());
+        let scalars = p.study.sampler.scalars.clone();
+        let study = Study::new(p.study.model, scalars, vec![], vec![], vec![dv1], p.accept, p.accept, 7, 20_000, 1000, 512).unwrap();
+        let fwd: Accumulator = study.run(0..20);
+        assert_eq!(whole.n, 20_000);
+        let ok = fwd.status_counts[Status::Ok as usize];
+        assert_eq!(whole.positive, ok);
+        assert_eq!(whole.total, u128::from(ok) << crate::mc::weighted::WEIGHT_BITS);
+        assert!((whole.mean(1) - fwd.mean(0)).abs() < 1e-12 * fwd.mean(0).abs());
+        let n = fwd.outputs[0].count as f64;
+        let sd = fwd.std(0) * ((n - 1.0) / n).sqrt(); // the weighted std is the population one
+        assert!((whole.std(1) - sd).abs() < 1e-10 * sd);
+        assert!((whole.ess() - ok as f64).abs() < 1e-9 * ok as f64);
+    }
+}
