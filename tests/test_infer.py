@@ -86,8 +86,16 @@ def test_weak_evidence_runs_the_weighted_engine_on_the_whole_budget():
         assert abs(post.mean(name) - kept_mean) < 4 * post.std(name) / math.sqrt(post.particles)
         q30 = post.quantile(name, 0.3)
         assert abs(post.cdf(name, q30) - 0.3) < 1e-6
-    # a quantity the stream does not follow comes from the kept draws
-    assert "energy" not in post.stream.columns and np.isfinite(post.quantile("v1x_after", 0.5))
+    # a quantity the stream does not follow comes from the kept draws, with their error
+    assert "closing_speed_before" not in post.stream.columns
+    x = post.samples(resample=False)["closing_speed_before"]
+    assert post.quantile("closing_speed_before", 0.5) == weighted_quantile(x, post.weights, 0.5)
+    assert 0 < post.mean_se("closing_speed_before") < post.std("closing_speed_before") / 50
+    # the followed quantities' errors are the stream's: smaller by about sqrt(M / K)
+    ratio = post.mean_se("v1") / (post.std("v1") / math.sqrt(post.ess))
+    assert 0.5 < ratio < 2, ratio
+    with pytest.raises(InputError, match="q"):
+        post.quantile("v1", 1.5)
 
 
 def test_weighted_engine_matches_quadrature_within_monte_carlo_error():

@@ -179,6 +179,9 @@ def test_foreign_and_damaged_reconstruction_checkpoints_are_refused(tmp_path):
         ck.write_bytes(damaged)
         with pytest.raises(InputError, match="checkpoint"):
             infer.run("crash3", inputs, ev, n=200_000, seed=1, checkpoint=ck, warn=False)
+    ck.write_bytes(b"CRASHMC-INFER-CHECKPOINT-1\n" + good[len(CHECKPOINT_MAGIC) :])
+    with pytest.raises(InputError, match="older crashmc"):
+        infer.run("crash3", inputs, ev, n=200_000, seed=1, checkpoint=ck, warn=False)
     ck.write_bytes(good)
     again = infer.run("crash3", inputs, ev, n=200_000, seed=1, checkpoint=ck, warn=False)
     np.testing.assert_array_equal(again.samples(resample=False)["v1"], post.samples(resample=False)["v1"])

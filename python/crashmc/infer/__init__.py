@@ -97,10 +97,12 @@ def run(
     * ``seed`` fixes the result bit for bit, whatever ``threads``.
     * ``engine``: None (this machine) or a ``dask.distributed.Client``: the Metropolis
       sweeps (nearly all of the model evaluations) run as tasks of whole tiles of particles on
-      its workers; the prior draw, temperatures and resampling stay here. The same bits as a
-      local run, also when a worker dies and its tasks run again.
-    * ``checkpoint``: a file that receives the particle system after every tempering stage; a
-      run that finds one (of the same reconstruction) continues from it to the same bits.
+      its workers, the prior draw, temperatures and resampling stay here; the weighted engine
+      runs its blocks as tasks. The same bits as a local run, also when a worker dies and its
+      tasks run again.
+    * ``checkpoint``: a file that receives the particle system after every tempering stage
+      (the weighted engine: its statistics after every call, or round of Dask tasks); a run
+      that finds one (of the same reconstruction) continues from it to the same bits.
     * ``particles``: the size of the particle system (default n/64 in [512, 65536], a multiple
       of 256); ``islands``: independent particle systems it is split into (default 16), whose
       spread gives every Monte Carlo error. With weak evidence (the prior proposals keep half

@@ -230,7 +230,10 @@ def rejuvenate(
 
 # ---- checkpoints --------------------------------------------------------------------------------
 
-CHECKPOINT_MAGIC = b"CRASHMC-INFER-CHECKPOINT-1\n"
+# The number changes with what the fingerprint covers: a format-1 file's fingerprint also
+# held the evaluations of a discarded first system.
+CHECKPOINT_MAGIC = b"CRASHMC-INFER-CHECKPOINT-2\n"
+OLDER_CHECKPOINT_MAGICS = (b"CRASHMC-INFER-CHECKPOINT-1\n",)
 
 
 def fingerprint(spec: tuple, *, n: int, particles: int, islands: int, seed: int) -> str:
@@ -251,6 +254,8 @@ def _load(path: Path, fp: str, run) -> tuple[dict, float]:
         data = path.read_bytes()
     except OSError as exc:
         raise InputError("checkpoint", f"cannot be read ({exc.strerror})", str(path)) from None
+    if data.startswith(OLDER_CHECKPOINT_MAGICS):
+        raise InputError("checkpoint", "was written by an older crashmc; delete it to start the reconstruction over", str(path))
     if not data.startswith(CHECKPOINT_MAGIC):
         raise InputError("checkpoint", "is not a crashmc reconstruction checkpoint", str(path))
     body = data[len(CHECKPOINT_MAGIC) :]

@@ -74,7 +74,8 @@ class Posterior:
     """Weighted posterior particles of a reconstruction (see :func:`crashmc.infer.run`).
 
     ``mean``, ``std``, ``quantile`` of any input, output, evidence input or derived value
-    (``names``); ``mean_se``, ``quantile_se`` their Monte Carlo errors from the islands;
+    (``names``); ``mean_se``, ``quantile_se`` their Monte Carlo errors (from the islands of the
+    tempered engine, by the delta method for the weighted engine, ``stream``);
     ``ess``, ``log_evidence`` (natural log, unnormalized Gaussian factors as in §13) and
     ``log_evidence_se``; ``checks``; ``ok`` and ``warnings`` report failure."""
 
@@ -146,7 +147,7 @@ class Posterior:
             if acc.saturated:
                 self.warnings.append(
                     f"{acc.saturated:,} proposals' likelihood exceeded the reference (the best of the kept "
-                    "proposals) by more than e^9 and their weights were clamped"
+                    "proposals) by more than a factor of 1024 (e^6.9) and their weights were clamped"
                 )
         if self.ess < MIN_ESS:
             self.warnings.append(f"low effective sample size: ESS = {self.ess:.0f} < {MIN_ESS}")
@@ -208,6 +209,8 @@ class Posterior:
         return float(math.sqrt(max(0.0, np.sum(w * (x[ok] - m) ** 2))))
 
     def quantile(self, name: str, q):
+        if not np.all((np.asarray(q) >= 0) & (np.asarray(q) <= 1)):
+            raise InputError("q", "must be probabilities in [0, 1]", q)
         streamed = self._streamed(name)
         if streamed is not None:
             acc, k = streamed
@@ -230,11 +233,27 @@ class Posterior:
         for g in range(self.islands):
             yield slice(g * n, (g + 1) * n)
 
+    def _delta_var(self, x: np.ndarray, h: np.ndarray, streamed: bool) -> float:
+        """The weighted engine's Monte Carlo variance of a self-normalized estimate whose
+        influence on proposal i is h_i (x_i - mean for a mean, 1[x_i <= x_q] - q for a
+        quantile's probability): Σ w² h² / (Σ w)² over the M proposals it averages, estimated
+        from the kept proposals (M of the stream for a quantity it follows, the kept K for
+        others)."""
+        ok = np.isfinite(x) & np.isfinite(h)
+        w = self.weights[ok]
+        sw = w.sum()
+        if not sw > 0:
+            return math.nan
+        k = len(self.weights)
+        m = self.stream.acc.n if self.stream is not None and streamed else k
+        return float(k * np.sum(w**2 * h[ok] ** 2) / (sw * sw) / m)
+
     def mean_se(self, name: str) -> float:
-        """Monte Carlo standard error of the posterior mean: the spread of the islands' means;
-        for the weighted engine's quantities std / sqrt(ESS) (Kish)."""
-        if self._streamed(name) is not None:
-            return self.std(name) / math.sqrt(self.ess) if self.ess > 0 else math.nan
+        """Monte Carlo standard error of the posterior mean: the spread of the islands' means
+        (tempered engine), or the delta method (weighted engine)."""
+        if self.stream is not None:
+            x = self._column(name)
+            return math.sqrt(self._delta_var(x, x - self.mean(name), self._streamed(name) is not None))
         x = self._column(name)
         m = []
         for s in self._islands():
@@ -244,15 +263,21 @@ class Posterior:
         return float(np.std(m, ddof=1) / math.sqrt(self.islands)) if self.islands > 1 else math.nan
 
     def quantile_se(self, name: str, q) -> np.ndarray | float:
-        """Monte Carlo standard error of quantiles: the spread of the islands' estimates; for
-        the weighted engine's quantities sqrt(q (1 - q) / ESS) / f(x_q), the density f from the
-        quantiles at q ± δ (δ = min(0.02, q/2, (1 - q)/2))."""
-        if self._streamed(name) is not None:
+        """Monte Carlo standard error of quantiles: the spread of the islands' estimates
+        (tempered engine), or (weighted engine) the delta method's error of the probability
+        below the quantile over the density there, from the quantiles at q ± δ
+        (δ = min(0.02, q/2, (1 - q)/2)); NaN at q = 0 and 1 (the extremes)."""
+        if self.stream is not None:
+            x, streamed = self._column(name), self._streamed(name) is not None
             qs = np.atleast_1d(np.asarray(q, dtype=float))
-            d = np.minimum(0.02, np.minimum(qs, 1 - qs) / 2)
-            spread = (self.quantile(name, qs + d) - self.quantile(name, qs - d)) / (2 * d)
-            se = np.sqrt(qs * (1 - qs) / max(self.ess, 1e-300)) * spread
-            return float(se[0]) if np.ndim(q) == 0 else se
+            xq = np.atleast_1d(self.quantile(name, qs))
+            out = np.full(qs.shape, math.nan)
+            for j, (p, v) in enumerate(zip(qs, xq)):
+                d = min(0.02, p / 2, (1 - p) / 2)
+                if d > 0:
+                    spread = (self.quantile(name, p + d) - self.quantile(name, p - d)) / (2 * d)
+                    out[j] = math.sqrt(self._delta_var(x, (x <= v) - p, streamed)) * spread
+            return float(out[0]) if np.ndim(q) == 0 else out
         x = self._column(name)
         est = np.array([weighted_quantile(x[s], self._island_w[s], np.atleast_1d(q)) for s in self._islands()])
         se = est.std(axis=0, ddof=1) / math.sqrt(self.islands) if self.islands > 1 else np.full(np.size(q), np.nan)

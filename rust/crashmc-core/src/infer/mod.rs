@@ -26,13 +26,11 @@ use rayon::prelude::*;
 
 use crate::batch::{isa, with_isa};
 use crate::crush::{self, Face};
-use crate::fastmath;
 use crate::lanes::{F64x8, LaneBuf, Real, LANES};
 use crate::mc::dist::phi;
 use crate::mc::stream::{fill_normals, fill_uniforms, splitmix64, LaneRng};
 use crate::mc::study::Scratch;
 use crate::mc::{Sampler, Study, StudyError, Tile, MAX_IN, TILE};
-use num_traits::Zero;
 
 pub mod stream;
 use crate::status::Status;
@@ -215,7 +213,8 @@ impl Problem {
 }
 
 /// Per-thread buffers of an evaluation: the tile's draws, inputs and outputs, the evidence
-/// inputs, and per particle log L and its items' slots ([`ITEM_SLOTS`] each, particle-major).
+/// inputs, and per particle log L and its items' slots ([`ITEM_SLOTS`] each; item-major
+/// columns of [`TILE`]: slot j of item k at (k · ITEM_SLOTS + j) · TILE).
 struct Buffers {
     sc: Scratch,
     aux: Tile,
@@ -289,6 +288,39 @@ fn wrap(a: f64) -> f64 {
     } else {
         w
     }
+}
+
+/// A run-out's terms for post-impact velocity (x, y), distance d and drag f, for one sample
+/// or eight: (whether they are usable, log L, the speed residual, the direction residual
+/// (0 without a direction), s, speed, heading (0 when neither a direction nor `heading` asks
+/// for it)). The one source of the run-out factor (§13).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn runout_terms<T: Real>(
+    x: T,
+    y: T,
+    d: T,
+    f: T,
+    direction: f64,
+    direction_sd: f64,
+    speed_sd: f64,
+    heading: bool,
+    wrap: impl Fn(T) -> T,
+) -> (T::Mask, T, T, T, T, T, T) {
+    let ok = x.is_finite() & y.is_finite() & d.ge(T::zero()) & f.gt(T::zero());
+    let s = (f * (2.0 * G) * d).sqrt();
+    let speed = (x * x + y * y).sqrt();
+    let rs = (speed - s) / speed_sd;
+    let heading = if direction.is_finite() || heading { (-x).atan2(y) } else { T::zero() };
+    let mut l = -(rs * rs) * 0.5;
+    let mut r2 = T::zero();
+    if direction.is_finite() {
+        r2 = wrap(heading - direction) / direction_sd;
+        l -= r2 * r2 * 0.5;
+    }
+    // NaN (inf - inf) counts as impossible, as does an unusable sample
+    let l = T::select(ok & !l.is_nan(), l, T::splat(f64::NEG_INFINITY));
+    (ok, l, rs, r2, s, speed, heading)
 }
 
 /// [`wrap`] lane by lane: the same bits (lanes already in (−π, π], nearly all, as they are).
@@ -385,7 +417,7 @@ impl Problem {
                     for i in 0..m {
                         let r = (y[i] - value) / sd;
                         let ok = y[i].is_finite();
-                        let l = if ok { -0.5 * r * r } else { f64::NEG_INFINITY };
+                        let l = if ok && !r.is_nan() { -0.5 * r * r } else { f64::NEG_INFINITY };
                         (own[i], rest[i]) = (l, if ok { r } else { f64::NAN });
                         ll[i] += l;
                     }
@@ -406,20 +438,14 @@ impl Problem {
                         let at = g * LANES..(g + 1) * LANES;
                         let (x, y) = (F64x8::load(&vx[at.clone()]), F64x8::load(&vy[at.clone()]));
                         let (d, f) = (F64x8::load(&d[at.clone()]), F64x8::load(&f[at.clone()]));
-                        let ok = x.is_finite() & y.is_finite() & d.ge(F64x8::zero()) & f.gt(F64x8::zero());
-                        let s = (f * (2.0 * G) * d).sqrt();
-                        let speed = (x * x + y * y).sqrt();
-                        let rs = (speed - s) / speed_sd;
-                        let heading = if direction.is_finite() || derived { (-x).atan2(y) } else { F64x8::zero() };
-                        let mut l = -(rs * rs) * 0.5;
+                        let (ok, l, rs, r2, s, speed, heading) =
+                            runout_terms(x, y, d, f, direction, direction_sd, speed_sd, derived, wrap_lanes);
                         let none = F64x8::splat(f64::NAN);
+                        l.store(&mut slot[at.start..]);
+                        F64x8::select(ok, rs, none).store(&mut slot[TILE + at.start..]);
                         if direction.is_finite() {
-                            let r2 = wrap_lanes(heading - direction) / direction_sd;
-                            l -= r2 * r2 * 0.5;
                             F64x8::select(ok, r2, none).store(&mut slot[2 * TILE + at.start..]);
                         }
-                        F64x8::select(ok, l, F64x8::splat(f64::NEG_INFINITY)).store(&mut slot[at.start..]);
-                        F64x8::select(ok, rs, none).store(&mut slot[TILE + at.start..]);
                         if derived {
                             F64x8::select(ok, s, none).store(&mut slot[3 * TILE + at.start..]);
                             F64x8::select(ok, speed, none).store(&mut slot[4 * TILE + at.start..]);
@@ -433,11 +459,10 @@ impl Problem {
                 Item::CrushEnergy { .. } => {
                     for i in 0..m {
                         let (l, r1, r2, x) = self.item(item, sc, aux, i, points);
-                        let l = if l.is_nan() { f64::NEG_INFINITY } else { l };
                         for (j, v) in [l, r1, r2, x[0], x[1], x[2]].into_iter().enumerate() {
                             slot[j * TILE + i] = v;
                         }
-                        ll[i] += l;
+                        ll[i] += if l.is_nan() { f64::NEG_INFINITY } else { l };
                     }
                 }
             }
@@ -466,7 +491,8 @@ impl Problem {
     }
 
     /// (log L, residual or indicator 1, residual 2, derived values) of one item for sample
-    /// `i` of the evaluated tile (`sc`, `aux`).
+    /// `i` of the evaluated tile (`sc`, `aux`): how a crush-energy item is evaluated, and the
+    /// sample-by-sample reference the tests hold the lane paths of the others to.
     fn item(&self, item: &Item, sc: &Scratch, aux: &Tile, i: usize, points: &mut (Vec<f64>, Vec<f64>)) -> (f64, f64, f64, [f64; 3]) {
         let value = |c: Column| match c {
             Column::Input(k) => sc.tile.inputs[k * TILE + i],
@@ -491,22 +517,13 @@ impl Problem {
                 (if inside { 0.0 } else { f64::NEG_INFINITY }, f64::from(u8::from(y <= hi)), f64::NAN, NAN3)
             }
             Item::RunOut { vx, vy, distance, drag, direction, direction_sd, speed_sd } => {
-                let (vx, vy) = (output(vx), output(vy));
+                let (x, y) = (output(vx), output(vy));
                 let (d, f) = (aux.inputs[distance * TILE + i], aux.inputs[drag * TILE + i]);
-                if !(vx.is_finite() && vy.is_finite() && d >= 0.0 && f > 0.0) {
+                let (ok, l, rs, r2, s, speed, heading) = runout_terms(x, y, d, f, direction, direction_sd, speed_sd, true, wrap);
+                if !ok {
                     return NONE;
                 }
-                let s = (2.0 * f * G * d).sqrt();
-                let speed = (vx * vx + vy * vy).sqrt();
-                let rs = (speed - s) / speed_sd;
-                let heading = fastmath::atan2(-vx, vy);
-                let mut ll = -0.5 * rs * rs;
-                let mut r2 = f64::NAN;
-                if direction.is_finite() {
-                    r2 = wrap(heading - direction) / direction_sd;
-                    ll -= 0.5 * r2 * r2;
-                }
-                (ll, rs, r2, [s, speed, heading])
+                (l, rs, if direction.is_finite() { r2 } else { f64::NAN }, [s, speed, heading])
             }
             Item::CrushEnergy { energy_loss, pdof, theta, faces, a, b, profiles, rel_sd } => {
                 let (loss, pdof, theta) = (output(energy_loss), output(pdof), sc.tile.inputs[theta * TILE + i]);
@@ -1158,6 +1175,56 @@ mod tests {
             smc
         })
         .unwrap()
+    }
+
+    /// The lane paths of the observations, bounds and run-outs (with and without a direction,
+    /// derived values written or not) give the bits of [`Problem::item`] sample by sample,
+    /// with unusable samples (non-finite outputs, a negative distance, zero or infinite drag
+    /// with zero distance) among them.
+    #[test]
+    fn lane_evaluation_is_the_sample_by_sample_evaluation() {
+        let mut p = problem(6.5, 0.5, true);
+        let out = |n: &str| MomentumOutput::NAMES.iter().position(|x| *x == n).unwrap();
+        let v1 = MomentumInput::NAMES.iter().position(|x| *x == "v1").unwrap();
+        let (vx, vy) = (out("v2x_after"), out("v2y_after"));
+        p.items.extend([
+            Item::Observe { col: Column::Input(v1), value: 14.0, sd: 2.0 },
+            Item::Bounds { col: Column::Output(out("delta_v2")), lo: 3.0, hi: 9.0 },
+            Item::RunOut { vx, vy, distance: 0, drag: 1, direction: f64::NAN, direction_sd: f64::NAN, speed_sd: 0.7 },
+            Item::RunOut { vx, vy, distance: 0, drag: 1, direction: 3.1, direction_sd: 0.2, speed_sd: 0.4 },
+        ]);
+        let (d, m) = (p.dim(), 203); // a ragged tile
+        let mut rng = LaneRng::new(5);
+        let mut z = vec![0.0; (m * d).div_ceil(8) * 8];
+        fill_normals(&mut rng, &mut z);
+        let mut b = p.buffers();
+        p.evaluate_tile(&z[..m * d], m, &mut b);
+        // unusable samples: non-finite outputs and evidence inputs out of their domain
+        let (ddv1, ddv2) = (out("delta_v1"), out("delta_v2"));
+        for (i, (k, v)) in [(ddv1, f64::NAN), (vx, f64::INFINITY), (vy, f64::NAN), (ddv2, f64::NAN)].into_iter().enumerate() {
+            b.sc.outputs[k * TILE + 3 * i] = v;
+        }
+        b.aux.inputs[20] = -1.0; // distance
+        b.aux.inputs[TILE + 21] = 0.0; // drag
+        (b.aux.inputs[22], b.aux.inputs[TILE + 22]) = (0.0, f64::INFINITY); // inf · 0
+        for derived in [true, false] {
+            b.slots.fill(f64::NAN);
+            p.evaluate_items(m, &mut b, derived);
+            for i in 0..m {
+                let mut total = if p.accept[b.sc.status[i] as usize] { 0.0 } else { f64::NEG_INFINITY };
+                for (k, item) in p.items.iter().enumerate() {
+                    let (l, r1, r2, x) = p.item(item, &b.sc, &b.aux, i, &mut (Vec::new(), Vec::new()));
+                    let got: Vec<u64> = (0..ITEM_SLOTS).map(|j| b.slots[(k * ITEM_SLOTS + j) * TILE + i].to_bits()).collect();
+                    let want = [l, r1, r2, x[0], x[1], x[2]];
+                    let used = if derived || !matches!(item, Item::RunOut { .. }) { 6 } else { 3 };
+                    let want: Vec<u64> =
+                        want.iter().enumerate().map(|(j, v)| if j < used { *v } else { f64::NAN }).map(f64::to_bits).collect();
+                    assert_eq!(got, want, "item {k}, sample {i}, derived {derived}");
+                    total += if l.is_nan() { f64::NEG_INFINITY } else { l };
+                }
+                assert_eq!(b.ll[i].to_bits(), total.to_bits(), "log L of sample {i}");
+            }
+        }
     }
 
     #[test]

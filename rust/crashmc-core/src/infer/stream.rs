@@ -39,7 +39,6 @@ pub struct Stream {
     pub columns: Vec<usize>,
     /// log L of the reference: the largest among the kept proposals (0 when none is finite)
     pub ll_ref: f64,
-    pub keep: usize,
     /// raw records of the first `keep` proposals
     kept: Vec<f64>,
     shifts: Vec<f64>,
@@ -88,7 +87,7 @@ impl Stream {
         let (ni, no) = (problem.n_inputs(), problem.n_outputs());
         study.store_outputs(columns.iter().filter(|&&c| c >= ni && c < ni + no).map(|&c| c - ni));
         study.store_outputs(problem.items.iter().flat_map(Item::outputs));
-        let mut s = Stream { problem, study, columns, ll_ref: 0.0, keep, kept: Vec::new(), shifts: Vec::new(), ranges: Vec::new(), bins };
+        let mut s = Stream { problem, study, columns, ll_ref: 0.0, kept: Vec::new(), shifts: Vec::new(), ranges: Vec::new(), bins };
         s.kept = s.first_records(keep);
         let (r, at) = (s.problem.record_len(), s.problem.ll_at());
         // columns constant over the kept proposals are constants of the prior: not followed

@@ -6,8 +6,8 @@
 //! every statistic, so they agree with one another. Per column: histograms of summed weights
 //! (integers: u64 bins that take at most [`FLUSH_SAMPLES`] samples' weights, flushed into u128
 //! totals, so the per-sample scatter is a 64-bit add and a short run's statistics stay small),
-//! exact sums of w (x - c) and w (x - c)² about a shift c, min and max of the positively
-//! weighted values; over all samples the weight total, Σ w² (exact) and the largest weight.
+//! sums of w (x - c) and w (x - c)² about a shift c (f64 lane sums within a block, in a fixed
+//! order, added exactly at its end), min and max of the positively weighted values; over all samples the weight total, Σ w² (exact) and the largest weight.
 //! Every part merges exactly, so any partition of the blocks into calls, threads or machines
 //! gives the same bits.
 
@@ -262,11 +262,13 @@ impl WeightedAccumulator {
     }
 
     /// Adds the samples' quantized weights `wq` (and `wf`, the same as f64 weights) to the
-    /// totals; `saturated` of them were clamped. In lanes (a tile's Σ wq fits a u64: 2^52 ×
-    /// TILE), the largest as an f64 (exact below 2^53).
-    /// Called for each tile before its columns are pushed: it flushes the bins when they would
-    /// otherwise take more than [`FLUSH_SAMPLES`] samples' weights.
+    /// totals; `saturated` of them were clamped. In lanes (a lane's Σ wq fits a u64 for up to
+    /// [`FLUSH_SAMPLES`] samples of at most 2^42), the largest as an f64 (exact below 2^53).
+    /// Called for each tile (at most [`FLUSH_SAMPLES`] samples) before its columns are pushed:
+    /// it flushes the bins when they would otherwise take more than [`FLUSH_SAMPLES`] samples'
+    /// weights.
     pub fn push_weights(&mut self, wq: &[u64], wf: &[f64], saturated: u64, sums: &mut WeightedBlockSums) {
+        assert!(wq.len() as u64 <= FLUSH_SAMPLES, "push_weights takes at most FLUSH_SAMPLES samples a call");
         if self.pending_samples + wq.len() as u64 > FLUSH_SAMPLES {
             self.flush();
         }
