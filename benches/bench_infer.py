@@ -196,12 +196,12 @@ def throughput(rounds: int, quick: bool = False) -> None:
     from crashmc.infer.engine import StreamPlan, run_stream
     from crashmc.infer.evidence import compile_evidence
     from crashmc.mc.engine import run_local
-    from crashmc.mc.plan import DEFAULT_ACCEPT, DEFAULT_OUTPUTS, _status_codes, make_plan
+    from crashmc.mc.plan import DEFAULT_ACCEPT, DEFAULT_OUTPUTS, make_plan, status_codes
 
     plan = make_plan("momentum", prior(), n=1, seed=0, outputs="all")
     ins, outs = list(plan.input_names), list(plan.outputs)
     comp = compile_evidence("momentum", ins, outs, weak_items())
-    spec = (plan, comp, tuple(_status_codes(DEFAULT_ACCEPT)))
+    spec = (plan, comp, tuple(status_codes(DEFAULT_ACCEPT)))
     ni = len(ins)
     cols = (*range(ni), *(ni + outs.index(o) for o in DEFAULT_OUTPUTS["momentum"]))  # as infer.run's
     print(f"{'n':>12}{'weighted M/s':>14}{'forward M/s':>13}{'ratio best':>12}{'ratio median':>14}   (engines alone)")

@@ -52,7 +52,7 @@ from crashmc.infer.engine import (
 )
 from crashmc.infer.evidence import Bounds, CrushEnergy, Observe, RunOut, compile_evidence
 from crashmc.infer.posterior import CHECK_TAIL, Check, Posterior, StreamStats, weighted_quantile
-from crashmc.mc.plan import DEFAULT_ACCEPT, DEFAULT_OUTPUTS, MODELS, _status_codes, make_plan
+from crashmc.mc.plan import DEFAULT_ACCEPT, DEFAULT_OUTPUTS, MODELS, make_plan, status_codes
 
 __all__ = [
     "Bounds",
@@ -128,7 +128,7 @@ def run(
     plan = make_plan(model, inputs, n=1, seed=0, outputs="all", accept=accept)
     input_names, output_names = list(plan.input_names), list(plan.outputs)
     compiled = compile_evidence(model, input_names, output_names, evidence)
-    codes = _status_codes(accept)
+    codes = status_codes(accept)
     fixed = particles is not None
     if particles is None:
         particles = default_particles(int(n))

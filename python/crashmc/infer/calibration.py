@@ -18,7 +18,7 @@ import sys
 import numpy as np
 
 from crashmc.mc.example import example_inputs
-from crashmc.mc.plan import DEFAULT_ACCEPT, _status_codes, make_plan
+from crashmc.mc.plan import DEFAULT_ACCEPT, make_plan, status_codes
 
 SD1, SD2 = 0.35, 0.5
 LEVELS = (0.5, 0.9, 0.95)
@@ -30,7 +30,7 @@ def draw_truths(k: int, seed: int) -> dict:
     plan = make_plan("crash3", example_inputs(), n=max(4 * k, 4096), seed=seed, outputs="all")
     study = plan.study()
     inputs, _, outputs, status = study.samples(plan.n)
-    ok = np.isin(status, _status_codes(DEFAULT_ACCEPT))
+    ok = np.isin(status, status_codes(DEFAULT_ACCEPT))
     names = list(study.output_names)
     out = {n: np.asarray(v)[ok][:k] for n, v in zip(names, outputs)}
     out.update({n: np.asarray(v)[ok][:k] for n, v in zip(plan.input_names, inputs)})

@@ -174,7 +174,8 @@ class Plan:
         return tuple(self.study().dimensions)
 
 
-def _status_codes(accept: Sequence) -> tuple[int, ...]:
+def status_codes(accept: Sequence) -> tuple[int, ...]:
+    """The sorted status codes of ``accept`` (names or codes); InputError for anything else."""
     codes = []
     for a in accept:
         try:
@@ -305,7 +306,7 @@ def make_plan(
     elif outputs == "all":
         outputs = tuple(all_out)
     outputs = tuple(outputs)
-    codes = _status_codes(accept)
+    codes = status_codes(accept)
     speed_codes = codes if ill_conditioned_speeds else tuple(c for c in codes if c != Status.ILL_CONDITIONED)
     for o in outputs:
         if o not in all_out:
