@@ -193,17 +193,19 @@ def throughput(rounds: int, quick: bool = False) -> None:
     ratios): the engines alone (the core's runs of blocks, through the same local driver, after
     each has built its study), and whole calls (infer.run, its pilot system and kept proposals
     included, against mc.run). The tempered engine on the tight evidence is timed alongside."""
-    from crashmc.infer.engine import StreamPlan, run_stream
+    from crashmc.infer.engine import StreamPlan, core_problem, run_stream
     from crashmc.infer.evidence import compile_evidence
     from crashmc.mc.engine import run_local
-    from crashmc.mc.plan import DEFAULT_ACCEPT, DEFAULT_OUTPUTS, make_plan, status_codes
+    from crashmc.mc.plan import DEFAULT_ACCEPT, RECONSTRUCTION_OUTPUTS, make_plan, status_codes
 
     plan = make_plan("momentum", prior(), n=1, seed=0, outputs="all")
     ins, outs = list(plan.input_names), list(plan.outputs)
     comp = compile_evidence("momentum", ins, outs, weak_items())
     spec = (plan, comp, tuple(status_codes(DEFAULT_ACCEPT)))
     ni = len(ins)
-    cols = (*range(ni), *(ni + outs.index(o) for o in DEFAULT_OUTPUTS["momentum"]))  # as infer.run's
+    # what infer.run follows: the inputs, the reconstruction's outputs, those the evidence reads
+    read = set(core_problem(*spec).outputs_read) | {outs.index(o) for o in RECONSTRUCTION_OUTPUTS["momentum"]}
+    cols = (*range(ni), *(ni + k for k in sorted(read)))
     print(f"{'n':>12}{'weighted M/s':>14}{'forward M/s':>13}{'ratio best':>12}{'ratio median':>14}   (engines alone)")
     for n in (4 * 10**6,) if quick else (4 * 10**6, 4 * 10**7):
         sp = StreamPlan(spec, cols, n=n, seed=1, keep=1 << 14)

@@ -8,8 +8,8 @@
 //! Kernels: momentum, energy, crash3 (batch driver, one thread), mc (the illustrative crash3
 //! study), normals (the Monte Carlo stream's standard normals), accum (its statistics), waccum
 //! (the weighted engine's statistics), infer (Metropolis sweeps of a reconstruction's
-//! particles), stream (the weighted engine on the same reconstruction) and forward (the
-//! forward engine on its study).
+//! particles), stream (the weighted engine on the same model with weak evidence) and forward
+//! (the forward engine on its study).
 //! Prints a checksum so that the work cannot be optimized away.
 
 use crashmc_core::batch::{self, Col};
@@ -182,14 +182,23 @@ fn main() {
             acc.mean(0)
         }
         "stream" => {
-            // the weighted engine on infer's problem, following v1, v2, theta_n and the 10
-            // outputs mc.run follows by default
-            let problem = infer_problem(256).problem;
+            // the weighted engine on infer's problem with bench_infer.py's weak evidence (ΔV_1
+            // ± 1 m/s, vehicle 2's run-out speed ± 1.5 m/s), following v1, v2, theta_n
+            let mut problem = infer_problem(256).problem;
+            for item in problem.items.iter_mut() {
+                match item {
+                    Item::Observe { sd, .. } => *sd = 1.0,
+                    Item::RunOut { direction, speed_sd, .. } => (*direction, *speed_sd) = (f64::NAN, 1.5),
+                    _ => {}
+                }
+            }
             let ni = problem.n_inputs();
             let inputs: Vec<usize> =
                 ["v1", "v2", "theta_n"].iter().map(|v| MomentumInput::NAMES.iter().position(|x| x == v).expect("an input")).collect();
+            // as infer.run: the reconstruction's outputs and those the run-out reads
+            let followed = ["delta_v1", "delta_v2", "energy_loss", "pdof_x", "v2x_after", "v2y_after"];
             let mut columns = inputs;
-            columns.extend(default_outputs().into_iter().map(|o| ni + o));
+            columns.extend(followed.iter().map(|o| ni + MomentumOutput::NAMES.iter().position(|x| x == o).expect("an output")));
             let s = Stream::new(problem, columns, 7, n as u64, 4096, 8192, 256).expect("a stream");
             let acc = s.run(0..s.n_blocks());
             acc.mean(0)

@@ -96,6 +96,11 @@ def test_weak_evidence_runs_the_weighted_engine_on_the_whole_budget():
     assert 0.5 < ratio < 2, ratio
     with pytest.raises(InputError, match="q"):
         post.quantile("v1", 1.5)
+    # the outputs followed: the reconstruction's by default, every one on request
+    everything = infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", 6.0, 5.0)], n=n, seed=1, outputs="all")
+    assert "closing_speed_before" in everything.stream.columns and everything.mean("v1") == post.mean("v1")
+    with pytest.raises(InputError, match="outputs"):
+        infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", 6.0, 5.0)], n=n, seed=1, outputs=["v1_after"])
 
 
 def test_weighted_engine_matches_quadrature_within_monte_carlo_error():

@@ -276,6 +276,8 @@ class InferProblem:
         rec: npt.NDArray[np.float64],
         threads: Optional[int] = None,
     ) -> int: ...
+    @property
+    def outputs_read(self) -> list[int]: ...
 
 class Sweep:
     """One Metropolis sweep's parameters (picklable)."""

@@ -52,7 +52,7 @@ from crashmc.infer.engine import (
 )
 from crashmc.infer.evidence import Bounds, CrushEnergy, Observe, RunOut, compile_evidence
 from crashmc.infer.posterior import CHECK_TAIL, Check, Posterior, StreamStats, weighted_quantile
-from crashmc.mc.plan import DEFAULT_ACCEPT, DEFAULT_OUTPUTS, MODELS, make_plan, status_codes
+from crashmc.mc.plan import DEFAULT_ACCEPT, MODELS, RECONSTRUCTION_OUTPUTS, make_plan, status_codes
 
 __all__ = [
     "Bounds",
@@ -89,6 +89,7 @@ def run(
     particles: Optional[int] = None,
     islands: Optional[int] = None,
     accept=DEFAULT_ACCEPT,
+    outputs=None,
     warn: bool = True,
 ) -> Posterior:
     """The posterior of ``model`` with prior ``inputs`` (as :func:`crashmc.mc.run`) given
@@ -109,6 +110,10 @@ def run(
       their ESS at the posterior) the rest of the budget goes to the weighted engine
       (``Posterior.stream``); fixing ``particles`` keeps the tempered engine.
     * ``accept``: statuses admitted to the posterior (default as mc.run: ok, ill_conditioned).
+    * ``outputs``: the outputs the weighted engine follows over every proposal, besides the
+      uncertain inputs and the outputs the evidence reads (default
+      :data:`RECONSTRUCTION_OUTPUTS`: ΔV, PDOF, energies and speeds; ``"all"``: every output);
+      the others come from its kept proposals. The tempered engine keeps every quantity.
     * Ctrl-C stops between core calls with KeyboardInterrupt (a system short of β = 1 is not a
       posterior, so none is returned); with ``checkpoint`` the run resumes from the last stage
       (the weighted engine: from the last call's blocks).
@@ -128,6 +133,17 @@ def run(
     plan = make_plan(model, inputs, n=1, seed=0, outputs="all", accept=accept)
     input_names, output_names = list(plan.input_names), list(plan.outputs)
     compiled = compile_evidence(model, input_names, output_names, evidence)
+    if outputs is None:
+        followed = RECONSTRUCTION_OUTPUTS[model]
+    elif isinstance(outputs, str) and outputs == "all":
+        followed = tuple(output_names)
+    else:
+        followed = tuple(outputs) if not isinstance(outputs, str) else (outputs,)
+        unknown = [o for o in followed if o not in output_names]
+        if unknown:
+            raise InputError(
+                "outputs", f"{unknown[0]!r} is not an output of {model} ({', '.join(output_names)})", show_value=False
+            )
     codes = status_codes(accept)
     fixed = particles is not None
     if particles is None:
@@ -144,7 +160,9 @@ def run(
     path = None if checkpoint is None else Path(checkpoint)
     if not fixed and r.ess_fraction_at(1.0) >= TARGET_ESS and n >= 4 * particles:
         # weak evidence: the forward engine's proposals weighted in place carry it
-        post = _weighted(spec, problem, r, n=n, seed=seed, threads=threads, client=client, progress=progress, checkpoint=path)
+        post = _weighted(
+            spec, problem, r, followed, n=n, seed=seed, threads=threads, client=client, progress=progress, checkpoint=path
+        )
     else:
         post = _tempered(spec, r, n=n, seed=seed, client=client, threads=threads, progress=progress, checkpoint=path)
     if warn:
@@ -170,14 +188,16 @@ def _tempered(spec, r, *, n, seed, client, threads, progress, checkpoint) -> Pos
     return _posterior(spec, r.records(), r.weights(), np.exp(r.island_log_weights()), prior, info, seed=seed, r=r)
 
 
-def _weighted(spec, problem, r, *, n, seed, threads, client, progress, checkpoint) -> Posterior:
+def _weighted(spec, problem, r, followed, *, n, seed, threads, client, progress, checkpoint) -> Posterior:
     """The weighted engine on the rest of the budget: the first proposals kept whole (the
     draws, the checks, the prior sample and every other quantity), every proposal folded into
-    the statistics of the uncertain inputs and the model's default outputs (mc.run's)."""
+    the statistics of the uncertain inputs, the ``followed`` outputs and those the evidence
+    reads."""
     plan, compiled, _ = spec
     ni, no, na = len(plan.input_names), len(plan.outputs), len(compiled.aux_names)
     outputs = list(plan.outputs)
-    columns = list(range(ni)) + [ni + outputs.index(o) for o in DEFAULT_OUTPUTS[plan.model]]
+    read = set(problem.outputs_read) | {outputs.index(o) for o in followed}
+    columns = list(range(ni)) + [ni + k for k in sorted(read)]
     keep = int(min(STREAM_KEEP, (n - r.evals) // 2))
     sp = StreamPlan(spec, tuple(columns), n=n - r.evals - keep, seed=seed, keep=keep)
     stream = sp.study(problem, threads)

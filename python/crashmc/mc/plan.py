@@ -55,6 +55,14 @@ DEFAULT_OUTPUTS = {
         "omega2_after",
     ),
 }
+#: Outputs a reconstruction reports (the Posterior's summary): what the weighted engine of
+#: crashmc.infer follows over every proposal by default, beside the uncertain inputs and the
+#: outputs the evidence reads.
+RECONSTRUCTION_OUTPUTS = {
+    "crash3": ("delta_v1", "delta_v2", "v1", "v2", "energy", "energy1", "energy2", "bes1", "bes2"),
+    "energy": ("delta_v1", "delta_v2", "v1", "v2", "closing_speed_before"),
+    "momentum": ("delta_v1", "delta_v2", "energy_loss", "pdof_x"),
+}
 # inputs that may be left out, with their defaults
 OPTIONAL = {
     "omega1": 0.0,

@@ -176,6 +176,15 @@ impl InferProblem {
         self.inner.problem.record_len()
     }
 
+    /// The model outputs the evidence reads (indices, sorted, each once).
+    #[getter]
+    fn outputs_read(&self) -> Vec<usize> {
+        let mut k: Vec<usize> = self.inner.problem.items.iter().flat_map(|i| i.outputs()).collect();
+        k.sort_unstable();
+        k.dedup();
+        k
+    }
+
     /// One Metropolis step of each particle in `z` (rows of `dim`) and `rec` (raw records,
     /// rows of `record_len`), in place, the first row being the first of tile `first_tile` of
     /// the particle system (GIL released). Returns the number of accepted proposals.
