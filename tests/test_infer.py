@@ -101,6 +101,8 @@ def test_weak_evidence_runs_the_weighted_engine_on_the_whole_budget():
     assert "closing_speed_before" in everything.stream.columns and everything.mean("v1") == post.mean("v1")
     with pytest.raises(InputError, match="outputs"):
         infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", 6.0, 5.0)], n=n, seed=1, outputs=["v1_after"])
+    with pytest.raises(InputError, match="outputs"):
+        infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", 6.0, 5.0)], n=n, seed=1, outputs=3)
 
 
 def test_weighted_engine_matches_quadrature_within_monte_carlo_error():

@@ -138,7 +138,10 @@ def run(
     elif isinstance(outputs, str) and outputs == "all":
         followed = tuple(output_names)
     else:
-        followed = tuple(outputs) if not isinstance(outputs, str) else (outputs,)
+        try:
+            followed = (outputs,) if isinstance(outputs, str) else tuple(outputs)
+        except TypeError:
+            raise InputError("outputs", "must be None, 'all' or a list of output names", outputs) from None
         unknown = [o for o in followed if o not in output_names]
         if unknown:
             raise InputError(
