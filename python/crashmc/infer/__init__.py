@@ -235,7 +235,7 @@ def _posterior(spec, rec, w, island_w, prior, info, *, seed, r=None, system_w=No
             cols.append(at + 2 + k * ITEM_SLOTS + 3 + j)
     values = rec[:, cols]
     admitted = np.isin(prior[:, at + 1].astype(int), codes) & np.isfinite(prior[:, at])
-    if prior is rec:
+    if stream is not None:
         # the weighted engine's kept proposals are prior and posterior draws at once: the
         # rows not admitted weigh 0 in the posterior, so one array serves both
         values[~admitted] = np.nan

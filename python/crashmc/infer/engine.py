@@ -31,7 +31,7 @@ import numpy as np
 from crashmc import _core
 from crashmc.errors import InputError
 from crashmc.mc.distributions import core_dist
-from crashmc.mc.engine import atomic_write, deferred_interrupt, load_checkpoint, run_dask, run_local, save_checkpoint
+from crashmc.mc.engine import atomic_write, deferred_interrupt, run_dask, run_local
 from crashmc.mc.plan import DEFAULT_BLOCK_SIZE
 
 #: Target ESS fraction of each tempering step (of the incremental weights within an island).
@@ -390,38 +390,26 @@ def run_stream(plan: StreamPlan, stream, *, threads, client=None, progress: bool
     tasks (on Dask) and a run that finds them continues from them. Returns the accumulator
     and the block a checkpoint resumed at (None); KeyboardInterrupt if Ctrl-C stopped it."""
     decode = _core.WeightedAccumulator.from_bytes
-    if client is None:
-        acc, complete, resumed = run_local(
-            plan,
-            stream,
-            threads=threads,
-            progress=progress,
-            checkpoint=checkpoint,
-            blocks_per_call=None,
-            decode=decode,
-            magic=STREAM_MAGIC,
-        )
-        if not complete:
-            raise KeyboardInterrupt
-        return acc, resumed
-    if checkpoint is None:
+    if client is not None and checkpoint is None:
         return run_dask(plan, stream, client, decode=decode), None
-    acc, start, resumed = None, 0, None
-    if checkpoint.exists():
-        acc, start = load_checkpoint(checkpoint, plan, stream, decode=decode, magic=STREAM_MAGIC)
-        resumed = start
-    n_blocks = stream.n_blocks
-    per_round = max(1, -(-n_blocks // DASK_ROUNDS))
-    with deferred_interrupt() as interrupted:
-        while start < n_blocks:
-            if interrupted["hit"]:
-                raise KeyboardInterrupt
-            end = min(start + per_round, n_blocks)
-            part = run_dask(plan, stream, client, decode=decode, blocks=(start, end))
-            if acc is None:
-                acc = part
-            else:
-                acc.merge(part)
-            start = end
-            save_checkpoint(checkpoint, plan, acc, start, STREAM_MAGIC)
-    return (acc if acc is not None else stream.empty()), resumed
+    run_blocks, per_call = None, None
+    if client is not None:  # rounds of Dask tasks, a checkpoint after each
+
+        def run_blocks(start: int, end: int):
+            return run_dask(plan, stream, client, decode=decode, blocks=(start, end))
+
+        per_call, progress = max(1, -(-stream.n_blocks // DASK_ROUNDS)), False
+    acc, complete, resumed = run_local(
+        plan,
+        stream,
+        threads=threads,
+        progress=progress,
+        checkpoint=checkpoint,
+        blocks_per_call=per_call,
+        decode=decode,
+        magic=STREAM_MAGIC,
+        run_blocks=run_blocks,
+    )
+    if not complete:
+        raise KeyboardInterrupt
+    return acc, resumed

@@ -135,9 +135,6 @@ class Posterior:
         #: the weighted engine's statistics of every proposal (None for a tempered run)
         self.stream = stream
         self.warnings = []
-        #: "tempered" (sequential Monte Carlo) or "weighted" (the forward engine's proposals
-        #: weighted in place)
-        self.engine = "tempered" if stream is None else "weighted"
         if stream is not None:
             acc = stream.acc
             self.ess = float(acc.ess)
@@ -175,6 +172,12 @@ class Posterior:
         )
         self.contradiction = bool(flagged)
         self.ok = not (self.degenerate or self.contradiction)
+
+    @property
+    def engine(self) -> str:
+        """ "tempered" (sequential Monte Carlo) or "weighted" (the forward engine's proposals
+        weighted in place)."""
+        return "tempered" if self.stream is None else "weighted"
 
     # ---- statistics ------------------------------------------------------------------------
     def _column(self, name: str) -> np.ndarray:

@@ -53,7 +53,7 @@ def deferred_interrupt():
         signal.signal(signal.SIGINT, old)
 
 
-def load_checkpoint(path: Path, plan, study, *, decode, magic: bytes):
+def _load_checkpoint(path: Path, plan, study, *, decode, magic: bytes):
     """The accumulator and next block of a checkpoint, after checking that it belongs to this
     study and is intact: a damaged file is refused with InputError, never trusted."""
     try:
@@ -88,7 +88,7 @@ def load_checkpoint(path: Path, plan, study, *, decode, magic: bytes):
     return acc, next_block
 
 
-def save_checkpoint(path: Path, plan, acc, next_block: int, magic: bytes) -> None:
+def _save_checkpoint(path: Path, plan, acc, next_block: int, magic: bytes) -> None:
     atomic_write(path, magic + plan.fingerprint.encode() + struct.pack("<Q", next_block) + acc.to_bytes())
 
 
@@ -135,17 +135,24 @@ def run_local(
     blocks_per_call: Optional[int],
     decode=_core.McAccumulator.from_bytes,
     magic: bytes = CHECKPOINT_MAGIC,
+    run_blocks=None,
 ):
     """Runs ``study``'s blocks a few at a time (see the module's docstring); returns the
     accumulator and whether every block ran. ``plan`` gives n, block_size, model and
     fingerprint; ``decode`` and ``magic`` the accumulator's type and the checkpoint's kind
-    (the forward engine's, or the weighted engine's). Also returns the block a checkpoint
+    (the forward engine's, or the weighted engine's); ``run_blocks(start, end)`` runs a call's
+    blocks (default: ``study.run`` on this machine). Also returns the block a checkpoint
     resumed the run at (None without one)."""
+    if run_blocks is None:
+
+        def run_blocks(start: int, end: int):
+            return study.run(start, end, threads)
+
     n_blocks = study.n_blocks
     acc, start, resumed = None, 0, None  # the first call's statistics start the sum (no empty one to merge into)
     path = Path(checkpoint) if checkpoint is not None else None
     if path is not None and path.exists():
-        acc, start = load_checkpoint(path, plan, study, decode=decode, magic=magic)
+        acc, start = _load_checkpoint(path, plan, study, decode=decode, magic=magic)
         resumed = start
     # 2^18 samples a thread per call (20 to 40 ms here), whatever the block size: each call's fold
     # starts fresh per-thread accumulators (12 outputs x 8192 bins to zero and merge), so few,
@@ -163,14 +170,14 @@ def run_local(
         with deferred_interrupt() as interrupted:
             while start < n_blocks and not interrupted["hit"]:
                 end = min(start + per_call, n_blocks)
-                part = study.run(start, end, threads)
+                part = run_blocks(start, end)
                 if acc is None:
                     acc = part
                 else:
                     acc.merge(part)
                 start = end
                 if path is not None:
-                    save_checkpoint(path, plan, acc, start, magic)
+                    _save_checkpoint(path, plan, acc, start, magic)
                 if bar is not None:
                     bar.update(part.n)
     finally:

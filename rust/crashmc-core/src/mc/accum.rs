@@ -41,11 +41,11 @@ pub(crate) fn bin_slot(x: f64, lo: f64, scale: f64, bins: f64) -> usize {
     (t.to_bits() & SIGNIFICAND).wrapping_add(1).wrapping_sub(up).wrapping_sub(1 << 51) as usize
 }
 
-/// Quantile q in [0, 1] of a histogram's `counts` (under, bins, over) over `range`,
-/// interpolated linearly within a bin and clamped to the exact [min, max]: the error is at
-/// most one bin width. NaN where the quantile falls outside the range.
-pub(crate) fn hist_quantile(counts: &[f64], range: (f64, f64), min: f64, max: f64, q: f64) -> f64 {
-    let total: f64 = counts.iter().sum();
+/// Quantile q in [0, 1] of a histogram of `slots` counts (under, bins, over; `count(i)` the
+/// i-th) over `range`, interpolated linearly within a bin and clamped to the exact [min, max]:
+/// the error is at most one bin width. NaN where the quantile falls outside the range.
+pub(crate) fn hist_quantile(slots: usize, count: impl Fn(usize) -> f64, range: (f64, f64), min: f64, max: f64, q: f64) -> f64 {
+    let total: f64 = (0..slots).map(&count).sum();
     if !(total > 0.0) || !(0.0..=1.0).contains(&q) {
         return f64::NAN;
     }
@@ -55,15 +55,17 @@ pub(crate) fn hist_quantile(counts: &[f64], range: (f64, f64), min: f64, max: f6
     if q == 1.0 {
         return max;
     }
-    let (under, over, hist) = (counts[0], counts[counts.len() - 1], &counts[1..counts.len() - 1]);
+    let (under, over) = (count(0), count(slots - 1));
     let target = q * total;
     if target <= under || target > total - over {
         return f64::NAN;
     }
     let (lo, hi) = range;
-    let width = (hi - lo) / hist.len() as f64;
+    let bins = slots - 2;
+    let width = (hi - lo) / bins as f64;
     let mut cum = under;
-    for (b, &c) in hist.iter().enumerate() {
+    for b in 0..bins {
+        let c = count(b + 1);
         let next = cum + c;
         if next >= target && c > 0.0 {
             let x = lo + (b as f64 + (target - cum) / c) * width;
@@ -353,8 +355,7 @@ impl Accumulator {
     /// (range / bins). NaN where the quantile falls outside the histogram range.
     pub fn quantile(&self, k: usize, q: f64) -> f64 {
         let o = &self.outputs[k];
-        let counts: Vec<f64> = o.counts.iter().map(|&c| c as f64).collect();
-        hist_quantile(&counts, self.ranges[k], o.min, o.max, q)
+        hist_quantile(o.counts.len(), |i| o.counts[i] as f64, self.ranges[k], o.min, o.max, q)
     }
 
     /// The invariants every accumulator built by [`Self::new`] and [`Self::push`] keeps: finite

@@ -88,10 +88,14 @@ impl WeightedColumn {
         }
     }
 
+    /// Summed quantized weights of slot `i` (under, bins, over).
+    pub fn slot(&self, i: usize) -> u128 {
+        u128::from(self.pending[i]) + self.flushed.get(i).copied().unwrap_or(0)
+    }
+
     /// Summed quantized weights per slot (under, bins, over).
     pub fn slots(&self) -> Vec<u128> {
-        let flushed = self.flushed.iter().copied().chain(core::iter::repeat(0));
-        self.pending.iter().zip(flushed).map(|(&p, f)| u128::from(p) + f).collect()
+        (0..self.pending.len()).map(|i| self.slot(i)).collect()
     }
 
     /// The column's weight: Σ of the quantized weights of its finite values.
@@ -101,8 +105,7 @@ impl WeightedColumn {
 
     /// Summed quantized weights per histogram bin.
     pub fn hist(&self) -> Vec<u128> {
-        let s = self.slots();
-        s[1..s.len() - 1].to_vec()
+        (1..self.pending.len() - 1).map(|i| self.slot(i)).collect()
     }
 
     fn flush(&mut self) {
@@ -446,8 +449,7 @@ impl WeightedAccumulator {
     /// (linear within a bin, clamped to [min, max], NaN outside the range).
     pub fn quantile(&self, k: usize, q: f64) -> f64 {
         let c = &self.columns[k];
-        let w: Vec<f64> = c.slots().iter().map(|&x| x as f64).collect();
-        hist_quantile(&w, self.ranges[k], c.min, c.max, q)
+        hist_quantile(c.pending.len(), |i| c.slot(i) as f64, self.ranges[k], c.min, c.max, q)
     }
 
     /// Weighted fraction of column `k` below `x`: whole bins, and the bin holding x in
@@ -465,16 +467,14 @@ impl WeightedAccumulator {
             return 1.0;
         }
         let (lo, hi) = self.ranges[k];
-        let slots = c.slots();
-        let (under, over) = (slots[0] as f64, slots[slots.len() - 1] as f64);
+        let (under, over) = (c.slot(0) as f64, c.slot(self.bins + 1) as f64);
         if (x < lo && under > 0.0) || (x >= hi && over > 0.0) {
             return f64::NAN;
         }
-        let hist = &slots[1..slots.len() - 1];
         let pos = ((x - lo) * self.scale[k]).clamp(0.0, self.bins as f64);
         let b = (pos.floor() as usize).min(self.bins - 1);
-        let below: f64 = under + hist[..b].iter().map(|&v| v as f64).sum::<f64>();
-        (below + (pos - b as f64) * hist[b] as f64) / total
+        let below: f64 = (0..=b).map(|i| c.slot(i) as f64).sum::<f64>();
+        (below + (pos - b as f64) * c.slot(b + 1) as f64) / total
     }
 
     /// The invariants of every accumulator built by [`Self::new`] and the pushes; a decoded
