@@ -22,7 +22,7 @@ from crashmc.crush import (
     stiffness_from_barrier,
     stiffness_from_energy_line,
 )
-from crashmc.errors import InputError, InternalError
+from crashmc.errors import InputError, InternalError, PlausibilityWarning
 from crashmc.impact import energy, momentum, nondimensional
 from crashmc.memory import ColumnCache, column_cache
 from crashmc.pdof import PdofRoots, heading, pdof_from_evidence, pdof_from_speed_ratio, sweep_theta_e
@@ -47,6 +47,7 @@ __all__ = [
     "EnergyResult",
     "FACES",
     "InputError",
+    "PlausibilityWarning",
     "InternalError",
     "MomentumResult",
     "NondimResult",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from crashmc._core import InternalError
 
-__all__ = ["InputError", "InternalError"]
+__all__ = ["InputError", "InternalError", "PlausibilityWarning"]
 
 
 class InputError(ValueError):
@@ -21,3 +21,18 @@ class InputError(ValueError):
         if show_value:
             message += f", got {value!r}"
         super().__init__(message)
+
+
+class PlausibilityWarning(UserWarning):
+    """An input inside its valid range but outside the range real vehicles and crashes take
+    (docs/case_files.md, the plausibility envelope): the result is computed and carries the
+    warning, and ``warnings.simplefilter("error", PlausibilityWarning)`` (``--strict`` on the
+    command line) refuses it instead.
+
+    ``field`` names the input as the user wrote it, ``value`` is its value in the user's unit
+    (text) and ``rule`` the envelope it leaves.
+    """
+
+    def __init__(self, field: str, value: str, rule: str):
+        self.field, self.value, self.rule = field, value, rule
+        super().__init__(f"{field} = {value} {rule}")

@@ -22,6 +22,10 @@ from crashmc.cli.report import FIELDS, SOLVE_ROWS, emit_json, fmt, show, status_
 from crashmc.errors import InputError
 
 EXIT_OK, EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 2, 3, 130
+#: the run finished but gave no valid result (every sample invalid, a status with no numbers)
+EXIT_NO_RESULT = 4
+#: a reconstruction finished but its checks flag it (evidence in conflict with the model or prior)
+EXIT_FLAGGED = 5
 DEMO_CASE = "illustrative_crash3"
 #: a Monte Carlo run expected to take longer than this asks first (``--yes`` skips it)
 CONFIRM_SECONDS = 60.0
