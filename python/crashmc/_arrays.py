@@ -10,6 +10,7 @@ input; batch calls report a status per sample instead).
 from __future__ import annotations
 
 import dataclasses
+import math
 import numbers
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -18,6 +19,7 @@ from typing import Any, Optional
 import numpy as np
 from numpy.typing import ArrayLike
 
+from crashmc import plausibility
 from crashmc.errors import InputError
 from crashmc.status import Status
 
@@ -33,6 +35,7 @@ __all__ = [
     "prepare",
     "solve",
     "threads_arg",
+    "with_measured_speed",
 ]
 
 
@@ -156,8 +159,10 @@ class Prepared:
 
 
 def prepare(args: Mapping[str, Any], profiles: tuple[Profile, ...] = ()) -> Prepared:
-    """Convert and broadcast scalar arguments (in order) together with profiles' leading shapes."""
+    """Convert and broadcast scalar arguments (in order) together with profiles' leading shapes;
+    scalar arguments outside the plausibility envelope warn (crashmc.plausibility)."""
     arrays = {name: as_float_array(name, v) for name, v in args.items()}
+    plausibility.warn_all(plausibility.check_arguments({k: a for k, a in arrays.items() if a.ndim == 0}), stacklevel=4)
     shapes = {name: a.shape for name, a in arrays.items()}
     shapes.update({p.name: p.lead for p in profiles})
     shape = broadcast_shape(shapes)
@@ -262,8 +267,33 @@ def solve(cls: type, prep: Prepared, out: Any, outputs: Optional[Sequence[str]],
 KNOWN_SPEED_ARGS = {"known_v1": "v1", "known_v2": "v2"}
 
 
-def known_speeds(v1: Optional[ArrayLike], v2: Optional[ArrayLike]) -> dict[str, ArrayLike]:
+def known_speeds(m2: ArrayLike, v1: Optional[ArrayLike], v2: Optional[ArrayLike]) -> tuple[dict[str, ArrayLike], Any]:
     """The core's known-speed columns (NaN: unknown) from the ``v1=`` / ``v2=`` arguments of
-    the energy methods (§4). The core allows at most one known speed per sample."""
+    the energy methods (§4), and vehicle 1's measured speed where vehicle 2 is a rigid barrier
+    (else None). A barrier (``m2 = inf``) is at rest by definition: its known speed is 0, a
+    ``v2`` other than 0 is refused, and a given ``v1`` is not an input there but a measurement
+    to compare (:func:`with_measured_speed`). The core allows at most one known speed per
+    sample."""
     nan = float("nan")
-    return dict(known_v1=nan if v1 is None else v1, known_v2=nan if v2 is None else v2)
+    wall = as_float_array("m2", m2) == math.inf
+    if not np.any(wall):
+        return dict(known_v1=nan if v1 is None else v1, known_v2=nan if v2 is None else v2), None
+    if v2 is not None:
+        speed = np.broadcast_to(as_float_array("v2", v2), np.broadcast_shapes(np.shape(wall), np.shape(v2)))
+        if np.any(np.broadcast_to(wall, speed.shape) & (speed != 0.0)):
+            raise InputError("v2", "must be 0 where m2 = inf: a rigid barrier is at rest", v2)
+    known_v2 = np.where(wall, 0.0, nan if v2 is None else as_float_array("v2", v2))
+    if v1 is None:
+        return dict(known_v1=nan, known_v2=known_v2), None
+    speed1 = as_float_array("v1", v1)
+    measured = np.where(wall, speed1, nan)
+    return dict(known_v1=np.where(wall, nan, speed1), known_v2=known_v2), measured
+
+
+def with_measured_speed(result: Any, measured: Any) -> Any:
+    """``result`` with ``speed_consistency`` = the measured speed of vehicle 1 less the one the
+    crush gives, where vehicle 2 is a rigid barrier and vehicle 1's speed was given."""
+    if measured is None or result.speed_consistency is None or result.v1 is None:
+        return result
+    d = np.where(np.isnan(measured), result.speed_consistency, measured - np.asarray(result.v1))
+    return dataclasses.replace(result, speed_consistency=float(d) if np.ndim(d) == 0 else d.reshape(np.shape(result.v1)))

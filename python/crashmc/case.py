@@ -58,49 +58,27 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
+from crashmc import fields as ft
 from crashmc import units
 from crashmc.crush import FACES
 from crashmc.errors import InputError
+from crashmc.fields import FIELDS, suggest
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - 3.10
     import tomli as tomllib
 
-VEHICLE = {
-    "mass": "mass",
-    "k": "length",
-    "width": "length",
-    "a": "length",
-    "b": "length",
-    "x": "length",
-    "y": "length",
-    "v": "speed",
-    "omega": "yaw_rate",
-}
-CRUSH = {"face": None, "depths": "length", "positions": "length"}
-STIFFNESS = {
-    "A": "stiffness_a",
-    "B": "stiffness_b",
-    "b0": "speed",
-    "b1": "barrier_slope",
-    "test_mass": "mass",
-    "test_width": "length",
-    "d0": "energy_line_d0",
-    "d1": "energy_line_d1",
-}
-COLLISION = {
-    "theta": "angle",
-    "theta_n": "angle",
-    "theta_e": "angle",
-    "e": "dimensionless",
-    "mu_frac": "dimensionless",
-    "mu": "dimensionless",
-    "mu_max": "dimensionless",
-    "energy": "energy",
-    "separation_vx": "speed",
-    "separation_vy": "speed",
-}
+
+def _schema(prefix: str) -> dict[str, Optional[str]]:
+    """{key: unit kind} of the case-file table ``prefix`` (crashmc.fields)."""
+    return {f.path[len(prefix) + 1 :]: f.kind for f in FIELDS if f.path.rsplit(".", 1)[0] == prefix}
+
+
+VEHICLE = _schema("vehicle{i}")
+CRUSH = _schema("vehicle{i}.crush")
+STIFFNESS = _schema("vehicle{i}.stiffness")
+COLLISION = _schema("collision")
 MC = {"samples": int, "seed": int}
 TOP = {"title", "vehicle1", "vehicle2", "collision", "mc", "uncertainty", "evidence"}
 DISTS = {
@@ -189,6 +167,10 @@ class Case:
     text: str = ""
     #: the [evidence] items of a reconstruction (crashmc.infer), parsed
     evidence: Any = None
+    #: each field's value as written in the file (its unit included), by dotted path
+    written: dict[str, Any] = field(default_factory=dict)
+    #: the plausibility warnings of the case (crashmc.PlausibilityWarning), also issued on load
+    warnings: list = field(default_factory=list)
 
     def error(self, path: str, rule: str) -> CaseError:
         return CaseError(self.source, path, rule, _line_of(self.text, path))
@@ -233,27 +215,44 @@ def parse_quantity(value, kind: str, field: str) -> float:
     return units.parse(value, kind)
 
 
+def valid_rule(path: str, si: float, written: Any) -> Optional[str]:
+    """The valid-range rule that ``si`` (the SI value of ``path``, as ``written``) breaks, in
+    the user's terms, or None."""
+    f = ft.field(path)
+    if f is None or f.kind is None or f.valid.contains(si):
+        return None
+    return f"{f.valid.rule(f.kind, written)}, got {written!r}"
+
+
 def _parse_value(ctx, path: str, value, kind: Optional[str]):
-    source, text = ctx
+    source, text, written = ctx
     try:
         if kind is None:
             return value
         if isinstance(value, list):
-            return [parse_quantity(v, kind, path) for v in value]
-        return parse_quantity(value, kind, path)
+            parsed = [parse_quantity(v, kind, path) for v in value]
+            broken = [(si, v) for si, v in zip(parsed, value) if valid_rule(path, si, v)]
+        else:
+            parsed = parse_quantity(value, kind, path)
+            broken = [(parsed, value)] if valid_rule(path, parsed, value) else []
+        if broken:
+            raise ValueError(valid_rule(path, *broken[0]))
+        written[path] = value
+        return parsed
     except ValueError as exc:
         raise CaseError(source, path, str(exc), _line_of(text, path)) from None
 
 
 def _table(ctx, path: str, raw: Any, schema: dict) -> dict:
-    source, text = ctx
+    source, text, _ = ctx
     if not isinstance(raw, dict):
         raise CaseError(source, path, "must be a table", _line_of(text, path))
     out = {}
     for key, value in raw.items():
         sub = f"{path}.{key}"
         if key not in schema:
-            raise CaseError(source, sub, f"is not a known field (known: {', '.join(schema)})", _line_of(text, sub))
+            rule = f"is not a known field{suggest(key, schema)} (known: {', '.join(schema)})"
+            raise CaseError(source, sub, rule, _line_of(text, sub))
         out[key] = _parse_value(ctx, sub, value, schema[key]) if not isinstance(schema[key], type) else raw[key]
     return out
 
@@ -265,9 +264,6 @@ def _check(case: Case) -> None:
         for key in ("mass", "k"):
             if key not in v.values:
                 raise case.error(f"vehicle{i}.{key}", "is required and missing")
-        for key in ("mass", "k", "width", "a", "b"):
-            if key in v.values and not (math.isfinite(v.values[key]) and v.values[key] > 0):
-                raise case.error(f"vehicle{i}.{key}", f"must be finite and > 0, got {v.values[key]!r} (SI)")
         if v.crush is not None:
             c = v.crush
             for key in ("face", "depths", "positions"):
@@ -280,6 +276,14 @@ def _check(case: Case) -> None:
             for key in ("width", "a", "b"):
                 if key not in v.values:
                     raise case.error(f"vehicle{i}.{key}", "is required with a crush profile")
+            pos = c["positions"]
+            for j in range(1, len(pos)):
+                if not pos[j] > pos[j - 1]:
+                    shown = case.written.get(f"vehicle{i}.crush.positions", pos)
+                    raise case.error(
+                        f"vehicle{i}.crush.positions",
+                        f"must increase strictly along the face, got {shown[j - 1]!r} then {shown[j]!r} (points {j} and {j + 1})",
+                    )
         if v.stiffness is not None:
             s = set(v.stiffness)
             if not ({"A", "B"} <= s or {"b0", "b1", "test_mass", "test_width"} <= s or {"d0", "d1"} <= s):
@@ -293,8 +297,10 @@ def _check(case: Case) -> None:
             "from crush needs both profiles (or drop both and give collision.energy)",
         )
     e = case.collision.get("e", 0.0)
-    if not 0.0 <= e <= 1.0:
-        raise case.error("collision.e", f"must be in [0, 1], got {e}")
+    if e == 1.0 and "theta_e" in case.collision:
+        raise case.error(
+            "collision.e", "must be below 1 for the energy method (theta_e is given): at e = 1 no energy is dissipated"
+        )
     separation = [k for k in ("separation_vx", "separation_vy") if k in case.collision]
     if len(separation) == 1:
         other = ({"separation_vx", "separation_vy"} - set(separation)).pop()
@@ -325,7 +331,8 @@ def _check(case: Case) -> None:
 
 def loads(text: str, source: str = "<case>") -> Case:
     """Parse and validate case-file text."""
-    ctx = (source, text)
+    written: dict[str, Any] = {}
+    ctx = (source, text, written)
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -372,10 +379,14 @@ def loads(text: str, source: str = "<case>") -> Case:
             vehicles[-1].values.update(mass=math.inf, k=1.0, x=0.0, y=0.0, v=0.0)
     collision = _table(ctx, "collision", raw.get("collision", {}), COLLISION)
     mc = _table(ctx, "mc", raw.get("mc", {}), MC)
-    case = Case(source, str(raw.get("title", "")), (vehicles[0], vehicles[1]), collision, mc, {}, text)
+    case = Case(source, str(raw.get("title", "")), (vehicles[0], vehicles[1]), collision, mc, {}, text, written=written)
     _check(case)
     case.uncertainty = _uncertainty(case, raw.get("uncertainty", {}))
     case.evidence = _evidence(case, raw.get("evidence", {}))
+    from crashmc.plausibility import case_warnings, warn_all
+
+    case.warnings = case_warnings(case)
+    warn_all(case.warnings)
     return case
 
 

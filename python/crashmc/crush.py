@@ -26,6 +26,7 @@ from crashmc._arrays import (
     prepare,
     solve,
     threads_arg,
+    with_measured_speed,
 )
 from crashmc.errors import InputError
 from crashmc.results import Centroid, ContactPoint, Crash3Result, Stiffness
@@ -138,8 +139,8 @@ def crash3(
     depths2: Optional[ArrayLike] = None,
     positions2: Optional[ArrayLike] = None,
     *,
-    face1: str = "front",
-    face2: str = "front",
+    face1: str,
+    face2: Optional[str] = None,
     m1: ArrayLike,
     m2: ArrayLike,
     k1: ArrayLike,
@@ -147,17 +148,17 @@ def crash3(
     width1: ArrayLike,
     a1: ArrayLike,
     b1: ArrayLike,
-    width2: ArrayLike = 1.0,
-    a2: ArrayLike = 1.0,
-    b2: ArrayLike = 1.0,
+    width2: Optional[ArrayLike] = None,
+    a2: Optional[ArrayLike] = None,
+    b2: Optional[ArrayLike] = None,
     A1: ArrayLike,
     B1: ArrayLike,
-    A2: ArrayLike = 0.0,
-    B2: ArrayLike = 1.0,
+    A2: Optional[ArrayLike] = None,
+    B2: Optional[ArrayLike] = None,
     theta_e: ArrayLike,
     theta: Optional[ArrayLike] = None,
     theta_e2: Optional[ArrayLike] = None,
-    e: ArrayLike = 0.0,
+    e: ArrayLike,
     omega1: ArrayLike = 0.0,
     omega2: ArrayLike = 0.0,
     v1: Optional[ArrayLike] = None,
@@ -180,9 +181,10 @@ def crash3(
     ``v1`` or ``v2`` (m/s) works as in :func:`crashmc.energy`. ``threads``, ``out`` and
     ``outputs`` as :func:`crashmc.momentum`.
 
-    ``m2 = math.inf`` makes vehicle 2 a rigid barrier (infinite mass and yaw inertia, no crush
-    energy of its own, standing still unless ``v2`` says otherwise): its profile, stiffness and
-    size are then optional and unused, as in a barrier test or the barrier equivalent speed.
+    Every physical input is required: vehicle 2's profile, ``face2``, ``width2``, ``a2``,
+    ``b2``, ``A2`` and ``B2`` too, unless ``m2 = math.inf`` makes vehicle 2 a rigid barrier
+    (infinite mass and yaw inertia, no crush energy of its own, at rest: ``v2`` may only be 0),
+    as in a barrier test or the barrier equivalent speed; they are then refused.
 
     Flags of the force direction (§6): FORCE_FROM_INSIDE where the force on a crushed face
     comes from inside the vehicle (|α| > 90°: the profile is on the wrong face, or theta_e
@@ -192,14 +194,26 @@ def crash3(
         raise InputError("theta/theta_e2", "give exactly one: vehicle 2's heading or its own force direction", show_value=False)
     if theta is None:
         theta = as_float_array("theta_e", theta_e) + math.pi - as_float_array("theta_e2", theta_e2)
-    if depths2 is None or positions2 is None:
-        if depths2 is not positions2 or not np.all(as_float_array("m2", m2) == math.inf):
+    barrier = bool(np.all(as_float_array("m2", m2) == math.inf))
+    vehicle2 = dict(depths2=depths2, positions2=positions2, face2=face2, width2=width2, a2=a2, b2=b2, A2=A2, B2=B2)
+    if barrier:
+        given = [k for k, v in vehicle2.items() if v is not None]
+        if given:
             raise InputError(
-                "depths2/positions2",
-                "give vehicle 2's crush profile (only a rigid barrier, m2 = inf, has none)",
+                ", ".join(given),
+                "describe vehicle 2, but m2 = inf makes it a rigid barrier (no crush, no size)",
                 show_value=False,
             )
-        depths2, positions2 = [0.0, 0.0], [0.0, 1.0]  # unused: a barrier absorbs no crush energy
+        # unused: a barrier absorbs no crush energy and its size enters no result
+        depths2, positions2, face2 = [0.0, 0.0], [0.0, 1.0], "front"
+        width2 = a2 = b2 = B2 = 1.0
+        A2 = 0.0
+    else:
+        missing = [k for k, v in vehicle2.items() if v is None]
+        if missing:
+            raise TypeError(f"crash3() is missing vehicle 2's {', '.join(missing)} (only a rigid barrier, m2 = inf, has none)")
+    assert face2 is not None
+    known, measured = known_speeds(m2, v1, v2)
     d1, p1 = _profiles("depths1", depths1, "positions1", positions1)
     d2, p2 = _profiles("depths2", depths2, "positions2", positions2)
     args = dict(
@@ -222,17 +236,20 @@ def crash3(
         e=e,
         omega1=omega1,
         omega2=omega2,
-        **known_speeds(v1, v2),
+        **known,
     )
     prep = prepare(args, (d1, p1, d2, p2))
     s = prep.shape
     f1, f2 = _face("face1", face1), _face("face2", face2)
-    return solve(
-        Crash3Result,
-        prep,
-        out,
-        outputs,
-        lambda b, sel: _core.crash3(
-            prep.columns, d1.block(s), p1.block(s), f1, d2.block(s), p2.block(s), f2, prep.n, threads_arg(threads), b, sel
+    return with_measured_speed(
+        solve(
+            Crash3Result,
+            prep,
+            out,
+            outputs,
+            lambda b, sel: _core.crash3(
+                prep.columns, d1.block(s), p1.block(s), f1, d2.block(s), p2.block(s), f2, prep.n, threads_arg(threads), b, sel
+            ),
         ),
+        measured,
     )

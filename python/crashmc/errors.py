@@ -30,9 +30,9 @@ class PlausibilityWarning(UserWarning):
     command line) refuses it instead.
 
     ``field`` names the input as the user wrote it, ``value`` is its value in the user's unit
-    (text) and ``rule`` the envelope it leaves.
+    (text), ``rule`` the envelope it leaves and ``where`` the file and line of a case file.
     """
 
-    def __init__(self, field: str, value: str, rule: str):
-        self.field, self.value, self.rule = field, value, rule
-        super().__init__(f"{field} = {value} {rule}")
+    def __init__(self, field: str, value: str, rule: str, where: str = ""):
+        self.field, self.value, self.rule, self.where = field, value, rule, where
+        super().__init__(f"{where + ': ' if where else ''}{field} = {value} {rule}")

@@ -12,7 +12,7 @@ from typing import Optional
 import numpy as np
 
 from crashmc import _core
-from crashmc._arrays import ArrayLike, as_float_array, known_speeds, prepare, solve, threads_arg
+from crashmc._arrays import ArrayLike, as_float_array, known_speeds, prepare, solve, threads_arg, with_measured_speed
 from crashmc.errors import InputError
 from crashmc.results import EnergyResult, MomentumResult, NondimResult
 
@@ -35,7 +35,7 @@ def momentum(
     omega1: ArrayLike = 0.0,
     omega2: ArrayLike = 0.0,
     theta_n: ArrayLike,
-    e: ArrayLike = 0.0,
+    e: ArrayLike,
     mu_frac: Optional[ArrayLike] = None,
     mu: Optional[ArrayLike] = None,
     mu_max: Optional[ArrayLike] = None,
@@ -108,7 +108,7 @@ def energy(
     *,
     energy: ArrayLike,
     theta_e: ArrayLike,
-    e: ArrayLike = 0.0,
+    e: Optional[ArrayLike] = None,
     separation_vx: Optional[ArrayLike] = None,
     separation_vy: Optional[ArrayLike] = None,
     omega1: ArrayLike = 0.0,
@@ -136,8 +136,10 @@ def energy(
     including head-on and rear-end (0° and 180°). ``speed_consistency`` is then the known
     speed less the two-equation solution's, where that is determined.
 
-    ``m2 = math.inf`` makes vehicle 2 a rigid barrier (infinite mass and yaw inertia): its
-    speed is 0 unless ``v2`` is given, and ``v1`` is then vehicle 1's impact speed.
+    ``m2 = math.inf`` makes vehicle 2 a rigid barrier (infinite mass and yaw inertia), at rest
+    by definition (``v2`` may only be 0); ``v1`` is then vehicle 1's impact speed from the
+    crush, and a ``v1`` given (a measured speed) is compared with it: ``speed_consistency`` is
+    the measured speed less the one the crush gives.
 
     Returns an :class:`EnergyResult`. ``speed_amplification`` says how much an error in the
     closing velocity is amplified in the speeds; beyond 5 the status is ILL_CONDITIONED (near
@@ -149,8 +151,12 @@ def energy(
         for name, v in (("separation_vx", separation_vx), ("separation_vy", separation_vy)):
             if v is None:
                 raise InputError(name, "must be given with the other separation component for a sideswipe", show_value=False)
-        if np.any(as_float_array("e", e) != 0.0):
+        if e is not None and np.any(as_float_array("e", e) != 0.0):
             raise InputError("e", "must be 0 when the separation velocity is given (it already holds the rebound)", e)
+        e = 0.0
+    elif e is None:
+        raise TypeError("energy() needs e, the restitution of the pinned contact (or the separation velocity of a sideswipe)")
+    known, measured = known_speeds(m2, v1, v2)
     args = dict(
         m1=m1,
         m2=m2,
@@ -168,16 +174,17 @@ def energy(
         separation_vy=0.0 if separation_vy is None else separation_vy,
         omega1=omega1,
         omega2=omega2,
-        **known_speeds(v1, v2),
+        **known,
     )
     prep = prepare(args)
-    return solve(
+    result = solve(
         EnergyResult,
         prep,
         out,
         outputs,
         lambda b, sel: _core.energy(prep.columns, prep.n, sideswipe, threads_arg(threads), b, sel),
     )
+    return with_measured_speed(result, measured)
 
 
 def nondimensional(

@@ -187,15 +187,51 @@ def parse(value, kind: str) -> float:
         q = ureg.Quantity(value)
     except Exception as exc:  # pint raises several types for unparsable text
         raise ValueError(f"cannot read {value!r} as a quantity ({exc})") from None
+    # pint takes the radian as dimensionless, so "-120" or "22 %" would convert to radians and
+    # "5 deg" to a pure number: only an explicit angle unit makes an angle, and only an angle.
+    angular = dict(q.to_root_units().units._units).get("radian", 0) == 1
+    if angular != (kind in ANGULAR):
+        if angular:
+            raise ValueError(f"{value!r} is an angle, not {_a(kind)}")
+        raise ValueError(f"{value!r} has no angle unit: an angle needs deg or rad (e.g. {_example(value, kind)})")
     try:
         if kind == "dimensionless":
             return float(q.to("dimensionless").magnitude)
         return float(q.to(si).magnitude)
     except Exception:
-        raise ValueError(
-            f"{value!r} is not {'an' if kind[0] in 'aeiou' else 'a'} {kind.replace('_', ' ')} "
-            f"(expected units convertible to {si or 'a pure number'})"
-        ) from None
+        raise ValueError(f"{value!r} is not {_a(kind)} (expected units convertible to {si or 'a pure number'})") from None
+
+
+#: Kinds measured in angles: their values need an explicit angle unit (deg, rad).
+ANGULAR = ("angle", "yaw_rate")
+
+
+def _a(kind: str) -> str:
+    """A kind in words with its article: "a mass", "an energy", "a pure number"."""
+    name = "pure number" if kind == "dimensionless" else kind.replace("_", " ")
+    return ("an " if name[0] in "aeiou" else "a ") + name
+
+
+def _example(value: str, kind: str) -> str:
+    number = value.split()[0] if value.split() else value
+    return f'"{number} deg/s"' if kind == "yaw_rate" else f'"{number} deg"'
+
+
+def like(si: float, kind: str, written: Any = None) -> str:
+    """``si`` (a value of ``kind`` in SI) as text in the unit of ``written``, a value as the user
+    wrote it ("1480 g": 150 kg is "1.5e+05 g"); in SI when ``written`` has no unit."""
+    if not math.isfinite(si) or kind == "dimensionless":
+        return f"{si:.4g}"
+    unit = KINDS[kind][0]
+    if isinstance(written, str):
+        try:
+            ureg = _registry()
+            q = ureg.Quantity(written)
+            if not q.unitless:
+                return f"{ureg.Quantity(si, unit).to(q.units).magnitude:.4g} {q.units:~}"
+        except Exception:  # noqa: BLE001 - an unreadable unit falls back to SI
+            pass
+    return f"{si:.4g} {unit}"
 
 
 def to_display(value, kind: str, system: str):

@@ -17,6 +17,7 @@ from crashmc import mc
 from crashmc.case import Case
 from crashmc.errors import InputError
 from crashmc.pdof import theta_e_grid
+from crashmc.plausibility import screened
 
 
 def stiffness_ab(case: Case, i: int) -> tuple[float, float]:
@@ -116,7 +117,7 @@ def contact_kwargs(case: Case) -> dict[str, Any]:
     c = case.collision
     if is_sideswipe(case):
         return dict(separation_vx=c["separation_vx"], separation_vy=c["separation_vy"])
-    return dict(e=c.get("e", 0.0))
+    return dict(e=case.need("collision.e"))
 
 
 def known_speed(case: Case) -> dict[str, Any]:
@@ -140,32 +141,32 @@ def _omegas(case: Case) -> dict[str, Any]:
     return dict(omega1=case.vehicles[0].values.get("omega", 0.0), omega2=case.vehicles[1].values.get("omega", 0.0))
 
 
+@screened
 def solve_momentum(case: Case):
     g = geometry(case)
-    c = case.collision
     return crashmc.momentum(
         **g,
         v1=case.need("vehicle1.v"),
         v2=case.need("vehicle2.v"),
         **_omegas(case),
         theta_n=case.need("collision.theta_n"),
-        e=c.get("e", 0.0),
+        e=case.need("collision.e"),
         **_ratio(case),
     )
 
 
 def crash3_kwargs(case: Case) -> dict[str, Any]:
+    """crashmc.crash3's arguments for the case (a rigid barrier has no vehicle 2 fields)."""
     wall = case.vehicles[1].barrier
-    (A1, B1), (A2, B2) = stiffness_ab(case, 1), ((0.0, 1.0) if wall else stiffness_ab(case, 2))
     v1, v2 = (v.values for v in case.vehicles)
-    c1, c2 = _crush(case, 1), case.vehicles[1].crush or {}
-    return dict(
+    c1 = _crush(case, 1)
+    A1, B1 = stiffness_ab(case, 1)
+    kw: dict[str, Any] = dict(
         depths1=c1["depths"],
         positions1=c1["positions"],
-        depths2=c2.get("depths"),
-        positions2=c2.get("positions"),
+        depths2=None,
+        positions2=None,
         face1=c1["face"],
-        face2=c2.get("face", "front"),
         m1=v1["mass"],
         m2=v2["mass"],
         k1=v1["k"],
@@ -173,19 +174,20 @@ def crash3_kwargs(case: Case) -> dict[str, Any]:
         width1=v1["width"],
         a1=v1["a"],
         b1=v1["b"],
-        width2=v2.get("width", 1.0),
-        a2=v2.get("a", 1.0),
-        b2=v2.get("b", 1.0),
         A1=A1,
         B1=B1,
-        A2=A2,
-        B2=B2,
         theta_e=case.need("collision.theta_e"),
         theta=case.need("collision.theta"),
-        e=case.collision.get("e", 0.0),
+        e=case.need("collision.e"),
         **_omegas(case),
         **known_speed(case),
     )
+    if not wall:
+        c2 = _crush(case, 2)
+        A2, B2 = stiffness_ab(case, 2)
+        kw.update(depths2=c2["depths"], positions2=c2["positions"], face2=c2["face"], A2=A2, B2=B2)
+        kw.update(width2=v2["width"], a2=v2["a"], b2=v2["b"])
+    return kw
 
 
 def _crash3(kw: dict):
@@ -193,12 +195,14 @@ def _crash3(kw: dict):
     return crashmc.crash3(kw.pop("depths1"), kw.pop("positions1"), kw.pop("depths2"), kw.pop("positions2"), **kw)
 
 
+@screened
 def solve_crush(case: Case):
     """crash3 on the case's profiles: crush energies, centroids and force angles (§6), and
     the energy method with the centroids as contact points."""
     return _crash3(crash3_kwargs(case))
 
 
+@screened
 def solve_energy(case: Case):
     """The energy method: from crush profiles (crash3) when both vehicles have them, else
     from the case's dissipated energy; pinned with restitution e, or a sideswipe with the
@@ -213,7 +217,7 @@ def solve_energy(case: Case):
             **geometry(case),
             energy=crush.energy,
             theta_e=case.need("collision.theta_e"),
-            e=case.collision.get("e", 0.0),
+            e=case.need("collision.e"),
             **_omegas(case),
             **known_speed(case),
         )
@@ -239,6 +243,7 @@ def with_crush_flags(r, crush):
     return dataclasses.replace(r, status=crashmc.Status(int(status)) if status.ndim == 0 else status)
 
 
+@screened
 def energy_from_momentum(case: Case, m):
     """The energy method fed a momentum result (§5): its energy loss, theta_E = PDOF_x + 90°
     and its separation velocity u_after (the sideswipe form), with the case's pre-impact yaw
@@ -282,6 +287,7 @@ def check_solvable(case: Case) -> None:
         )
 
 
+@screened
 def solve(case: Case) -> dict[str, Any]:
     """Both methods where the inputs allow; when only the momentum inputs are there, the
     energy method is fed its result (docs/model.md §5). Keys: "momentum", "energy", "crush" (the
@@ -333,7 +339,7 @@ def mc_inputs(case: Case) -> tuple[str, dict]:
     # one given speed is the energy methods' known speed (§4); two are the momentum method's
     known = [i for i in (1, 2) if "v" in case.vehicles[i - 1].values or f"vehicle{i}.v" in u]
     if wall:
-        known = [1] if 1 in known else []  # the barrier's 0 is the core's default known speed
+        known = []  # a barrier is at rest: its 0 is the known speed, vehicle 1's follows from the crush
     for i, v in enumerate(case.vehicles, 1):
         if v.barrier:
             inputs["m2"] = math.inf  # a rigid barrier: the core needs nothing else of it (§2)
@@ -403,6 +409,7 @@ def _stiffness_pair(case: Case, i: int):
     return mc.EnergyLine(d0, d1, rho=rho)
 
 
+@screened
 def run_mc(case: Case, *, samples: Optional[int] = None, seed: Optional[int] = None, **kw):
     model, inputs = mc_inputs(case)
     n = samples if samples is not None else case.mc.get("samples", 100_000)
@@ -449,6 +456,7 @@ def energy_source(case: Case) -> tuple[dict[str, Any], float, str]:
     return geometry(case), float(m.energy_loss), "the momentum result's energy loss (§5)"
 
 
+@screened
 def _energy_at(case: Case, theta_e, theta=None):
     """The energy method at other force directions (and approach angles): crush cases
     recompute each vehicle's crush energy there, since its force-angle correction changes
@@ -463,7 +471,7 @@ def _energy_at(case: Case, theta_e, theta=None):
             return crush
         g = dict(geometry(case), theta=kw["theta"])
         r = crashmc.energy(
-            **g, energy=crush.energy, theta_e=theta_e, e=case.collision.get("e", 0.0), **_omegas(case), **known_speed(case)
+            **g, energy=crush.energy, theta_e=theta_e, e=case.need("collision.e"), **_omegas(case), **known_speed(case)
         )
         return with_crush_flags(r, crush)
     g, energy, _ = energy_source(case)
@@ -473,6 +481,7 @@ def _energy_at(case: Case, theta_e, theta=None):
     return crashmc.energy(**g, energy=energy, theta_e=theta_e, **contact, **_omegas(case), **known_speed(case))
 
 
+@screened
 def sweep(case: Case, points: int = 361, over: str = "theta_e"):
     """(grid, results): every output of the energy method as theta_e goes 0–360° (§9), or as
     the approach angle theta does with theta_e fixed (``over="theta"``). Crush cases run
@@ -491,6 +500,7 @@ def sweep(case: Case, points: int = 361, over: str = "theta_e"):
     return grid, _energy_at(case, np.full(grid.shape, theta_e), theta=grid)
 
 
+@screened
 def find_pdof(case: Case, **evidence):
     """Roots from the §9 tools; magnitudes at each root from the case's energy source
     (:func:`energy_source`), and for crush cases from crash3 at that root's theta_e."""

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping, Optional
 
+from crashmc import plausibility
 from crashmc._arrays import threads_arg
 from crashmc.errors import InputError
 from crashmc.mc.distributions import (
@@ -118,6 +119,8 @@ def run(
     )
     if isinstance(keep, bool) or not isinstance(keep, int) or keep < 0:
         raise InputError("keep", "must be a whole number >= 0", keep)
+    doubtful = plausibility.check_inputs(dict(zip(plan.input_names, plan.scalars)))
+    plausibility.warn_all(doubtful)
     study = plan.study()
     if sampler != "random":
         if engine is not None or checkpoint is not None:
@@ -133,7 +136,9 @@ def run(
             raise InputError("checkpoint", "is supported by the local engine only", checkpoint)
         acc, complete, label = run_dask(plan, study, engine), True, "dask"
     samples = _samples(plan, study, keep) if keep and sampler == "random" else None
-    return MCResult(plan, acc, complete=complete, samples=samples, engine=label)
+    result = MCResult(plan, acc, complete=complete, samples=samples, engine=label)
+    result.warnings = list(doubtful)
+    return result
 
 
 def _samples(plan: Plan, study, keep: int) -> dict:

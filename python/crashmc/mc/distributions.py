@@ -57,6 +57,32 @@ class Distribution:
         """(kind, parameters): the form hashed into a study's fingerprint (checkpoints)."""
         raise NotImplementedError
 
+    def frozen(self) -> Any:  # pragma: no cover - abstract
+        """The same distribution in scipy.stats (None for a point mass)."""
+        raise NotImplementedError
+
+    def center(self) -> float:  # pragma: no cover - abstract
+        """The value a case file's own value must equal: the mean, mode or median parameter."""
+        raise NotImplementedError
+
+    def ppf(self, q: float) -> float:
+        """The q-quantile."""
+        f = self.frozen()
+        return self.center() if f is None else float(f.ppf(q))
+
+
+def outside(d: Distribution, lo: float, hi: float) -> float:
+    """The probability that ``d`` falls outside [lo, hi] (a point mass on an end counts as
+    inside): how much of a study's input would be invalid there."""
+    if isinstance(d, Empirical):
+        data = np.asarray(d.data)
+        return float(np.mean((data < lo) | (data > hi)))
+    frozen = d.frozen()
+    if frozen is None:  # a point mass
+        x = d.center()
+        return 0.0 if lo <= x <= hi else 1.0
+    return float(frozen.cdf(lo) + frozen.sf(hi)) if math.isfinite(lo) or math.isfinite(hi) else 0.0
+
 
 def core_dist(v) -> _core.Dist:
     """The core's distribution of a constant (float) or a Distribution."""
@@ -84,6 +110,14 @@ class Normal(Distribution):
     def core(self):
         return _core.Dist.normal(self.mean, self.sd)
 
+    def frozen(self):
+        from scipy import stats
+
+        return stats.norm(self.mean, self.sd) if self.sd > 0 else None
+
+    def center(self):
+        return self.mean
+
     def _key(self):
         return ("normal", [self.mean, self.sd])
 
@@ -108,6 +142,15 @@ class TruncatedNormal(Distribution):
     def core(self):
         return _core.Dist.truncated_normal(self.mean, self.sd, float(self.lo), float(self.hi))
 
+    def frozen(self):
+        from scipy import stats
+
+        a, b = (self.lo - self.mean) / self.sd, (self.hi - self.mean) / self.sd
+        return stats.truncnorm(a, b, loc=self.mean, scale=self.sd)
+
+    def center(self):
+        return self.mean
+
     def _key(self):
         return ("truncnormal", [self.mean, self.sd, float(self.lo), float(self.hi)])
 
@@ -127,6 +170,14 @@ class Uniform(Distribution):
 
     def core(self):
         return _core.Dist.uniform(self.lo, self.hi)
+
+    def frozen(self):
+        from scipy import stats
+
+        return stats.uniform(self.lo, self.hi - self.lo) if self.hi > self.lo else None
+
+    def center(self):
+        return 0.5 * (self.lo + self.hi)
 
     def _key(self):
         return ("uniform", [self.lo, self.hi])
@@ -148,6 +199,15 @@ class Triangular(Distribution):
 
     def core(self):
         return _core.Dist.triangular(self.lo, self.mode, self.hi)
+
+    def frozen(self):
+        from scipy import stats
+
+        w = self.hi - self.lo
+        return stats.triang((self.mode - self.lo) / w, loc=self.lo, scale=w) if w > 0 else None
+
+    def center(self):
+        return self.mode
 
     def _key(self):
         return ("triangular", [self.lo, self.mode, self.hi])
@@ -178,6 +238,14 @@ class LogNormal(Distribution):
     def core(self):
         return _core.Dist.lognormal(self.mu, self.sigma)
 
+    def frozen(self):
+        from scipy import stats
+
+        return stats.lognorm(self.sigma, scale=math.exp(self.mu)) if self.sigma > 0 else None
+
+    def center(self):
+        return math.exp(self.mu)
+
     def _key(self):
         return ("lognormal", [self.mu, self.sigma])
 
@@ -198,6 +266,15 @@ class Empirical(Distribution):
 
     def core(self):
         return _core.Dist.empirical(list(self.data))
+
+    def frozen(self):
+        return None
+
+    def center(self):
+        return float(np.median(self.data))
+
+    def ppf(self, q: float) -> float:
+        return float(np.quantile(self.data, q))
 
     def _key(self):
         return ("empirical", list(self.data))

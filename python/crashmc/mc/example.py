@@ -36,6 +36,8 @@ def example_inputs() -> dict:
         "positions1": Profile(PROFILE_POSITIONS),
         "depths2": Profile([0.20, 0.35, 0.38, 0.30, 0.18, 0.06], sd=0.03, offset_sd=0.02),
         "positions2": Profile(PROFILE_POSITIONS),
+        "face1": "front",
+        "face2": "front",
         "omega1": 0.0,
         "omega2": Uniform(-0.1, 0.1),
     }

@@ -18,10 +18,10 @@ from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 
-from crashmc import _core
+from crashmc import _core, fields
 from crashmc.crush import FACES
 from crashmc.errors import InputError
-from crashmc.mc.distributions import Correlated, Distribution, Profile, as_distribution, core_dist, dist_key
+from crashmc.mc.distributions import Correlated, Distribution, Profile, as_distribution, core_dist, dist_key, outside
 from crashmc.status import Status
 
 MODELS = ("crash3", "energy", "momentum")
@@ -63,11 +63,11 @@ RECONSTRUCTION_OUTPUTS = {
     "energy": ("delta_v1", "delta_v2", "v1", "v2", "closing_speed_before"),
     "momentum": ("delta_v1", "delta_v2", "energy_loss", "pdof_x"),
 }
-# inputs that may be left out, with their defaults
+# inputs that may be left out, with their defaults (none changes the answer unannounced: no
+# pre-impact yaw, no sideswipe, no known speed)
 OPTIONAL = {
     "omega1": 0.0,
     "omega2": 0.0,
-    "e": 0.0,
     "separation_vx": 0.0,
     "separation_vy": 0.0,
     "known_v1": math.nan,
@@ -265,8 +265,18 @@ def make_plan(
         if value.map_kind != "identity" and not (key[0][:1] == "A" and key[1][:1] == "B" and key[0][1:] == key[1][1:]):
             raise InputError(str(key), "a BarrierLine or EnergyLine sets a stiffness pair such as ('A1', 'B1')", show_value=False)
         checked_pairs.append((key, value))
-    # m2 = inf: vehicle 2 is a rigid barrier (§2); in crash3 it needs no profile or stiffness
+    # m2 = inf: vehicle 2 is a rigid barrier (§2), at rest; in crash3 it needs no profile or stiffness
     barrier = isinstance(inputs.get("m2"), (int, float)) and inputs["m2"] == math.inf
+    if barrier and model in ("energy", "crash3"):
+        if "known_v1" in inputs:
+            raise InputError(
+                "v1",
+                "is no input against a rigid barrier (m2 = inf): the barrier is at rest and v1 follows from the crush",
+                show_value=False,
+            )
+        if inputs.get("known_v2", 0.0) != 0.0:
+            raise InputError("v2", "must be 0: a rigid barrier (m2 = inf) is at rest", inputs["known_v2"])
+        inputs["known_v2"] = 0.0
     if barrier and model == "crash3":
         for k, v in (
             ("depths2", [0.0, 0.0]),
@@ -288,6 +298,9 @@ def make_plan(
             scalars.append(math.inf)
         elif name in inputs:
             scalars.append(as_distribution(name, inputs[name]))
+            rule = support_rule(name, scalars[-1])
+            if rule:
+                raise InputError(KNOWN_SPEED_NAMES.get(name, name), rule, show_value=False)
         elif name in OPTIONAL:
             scalars.append(OPTIONAL[name])
         elif name == "ratio":
@@ -338,11 +351,38 @@ def make_plan(
     )
 
 
+#: Largest share of an input's distribution allowed outside the input's valid range: beyond it
+#: a study would silently lose that share of its samples as invalid input.
+MAX_OUTSIDE = 1e-6
+
+
+def support_rule(name: str, d: Any) -> Optional[str]:
+    """The rule a distribution of input ``name`` breaks when more than :data:`MAX_OUTSIDE` of it
+    lies outside the input's valid range (crashmc.fields), or None."""
+    f = fields.api_field(KNOWN_SPEED_NAMES.get(name, name))
+    if f is None or f.kind is None or not isinstance(d, Distribution):
+        return None
+    p = outside(d, f.valid.lo, f.valid.hi)
+    if p <= MAX_OUTSIDE:
+        return None
+    return (
+        f"has {p:.3g} of its distribution outside the valid range ({f.valid.rule(f.kind)}): those samples "
+        "would be invalid input; use a truncated distribution (truncnormal with lo/hi) or a lognormal"
+    )
+
+
+KNOWN_SPEED_NAMES = {v: k for k, v in KNOWN_SPEEDS.items()}
+
+
 def _model_inputs(model: str, inputs: dict) -> tuple[str, tuple[str, ...], list[str]]:
     if model == "crash3":
         faces = []
         for k in ("face1", "face2"):
-            f = inputs.get(k, "front")
+            if k == "face2" and k not in inputs and inputs.get("m2") == math.inf:
+                inputs[k] = "front"  # a rigid barrier has no crushed face
+            if k not in inputs:
+                raise InputError(k, f"is a required input of the crash3 model ({', '.join(FACES)})", show_value=False)
+            f = inputs[k]
             if f not in FACES:
                 raise InputError(k, f"must be one of {', '.join(FACES)}", f)
             faces.append(f)

@@ -30,6 +30,8 @@ class MCResult:
         self.complete = complete
         self.samples = samples
         self.engine = engine
+        #: the plausibility warnings of the study's inputs (crashmc.PlausibilityWarning)
+        self.warnings: list = []
 
     # ---- bookkeeping ---------------------------------------------------------------------
     @property
