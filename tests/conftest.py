@@ -12,6 +12,9 @@ import pytest
 from crashmc import units as u
 
 DATA = Path(__file__).parent / "data" / "published_cases.json"
+#: the fingerprint (size, SHA-256) of DATA's original, which is not shipped with the project
+ORIGINAL = Path(__file__).parent / "data" / "published_cases.original.json"
+#: where the original lies in a checkout beside the project's shared material (optional)
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "validation" / "published_cases.json"
 
 # published output key -> (result field, unit factor to SI)

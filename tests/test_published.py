@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
+from pathlib import Path
 
 import pytest
 
 import crashmc
 from crashmc import units as u
 
-from conftest import DATA, OUTPUT_MAP, SHARED, geometry_si, load_cases, published_tolerance
+from conftest import DATA, ORIGINAL, OUTPUT_MAP, SHARED, geometry_si, load_cases, published_tolerance
 
 CASES = load_cases()
 
@@ -47,9 +49,38 @@ def test_all_four_published_tables_are_checked():
     assert len(CASES) == 4
 
 
-@pytest.mark.skipif(not SHARED.exists(), reason="shared/ is not beside this checkout")
+def _fingerprint(data: bytes) -> dict:
+    return {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+
+
+def check_vendored(data: bytes, shared: Path) -> None:
+    """``data`` is the original's bytes, by the fingerprint shipped in tests/data; where the
+    original lies at ``shared``, the fingerprint is the original's."""
+    recorded = json.loads(ORIGINAL.read_text())
+    want = {k: recorded[k] for k in ("bytes", "sha256")}
+    assert _fingerprint(data) == want, f"{DATA.name} differs from its original ({recorded['original']})"
+    if shared.exists():
+        assert _fingerprint(shared.read_bytes()) == want, f"{ORIGINAL.name} is not the fingerprint of {shared}"
+
+
 def test_vendored_cases_equal_shared_copy():
-    assert json.loads(DATA.read_text()) == json.loads(SHARED.read_text())
+    check_vendored(DATA.read_bytes(), SHARED)
+
+
+def test_finding13_published_data_check_runs_without_shared(tmp_path):
+    """Without shared/ beside the checkout the comparison still runs, and still catches a
+    one-digit change of a published value."""
+    absent = tmp_path / "shared" / "validation" / "published_cases.json"
+    check_vendored(DATA.read_bytes(), absent)
+    changed = DATA.read_text().replace('"dV1_mph": 22.86', '"dV1_mph": 22.87', 1)
+    assert changed != DATA.read_text()
+    with pytest.raises(AssertionError, match="differs from its original"):
+        check_vendored(changed.encode(), absent)
+    # and a wrong fingerprint is caught where the original is at hand
+    other = tmp_path / "other.json"
+    other.write_text(changed)
+    with pytest.raises(AssertionError, match="is not the fingerprint"):
+        check_vendored(DATA.read_bytes(), other)
 
 
 def test_energy_table_is_the_momentum_table_inverted():

@@ -8,13 +8,16 @@ Read a test with :func:`read_test` (its zip, folder or ``.EV5`` file), then::
     table = crashmc.nhtsa.stiffness_table(test)      # A, B, G by every method, b0 swept
 
 Two public-domain tests ship with the package: 10146 (NCAP frontal, load-cell barrier) and
-7292 (oblique vehicle-to-vehicle); :func:`shipped_test` gives their paths.
+7292 (oblique vehicle-to-vehicle); :func:`shipped_test` gives their paths, and
+:func:`read_test` (like ``crashmc nhtsa``) also takes them by number or file name
+(``read_test(7292)``, ``read_test("v10146.zip")``) where no such path exists.
+
+Vectors (ΔV, its sensors, the momentum residual) are in crashmc's frame (§1: x to the
+vehicle's right, y forward, yaw CCW positive, the vehicle's axes at contact); the files' SAE
+J211 axes (x forward, y right, z down) are turned into it by :func:`sae_to_model`.
 """
 
 from __future__ import annotations
-
-import importlib.resources
-from pathlib import Path
 
 from crashmc.nhtsa.reader import (
     NOT_RECORDED,
@@ -38,6 +41,7 @@ from crashmc.nhtsa.reader import (
     read_test,
     sae_to_model,
 )
+from crashmc.nhtsa.shipped import SHIPPED_TESTS, shipped_test
 from crashmc.nhtsa.signals import (
     CFC_DESIGN_FACTOR,
     DEFAULT_SILL_SPACING_FRACTION,
@@ -121,15 +125,3 @@ __all__ = [
     "SHIPPED_TESTS",
     "shipped_test",
 ]
-
-#: the tests shipped as package data
-SHIPPED_TESTS = (10146, 7292)
-
-
-def shipped_test(number: int) -> Path:
-    """Path of a shipped test's zip (10146 or 7292)."""
-    if number not in SHIPPED_TESTS:
-        from crashmc.errors import InputError
-
-        raise InputError("test", f"is not shipped (shipped: {', '.join(map(str, SHIPPED_TESTS))})", number)
-    return Path(str(importlib.resources.files("crashmc") / "data" / "nhtsa" / f"v{number:05d}.zip"))

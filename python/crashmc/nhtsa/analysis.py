@@ -13,11 +13,11 @@ from typing import Optional, Sequence
 import numpy as np
 
 from crashmc import units
-from crashmc.nhtsa.reader import CrashTest
-from crashmc.nhtsa.signals import NoUsableSensorError, barrier_pulse, delta_v, momentum_balance, restitution
+from crashmc.nhtsa.reader import CrashTest, sae_to_model
+from crashmc.nhtsa.signals import AXES, NoUsableSensorError, barrier_pulse, delta_v, frame_text, momentum_balance, restitution
 from crashmc.nhtsa.stiffness import B0_RANGE, energy_balance, stiffness_table, summarize
 
-__all__ = ["analyze", "vtv_theta", "yaw_radius"]
+__all__ = ["AXES", "analyze", "frame_text", "vtv_theta", "yaw_radius"]
 
 
 def yaw_radius(veh) -> Optional[float]:
@@ -44,6 +44,12 @@ def vtv_theta(test: CrashTest) -> float:
     return math.pi - mag
 
 
+def _sensor_final(s) -> dict:
+    """A sensor's final ΔV, its SAE components turned into crashmc's frame."""
+    x, y = sae_to_model(float(s.dvx[-1]), float(s.dvy[-1]))
+    return dict(label=s.label, x=float(x), y=float(y))
+
+
 def _dv_dict(dv) -> dict:
     return dict(
         x=dv.x,
@@ -56,10 +62,12 @@ def _dv_dict(dv) -> dict:
         spread=dv.spread,
         sd=dv.sd,
         frame=dv.frame,
+        axes=AXES,
+        frame_text=frame_text(dv.frame, dv.vehicle),
         sill_spacing=dv.sill_spacing,
         final_yaw=dv.final_yaw,
         final_yaw_rate=dv.final_yaw_rate,
-        sensors=[dict(label=s.label, x=float(s.dvy[-1]), y=float(s.dvx[-1])) for s in dv.sensors],
+        sensors=[_sensor_final(s) for s in dv.sensors],
         excluded=[dict(channel=n, reason=r) for n, r in dv.excluded],
         notes=list(dv.notes),
     )
@@ -185,6 +193,7 @@ def analyze(
         alt = momentum_balance(test, objects["delta_v"][1], objects["delta_v"][2], theta=2 * math.pi - theta)
         out["momentum_balance"] = dict(
             theta=theta,
+            axes=f"vehicle 1's axes at contact: {AXES}",
             relative=mb["relative"],
             residual=mb["residual"].tolist(),
             magnitude_ratio=mb["magnitude_ratio"],

@@ -3,7 +3,9 @@
 Registered by :func:`add_parser`; :func:`cmd_nhtsa` runs it. Options: ``--b0`` (no-damage
 speeds of the stiffness table, in mph; repeatable), ``--sill-spacing`` (m), ``--out DIR``
 (figures, PNG and SVG), ``--case OUT.toml`` (a case file of the test), and from the common
-parent ``--units us|si|metric`` and ``--json``.
+parent ``--units us|si|metric`` (text, figures and JSON alike) and ``--json``. FILE may also
+name a shipped test by number or file name (``10146``, ``v07292.zip``). Every vector is in
+crashmc's frame (docs/model.md §1: x right, y forward, the vehicle's axes at contact), named.
 """
 
 from __future__ import annotations
@@ -20,8 +22,9 @@ import numpy as np
 import crashmc
 from crashmc import units
 from crashmc.errors import InputError
-from crashmc.nhtsa.analysis import analyze, public, vtv_theta, yaw_radius
-from crashmc.nhtsa.reader import CrashTest, read_test
+from crashmc.nhtsa.analysis import analyze, frame_text, public, vtv_theta, yaw_radius
+from crashmc.nhtsa.reader import CrashTest, read_test, sae_to_model
+from crashmc.nhtsa.shipped import resolve
 
 __all__ = ["add_parser", "cmd_nhtsa", "write_case", "figures", "DISPLAY"]
 
@@ -105,7 +108,8 @@ def _units_arg(args) -> str:
     return system
 
 
-def _print(res: dict, system: str, out=sys.stdout) -> None:
+def _print(res: dict, system: str, out=None) -> None:
+    out = out or sys.stdout  # the stream of the call, not of the import
     w = lambda s="": print(s, file=out)  # noqa: E731
     w(f"NHTSA test {res['test']} ({res['configuration']}, {res['date']}): {res['title']}")
     w(f"  channels flagged bad: {len(res['flagged'])}; listed without a file: {res['missing']}")
@@ -122,17 +126,21 @@ def _print(res: dict, system: str, out=sys.stdout) -> None:
             + f" {DISPLAY[system]['length'][1]}; width {_fmt(c['width'], 'length', system, 0)}, average {_fmt(c['average'], 'length', system, 0)}"
         )
         d = v["delta_v"]
+        w(f"  measured ΔV, CFC 180, {d['frame_text']}:")
         w(
-            f"  measured ΔV ({d['frame']} frame, CFC 180): final {_fmt(d['magnitude'], 'speed', system)} "
-            f"(x {_fmt(d['x'], 'speed', system)}, y {_fmt(d['y'], 'speed', system)}), peak {_fmt(d['peak_magnitude'], 'speed', system)} "
+            f"    final {_fmt(d['magnitude'], 'speed', system)} (x right {_fmt(d['x'], 'speed', system)}, "
+            f"y forward {_fmt(d['y'], 'speed', system)}), peak {_fmt(d['peak_magnitude'], 'speed', system)} "
             f"at {d['peak_time'] * 1e3:.0f} ms, spread over {len(d['sensors'])} sensors {_fmt(d['spread'], 'speed', system)}"
         )
         for s in d["sensors"]:
-            w(f"    {s['label']:22s} x {_fmt(s['x'], 'speed', system):>12s}  y {_fmt(s['y'], 'speed', system):>12s}")
+            w(
+                f"    {s['label']:22s} x right {_fmt(s['x'], 'speed', system):>12s}  "
+                f"y forward {_fmt(s['y'], 'speed', system):>12s}"
+            )
         if d["frame"] == "ground":
             w(
                 f"    yaw at end of record {math.degrees(d['final_yaw']):.1f} deg, rate {math.degrees(d['final_yaw_rate']):.0f} deg/s "
-                f"(sill spacing assumed {d['sill_spacing']:.3f} m)"
+                f"(CCW positive; sill spacing assumed {_fmt(d['sill_spacing'], 'length', system, _LD[system])})"
             )
         for n in dict.fromkeys(d["notes"]):
             w(f"    note: {n}")
@@ -169,23 +177,66 @@ def _print(res: dict, system: str, out=sys.stdout) -> None:
         )
 
 
+#: JSON field -> unit kind (a key of :data:`DISPLAY`, ``time`` in s, or a :mod:`crashmc.units` kind)
+JSON_KINDS = {
+    **dict.fromkeys(
+        ("speed", "x", "y", "magnitude", "peak_magnitude", "peak_x", "peak_y", "spread", "sd", "b0")
+        + ("impulse_delta_v", "rebound_speed"),
+        "speed",
+    ),
+    **dict.fromkeys(
+        ("width", "length", "wheelbase", "cg_behind_front_axle", "yaw_radius", "sill_spacing")
+        + ("depths", "offset", "max_crush", "average", "max_dynamic_crush"),
+        "length",
+    ),
+    "mass": "mass",
+    "peak_force": "force",
+    **dict.fromkeys(("absorbed_energy", "energy_at_max_crush", "kinetic_energy", "crush_energy"), "energy"),
+    **dict.fromkeys(("impulse", "residual"), "impulse"),
+    "A": "A",
+    "B": "B",
+    "G": "G",
+    "b1": "barrier_slope",
+    "d0": "energy_line_d0",
+    "d1": "energy_line_d1",
+    **dict.fromkeys(("final_yaw", "theta"), "angle"),
+    "final_yaw_rate": "yaw_rate",
+    **dict.fromkeys(("peak_time", "peak_force_time", "time_of_max_crush"), "time"),
+}
+
+
+def _unit(kind: str, system: str) -> tuple[float, str]:
+    """(SI value of one display unit, its label): the text report's units, seconds for times,
+    :func:`crashmc.units.display_unit` for the rest."""
+    if kind in DISPLAY[system]:
+        return DISPLAY[system][kind]
+    if kind == "time":
+        return 1.0, "s"
+    return units.display_unit(kind, system)
+
+
+def _in_units(obj, system: str, seen: dict, key: Optional[str] = None):
+    """``obj`` with every field of :data:`JSON_KINDS` in ``system``'s units; ``seen`` collects
+    field -> unit label."""
+    if isinstance(obj, dict):
+        return {k: _in_units(v, system, seen, k) for k, v in obj.items()}
+    kind = JSON_KINDS.get(key or "")
+    if isinstance(obj, (list, tuple)):
+        return [_in_units(v, system, seen, key) for v in obj]
+    if kind is None or obj is None or isinstance(obj, (bool, str)):
+        return obj
+    factor, label = _unit(kind, system)
+    seen[key] = label
+    return float(obj) / factor
+
+
 def _json_payload(res: dict, system: str) -> dict:
-    """SI values scaled to ``system`` where it is not SI (the payload names its units)."""
-    pub = public(res)
-    if system != "si":
-        pub["note"] = "values are SI; --units si is the documented JSON form"
-    pub["units"] = {
-        "speed": "m/s",
-        "mass": "kg",
-        "length": "m",
-        "force": "N",
-        "energy": "J",
-        "impulse": "N*s",
-        "A": "N/m",
-        "B": "N/m^2",
-        "G": "J/m",
-        "angle": "rad",
-    }
+    """The result in ``system``'s units (``units_system``; ``units``: field -> unit label),
+    vectors in crashmc's frame (``delta_v.axes``)."""
+    seen: dict = {}
+    pub = _in_units(public(res), system, seen)
+    pub["units_system"] = system
+    pub["units"] = dict(sorted(seen.items()))
     pub["crashmc"] = crashmc.__version__
     return pub
 
@@ -201,9 +252,7 @@ def _default(o):
 def cmd_nhtsa(args) -> int:
     """Run ``crashmc nhtsa``: returns 0; bad input raises :class:`crashmc.InputError`."""
     system = _units_arg(args)
-    path = Path(args.file)
-    if not path.exists():
-        raise InputError("FILE", "must be a test zip, folder or .EV5 file that exists", str(path))
+    path = resolve(args.file, "FILE")
     b0s = getattr(args, "b0", None) or [3.0, 4.0, 5.0]
     for b in b0s:
         if not (math.isfinite(b) and 0 <= b < 30):
@@ -323,18 +372,18 @@ def figures(test: CrashTest, res: dict, folder, *, system: str = "si", prefix: s
     for j, veh in enumerate(test.vehicles):
         dv = obj["delta_v"][veh.number]
         for s in dv.sensors:
-            acc60 = cfc_filter(s.ax, s.time[1] - s.time[0], 60.0) / units.G
-            axes[0, j].plot(s.time * 1e3, acc60, lw=0.9, label=f"{s.label} x")
+            # the SAE channels in crashmc's frame (x right = y_SAE, y forward = x_SAE), as the text and JSON
+            dt = s.time[1] - s.time[0]
+            acc_x, acc_y = sae_to_model(cfc_filter(s.ax, dt, 60.0) / units.G, cfc_filter(s.ay, dt, 60.0) / units.G)
+            dv_x, dv_y = sae_to_model(s.dvx / sp_f, s.dvy / sp_f)
+            axes[0, j].plot(s.time * 1e3, acc_y, lw=0.9, label=f"{s.label} y forward")
+            axes[1, j].plot(s.time * 1e3, dv_y, lw=0.9, label=f"{s.label} y forward")
             if s.channels[1]:
-                axes[0, j].plot(
-                    s.time * 1e3, cfc_filter(s.ay, s.time[1] - s.time[0], 60.0) / units.G, lw=0.8, ls="--", label=f"{s.label} y"
-                )
-            axes[1, j].plot(s.time * 1e3, s.dvx / sp_f, lw=0.9, label=f"{s.label} x")
-            if s.channels[1]:
-                axes[1, j].plot(s.time * 1e3, s.dvy / sp_f, lw=0.8, ls="--", label=f"{s.label} y")
-        axes[0, j].set_title(f"vehicle {veh.number}: acceleration (SAE axes, CFC 60)", fontsize=9)
+                axes[0, j].plot(s.time * 1e3, acc_x, lw=0.8, ls="--", label=f"{s.label} x right")
+                axes[1, j].plot(s.time * 1e3, dv_x, lw=0.8, ls="--", label=f"{s.label} x right")
+        axes[0, j].set_title(f"vehicle {veh.number}: acceleration, CFC 60 (crashmc axes: x right, y forward)", fontsize=9)
         axes[0, j].set_ylabel("acceleration (g)")
-        axes[1, j].set_title(f"vehicle {veh.number}: ΔV ({dv.frame} frame, SAE axes, CFC 180)", fontsize=9)
+        axes[1, j].set_title(f"vehicle {veh.number}: ΔV, CFC 180\n{frame_text(dv.frame, veh.number)}", fontsize=8)
         axes[1, j].set_ylabel(f"ΔV ({sp_l})")
         axes[1, j].set_xlabel("time from contact (ms)")
         for ax in axes[:, j]:

@@ -34,6 +34,7 @@ import numpy as np
 
 from crashmc import units
 from crashmc.errors import InputError
+from crashmc.nhtsa.shipped import resolve
 
 __all__ = [
     "NhtsaFormatError",
@@ -753,11 +754,14 @@ class CrashTest:
         return self._cache[number]
 
 
-def read_test(path: Union[str, Path]) -> CrashTest:
-    """Read a test from its zip, its folder, or its .EV5 header (channel files beside it).
+def read_test(path: Union[str, Path, int]) -> CrashTest:
+    """Read a test from its zip, its folder, or its .EV5 header (channel files beside it); a
+    shipped test also by number or file name (``7292``, ``"v10146.zip"``) where no such path
+    exists (:func:`crashmc.nhtsa.shipped.resolve`).
 
     Only the header is parsed here; channels are read by :meth:`CrashTest.channel_data`."""
-    src = _Source(Path(path))
+    path = resolve(path)
+    src = _Source(path)
     text = src.read(src.header)
     rec = parse_header(text, file=src.label(src.header), channel_files=src.channel_files())
     info = rec["test"]

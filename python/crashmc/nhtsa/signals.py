@@ -13,7 +13,7 @@ CFC 1000, printed as 1650 Hz in the standard's table). Hence f_design = (5/3) / 
 (ω_a = tan(π f_design T), a0 = ω_a²/(1 + √2 ω_a + ω_a²), …), which the tests check.
 
 **Frames.** Accelerations are in the files' SAE axes (x forward, y right); results that leave
-this module in the contract's frame go through :func:`crashmc.nhtsa.reader.sae_to_model`.
+this module in crashmc's frame (§1: x right, y forward) go through :func:`crashmc.nhtsa.reader.sae_to_model`.
 """
 
 from __future__ import annotations
@@ -45,6 +45,8 @@ __all__ = [
     "BarrierPulse",
     "barrier_pulse",
     "momentum_balance",
+    "AXES",
+    "frame_text",
 ]
 
 #: 2-pole Butterworth corner frequency of J211 CFC filters, in units of the CFC
@@ -135,6 +137,17 @@ def _processed(test: CrashTest, rec: ChannelRecord, cfc: float) -> tuple[np.ndar
     return d.time, cfc_filter(x, d.dt, cfc)
 
 
+#: the axes of every vector of a result (ΔV, its sensors, the momentum residual)
+AXES = "crashmc (docs/model.md §1): x to the vehicle's right, y forward, yaw CCW positive"
+
+
+def frame_text(frame: str, vehicle: int) -> str:
+    """The frame of a vehicle's ΔV in words: ``frame`` ("ground" or "body") and its axes."""
+    if frame == "ground":
+        return f"ground frame: vehicle {vehicle}'s axes at contact, x right, y forward (crashmc, §1)"
+    return f"body frame: vehicle {vehicle}'s axes, turning with it, x right, y forward (crashmc, §1)"
+
+
 @dataclass(frozen=True)
 class SensorPulse:
     """One accelerometer position of a vehicle: filtered, bias-free acceleration (SAE body
@@ -161,7 +174,7 @@ class SensorPulse:
 
 @dataclass(frozen=True)
 class DeltaV:
-    """Measured ΔV of a vehicle (§12), in the contract's frame (§1: x right, y forward of the
+    """Measured ΔV of a vehicle (§12), in crashmc's frame (§1: x right, y forward of the
     vehicle at contact).
 
     ``x``, ``y``, ``magnitude``: final (end-of-record) ΔV, mean over the sensors; ``peak_*``:
@@ -191,6 +204,14 @@ class DeltaV:
     yaw_pair: Optional[tuple[int, int]]
     excluded: tuple[tuple[int, str], ...]
     notes: tuple[str, ...]
+
+    def __str__(self) -> str:
+        return (
+            f"vehicle {self.vehicle} ΔV, CFC {self.cfc:g}, {frame_text(self.frame, self.vehicle)}:\n"
+            f"  final {self.magnitude:.2f} m/s (x right {self.x:+.2f}, y forward {self.y:+.2f} m/s), peak "
+            f"{self.peak_magnitude:.2f} m/s at {self.peak_time * 1e3:.0f} ms, spread over {len(self.sensors)} sensors "
+            f"{self.spread:.2f} m/s"
+        )
 
     @property
     def final_yaw(self) -> float:
@@ -323,7 +344,7 @@ def delta_v(
                 dvy=cumulative_integral(time, gy),
             )
         )
-    # contract frame (§1) via the one conversion
+    # crashmc's frame (§1) via the one conversion
     mx, my = sae_to_model(np.mean([s.dvx for s in sensors], axis=0), np.mean([s.dvy for s in sensors], axis=0))
     mag = np.hypot(mx, my)
     k = int(np.argmax(np.where(post, mag, -1.0)))
@@ -354,7 +375,7 @@ def delta_v(
 
 def restitution(dv: DeltaV, impact_speed: float) -> tuple[float, float]:
     """Barrier-test restitution e = ΔV / V − 1 (§12), ΔV the peak ΔV along the impact direction
-    (the vehicle's forward axis: −y of the contract frame), rebound included; returns
+    (the vehicle's backward axis at contact, −y of crashmc's frame), rebound included; returns
     (e, its spread from the sensors' spread of ΔV)."""
     if not (math.isfinite(impact_speed) and impact_speed > 0):
         raise InputError("impact_speed", "must be finite and > 0", impact_speed)
@@ -389,6 +410,15 @@ class BarrierPulse:
     restitution: float
     cells: tuple[int, ...]
     excluded: tuple[tuple[int, str], ...]
+
+    def __str__(self) -> str:
+        return (
+            f"barrier, {len(self.cells)} load cells, CFC {self.cfc:g}: impulse {self.impulse:.0f} N·s "
+            f"(m × {self.impulse_delta_v:.2f} m/s), peak force {self.peak_force / 1e3:.1f} kN at "
+            f"{self.peak_force_time * 1e3:.0f} ms\n  max dynamic crush {self.max_dynamic_crush * 1e3:.0f} mm at "
+            f"{self.time_of_max_crush * 1e3:.0f} ms, absorbed energy {self.absorbed_energy / 1e3:.1f} kJ, rebound "
+            f"{self.rebound_speed:.2f} m/s (e = {self.restitution:.3f})"
+        )
 
     @property
     def impulse_delta_v(self) -> float:

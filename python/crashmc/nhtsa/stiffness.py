@@ -241,6 +241,13 @@ class StiffnessSummary:
     A_sd: float
     B_sd: float
 
+    def __str__(self) -> str:
+        return (
+            f"{len(self.estimates)} estimates: A {self.A / 1e3:.1f} ± {self.A_sd / 1e3:.1f} kN/m, "
+            f"B {self.B / 1e3:.0f} ± {self.B_sd / 1e3:.0f} kN/m²; energy line d0 {self.d0:.1f} ± {self.d0_sd:.1f} N^0.5, "
+            f"d1 {self.d1:.0f} ± {self.d1_sd:.0f} N^0.5/m, correlation {self.rho:+.2f}"
+        )
+
     def energy_line(self, *, min_sd_fraction: float = 0.02):
         """The uncertainty as ``crashmc.mc.EnergyLine`` of normals (sd at least
         ``min_sd_fraction`` of the mean), a correlated (d0, d1) pair for a Monte Carlo study."""

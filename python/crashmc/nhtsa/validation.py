@@ -297,6 +297,8 @@ def report(out: Path) -> str:
         "positions1": Profile(tuple(p1)),
         "depths2": Profile(tuple(dd2), sd=0.02, offset_sd=0.01),
         "positions2": Profile(tuple(p2)),
+        "face1": "front",
+        "face2": "front",
     }
     res = run("crash3", inputs, n=MC_SAMPLES, seed=MC_SEED)
     w("### Energy method (`crashmc.crash3`), Monte Carlo")
