@@ -44,6 +44,8 @@ def as_float_array(name: str, value: Any) -> np.ndarray:
     if type(value) is float:
         # the common scalar argument, without the checks below (a fifth of a scalar call)
         return np.array(value)
+    if hasattr(value, "magnitude") and hasattr(value, "units") and hasattr(value, "to"):
+        return np.asarray(_from_quantity(name, value), dtype=np.float64)
     if isinstance(value, (str, bytes, Mapping)) or value is None:
         raise TypeError(f"{name} must be a real number or an array of real numbers, got {type(value).__name__}")
     if isinstance(value, np.ma.MaskedArray):
@@ -64,6 +66,25 @@ def as_float_array(name: str, value: Any) -> np.ndarray:
         except OverflowError:
             raise InputError(name, "is out of the float64 range (|x| > 1.8e308)", show_value=False) from None
     raise TypeError(f"{name} must be a real number or an array of real numbers, got dtype {arr.dtype}")
+
+
+def _from_quantity(name: str, q: Any) -> Any:
+    """A pint Quantity argument in the SI unit of the argument's kind (crashmc.fields); a
+    quantity of another dimension, or one for an argument without a kind, is refused (numpy
+    would silently drop its unit)."""
+    from crashmc import fields, units
+
+    f = fields.api_field(name)
+    if f is None or f.kind is None:
+        raise InputError(name, "takes a plain number (SI), not a quantity with units", f"{q:~}")
+    angular = dict(q.to_root_units().units._units).get("radian", 0) == 1
+    try:
+        if angular != (f.kind in units.ANGULAR):
+            raise ValueError
+        return q.to(units.KINDS[f.kind][0] or "dimensionless").magnitude
+    except Exception:  # noqa: BLE001 - pint's DimensionalityError and the angle rule alike
+        si = units.KINDS[f.kind][0] or "a pure number"
+        raise InputError(name, f"must be {units._a(f.kind)} (convertible to {si})", f"{q:~}") from None
 
 
 #: Upper bound of ``threads``: more would only exhaust the machine.
@@ -158,11 +179,13 @@ class Prepared:
         return self.shape == ()
 
 
-def prepare(args: Mapping[str, Any], profiles: tuple[Profile, ...] = ()) -> Prepared:
+def prepare(args: Mapping[str, Any], profiles: tuple[Profile, ...] = (), *, screen: bool = True) -> Prepared:
     """Convert and broadcast scalar arguments (in order) together with profiles' leading shapes;
-    scalar arguments outside the plausibility envelope warn (crashmc.plausibility)."""
+    with ``screen``, scalar arguments outside the plausibility envelope warn (crashmc.plausibility:
+    for arguments named as in the impact solvers)."""
     arrays = {name: as_float_array(name, v) for name, v in args.items()}
-    plausibility.warn_all(plausibility.check_arguments({k: a for k, a in arrays.items() if a.ndim == 0}), stacklevel=4)
+    if screen:
+        plausibility.warn_all(plausibility.check_arguments({k: a for k, a in arrays.items() if a.ndim == 0}), stacklevel=4)
     shapes = {name: a.shape for name, a in arrays.items()}
     shapes.update({p.name: p.lead for p in profiles})
     shape = broadcast_shape(shapes)

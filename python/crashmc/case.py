@@ -413,10 +413,30 @@ def _kind_of(case: Case, path: str) -> Optional[str]:
     return None
 
 
+#: the parameter of each distribution that a case's own value must equal (or that takes it)
+CENTER = {"normal": "mean", "truncnormal": "mean", "triangular": "mode", "lognormal": "median"}
+
+
+def case_value(case: Case, path: str) -> Optional[float]:
+    """The SI value a case gives ``path`` (``vehicle1.mass``, ``vehicle2.stiffness.A``,
+    ``collision.e``), or None."""
+    parts = path.split(".")
+    if parts[0] == "collision":
+        return case.collision.get(parts[1])
+    if parts[0] in ("vehicle1", "vehicle2"):
+        v = case.vehicles[int(parts[0][-1]) - 1]
+        table = v.values if len(parts) == 2 else (v.stiffness or {}) if parts[1] == "stiffness" else {}
+        return table.get(parts[-1]) if not v.barrier else None
+    return None
+
+
 def _distribution(case: Case, path: str, spec: Any, kind: str, error: Optional[Callable[[str, str], CaseError]] = None):
     """The distribution a case table describes; ``error(path, rule)`` makes its errors (default:
-    an [uncertainty] entry's)."""
+    an [uncertainty] entry's). A field the case also gives a value: the distribution's
+    mean (normal, truncnormal), mode (triangular) or median (lognormal) takes that value when
+    left out and must equal it when given; a uniform or empirical range must contain it."""
     from crashmc import mc
+    from crashmc.mc.plan import outside_rule
 
     error = error or case.uncertainty_error
 
@@ -424,7 +444,11 @@ def _distribution(case: Case, path: str, spec: Any, kind: str, error: Optional[C
         raise error(path, f"must be a table with dist = one of {', '.join(DISTS)}")
     d = spec["dist"]
     if d not in DISTS:
-        raise error(path, f"dist must be one of {', '.join(DISTS)}, got {d!r}")
+        raise error(path, f"dist must be one of {', '.join(DISTS)}{suggest(str(d), DISTS)}, got {d!r}")
+    nominal, written = case_value(case, path), case.written.get(path)
+    center = CENTER.get(d)
+    if center and center not in spec and nominal is not None:
+        spec = dict(spec, **{center: written})
     params: dict[str, Any] = {}
     for key in DISTS[d]:
         if key not in spec:
@@ -437,20 +461,53 @@ def _distribution(case: Case, path: str, spec: Any, kind: str, error: Optional[C
     extra = set(spec) - set(DISTS[d]) - {"dist"}
     if extra:
         raise error(path, f"unknown parameters {', '.join(sorted(extra))} for a {d} distribution")
+    rule = _parameter_rule(d, params, spec)
+    if rule:
+        raise error(path, rule)
     try:
         if d == "normal":
-            return mc.Normal(params["mean"], params["sd"])
-        if d == "truncnormal":
-            return mc.TruncatedNormal(params["mean"], params["sd"], params["lo"], params["hi"])
-        if d == "uniform":
-            return mc.Uniform(params["lo"], params["hi"])
-        if d == "triangular":
-            return mc.Triangular(params["lo"], params["mode"], params["hi"])
-        if d == "lognormal":
-            return mc.LogNormal(math.log(params["median"]), params["sigma"])
-        return mc.Empirical(params["data"])
+            dist = mc.Normal(params["mean"], params["sd"])
+        elif d == "truncnormal":
+            dist = mc.TruncatedNormal(params["mean"], params["sd"], params["lo"], params["hi"])
+        elif d == "uniform":
+            dist = mc.Uniform(params["lo"], params["hi"])
+        elif d == "triangular":
+            dist = mc.Triangular(params["lo"], params["mode"], params["hi"])
+        elif d == "lognormal":
+            dist = mc.LogNormal(math.log(params["median"]), params["sigma"])
+        else:
+            dist = mc.Empirical(params["data"])
     except (InputError, ValueError) as exc:
         raise error(path, str(exc)) from None
+    if nominal is not None:
+        if center and not math.isclose(params[center], nominal, rel_tol=1e-9, abs_tol=1e-12):
+            raise error(
+                f"{path}.{center}",
+                f"is {spec[center]!r} but the case gives {path} = {written!r}: solve would use one and mc the other; "
+                f"give the same value, or leave {center} out (it then takes the case's value)",
+            )
+        lo, hi = (params["lo"], params["hi"]) if d == "uniform" else (min(params.get("data", [0])), max(params.get("data", [0])))
+        if not center and not lo <= nominal <= hi:
+            raise error(path, f"does not contain the case's value {path} = {written!r}: solve would use a value mc never draws")
+    broken = outside_rule(ft.field(path), dist, written or spec.get(center or "lo"))
+    if broken:
+        raise error(path, broken)
+    return dist
+
+
+def _parameter_rule(d: str, p: dict[str, Any], spec: dict) -> Optional[str]:
+    """The rule a distribution's parameters break, in the user's terms (as written), or None."""
+    if d in ("normal", "truncnormal") and not (p["sd"] > 0 if d == "truncnormal" else p["sd"] >= 0):
+        return f"sd must be {'> 0' if d == 'truncnormal' else '>= 0'}, got {spec['sd']!r}"
+    if d in ("truncnormal", "uniform") and not (p["lo"] < p["hi"] if d == "truncnormal" else p["lo"] <= p["hi"]):
+        return f"lo = {spec['lo']!r} must be below hi = {spec['hi']!r}"
+    if d == "triangular" and not p["lo"] <= p["mode"] <= p["hi"]:
+        return f"needs lo <= mode <= hi, got lo = {spec['lo']!r}, mode = {spec['mode']!r}, hi = {spec['hi']!r}"
+    if d == "lognormal" and not p["median"] > 0:
+        return f"median must be > 0, got {spec['median']!r}"
+    if d == "lognormal" and not p["sigma"] >= 0:
+        return f"sigma must be >= 0, got {spec['sigma']!r}"
+    return None
 
 
 def _uncertainty(case: Case, raw: dict) -> dict:
@@ -509,6 +566,16 @@ def _evidence_kind(name: str) -> str:
     if name in ("m1", "m2", "m_eff"):
         return "mass"
     return "dimensionless"
+
+
+def observable_names() -> set[str]:
+    """Every name an [evidence] observation or bounds may name: the models' outputs and inputs."""
+    from crashmc import _core
+
+    names = {"bes1", "bes2"}
+    for group in ("MOMENTUM", "ENERGY", "CRASH3"):
+        names |= set(getattr(_core, f"{group}_OUTPUTS")) | set(getattr(_core, f"{group}_INPUTS"))
+    return names
 
 
 RUNOUT = {"distance": "length", "drag": "dimensionless", "direction": "angle", "direction_sd": "angle", "speed_sd": "speed"}
@@ -584,6 +651,10 @@ def _evidence(case: Case, raw: Any) -> list:
             continue
         if not isinstance(spec, dict):
             raise CaseError(src, path, "must be { value = ..., sd = ... } or { lo = ..., hi = ... }", line)
+        known = observable_names()
+        if key not in known:
+            rule = f"is not an output or input of any model{suggest(key, known)} (or runout1, runout2, crush_energy)"
+            raise CaseError(src, path, rule, line)
         kind = _evidence_kind(key)
         keys = set(spec) - {"label"}
         try:

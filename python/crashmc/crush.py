@@ -113,7 +113,8 @@ def contact_point(
 
 
 def _stiffness(core_fn, args: dict) -> Stiffness:
-    prep: Prepared = prepare(args)
+    # b1 is the barrier line's slope here, not a CG-to-rear distance: not screened by name
+    prep: Prepared = prepare(args, screen=False)
     cols, status = finish(prep, core_fn(prep.columns, prep.n))
     return Stiffness(**cols, status=status)
 

@@ -88,6 +88,7 @@ class Field:
 PLAUSIBLE_SPEED = 250.0 * units.KPH
 
 _SPEED = Range(-PLAUSIBLE_SPEED, PLAUSIBLE_SPEED)
+_TURN = Range(-2 * math.pi, 2 * math.pi)
 _VEHICLE_SRC = "a motorcycle with rider to a loaded 40 t truck (EU 96/53/EC; US 80,000 lb)"
 
 FIELDS: tuple[Field, ...] = (
@@ -241,9 +242,36 @@ FIELDS: tuple[Field, ...] = (
     ),
     Field("vehicle{i}.stiffness.d0", None, "energy_line_d0", "energy line: intercept", NONNEGATIVE),
     Field("vehicle{i}.stiffness.d1", None, "energy_line_d1", "energy line: slope", POSITIVE),
-    Field("collision.theta", "theta", "angle", "vehicle 2's heading, CCW from vehicle 1's"),
-    Field("collision.theta_n", "theta_n", "angle", "momentum method: the n-t axes"),
-    Field("collision.theta_e", "theta_e", "angle", "energy method: direction the force on vehicle 1 comes from"),
+    Field(
+        "collision.theta",
+        "theta",
+        "angle",
+        "vehicle 2's heading, CCW from vehicle 1's",
+        FINITE,
+        _TURN,
+        None,
+        "one turn either way: a larger angle is a slip",
+    ),
+    Field(
+        "collision.theta_n",
+        "theta_n",
+        "angle",
+        "momentum method: the n-t axes",
+        FINITE,
+        _TURN,
+        None,
+        "one turn either way: a larger angle is a slip",
+    ),
+    Field(
+        "collision.theta_e",
+        "theta_e",
+        "angle",
+        "energy method: direction the force on vehicle 1 comes from",
+        FINITE,
+        _TURN,
+        None,
+        "one turn either way: a larger angle is a slip",
+    ),
     Field(
         "collision.e",
         "e",
@@ -299,7 +327,16 @@ FIELDS: tuple[Field, ...] = (
         None,
         "ice about 0.1, dry asphalt 0.7-0.9",
     ),
-    Field("evidence.runout{i}.direction", "direction", "angle", "run-out direction in vehicle 1's pre-impact frame"),
+    Field(
+        "evidence.runout{i}.direction",
+        "direction",
+        "angle",
+        "run-out direction in vehicle 1's pre-impact frame",
+        FINITE,
+        _TURN,
+        None,
+        "one turn either way: a larger angle is a slip",
+    ),
     Field("evidence.runout{i}.direction_sd", "direction_sd", "angle", "its standard deviation", POSITIVE),
     Field("evidence.runout{i}.speed_sd", "speed_sd", "speed", "model error of the run-out speed", POSITIVE),
 )

@@ -12,6 +12,7 @@ The core works only in SI; every conversion goes through this module.
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 import numpy as np
@@ -228,7 +229,10 @@ def like(si: float, kind: str, written: Any = None) -> str:
             ureg = _registry()
             q = ureg.Quantity(written)
             if not q.unitless:
-                return f"{ureg.Quantity(si, unit).to(q.units).magnitude:.4g} {q.units:~}"
+                # the unit as the user spelled it ("lbf/in^2"), else pint's short form
+                m = re.fullmatch(r"\s*[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?\s*(\S.*?)\s*", written)
+                label = m.group(1) if m and ureg.Quantity(1, m.group(1)).units == q.units else f"{q.units:~C}"
+                return f"{ureg.Quantity(si, unit).to(q.units).magnitude:.4g} {label}"
         except Exception:  # noqa: BLE001 - an unreadable unit falls back to SI
             pass
     return f"{si:.4g} {unit}"

@@ -279,7 +279,7 @@ def check_solvable(case: Case) -> None:
     if not (can_momentum(case) or can_energy(case)):
         first = "collision.theta_e" if "theta_e" not in case.collision else "collision"
         raise case.error(first, f"is not enough to solve: {_missing(case)}")
-    if can_energy(case) and not can_momentum(case) and len(speeds_given(case)) == 2:
+    if can_energy(case) and not can_momentum(case) and len(speeds_given(case)) == 2 and not case.vehicles[1].barrier:
         raise case.error(
             "vehicle2.v",
             "the energy method takes one known speed (it finds the other); "

@@ -119,7 +119,8 @@ def run(
     )
     if isinstance(keep, bool) or not isinstance(keep, int) or keep < 0:
         raise InputError("keep", "must be a whole number >= 0", keep)
-    doubtful = plausibility.check_inputs(dict(zip(plan.input_names, plan.scalars)))
+    paired = {k for key, _ in plan.pairs for k in key}  # their scalars are placeholders
+    doubtful = plausibility.check_inputs({k: v for k, v in zip(plan.input_names, plan.scalars) if k not in paired})
     plausibility.warn_all(doubtful)
     study = plan.study()
     if sampler != "random":

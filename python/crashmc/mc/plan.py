@@ -351,22 +351,37 @@ def make_plan(
     )
 
 
-#: Largest share of an input's distribution allowed outside the input's valid range: beyond it
-#: a study would silently lose that share of its samples as invalid input.
-MAX_OUTSIDE = 1e-6
+#: Largest share of an input's distribution allowed outside the input's valid range (0.1 %):
+#: beyond it the distribution is refused, since that share of the study's samples would be
+#: invalid input; below it those samples are counted as invalid_input and the result names the
+#: inputs responsible (MCResult.invalid_inputs).
+MAX_OUTSIDE = 1e-3
 
 
 def support_rule(name: str, d: Any) -> Optional[str]:
     """The rule a distribution of input ``name`` breaks when more than :data:`MAX_OUTSIDE` of it
     lies outside the input's valid range (crashmc.fields), or None."""
+    return outside_rule(fields.api_field(KNOWN_SPEED_NAMES.get(name, name)), d)
+
+
+def invalid_share(name: str, d: Any) -> float:
+    """The probability that input ``name``'s distribution ``d`` draws outside the input's
+    valid range (0 for inputs without one)."""
     f = fields.api_field(KNOWN_SPEED_NAMES.get(name, name))
+    if f is None or f.kind is None or not isinstance(d, Distribution):
+        return 0.0
+    return outside(d, f.valid.lo, f.valid.hi)
+
+
+def outside_rule(f: Optional[fields.Field], d: Any, written: Any = None) -> Optional[str]:
+    """:func:`support_rule` for the field ``f``, its range in the unit of ``written``."""
     if f is None or f.kind is None or not isinstance(d, Distribution):
         return None
     p = outside(d, f.valid.lo, f.valid.hi)
     if p <= MAX_OUTSIDE:
         return None
     return (
-        f"has {p:.3g} of its distribution outside the valid range ({f.valid.rule(f.kind)}): those samples "
+        f"has {p:.3g} of its distribution outside the valid range ({f.valid.rule(f.kind, written)}): those samples "
         "would be invalid input; use a truncated distribution (truncnormal with lo/hi) or a lognormal"
     )
 

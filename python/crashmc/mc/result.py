@@ -56,6 +56,20 @@ class MCResult:
         return self._plan.outputs
 
     @property
+    def invalid_inputs(self) -> dict[str, float]:
+        """The inputs whose distributions reach outside their valid range (crashmc.fields), with
+        the probability of a draw there (beyond 1e-12): what makes the ``invalid_input`` samples (at most
+        mc.plan.MAX_OUTSIDE each; a wider one is refused)."""
+        from crashmc.mc.distributions import Distribution
+        from crashmc.mc.plan import invalid_share
+
+        return {
+            name: p
+            for name, d in zip(self._plan.input_names, self._plan.scalars)
+            if isinstance(d, Distribution) and (p := invalid_share(name, d)) > 1e-12
+        }
+
+    @property
     def status_counts(self) -> dict[str, int]:
         """Samples per status name (every sample is counted once)."""
         return {s.name.lower(): c for s, c in zip(Status, self._acc.status_counts)}
