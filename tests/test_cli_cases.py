@@ -195,16 +195,20 @@ def test_force_from_inside_and_steep_angles_are_flagged_in_solve_and_mc(capsys, 
     text = (CASES / "illustrative_crash3.toml").read_text()
     wrong = tmp_path / "wrong_face.toml"
     wrong.write_text(text.replace('face = "front"', 'face = "rear"', 1))
-    data = solve_json(capsys, str(wrong))
+    code, out, err = run(capsys, "solve", str(wrong), "--json")
+    data = json.loads(out)
+    assert code == cli.EXIT_NO_RESULT and "comes from inside the vehicle" in err  # no result is not a success
     assert data["status"]["energy"] == "force_from_inside" and any("comes from inside the vehicle" in n for n in data["notes"])
     assert data["energy"]["delta_v1"] is None or not math.isfinite(data["energy"]["delta_v1"])
     steep = tmp_path / "steep.toml"
-    steep.write_text(text.replace('theta_e = "0.40 rad"', 'theta_e = "50 deg"'))
+    steep.write_text(text.replace('theta_e = "0.40 rad"', 'theta_e = "50 deg"').replace('mean = "0.40 rad"', 'mean = "50 deg"'))
     data = solve_json(capsys, str(steep))
     assert data["status"]["energy"] == "steep_force_angle" and any("beyond CRASH3's 45 deg" in n for n in data["notes"])
     assert data["vehicles"][0]["alpha_deg"] == pytest.approx(50.0)
     code, out, _ = run(capsys, "mc", str(wrong), "--samples", "20000", "--json")
-    assert code == 0 and json.loads(out)["status_counts"]["force_from_inside"] > 19000
+    counts = json.loads(out)["status_counts"]
+    assert counts["force_from_inside"] > 19000
+    assert code == (cli.EXIT_NO_RESULT if counts["force_from_inside"] == 20000 else 0)
 
 
 def test_a_given_contact_point_wins_over_the_crush_centroid(capsys, tmp_path):

@@ -551,6 +551,7 @@ def scene(
 
     pts_all = np.vstack(outlines)
     half = 0.5 * float(np.max(pts_all.max(0) - pts_all.min(0)))
+    arrows: list[tuple[Any, Any]] = []  # (tail, tip) of every arrow, in plotted units
     ax.plot(0, 0, "k*", ms=13, label="contact point P", zorder=5)
 
     # impulse line and the impulse on vehicle 1
@@ -564,6 +565,7 @@ def scene(
         ax.annotate(
             "", xy=0.35 * half * j / lfac, xytext=(0, 0), arrowprops=dict(arrowstyle="-|>", color="k", lw=2.2, mutation_scale=16)
         )
+        arrows.append((np.zeros(2), 0.35 * half * j / lfac))
         ax.plot(
             [],
             [],
@@ -604,6 +606,7 @@ def scene(
     finite = [float(np.hypot(*v)) for v in vel_before + vel_after if np.all(np.isfinite(v))]
     fastest = max(finite + [1e-9])
     scale = 0.85 * half / fastest  # m of drawing per m/s: the fastest arrow spans 85 % of the half-size
+    speed_labels: list[tuple[str, Any, Any, str]] = []  # (text, arrow tip, direction, colour)
     for i in range(2):
         for v, ls, when in ((vel_before[i], "-", "before"), (vel_after[i], "--", "after")):
             if not np.all(np.isfinite(v)) or np.hypot(*v) < 1e-9:
@@ -615,24 +618,8 @@ def scene(
                 xytext=cg[i] / lfac,
                 arrowprops=dict(arrowstyle="-|>", color=COLORS[i], ls=ls, lw=1.8, mutation_scale=14),
             )
-            # the label sits beside the tip, on the side away from P (the busiest place)
-            d = v / np.hypot(*v)
-            perp = np.array([-d[1], d[0]])
-            if np.dot(perp, tip) < 0:
-                perp = -perp
-            off = 9 * perp + 4 * d
-            ax.annotate(
-                f"{np.hypot(*v) / factor:.1f} {label} {when}",
-                tip,
-                xytext=off,
-                textcoords="offset points",
-                fontsize=8,
-                color=COLORS[i],
-                zorder=6,
-                ha="left" if off[0] > 2 else "right" if off[0] < -2 else "center",
-                va="bottom" if off[1] > 2 else "top" if off[1] < -2 else "center",
-                bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.85),
-            )
+            arrows.append((cg[i] / lfac, tip))
+            speed_labels.append((f"{np.hypot(*v) / factor:.1f} {label} {when}", tip, v / np.hypot(*v), COLORS[i]))
             pts_all = np.vstack([pts_all, cg[i] + v * scale])
     if not math.isfinite(s1):
         ax.text(0.01, 0.01, "pre-impact speeds not given (pass speeds=(v1, v2))", transform=ax.transAxes, fontsize=8)
@@ -656,7 +643,52 @@ def scene(
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     ax.grid(alpha=0.3)
     fig.tight_layout()
+    _place_labels(fig, ax, speed_labels, arrows)
     return fig
+
+
+def _place_labels(fig, ax, labels, arrows) -> None:
+    """Each speed label beside its arrow's tip, at the first of a few offsets where it covers
+    no arrow, no label placed before and nothing outside the axes (else where it covers
+    least): labels go last, once the layout is fixed, so the test is in final display units."""
+    fig.canvas.draw()  # applies the equal aspect, which moves the axes
+    renderer = fig.canvas.get_renderer()
+    frame = ax.get_window_extent(renderer)
+    t = np.linspace(0.0, 1.0, 60)[:, None]
+    lines = [ax.transData.transform(a + t * (b - a)) for a, b in arrows]
+    taken = [c.get_window_extent(renderer) for c in ax.texts]  # the CG labels
+    for text, tip, d, color in labels:
+        perp = np.array([-d[1], d[0]])
+        if np.dot(perp, tip) < 0:
+            perp = -perp  # away from P, the busiest place, first
+        best = None
+        for off in (9 * perp + 4 * d, 9 * perp - 6 * d, 8 * d, -9 * perp + 4 * d, -9 * perp - 6 * d, 9 * perp + 16 * d):
+            ann = ax.annotate(
+                text,
+                tip,
+                xytext=off,
+                textcoords="offset points",
+                fontsize=8,
+                color=color,
+                zorder=6,
+                ha="left" if off[0] > 2 else "right" if off[0] < -2 else "center",
+                va="bottom" if off[1] > 2 else "top" if off[1] < -2 else "center",
+                bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.85),
+            )
+            box = ann.get_window_extent(renderer).padded(3)
+            cost = sum(int(box.count_contains(seg)) for seg in lines)
+            cost += sum(100 for other in taken if box.overlaps(other))
+            cost += 0 if frame.contains(box.x0, box.y0) and frame.contains(box.x1, box.y1) else 50
+            if best is None or cost < best[0]:
+                if best is not None:
+                    best[1].remove()
+                best = (cost, ann, box)
+            else:
+                ann.remove()
+            if cost == 0:
+                break
+        if best is not None:
+            taken.append(best[2])
 
 
 # ---- one vehicle's crush profile ----------------------------------------------------------------

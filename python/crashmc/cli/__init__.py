@@ -1,10 +1,23 @@
 """The ``crashmc`` command line (also ``python -m crashmc``): demo, solve, mc, sweep,
-find-pdof, nhtsa, figure and cases.
+find-pdof, nhtsa, reconstruct, figure and cases.
 
-Exit codes: 0 success, 2 bad input (case file, arguments, output folder), 3 internal failure,
-130 interrupted. ``--json`` prints machine-readable output; ``--units us|si|metric`` picks the
-units of printed tables and figures (JSON says which). Both options go before or after the
-subcommand.
+Exit codes:
+
+* 0: success, also a partial result (one method gives numbers, the other says in words why it
+  gives none), and when the reader of stdout goes away (``| head``);
+* 2: bad input: a case file, an argument or an output folder, and with ``--strict`` an
+  implausible input;
+* 3: an internal failure (a bug);
+* 4: the run finished but gave no valid result (every method's status, or every sample's,
+  leaves the outputs undefined, a sweep with no valid angle, no force direction that
+  satisfies the evidence): stderr says which status and what to check;
+* 130: interrupted.
+
+Global options, before or after the subcommand: ``--json`` prints machine-readable output
+(each JSON object carries a ``warnings`` list); ``--units us|si|metric`` picks the units of
+printed tables and figures (JSON says which); ``--strict`` refuses an input outside the range
+real vehicles and crashes take (a :class:`crashmc.PlausibilityWarning`, printed as
+``crashmc: warning: ...`` without it) with exit 2.
 """
 
 from __future__ import annotations
@@ -12,15 +25,19 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from typing import Optional
 
 import crashmc
+from crashmc.cli import report
 from crashmc.cli.commands import (
     DEMO_CASE,
     EXIT_INPUT,
     EXIT_INTERNAL,
     EXIT_INTERRUPTED,
+    EXIT_NO_RESULT,
     EXIT_OK,
+    MAX_POINTS,
     cmd_cases,
     cmd_demo,
     cmd_figure,
@@ -31,7 +48,7 @@ from crashmc.cli.commands import (
     load_case,
     shipped_cases,
 )
-from crashmc.errors import InputError
+from crashmc.errors import InputError, PlausibilityWarning
 from crashmc.units import SYSTEMS
 
 __all__ = [
@@ -39,6 +56,7 @@ __all__ = [
     "EXIT_INPUT",
     "EXIT_INTERNAL",
     "EXIT_INTERRUPTED",
+    "EXIT_NO_RESULT",
     "EXIT_OK",
     "build_parser",
     "load_case",
@@ -58,6 +76,15 @@ def _samples(text: str) -> int:
     return int(value)
 
 
+def _points(text: str) -> int:
+    """A sweep's number of angles: a whole number as :func:`_samples` reads it, from 2 to
+    :data:`MAX_POINTS`."""
+    value = _samples(text)
+    if not 2 <= value <= MAX_POINTS:
+        raise argparse.ArgumentTypeError(f"must be a whole number from 2 to {MAX_POINTS:,}, got {text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     def common(defaults: bool) -> argparse.ArgumentParser:
         # The subcommands' copy leaves an option unset unless given there, so that one given
@@ -72,6 +99,12 @@ def build_parser() -> argparse.ArgumentParser:
         c.add_argument(
             "--json", action="store_true", default=False if defaults else argparse.SUPPRESS, help="machine-readable output"
         )
+        c.add_argument(
+            "--strict",
+            action="store_true",
+            default=False if defaults else argparse.SUPPRESS,
+            help="refuse an input outside the range real vehicles and crashes take (exit 2) instead of warning",
+        )
         return c
 
     shared = common(False)
@@ -82,6 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"crashmc {crashmc.__version__}")
     sub = p.add_subparsers(dest="command", required=True)
+    case_help = "case file (TOML) or the name of a shipped case (crashmc cases lists them)"
 
     def mc_options(sp):
         sp.add_argument(
@@ -92,7 +126,12 @@ def build_parser() -> argparse.ArgumentParser:
         )
         sp.add_argument("--seed", type=int, default=None, help="random seed (default: the case's [mc] seed)")
         sp.add_argument("--threads", type=int, default=None, help="threads (default: all cores)")
-        sp.add_argument("--engine", choices=("local", "dask"), default="local")
+        sp.add_argument(
+            "--engine",
+            choices=("local", "dask"),
+            default="local",
+            help="where the samples run: this machine's cores or a Dask cluster (default: local)",
+        )
         sp.add_argument("--scheduler", help="Dask scheduler address, with --engine dask")
         sp.add_argument("--checkpoint", help="checkpoint file: resume from it, update it after every call")
         sp.add_argument("--progress", action="store_true", help="show a progress bar")
@@ -106,26 +145,37 @@ def build_parser() -> argparse.ArgumentParser:
     mc_options(d)
     d.set_defaults(func=cmd_demo)
     s = sub.add_parser("solve", parents=[shared], help="both methods, side by side, with the per-vehicle report")
-    s.add_argument("case")
+    s.add_argument("case", help=case_help)
     s.add_argument("--out", help="folder for the figures: scene, crush profiles, stiffness (PNG and SVG)")
     s.add_argument("--force", action="store_true", help="replace existing figures in --out")
     s.set_defaults(func=cmd_solve)
     m = sub.add_parser("mc", parents=[shared], help="Monte Carlo study of a case's uncertainty")
-    m.add_argument("case")
+    m.add_argument("case", help=case_help)
     mc_options(m)
     m.set_defaults(func=cmd_mc)
     w = sub.add_parser("sweep", parents=[shared], help="every output as theta_e (or theta) goes 0-360 deg (§9)")
-    w.add_argument("case")
+    w.add_argument("case", help=case_help)
     w.add_argument("--over", choices=("theta_e", "theta"), default="theta_e", help="the swept angle (default theta_e)")
-    w.add_argument("--points", type=int, default=361)
+    w.add_argument(
+        "--points",
+        type=_points,
+        default=361,
+        help=f"number of evenly spaced angles over 0-360 deg, both ends included, e.g. 721 or 1e4 (2 to {MAX_POINTS:,}; "
+        "default 361)",
+    )
     w.add_argument("--out", help="folder for the sweep figure (PNG and SVG)")
     w.add_argument("--force", action="store_true", help="replace an existing figure in --out")
     w.set_defaults(func=cmd_sweep)
     f = sub.add_parser("find-pdof", parents=[shared], help="force directions that satisfy scene evidence (§9)")
-    f.add_argument("case")
-    f.add_argument("--speed-ratio", type=float, help="|v2| / |v1|")
-    for name in ("heading-after1", "heading-after2", "closing-heading", "separation-heading"):
-        f.add_argument(f"--{name}", type=float, metavar="DEG")
+    f.add_argument("case", help=case_help)
+    f.add_argument("--speed-ratio", type=float, metavar="RATIO", help="|v2| / |v1|, the ratio of the pre-impact speeds")
+    for name, what in (
+        ("heading-after1", "vehicle 1's post-impact direction of travel"),
+        ("heading-after2", "vehicle 2's post-impact direction of travel"),
+        ("closing-heading", "the heading of the closing velocity"),
+        ("separation-heading", "the heading of the separation velocity"),
+    ):
+        f.add_argument(f"--{name}", type=float, metavar="DEG", help=f"{what}, deg CCW from vehicle 1's heading")
     f.set_defaults(func=cmd_find_pdof)
     from crashmc.nhtsa.cli import add_parser as add_nhtsa
 
@@ -136,7 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
     g = sub.add_parser(
         "figure", parents=[shared], help="figures without a case: the §8 energy partition of the published example"
     )
-    g.add_argument("name", choices=("partition",))
+    g.add_argument("name", choices=("partition",), help="the figure: partition, the §8 energy partition of the published example")
     g.add_argument("--out", required=True, help="folder for the figure (PNG and SVG)")
     g.add_argument("--force", action="store_true", help="replace an existing figure in --out")
     g.set_defaults(func=cmd_figure)
@@ -152,9 +202,14 @@ def main(argv: Optional[list[str]] = None) -> int:
     except SystemExit as exc:  # argparse: 2 for usage errors, 0 for --help/--version
         return int(exc.code or 0)
     try:
-        code = args.func(args)
+        with warnings.catch_warnings():
+            report.watch_warnings(strict=bool(getattr(args, "strict", False)))
+            code = args.func(args)
         sys.stdout.flush()
         return code
+    except PlausibilityWarning as exc:  # --strict: the warning filter raised it
+        print(f"crashmc: error: {exc} (--strict)", file=sys.stderr)
+        return EXIT_INPUT
     except InputError as exc:
         print(f"crashmc: error: {exc}", file=sys.stderr)
         return EXIT_INPUT

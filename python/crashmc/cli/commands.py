@@ -10,7 +10,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 
@@ -29,6 +29,8 @@ EXIT_FLAGGED = 5
 DEMO_CASE = "illustrative_crash3"
 #: a Monte Carlo run expected to take longer than this asks first (``--yes`` skips it)
 CONFIRM_SECONDS = 60.0
+#: the most angles a sweep takes (--points): finer than any table or figure can use
+MAX_POINTS = 1_000_000
 
 
 def _cases_dir():
@@ -77,17 +79,46 @@ def _relative(m: float, e: float) -> float:
     return abs(m - e) / max(abs(m), abs(e), 1e-12)
 
 
+def _differences(rows) -> dict[str, float]:
+    """Per row with both values finite: |momentum - energy| relative to the larger of the two,
+    and to no less than 1 % of the largest value of its kind in the table (a value near zero,
+    as a separating speed of 1e-16 m/s, is not compared with itself); an angle's difference
+    is wrapped to ±180 deg first."""
+    both = [(f, k, m, e) for f, _, k, m, e in rows if m is not None and e is not None and math.isfinite(m) and math.isfinite(e)]
+    largest: dict[str, float] = {}
+    for _, k, m, e in both:
+        largest[k] = max(largest.get(k, 0.0), abs(m), abs(e))
+    out = {}
+    for f, k, m, e in both:
+        d = abs(math.remainder(m - e, 2 * math.pi)) if k == "angle" else abs(m - e)
+        out[f] = d / max(abs(m), abs(e), 0.01 * largest[k], 1e-300)
+    return out
+
+
+def _percent(rel: float) -> str:
+    pct = 100.0 * rel
+    return "0" if pct == 0 else f"{pct:.2f}" if pct >= 0.01 else f"{pct:.1e}"
+
+
+def _no_result_message(reasons: dict[str, str]) -> None:
+    for m, why in reasons.items():
+        print(f"crashmc: no result from the {m} method: {why}", file=sys.stderr)
+
+
 def cmd_solve(args) -> int:
     case = load_case(args.case)
     out = workflow.solve(case)
     mom, en = out.get("momentum"), out.get("energy")
     system = args.units
-    paths = _solve_figures(args, case, out) if args.out else []
+    reasons = report.no_result(case, out)
+    nothing = all(out.get(k) is None or k in reasons for k in ("momentum", "energy"))
+    paths = _solve_figures(args, case, out) if args.out and not nothing else []
     rows = _solve_rows(case, out)
     notes = report.status_notes(case, out, system)
     vehicles = report.vehicle_report(case, out, system)
-    both = [(m, e) for f, _, _, m, e in rows if m is not None and e is not None and math.isfinite(m) and math.isfinite(e)]
-    worst = max((_relative(m, e) for m, e in both), default=None)
+    diffs = {} if reasons else _differences(rows)  # a column without a result is compared with nothing
+    worst = max(diffs.values(), default=None)
+    code = EXIT_NO_RESULT if nothing else EXIT_OK
     if args.json:
         emit_json(
             {
@@ -102,6 +133,7 @@ def cmd_solve(args) -> int:
                     "momentum": None if mom is None else status_name(mom),
                     "energy": None if en is None else status_name(en),
                 },
+                "no_result": reasons,
                 "energy_from_momentum": bool(out.get("energy_from_momentum")),
                 "largest_relative_difference": worst if out.get("energy_from_momentum") else None,
                 "vehicles": report.vehicles_json(vehicles, system),
@@ -110,22 +142,31 @@ def cmd_solve(args) -> int:
                 "figures": [str(p) for p in paths],
             }
         )
-        return EXIT_OK
+        if nothing:
+            _no_result_message(reasons)
+        return code
     print(f"{case.title or case.source}")
+    st = ", ".join(f"{k} {crashmc.Status(int(r.status)).name}" for k, r in (("momentum", mom), ("energy", en)) if r is not None)
+    if nothing:
+        # a table of undefined numbers would read as an answer: the status and why, instead
+        print(f"status: {st}: no result")
+        for n in notes[len(reasons) :]:
+            print(f"note: {n}")
+        _no_result_message(reasons)
+        return code
     if out.get("energy_from_momentum"):
         print(
             "energy method fed the momentum result (docs/model.md §5): its energy loss, theta_e = PDOF_x + 90 deg and its "
             "separation velocity"
         )
-    print(f"{'quantity':34s} {'unit':>7s} {'momentum':>12s} {'energy':>12s} {'difference':>12s}")
+    print(f"{'quantity':34s} {'unit':>7s} {'momentum':>12s} {'energy':>12s} {'diff %':>9s}")
     for f, label, kind, m, e in rows:
         ms = fmt(show(m, kind, system)) if m is not None else fmt(None)
         es = fmt(show(e, kind, system)) if e is not None else fmt(None)
-        diff = f"{_relative(m, e):12.1e}" if m is not None and e is not None and math.isfinite(m) and math.isfinite(e) else ""
-        print(f"{label:34s} {unit(kind, system):>7s} {ms} {es} {diff:>12s}")
-    st = ", ".join(f"{k} {crashmc.Status(int(r.status)).name}" for k, r in (("momentum", mom), ("energy", en)) if r is not None)
-    if out.get("energy_from_momentum"):
-        st += f"; largest relative difference between the methods {worst:.1e}"
+        diff = _percent(diffs[f]) if f in diffs else ""
+        print(f"{label:34s} {unit(kind, system):>7s} {ms} {es} {diff:>9s}")
+    if out.get("energy_from_momentum") and worst is not None:
+        st += f"; largest difference between the methods {_percent(worst)} %"
     elif worst is not None:
         st += (
             "; each method ran from its own inputs (not fed): the differences measure how far the momentum "
@@ -134,10 +175,11 @@ def cmd_solve(args) -> int:
     print(f"status: {st}")
     for n in notes:
         print(f"note: {n}")
-    report.print_vehicles(vehicles, en, system)
+    if "energy" not in reasons:  # the per-vehicle report is the energy method's
+        report.print_vehicles(vehicles, en, system)
     for p in paths:
         print(f"wrote {p}")
-    return EXIT_OK
+    return code
 
 
 def _solve_figures(args, case: Case, out: dict) -> list:
@@ -200,7 +242,8 @@ def _mc_kwargs(args) -> dict:
 
 def engine_kwargs(args) -> dict:
     """progress, checkpoint and engine (a Dask client for --engine dask) of mc.run and
-    infer.run from the command line."""
+    infer.run from the command line; warns when --threads asks for more threads than cores."""
+    _check_threads(getattr(args, "threads", None), getattr(args, "engine", "local"))
     kw: dict[str, Any] = dict(progress=args.progress, checkpoint=args.checkpoint)
     if args.engine == "dask":
         if not args.scheduler:
@@ -209,6 +252,16 @@ def engine_kwargs(args) -> dict:
 
         kw["engine"] = Client(args.scheduler)
     return kw
+
+
+def _check_threads(threads: Optional[int], engine: str) -> None:
+    cores = os.cpu_count()
+    if threads is None or cores is None or engine != "local" or threads <= cores:
+        return
+    report.warn(
+        f"--threads {threads} is more than the {cores} cores of this machine: the extra threads only take turns on "
+        "the same cores, and the run is slower than with one thread per core; leave --threads out to use every core"
+    )
 
 
 def _duration(seconds: float) -> str:
@@ -244,11 +297,13 @@ def _confirm_long_run(args, case: Case) -> None:
 
 
 def _run_mc(args, case: Case) -> int:
+    kwargs = _mc_kwargs(args)
     _confirm_long_run(args, case)
     t0 = time.perf_counter()
-    result = workflow.run_mc(case, samples=args.samples, seed=args.seed, **_mc_kwargs(args))
+    result = workflow.run_mc(case, samples=args.samples, seed=args.seed, **kwargs)
     dt = time.perf_counter() - t0
-    paths = report.mc_report(case, result, args.units, args.out, args.force)
+    why = _mc_no_result(case, result)
+    paths = report.mc_report(case, result, args.units, args.out, args.force) if why is None else []
     if args.json:
         emit_json(
             dict(
@@ -257,14 +312,41 @@ def _run_mc(args, case: Case) -> int:
                 crashmc=crashmc.__version__,
                 units=args.units,
                 statistics=report.mc_summary(result, args.units),
+                no_result=why,
                 report=[str(p) for p in paths],
             )
         )
     else:
-        report.print_mc(case, result, args.units, dt)
+        report.print_mc(case, result, args.units, dt, table=why is None)
         for p in paths:
             print(f"wrote {p}")
-    return EXIT_OK if result.complete else EXIT_INTERRUPTED
+    if not result.complete:
+        return EXIT_INTERRUPTED
+    if why is not None:
+        print(f"crashmc: no result: {why}" + ("; no report written" if args.out else ""), file=sys.stderr)
+        return EXIT_NO_RESULT
+    return EXIT_OK
+
+
+def _mc_no_result(case: Case, result) -> Optional[str]:
+    """None when some sample gives a valid result; otherwise the statuses and, in words, what
+    the most frequent one means (naming the vehicle when the nominal case shows it)."""
+    if not result.complete or any(row["count"] for row in result.summary()):
+        return None
+    counts = sorted(((c, k) for k, c in result.status_counts.items() if c), reverse=True)
+    if not counts:
+        return None
+    top = counts[0][1]
+    why = report.NO_RESULT_WORDS.get(top, top.replace("_", " "))
+    try:
+        nominal = report.no_result(case, workflow.solve(case))
+    except InputError:
+        nominal = {}
+    for reason in nominal.values():
+        if reason.startswith(f"status {top}:"):
+            why = reason.split(": ", 1)[1] + " (at the case's nominal values too)"
+    spread = ", ".join(f"{k} {c:,}" for c, k in counts)
+    return f"none of the {result.n:,} samples has a valid result ({spread}): {top}: {why}"
 
 
 def cmd_mc(args) -> int:
@@ -331,6 +413,16 @@ def cmd_sweep(args) -> int:
         ):
             print(f"wrote {p}", file=sys.stderr if args.json else sys.stdout)
     cols = ("delta_v1", "delta_v2", "v1", "v2", "closing_speed_before", "closing_speed_after", "speed_amplification")
+    statuses = [crashmc.Status(int(s)).name.lower() for s in np.atleast_1d(r.status)]
+    valid = [report.has_result(s) for s in np.atleast_1d(r.status)]
+    why = None
+    if not any(valid):
+        counts = {k: statuses.count(k) for k in dict.fromkeys(statuses)}
+        top = max(counts, key=counts.__getitem__)
+        why = (
+            f"no {name} of the {len(statuses):,} in 0-360 deg gives a valid result "
+            f"({', '.join(f'{k} {c:,}' for k, c in counts.items())}): {top}: {report.NO_RESULT_WORDS.get(top, top)}"
+        )
     if args.json:
         emit_json(
             {
@@ -340,9 +432,14 @@ def cmd_sweep(args) -> int:
                 "units": {c: unit(FIELDS[c][1], system) for c in cols} | {name: "deg"},
                 name: np.degrees(grid),
                 **{c: units.to_display(getattr(r, c), FIELDS[c][1], system)[0] for c in cols},
-                "status": [crashmc.Status(int(s)).name.lower() for s in np.atleast_1d(r.status)],
+                "status": statuses,
+                "no_result": why,
             }
         )
+    if why is not None:
+        print(f"crashmc: no result: {why}", file=sys.stderr)
+        return EXIT_NO_RESULT
+    if args.json:
         return EXIT_OK
     print(
         f"{case.title or case.source}: outputs as {name} sweeps 0-360 deg (speeds in {unit('speed', system)}; energy from {source})"
@@ -398,6 +495,14 @@ def cmd_find_pdof(args) -> int:
                 "roots": rows,
             }
         )
+    if not rows:
+        print(
+            "crashmc: no result: no force direction theta_e in 0-360 deg gives this evidence with the case's inputs: "
+            "check the evidence's value and sign convention (deg CCW from vehicle 1's heading), and the case",
+            file=sys.stderr,
+        )
+        return EXIT_NO_RESULT
+    if args.json:
         return EXIT_OK
     print(f"{case.title or case.source}: {len(rows)} force direction(s) satisfy the evidence (energy from {source})")
     u = unit("speed", system)
@@ -423,7 +528,7 @@ def cmd_figure(args) -> int:
 def cmd_cases(args) -> int:
     names = shipped_cases()
     if args.json:
-        emit_json(names)
+        emit_json({"cases": [{"name": n, "title": load_case(n).title} for n in names]})
     else:
         width = max(map(len, names), default=0) + 2
         for n in names:

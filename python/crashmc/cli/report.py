@@ -11,6 +11,7 @@ import math
 import os
 import sys
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Any, Optional
 
@@ -18,7 +19,7 @@ import numpy as np
 
 import crashmc
 from crashmc import units
-from crashmc.errors import InputError
+from crashmc.errors import InputError, PlausibilityWarning
 
 # printed quantities: field -> (label, kind)
 FIELDS = {
@@ -107,7 +108,43 @@ def json_default(o):
 
 
 def emit_json(obj: Any) -> None:
+    """Print ``obj`` as JSON; an object gets ``warnings``: the messages of this command's
+    warnings (:func:`warn`, plausibility warnings), after any it holds already."""
+    if isinstance(obj, dict):
+        obj = dict(obj, warnings=[*obj.get("warnings", []), *WARNINGS])
     print(json.dumps(obj, indent=2, default=json_default, allow_nan=True))
+
+
+# ---- warnings -------------------------------------------------------------------------------------
+
+#: the messages of the warnings printed while the current command runs, in order, each once
+WARNINGS: list[str] = []
+
+
+def warn(message: str) -> None:
+    """Print ``crashmc: warning: message`` to stderr (once per command) and keep it for the
+    JSON output."""
+    if message not in WARNINGS:
+        WARNINGS.append(message)
+        print(f"crashmc: warning: {message}", file=sys.stderr)
+
+
+def watch_warnings(strict: bool) -> None:
+    """For one command, inside ``warnings.catch_warnings()``: a
+    :class:`~crashmc.PlausibilityWarning` is printed as ``crashmc: warning: <message>`` (each
+    once, kept for the JSON output), or with ``strict`` raised (the caller reports it as bad
+    input). Other warnings keep Python's handling."""
+    WARNINGS.clear()
+    warnings.simplefilter("error" if strict else "always", PlausibilityWarning)
+    others = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, PlausibilityWarning):
+            warn(str(message))
+        else:
+            others(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
 
 
 def status_name(r) -> str:
@@ -117,20 +154,60 @@ def status_name(r) -> str:
 # ---- a solved case, in words --------------------------------------------------------------------
 
 
+#: what a status that leaves a method's outputs undefined means, and what to check
+NO_RESULT_WORDS = {
+    "invalid_input": "an input is non-finite or out of its range, so every output is undefined: check the case's values",
+    "separating_contact": "the contact points separate along the normal n (u_n >= 0): with these speeds, theta and "
+    "theta_n the vehicles do not close on each other, so there is no impact; check the speeds (signed along each "
+    "heading), theta and theta_n",
+    "non_physical_impulse": "this restitution and impulse ratio give a pulling impulse or create energy (§3), not a "
+    "physical result: change mu_frac, e or theta_n",
+    "zero_crush_area": "a crush profile has no area, so there is no contact point and no crush energy: check its depths",
+    "force_parallel_to_face": "the force is parallel to a crushed face (|alpha| = 90 deg from its normal), where the "
+    "tan² alpha correction is undefined: check theta_e and the crushed faces",
+    "force_from_inside": "the force on a crushed face comes from inside the vehicle (|alpha| > 90 deg from the face's "
+    "normal): a crush profile is on the wrong face or theta_e is wrong",
+}
+
+
+def has_result(status) -> bool:
+    """Whether a status leaves numbers to report: the valid statuses, and SINGULAR_HEADING
+    (ΔV and the closing speed are determined, the pre-impact speeds are not)."""
+    return bool(crashmc.is_valid(int(status))) or int(status) == crashmc.Status.SINGULAR_HEADING
+
+
+def no_result(case, out: dict) -> dict[str, str]:
+    """Per method of a solved case whose status gives no numbers: its status and, in words,
+    what it means and what to check (the vehicle and face where the force comes from inside)."""
+    reasons = {}
+    for method in ("momentum", "energy"):
+        r = out.get(method)
+        if r is None or has_result(r.status):
+            continue
+        name = status_name(r)
+        why = NO_RESULT_WORDS.get(name, name.replace("_", " "))
+        crush = out.get("crush")
+        if name == "force_from_inside" and method == "energy" and crush is not None:
+            inside = []
+            for i in (1, 2):
+                a = math.degrees(float(getattr(crush, f"alpha{i}")))
+                v = case.vehicles[i - 1]
+                if not v.barrier and v.crush and abs(a) > 90:
+                    inside.append(
+                        f"the force on vehicle {i}'s crushed face ({v.crush['face']}) comes from inside the vehicle "
+                        f"(alpha = {a:.1f} deg from the face's normal): the profile is on the wrong face or theta_e is wrong"
+                    )
+            why = "; ".join(inside) or why
+        reasons[method] = f"status {name}: {why}"
+    return reasons
+
+
 def status_notes(case, out: dict, system: str) -> list[str]:
-    """What each method's status means for this case, in a reconstructionist's words."""
-    notes = []
+    """What each method's status means for this case, in a reconstructionist's words; a
+    method without a result says so first (:func:`no_result`)."""
+    notes = [f"the {m} column has no result: {why}" for m, why in no_result(case, out).items()]
     en, crush = out.get("energy"), out.get("crush")
-    mom = out.get("momentum")
     S = crashmc.Status
-    if mom is not None and mom.status != S.OK:
-        notes.append(
-            {
-                S.SEPARATING_CONTACT: "momentum: the contact points separate along n (u_n >= 0): no impact with these speeds and axes",
-                S.NON_PHYSICAL_IMPULSE: "momentum: this restitution and impulse ratio give a pulling impulse or create energy (§3): "
-                "not a physical result; change mu_frac, e or theta_n",
-            }.get(mom.status, f"momentum: {status_name(mom)}")
-        )
     if en is None:
         return notes
     s = S(int(en.status))
@@ -140,12 +217,7 @@ def status_notes(case, out: dict, system: str) -> list[str]:
             if case.vehicles[i - 1].barrier:
                 continue
             a = math.degrees(float(alpha))
-            if abs(a) > 90:
-                notes.append(
-                    f"vehicle {i}: the force on its {faces[i - 1]} comes from inside the vehicle (alpha = {a:.1f} deg "
-                    "from the face's normal): the crush profile is on the wrong face, or theta_e is wrong"
-                )
-            elif abs(a) > 45:
+            if 45 < abs(a) <= 90:
                 notes.append(
                     f"vehicle {i}: the force is {a:.1f} deg from its {faces[i - 1]}'s normal, beyond CRASH3's 45 deg: "
                     f"the tan² alpha correction multiplies its crush energy by {1 / math.cos(math.radians(a)) ** 2:.2f}"
@@ -169,12 +241,6 @@ def status_notes(case, out: dict, system: str) -> list[str]:
             "a recovered pre-impact speed is negative (moving backwards): the inputs (theta_e, theta, energy) are "
             "inconsistent with forward travel"
         )
-    elif s == S.FORCE_FROM_INSIDE and crush is None:
-        notes.append("the force comes from inside a crushed face")
-    elif s == S.ZERO_CRUSH_AREA:
-        notes.append("a crush profile has no area: no contact point and no crush energy")
-    elif s == S.FORCE_PARALLEL_TO_FACE:
-        notes.append("the force is parallel to a crushed face: the tan² alpha correction is undefined")
     known = [i for i in (1, 2) if "v" in case.vehicles[i - 1].values] if out.get("momentum") is None else []
     if len(known) == 1 and crashmc.is_valid(en.status):
         i = known[0]
@@ -367,7 +433,8 @@ def mc_summary(result, system: str) -> dict:
     return rows
 
 
-def print_mc(case, result, system: str, seconds: Optional[float] = None) -> None:
+def print_mc(case, result, system: str, seconds: Optional[float] = None, table: bool = True) -> None:
+    """The study's identity, its status counts in words and (``table``) the statistics."""
     rate = f", {result.n / seconds / 1e6:.1f} M samples/s" if seconds else ""
     print(
         f"{case.title or case.source}: {result.n:,} samples, seed {result.seed}, model {result.model}{rate}"
@@ -386,6 +453,8 @@ def print_mc(case, result, system: str, seconds: Optional[float] = None) -> None
         print("  steep_force_angle: a force angle beyond CRASH3's 45 deg from a face's normal: left out of the statistics")
     if flagged.get("negative_speed"):
         print("  negative_speed: a recovered speed is negative: left out of the statistics")
+    if not table:
+        return
     print(f"{'quantity':34s} {'unit':>7s} {'count':>10s} {'p5':>12s} {'p50':>12s} {'p95':>12s} {'mean':>12s}")
     for row in mc_summary(result, system).values():
         print(
@@ -457,6 +526,7 @@ def mc_report(case, result, system: str, out_dir: Optional[str], force: bool) ->
         status_counts=result.status_counts,
         units=system,
         statistics=stats,
+        warnings=list(WARNINGS),
     )
     before = set(d.iterdir())
     try:
