@@ -58,10 +58,10 @@ def test_energy_and_crash3_batch_equal_scalar_calls(rng):
     n = 25
     theta_e = rng.uniform(-0.6, 0.6, n)
     depths = np.array(PROFILE[0]) * rng.uniform(0.5, 1.5, (n, 1))
-    batch = crashmc.crash3(depths, PROFILE[1], PROFILE[0], PROFILE[1], face2="left", **dict(CRASH3_KW, theta_e=theta_e))
+    batch = crashmc.crash3(depths, PROFILE[1], PROFILE[0], PROFILE[1], **dict(CRASH3_KW, face2="left", theta_e=theta_e))
     for i in range(n):
         one = crashmc.crash3(
-            list(depths[i]), PROFILE[1], PROFILE[0], PROFILE[1], face2="left", **dict(CRASH3_KW, theta_e=float(theta_e[i]))
+            list(depths[i]), PROFILE[1], PROFILE[0], PROFILE[1], **dict(CRASH3_KW, face2="left", theta_e=float(theta_e[i]))
         )
         assert int(one.status) == batch.status[i]
         for f in _core.CRASH3_OUTPUTS:
@@ -118,13 +118,13 @@ def test_profiles_broadcast_with_scalar_arguments():
 
 
 def test_zero_sized_batches():
-    r = crashmc.momentum(np.zeros(0), 1, 1, 1, 0, 1, 0, 1, 1, 1, 1, theta_n=0)
+    r = crashmc.momentum(np.zeros(0), 1, 1, 1, 0, 1, 0, 1, 1, 1, 1, theta_n=0, e=0)
     assert r.delta_v1.shape == (0,) and r.status.shape == (0,)
 
 
 def test_integer_and_list_inputs_are_accepted():
-    a = crashmc.momentum(1500, 1200, 1, 1, 0, 2, 0, 2, 1, 10, 10, theta_n=0)
-    b = crashmc.momentum(1500.0, [1200.0], 1.0, 1.0, 0.0, 2.0, 0.0, 2.0, 1.0, 10.0, 10.0, theta_n=0.0)
+    a = crashmc.momentum(1500, 1200, 1, 1, 0, 2, 0, 2, 1, 10, 10, theta_n=0, e=0)
+    b = crashmc.momentum(1500.0, [1200.0], 1.0, 1.0, 0.0, 2.0, 0.0, 2.0, 1.0, 10.0, 10.0, theta_n=0.0, e=0.0)
     assert a.delta_v1 == b.delta_v1[0]
 
 
@@ -155,7 +155,7 @@ def test_crash3_theta_or_theta_e2():
 
 
 def test_crash3_energy_uses_each_vehicles_own_force_angle():
-    r = crashmc.crash3(*PROFILE, *PROFILE, face1="front", face2="left", **CRASH3_KW)
+    r = crashmc.crash3(*PROFILE, *PROFILE, **dict(CRASH3_KW, face1="front", face2="left"))
     theta_2 = CRASH3_KW["theta_e"] + math.pi - CRASH3_KW["theta"]
     e1 = crashmc.crush_energy(*PROFILE, CRASH3_KW["A1"], CRASH3_KW["B1"], alpha=CRASH3_KW["theta_e"])
     e2 = crashmc.crush_energy(*PROFILE, CRASH3_KW["A2"], CRASH3_KW["B2"], alpha=theta_2 - crashmc.FACES["left"])

@@ -15,6 +15,24 @@ from crashmc import units as u
 INF = math.inf
 CAR = dict(m1=1719.0, k1=1.3, x1=0.0, y1=2.4)
 WALL = dict(m2=INF, k2=1.0, x2=0.0, y2=0.0, theta=math.pi)
+#: a frontal crush profile and crash3's vehicle 1 against a barrier (m2 = inf: no vehicle 2 fields)
+BES_DEPTHS = [0.30, 0.42, 0.48, 0.48, 0.42, 0.30]
+BES_POSITIONS = [0.0, 0.3, 0.6, 0.9, 1.2, 1.5]
+BES_CAR = dict(
+    m1=1719.0,
+    k1=1.3,
+    width1=1.5,
+    a1=2.4,
+    b1=2.4,
+    A1=5.5e4,
+    B1=1.2e6,
+    face1="front",
+    theta_e=0.0,
+    theta=math.pi,
+    m2=INF,
+    k2=1.0,
+    e=0.0,
+)
 
 
 @pytest.mark.parametrize("e", [0.0, 0.17])
@@ -64,24 +82,96 @@ def test_offset_barrier_impact_momentum_and_energy_agree():
 
 def test_a_barrier_must_stand_still_in_the_momentum_method():
     with pytest.raises(crashmc.InputError, match="v2 must be 0 for a rigid barrier"):
-        crashmc.momentum(**CAR, **WALL, v1=15.0, v2=1.0, theta_n=0.0)
-    r = crashmc.momentum(**CAR, **dict(WALL, m2=np.array([INF, INF])), v1=15.0, v2=np.array([0.0, 2.0]), theta_n=0.0)
+        crashmc.momentum(**CAR, **WALL, v1=15.0, v2=1.0, theta_n=0.0, e=0.0)
+    r = crashmc.momentum(**CAR, **dict(WALL, m2=np.array([INF, INF])), v1=15.0, v2=np.array([0.0, 2.0]), theta_n=0.0, e=0.0)
     assert list(r.status) == [crashmc.Status.OK, crashmc.Status.INVALID_INPUT]
+
+
+def _same(a, b) -> bool:
+    """Two results equal field by field (NaN equal to NaN)."""
+    return all(np.array_equal(x, y, equal_nan=True) for x, y in zip(a.to_dict().values(), b.to_dict().values()))
+
+
+def test_a_barrier_is_at_rest_in_the_energy_methods():
+    """energy and crash3 refuse a moving barrier, naming v2; v2 = 0 is the barrier at rest."""
+    kw = dict(**CAR, **WALL, energy=4e4, theta_e=0.0, e=0.1)
+    with pytest.raises(crashmc.InputError, match="^v2 must be 0 where m2 = inf") as exc:
+        crashmc.energy(**kw, v2=1.0)
+    assert exc.value.arg == "v2"
+    at_rest = crashmc.energy(**kw)
+    assert _same(crashmc.energy(**kw, v2=0.0), at_rest) and at_rest.v2 == 0.0
+    with pytest.raises(crashmc.InputError, match="^v2 must be 0 where m2 = inf") as exc:
+        crashmc.crash3(BES_DEPTHS, BES_POSITIONS, **BES_CAR, v2=np.array([0.0, 2.0]))
+    assert exc.value.arg == "v2"
+    r = crashmc.crash3(BES_DEPTHS, BES_POSITIONS, **BES_CAR, v2=0.0)
+    assert _same(r, crashmc.crash3(BES_DEPTHS, BES_POSITIONS, **BES_CAR)) and r.v2 == 0.0
+
+
+@pytest.mark.parametrize("e", [0.0, 0.17])
+def test_a_speed_given_against_a_barrier_is_compared_with_the_crush(e):
+    """A barrier is at rest: a v1 given to energy() or crash3() is a measured speed, not an
+    input. v1 is the crush's (the call without v1), speed_consistency = given - crush v1."""
+    given = np.array([10.0, 15.9, 25.0])
+    en = dict(**CAR, **WALL, energy=1.2e5, theta_e=0.1, e=e)
+    alone = crashmc.energy(**en)
+    assert alone.status == crashmc.Status.OK and np.isnan(alone.speed_consistency)
+    measured = crashmc.energy(**en, v1=given)
+    np.testing.assert_array_equal(measured.v1, np.full(3, alone.v1))
+    np.testing.assert_array_equal(measured.delta_v1, np.full(3, alone.delta_v1))
+    np.testing.assert_array_equal(measured.speed_consistency, given - alone.v1)
+    assert list(measured.status) == [crashmc.Status.OK] * 3
+    one = crashmc.energy(**en, v1=15.9)
+    assert one.v1 == alone.v1 and one.speed_consistency == 15.9 - alone.v1
+    c3 = dict(BES_CAR, e=e)
+    alone = crashmc.crash3(BES_DEPTHS, BES_POSITIONS, **c3)
+    assert alone.status == crashmc.Status.OK
+    measured = crashmc.crash3(BES_DEPTHS, BES_POSITIONS, **c3, v1=given)
+    np.testing.assert_array_equal(measured.v1, np.full(3, alone.v1))
+    np.testing.assert_array_equal(measured.energy, np.full(3, alone.energy))
+    np.testing.assert_array_equal(measured.speed_consistency, given - alone.v1)
+    one = crashmc.crash3(BES_DEPTHS, BES_POSITIONS, **c3, v1=15.9)
+    assert one.v1 == alone.v1 and one.speed_consistency == 15.9 - alone.v1
 
 
 def test_crash3_into_a_barrier_is_the_barrier_equivalent_speed():
     """A frontal profile into a barrier: vehicle 2 absorbs nothing, and for a central force
     with e = 0 the recovered impact speed is the BES sqrt(2 E / m)."""
-    depths = [0.30, 0.42, 0.48, 0.48, 0.42, 0.30]
-    positions = [0.0, 0.3, 0.6, 0.9, 1.2, 1.5]
-    kw = dict(m1=1719.0, k1=1.3, width1=1.5, a1=2.4, b1=2.4, A1=5.5e4, B1=1.2e6, theta_e=0.0, theta=math.pi, m2=INF, k2=1.0)
+    depths, positions, kw = BES_DEPTHS, BES_POSITIONS, BES_CAR
     r = crashmc.crash3(depths, positions, **kw)
     assert r.status == crashmc.Status.OK and r.energy2 == 0.0
     e1 = crashmc.crush_energy(depths, positions, 5.5e4, 1.2e6)
     assert r.energy1 == pytest.approx(float(e1), rel=1e-12)
     assert r.v1 == pytest.approx(math.sqrt(2 * float(e1) / 1719.0), rel=1e-9)  # the centroid lies on the centre line
-    with pytest.raises(crashmc.InputError, match="depths2/positions2"):
+    # a vehicle (finite m2) needs all of vehicle 2's fields ...
+    with pytest.raises(TypeError, match="missing vehicle 2's depths2, positions2, face2, width2, a2, b2, A2, B2"):
         crashmc.crash3(depths, positions, **dict(kw, m2=1500.0))
+    # ... and a barrier refuses every one of them, naming those given
+    vehicle2 = dict(face2="front", width2=1.75, a2=1.7, b2=2.4, A2=4e4, B2=8.5e5)
+    with pytest.raises(crashmc.InputError) as exc:
+        crashmc.crash3(depths, positions, depths, positions, **kw, **vehicle2)
+    assert exc.value.arg == "depths2, positions2, face2, width2, a2, b2, A2, B2" and "rigid barrier" in exc.value.rule
+    for k, v in vehicle2.items():
+        with pytest.raises(crashmc.InputError) as exc:
+            crashmc.crash3(depths, positions, **kw, **{k: v})
+        assert exc.value.arg == k
+
+
+def test_monte_carlo_against_a_barrier_refuses_a_speed_input():
+    """A study with m2 = inf: v1 follows from the crush (no input), v2 can only be 0; crash3
+    needs no face2 (nor any other vehicle 2 field)."""
+    study = dict(**CAR, **WALL, energy=crashmc.mc.Normal(1.2e5, 1e4), theta_e=0.0, e=0.1)
+    for model, inputs in (("energy", study), ("crash3", dict(BES_CAR, depths1=BES_DEPTHS, positions1=BES_POSITIONS))):
+        with pytest.raises(crashmc.InputError, match="no input against a rigid barrier") as exc:
+            crashmc.mc.run(model, dict(inputs, v1=15.0), n=10, seed=1)
+        assert exc.value.arg == "v1"
+        with pytest.raises(crashmc.InputError, match="a rigid barrier") as exc:
+            crashmc.mc.run(model, dict(inputs, v2=crashmc.mc.Normal(1.0, 0.1)), n=10, seed=1)
+        assert exc.value.arg == "v2"
+    r = crashmc.mc.run("energy", study, n=2000, seed=1, keep=2000)
+    assert r.status_counts["ok"] == 2000 and np.all(r.samples["v2"] == 0.0)
+    r = crashmc.mc.run("crash3", dict(BES_CAR, depths1=BES_DEPTHS, positions1=BES_POSITIONS), n=1000, seed=1)
+    one = crashmc.crash3(BES_DEPTHS, BES_POSITIONS, **BES_CAR)
+    assert r.status_counts["ok"] == 1000 and r.mean("v1") == pytest.approx(float(one.v1), rel=1e-12)
 
 
 def test_barrier_lanes_equal_scalar_calls():

@@ -38,7 +38,7 @@ def test_contact_at_both_cgs_is_a_central_impact():
     s = r.closing_speed_before
     assert r.delta_v1 == pytest.approx((1 + kw["e"]) * m_eff * s / kw["m1"], rel=1e-12)
     assert r.delta_v2 == pytest.approx((1 + kw["e"]) * m_eff * s / kw["m2"], rel=1e-12)
-    e = crashmc.energy(**dict(EN, x1=0.0, y1=0.0, x2=0.0, y2=0.0))
+    e = crashmc.energy(**dict(EN, x1=0.0, y1=0.0, x2=0.0, y2=0.0, e=0.0))
     assert (e.h1, e.h2, e.gamma1, e.gamma2) == (0.0, 0.0, 1.0, 1.0)
     assert e.delta_v1_omega == 0.0 and e.omega1_after == 0.0
     assert e.m_eff == pytest.approx(m_eff, rel=1e-15)
@@ -55,7 +55,7 @@ def test_extreme_mass_ratios_conserve_momentum_and_stay_finite(ratio):
     assert abs(dpx) < 1e-12 * scale and abs(dpy) < 1e-12 * scale
     # Each vehicle's ΔV is in inverse proportion to its mass (one impulse).
     assert r.delta_v2 / r.delta_v1 == pytest.approx(1 / ratio, rel=1e-12)
-    e = crashmc.energy(**dict(EN, m2=EN["m1"] * ratio))
+    e = crashmc.energy(**dict(EN, m2=EN["m1"] * ratio, e=0.0))
     assert e.status in (Status.OK, Status.NEGATIVE_SPEED)
     # m_eff tends to the lighter vehicle's equivalent mass.
     light = min(e.gamma1 * EN["m1"], e.gamma2 * EN["m1"] * ratio)
@@ -101,7 +101,7 @@ def test_force_at_90_degrees_to_a_face_is_flagged_at_the_documented_threshold():
     assert np.isnan(energy[[0, 2, 4, 5]]).all()
     # In crash3 the flag comes from vehicle 1's face when theta_e is ±90° off its front.
     c3 = CRASH3_VEHICLES
-    r = crashmc.crash3(*PROFILE, *PROFILE, **c3, theta_e=np.array([math.pi / 2, -math.pi / 2, math.pi / 2 - 0.01]))
+    r = crashmc.crash3(*PROFILE, *PROFILE, **c3, theta_e=np.array([math.pi / 2, -math.pi / 2, math.pi / 2 - 0.01]), e=0.0)
     assert list(r.status[:2]) == [Status.FORCE_PARALLEL_TO_FACE] * 2
     # 0.57° inside parallel: computed, and flagged as beyond CRASH3's 45° (§6)
     assert r.status[2] == Status.STEEP_FORCE_ANGLE and np.isfinite(r.delta_v1[2])
@@ -112,13 +112,13 @@ def test_headings_near_parallel_flag_speeds_at_the_documented_threshold():
     speeds are finite (large: they scale as 1 / sin theta)."""
     s = _core.SIN_THETA_MIN
     thetas = np.array([0.5 * s, 2 * s, math.pi - 0.5 * s, math.pi - 2 * s, -0.5 * s, -2 * s])
-    r = crashmc.energy(**dict(EN, theta=thetas))
+    r = crashmc.energy(**dict(EN, theta=thetas, e=0.0))
     singular = np.array([True, False] * 3)
     assert np.all((r.status == Status.SINGULAR_HEADING) == singular)
     assert np.isnan(r.v1[singular]).all() and np.isfinite(r.v1[~singular]).all()
     assert np.isfinite(r.delta_v1).all()
     # ΔV does not depend on theta when the contact points coincide with the CGs.
-    c = crashmc.energy(**dict(EN, x1=0.0, y1=0.0, x2=0.0, y2=0.0, theta=thetas))
+    c = crashmc.energy(**dict(EN, x1=0.0, y1=0.0, x2=0.0, y2=0.0, theta=thetas, e=0.0))
     assert np.ptp(c.delta_v1) == 0.0
     # The momentum method needs no sin theta: parallel headings are ordinary there.
     m = crashmc.momentum(**dict(MOM, theta=np.array([0.0, math.pi, 0.5 * s])))

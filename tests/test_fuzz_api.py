@@ -63,7 +63,8 @@ CRUSH = dict(A=5e4, B=1e6, alpha=0.2)
 CONTACT = dict(width=1.8, a=1.9, b=2.6)
 BARRIER = dict(mass=1500.0, b0=2.2, b1=30.0, width=1.7)
 ENERGY_LINE = dict(d0=220.0, d1=1000.0)
-CRASH3 = dict(CRASH3_KW, omega1=0.0, omega2=0.0)
+# the array arguments only: the faces (required) are drawn apart, as strings
+CRASH3 = {k: v for k, v in dict(CRASH3_KW, omega1=0.0, omega2=0.0).items() if k not in ("face1", "face2")}
 DEPTHS, POSITIONS = (list(p) for p in PROFILE)
 
 N = 4  # samples per fuzzed batch
@@ -252,12 +253,28 @@ def test_fuzz_crash3(args, d1, d2, faces):
     p = np.array(POSITIONS)
     kw = {**args, "depths1": d1, "positions1": p, "depths2": d2, "positions2": p}
     check(
-        lambda **k: crashmc.crash3(**k),
+        _crash3,
         kw,
         {"face1": faces[0], "face2": faces[1]},
-        set(CRASH3) | {"depths1", "depths2"},
+        set(CRASH3) | {"depths1", "depths2", "positions2", "face2"},
         list(crashmc._core.CRASH3_OUTPUTS),
     )
+
+
+#: crash3's description of vehicle 2, which a rigid barrier (m2 = inf) has none of
+VEHICLE2 = ("depths2", "positions2", "face2", "width2", "a2", "b2", "A2", "B2")
+
+
+def _crash3(**kw):
+    """crash3; a one-sample call into a rigid barrier (m2 = inf) refuses vehicle 2's fields,
+    naming them, and is made without them (a batch whose lanes mix barriers and vehicles takes
+    them for its vehicles)."""
+    if np.ndim(kw["m2"]) == 0 and float(kw["m2"]) == math.inf:
+        with pytest.raises(InputError) as exc:
+            crashmc.crash3(**kw)
+        assert exc.value.arg == ", ".join(VEHICLE2) and "rigid barrier" in exc.value.rule
+        kw = {k: v for k, v in kw.items() if k not in VEHICLE2}
+    return crashmc.crash3(**kw)
 
 
 def _with_profiles(args, depths, positions):
@@ -337,7 +354,7 @@ def test_empty_batches_return_empty_results(fn):
     elif fn == "energy":
         r = crashmc.energy(**{**ENERGY, "energy": e})
     elif fn == "crash3":
-        r = crashmc.crash3(DEPTHS, POSITIONS, DEPTHS, POSITIONS, **{**CRASH3, "theta_e": e})
+        r = crashmc.crash3(DEPTHS, POSITIONS, DEPTHS, POSITIONS, face1="front", face2="front", **{**CRASH3, "theta_e": e})
     elif fn == "nondimensional":
         r = crashmc.nondimensional(**{**NONDIM, "e": e})
     else:

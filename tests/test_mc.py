@@ -72,12 +72,19 @@ def test_different_seeds_differ(reference_run):
 
 
 def test_kept_samples_are_the_run_draws_and_equal_the_batch_solver():
-    r = mc.run("crash3", example_inputs(), n=50_000, seed=3, keep=3000, outputs="all")
+    inputs = example_inputs()
+    r = mc.run("crash3", inputs, n=50_000, seed=3, keep=3000, outputs="all")
     s = r.samples
     assert s["status"].shape == (3000,) and s["depths1"].shape == (3000, 6)
     names = crashmc._core.CRASH3_INPUTS
     batch = crashmc.crash3(
-        s["depths1"], s["positions1"], s["depths2"], s["positions2"], **{KNOWN_SPEED_ARGS.get(k, k): s[k] for k in names}
+        s["depths1"],
+        s["positions1"],
+        s["depths2"],
+        s["positions2"],
+        face1=inputs["face1"],
+        face2=inputs["face2"],
+        **{KNOWN_SPEED_ARGS.get(k, k): s[k] for k in names},
     )
     for f in crashmc._core.CRASH3_OUTPUTS:
         assert np.array_equal(getattr(batch, f), s[f], equal_nan=True), f
@@ -131,6 +138,8 @@ def test_zero_variance_study_equals_the_deterministic_solve():
         const["positions1"],
         const["depths2"],
         const["positions2"],
+        face1=const["face1"],
+        face2=const["face2"],
         **{KNOWN_SPEED_ARGS.get(k, k): const.get(k, math.nan) for k in crashmc._core.CRASH3_INPUTS},
     )
     assert det.status == crashmc.Status.OK and r.status_counts["ok"] == 70_000
@@ -179,10 +188,21 @@ def test_barrier_line_stiffness_follows_section7():
 
 
 def test_invalid_samples_are_counted_not_dropped():
-    r = mc.run("momentum", dict(LINEAR, v1=15.0, e=mc.Uniform(0.0, 1.5)), n=30_000, seed=1)
+    # e = 1 lies in e's valid range [0, 1], but the energy method needs e < 1 (no energy left to
+    # dissipate): the kernel rejects a third of the draws as invalid input
+    geo = {k: LINEAR[k] for k in ("m1", "m2", "k1", "k2", "x1", "y1", "x2", "y2", "theta")}
+    study = dict(geo, energy=8e4, theta_e=-0.6, e=mc.Empirical([0.0, 0.1, 1.0]))
+    with pytest.warns(crashmc.PlausibilityWarning, match="^e "):
+        r = mc.run("energy", study, n=30_000, seed=1, keep=30_000)
     c = r.status_counts
     assert c["invalid_input"] > 0.25 * 30_000 and sum(c.values()) == 30_000
     assert r.count("delta_v1") == c["ok"]
+    s = r.samples
+    assert np.array_equal(s["status"] == crashmc.Status.INVALID_INPUT, s["e"] == 1.0)
+    # a distribution with a share outside the valid range is refused before any work, naming it
+    with pytest.raises(crashmc.InputError) as exc:
+        mc.run("momentum", dict(LINEAR, v1=15.0, e=mc.Uniform(0.0, 1.5)), n=30_000, seed=1)
+    assert exc.value.arg == "e" and "0.333 of its distribution outside the valid range" in exc.value.rule
 
 
 def test_accept_lets_flagged_samples_in():
@@ -294,15 +314,16 @@ def test_energy_and_momentum_models():
     r = mc.run("energy", dict(geo, energy=mc.Normal(8e4, 8e3), theta_e=mc.Normal(-0.6, 0.05), e=0.1), n=50_000, seed=1)
     det = crashmc.energy(**geo, energy=8e4, theta_e=-0.6, e=0.1)
     assert abs(r.mean("delta_v1") - det.delta_v1) < 0.01 * det.delta_v1
-    side = mc.run(
-        "energy",
-        dict(geo, energy=mc.Normal(8e4, 8e3), theta_e=-0.6, separation_vx=0.5, separation_vy=mc.Normal(0.0, 0.2)),
-        n=20_000,
-        seed=1,
-    )
+    sideswipe = dict(geo, energy=mc.Normal(8e4, 8e3), theta_e=-0.6, e=0.0, separation_vx=0.5, separation_vy=mc.Normal(0.0, 0.2))
+    side = mc.run("energy", sideswipe, n=20_000, seed=1)
     assert side.status_counts["ok"] > 0
     mom = mc.run("momentum", dict(LINEAR, v1=mc.Normal(15, 1), mu_frac=mc.Uniform(0.5, 1.0)), n=20_000, seed=1)
     assert mom.count("delta_v1") > 0
+    # e is a required input of every model, a sideswipe's too: no default restitution
+    for model, study in (("energy", sideswipe), ("momentum", dict(LINEAR, v1=15.0))):
+        with pytest.raises(crashmc.InputError, match=f"required input of the {model} model") as exc:
+            mc.run(model, {k: v for k, v in study.items() if k != "e"}, n=10, seed=1)
+        assert exc.value.arg == "e"
 
 
 def test_quasi_monte_carlo_designs_agree_with_random_sampling(reference_run):
@@ -346,10 +367,15 @@ def test_dask_engine_is_bit_identical_to_local(reference_run):
 
 
 def test_the_core_names_the_input_a_bad_distribution_breaks():
-    # a window the Python class accepts, which holds no probability
+    # a window the Python class accepts, which holds no probability (inside m1's valid range,
+    # 40 sd above its mean)
+    with pytest.raises(crashmc.InputError) as exc:
+        mc.run("crash3", dict(example_inputs(), m1=mc.TruncatedNormal(1500.0, 1.0, 1540.0, 1541.0)), n=10, seed=1)
+    assert exc.value.arg == "m1" and "no probability" in exc.value.rule
+    # such a window outside the input's valid range is refused by the plan first, naming the input
     with pytest.raises(crashmc.InputError) as exc:
         mc.run("crash3", dict(example_inputs(), e=mc.TruncatedNormal(0.0, 1.0, 40.0, 41.0)), n=10, seed=1)
-    assert exc.value.arg == "e" and "no probability" in exc.value.rule
+    assert exc.value.arg == "e" and "outside the valid range (must be in [0, 1])" in exc.value.rule
     core = crashmc._core
     inputs = {n: core.Dist.normal(1.0, -1.0) for n in core.ENERGY_INPUTS}
     kw = dict(outputs=["delta_v1"], accept=[0], accept_speeds=[0], seed=1, n=10, block_size=10, bins=16)

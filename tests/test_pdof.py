@@ -22,16 +22,16 @@ def published(case_id):
 
 def test_sweep_covers_the_circle_and_equals_the_energy_method():
     geo, i = published("table-4-3/4-4")
-    grid, r = crashmc.sweep_theta_e(**geo, energy=i["energy_lbfft"] * u.LBF_FT, points=73)
+    grid, r = crashmc.sweep_theta_e(**geo, energy=i["energy_lbfft"] * u.LBF_FT, e=0.0, points=73)
     assert grid[0] == 0.0 and grid[-1] == pytest.approx(2 * math.pi) and r.delta_v1.shape == (73,)
-    one = crashmc.energy(**geo, energy=i["energy_lbfft"] * u.LBF_FT, theta_e=grid[5])
+    one = crashmc.energy(**geo, energy=i["energy_lbfft"] * u.LBF_FT, theta_e=grid[5], e=0.0)
     assert r.delta_v1[5] == one.delta_v1 and r.v2[5] == one.v2
 
 
 def test_directions_do_not_depend_on_energy():
     geo, _ = published("table-4-3/4-4")
-    _, a = crashmc.sweep_theta_e(**geo, energy=1.0, points=37)
-    _, b = crashmc.sweep_theta_e(**geo, energy=2.5e5, points=37)
+    _, a = crashmc.sweep_theta_e(**geo, energy=1.0, e=0.0, points=37)
+    _, b = crashmc.sweep_theta_e(**geo, energy=2.5e5, e=0.0, points=37)
     ok = np.isfinite(a.v1x_after)
     np.testing.assert_allclose(
         crashmc.heading(a.v1x_after, a.v1y_after)[ok], crashmc.heading(b.v1x_after, b.v1y_after)[ok], atol=1e-12
@@ -66,13 +66,13 @@ def test_speed_ratio_closed_form_equals_root_finding_at_tiny_restitution():
 def test_evidence_recovers_the_force_direction_among_its_roots(evidence):
     geo, i = published("table-4-3/4-4")
     theta_e = 7.067 * u.DEG
-    truth = crashmc.energy(**geo, energy=i["energy_lbfft"] * u.LBF_FT, theta_e=theta_e)
+    truth = crashmc.energy(**geo, energy=i["energy_lbfft"] * u.LBF_FT, theta_e=theta_e, e=0.0)
     observed = {
         "heading_after1": crashmc.heading(truth.v1x_after, truth.v1y_after),
         "heading_after2": crashmc.heading(truth.v2x_after, truth.v2y_after),
         "closing_heading": crashmc.heading(truth.closing_vx, truth.closing_vy),
     }[evidence]
-    roots = crashmc.pdof_from_evidence(**geo, **{evidence: float(observed)})
+    roots = crashmc.pdof_from_evidence(**geo, e=0.0, **{evidence: float(observed)})
     assert len(roots) >= 1 and np.all(roots.result.closing_speed_before > 0)
     assert np.min(np.abs(roots.theta_e - theta_e)) < 1e-9
     # every reported root really satisfies the evidence
@@ -98,8 +98,17 @@ def test_evidence_argument_rules():
     with pytest.raises(crashmc.InputError, match="exactly one"):
         crashmc.pdof_from_evidence(**geo, heading_after1=0.1, closing_heading=0.2)
     with pytest.raises(crashmc.InputError, match="needs e > 0"):
-        crashmc.pdof_from_evidence(**geo, separation_heading=0.3)
+        crashmc.pdof_from_evidence(**geo, e=0.0, separation_heading=0.3)
     with pytest.raises(crashmc.InputError, match="speed_ratio"):
         crashmc.pdof_from_speed_ratio(**geo, speed_ratio=-1.0)
     with pytest.raises(crashmc.InputError, match="m1"):
         crashmc.pdof_from_evidence(**dict(geo, m1=np.ones(2)), closing_heading=0.1)
+    # no default restitution of the pinned contact, nor a default energy for the sweep
+    with pytest.raises(TypeError, match="needs e"):
+        crashmc.pdof_from_evidence(**geo, closing_heading=0.1)
+    with pytest.raises(TypeError, match="needs e"):
+        crashmc.pdof_from_speed_ratio(**geo, speed_ratio=2.0, energy=1e5)
+    with pytest.raises(TypeError, match="needs e"):
+        crashmc.sweep_theta_e(**geo, energy=1e5, points=5)
+    with pytest.raises(TypeError, match="energy"):
+        crashmc.sweep_theta_e(**geo, e=0.0, points=5)  # type: ignore[call-arg]
