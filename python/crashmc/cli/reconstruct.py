@@ -6,8 +6,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from typing import Any
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
 
 
 def add_parser(subparsers, common_parent: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -15,7 +21,7 @@ def add_parser(subparsers, common_parent: argparse.ArgumentParser) -> argparse.A
     p = subparsers.add_parser(
         "reconstruct", parents=[common_parent], help="posterior pre-impact speeds from the case's [evidence] (§13)"
     )
-    p.add_argument("case", help="case file (TOML) with an [evidence] section")
+    p.add_argument("case", help="case file (TOML) with an [evidence] section, or a shipped case's name")
     p.add_argument("--samples", type=float, default=None, help="model evaluations to spend (default: [mc] samples, else 1e6)")
     p.add_argument("--seed", type=int, default=None, help="random seed (default: [mc] seed, else 1)")
     p.add_argument("--out", default=None, help="folder for the figures (PNG and SVG)")
@@ -70,13 +76,74 @@ def displayer(system: str):
     return display
 
 
+#: An InputError of crashmc.infer about item k: ``evidence[k] (label).field``.
+ITEM_ARG = re.compile(r"^evidence\[(\d+)\] \(.*\)(?:\.(\w+))?$")
+
+
+def _case_key(e: dict) -> str:
+    """The key of a parsed [evidence] entry in the case file."""
+    if e["kind"] in ("observe", "bounds"):
+        return e["output"]
+    return "crush_energy" if e["kind"] == "crush_energy" else f"runout{e['vehicle']}"
+
+
+def _written(v) -> str:
+    """A case-file value as the user wrote it (TOML)."""
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_written(x)}" for k, x in v.items()) + " }"
+    return json.dumps(v) if isinstance(v, str) else str(v)
+
+
+def case_error(case, exc):
+    """crashmc.infer's InputError about ``evidence[k] (label).field`` as the case file's field
+    (``evidence.runout2.distance``) with the value as written there (its units); other errors
+    unchanged."""
+    from crashmc.errors import InputError
+
+    m = ITEM_ARG.match(getattr(exc, "arg", "") or "")
+    if m is None or int(m.group(1)) >= len(case.evidence):
+        return exc
+    key = _case_key(case.evidence[int(m.group(1))])
+    attr = m.group(2)
+    path = f"evidence.{key}" + (f".{attr}" if attr and attr != "output" else "")
+    try:
+        raw = tomllib.loads(case.text).get("evidence", {}).get(key, {})
+    except (tomllib.TOMLDecodeError, AttributeError, TypeError):
+        raw = {}
+    if attr and attr != "output" and isinstance(raw, dict) and attr in raw:
+        return InputError(path, exc.rule, _written(raw[attr]))
+    return InputError(path, exc.rule, show_value=False)
+
+
+def load_reconstruction_case(name: str):
+    """The case (a path or a shipped case's name); an [evidence] key that names no output or
+    input of any model is refused as an unknown output with the closest names (before the
+    loader reads its units from the name)."""
+    from crashmc.case import CaseError
+    from crashmc.cli.commands import load_case
+    from crashmc.infer.evidence import known_names, unknown_name_rule
+
+    try:
+        return load_case(name)
+    except CaseError as exc:
+        parts = (exc.path or "").split(".")
+        if len(parts) < 2 or parts[0] != "evidence" or parts[1] in ("crush_energy", "runout1", "runout2"):
+            raise
+        known = sorted(set().union(*(known_names(m) for m in ("crash3", "energy", "momentum"))))
+        if parts[1] in known:
+            raise
+        raise CaseError(
+            exc.source, f"evidence.{parts[1]}", unknown_name_rule(parts[1], "crash3, energy or momentum", known), exc.line
+        ) from None
+
+
 def cmd_reconstruct(args) -> int:
     from crashmc import __version__, infer
-    from crashmc.case import load
+    from crashmc.cli.commands import EXIT_FLAGGED, EXIT_OK
     from crashmc.errors import InputError
     from crashmc.workflow import mc_inputs
 
-    case = load(args.case)
+    case = load_reconstruction_case(args.case)
     if not getattr(case, "evidence", None):
         raise InputError("case", "has no [evidence] section: nothing to reconstruct from", args.case)
     model, inputs = mc_inputs(case)
@@ -85,9 +152,12 @@ def cmd_reconstruct(args) -> int:
     from crashmc.cli.commands import engine_kwargs
 
     kw = engine_kwargs(args)
-    post = infer.run(
-        model, inputs, items_from_case(case), n=n, seed=seed, threads=getattr(args, "threads", None), warn=False, **kw
-    )
+    try:
+        post = infer.run(
+            model, inputs, items_from_case(case), n=n, seed=seed, threads=getattr(args, "threads", None), warn=False, **kw
+        )
+    except InputError as exc:
+        raise case_error(case, exc) from None
     system = getattr(args, "units", None) or "us"
     display = displayer(system)
     if getattr(args, "json", False):
@@ -113,6 +183,10 @@ def cmd_reconstruct(args) -> int:
             "log_evidence": post.log_evidence,
             "log_evidence_se": post.log_evidence_se,
             "ok": post.ok,
+            "flagged": post.flagged,
+            "flags": post.flags(),
+            "pulling_item": post.pulling,
+            "tension": None if post.tension is None else post.tension.as_dict(),
             "warnings": post.warnings,
             "quantities": quantities,
             "checks": [
@@ -142,4 +216,4 @@ def cmd_reconstruct(args) -> int:
         ):
             for path in save(fig, args.out, name, version=__version__, case=args.case, seed=seed, samples=post.evals):
                 print(path, file=sys.stderr)
-    return 0 if post.ok else 3
+    return EXIT_OK if post.ok else EXIT_FLAGGED

@@ -18,7 +18,9 @@ normals of every uncertain input (docs/reconstruction.md): tight evidence is rea
 adaptive temperatures with resampling and Metropolis moves; weak evidence goes to the weighted
 engine, the forward engine's own proposals weighted in place (all of the budget, memory flat
 in n). Failure (few effective samples, a dominant weight, evidence
-that contradicts the model) is a warning and a flag on the :class:`Posterior`.
+that contradicts the model in a check, evidence less likely than any the model itself
+simulates, a posterior pressed against a bound of its prior) is a warning and a flag on the
+:class:`Posterior` naming the item that pulls.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ from crashmc.infer.engine import (
 )
 from crashmc.infer.evidence import Bounds, CrushEnergy, Observe, RunOut, compile_evidence
 from crashmc.infer.posterior import CHECK_TAIL, Check, Posterior, StreamStats, weighted_quantile
+from crashmc.infer.tension import Tension, assess
 from crashmc.mc.plan import DEFAULT_ACCEPT, MODELS, RECONSTRUCTION_OUTPUTS, make_plan, status_codes
 
 __all__ = [
@@ -62,6 +65,7 @@ __all__ = [
     "Posterior",
     "ReconstructionWarning",
     "RunOut",
+    "Tension",
     "run",
     "weighted_quantile",
 ]
@@ -267,7 +271,7 @@ def _posterior(spec, rec, w, island_w, prior, info, *, seed, r=None, system_w=No
             okp = admitted & np.isfinite(c_prior)
             qp = float(np.mean(c_prior[okp])) if okp.any() else float("nan")
             checks.append(Check(compiled.labels[k], quantity, q, qp, not CHECK_TAIL <= q <= 1 - CHECK_TAIL))
-    return Posterior(
+    post = Posterior(
         model=model,
         names=names,
         values=values,
@@ -288,3 +292,20 @@ def _posterior(spec, rec, w, island_w, prior, info, *, seed, r=None, system_w=No
         system_weights=system_w,
         stream=stream,
     )
+    dists = dict(zip(input_names, plan.scalars))
+    dists.update(zip(compiled.aux_names, compiled.aux_scalars))
+    post.set_tension(
+        assess(
+            compiled,
+            prior,
+            admitted,
+            ni=ni,
+            no=no,
+            slots=ITEM_SLOTS,
+            seed=seed,
+            distributions={k: v for k, v in dists.items() if k in post.names},
+            median=lambda name: float(post.quantile(name, 0.5)),
+            labels=compiled.labels,
+        )
+    )
+    return post

@@ -1,12 +1,14 @@
 """Simulation-based calibration of crashmc.infer (docs/model.md §13, docs/reconstruction.md).
 
     python -m crashmc.infer.calibration [--truths 500] [--samples 200000] [--seed 11] [--out DIR]
+                                        [--evidence dv|runout]
 
 Draws crashes from the illustrative crash3 prior (``crashmc.mc.example``), simulates an event
 data recorder's ΔV_1 (± 0.35 m/s) and ΔV_2 (± 0.5 m/s) from each drawn truth with those errors,
 reconstructs each, and reports how often the 50/90/95 % central credible intervals of both
 pre-impact speeds contain the truth, with the rank histogram (the posterior CDF at the truth,
-uniform when the method is calibrated).
+uniform when the method is calibrated), and how many of the reconstructions were flagged
+(each a false alarm: the evidence is the model's own).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from typing import Optional
 
 import numpy as np
 
@@ -39,26 +42,53 @@ def draw_truths(k: int, seed: int) -> dict:
     return out
 
 
-def run_calibration(k: int, seed: int, *, n: int = 30_000) -> dict:
-    """Posterior CDF at the truth of v1 and v2 for ``k`` synthetic crashes."""
+def runout_evidence(truths: dict, j: int, rng) -> list:
+    """ΔV_1 and vehicle 2's run-out simulated from crash ``j``: drag f ~ N(0.7, 0.05), the
+    distance d = s² / (2 f g) at the speed s = |V_2| + N(0, 0.5) m/s, measured with a 15 % sd
+    (a truncated normal at 0), and the direction of travel with a 0.14 rad error."""
+    from crashmc import infer, mc
+
+    vx, vy = truths["v2x_after"][j], truths["v2y_after"][j]
+    f = 0.7 + 0.05 * rng.standard_normal()
+    s = max(0.05, math.hypot(vx, vy) + 0.5 * rng.standard_normal())
+    d = s * s / (2 * f * 9.80665)
+    sd = max(0.05, 0.15 * d)
+    d0 = d + sd * rng.standard_normal()
+    phi = math.atan2(-vx, vy) + 0.14 * rng.standard_normal()
+    phi = (phi + math.pi) % (2 * math.pi) - math.pi
+    d1 = truths["delta_v1"][j] + SD1 * rng.standard_normal()
+    runout = infer.RunOut(
+        2,
+        distance=mc.TruncatedNormal(d0, sd, lo=0.0),
+        drag=mc.Normal(0.7, 0.05),
+        direction=phi,
+        direction_sd=0.14,
+        speed_sd=0.5,
+    )
+    return [infer.Observe("delta_v1", d1, SD1), runout]
+
+
+def run_calibration(k: int, seed: int, *, n: int = 30_000, flags: Optional[list] = None, evidence: str = "dv") -> dict:
+    """Posterior CDF at the truth of v1 and v2 for ``k`` synthetic crashes; each run's
+    ``Posterior.flags()`` appended to ``flags``. ``evidence``: "dv" (the recorder's ΔV_1 and
+    ΔV_2) or "runout" (ΔV_1 and vehicle 2's run-out, :func:`runout_evidence`)."""
     from crashmc import infer
 
     truths = draw_truths(k, seed)
     rng = np.random.default_rng(seed)
     ranks: dict[str, list[float]] = {"v1": [], "v2": []}
     for j in range(k):
-        d1 = truths["delta_v1"][j] + SD1 * rng.standard_normal()
-        d2 = truths["delta_v2"][j] + SD2 * rng.standard_normal()
-        post = infer.run(
-            "crash3",
-            example_inputs(),
-            [infer.Observe("delta_v1", d1, SD1), infer.Observe("delta_v2", d2, SD2)],
-            n=n,
-            seed=seed * 100_003 + j,
-            warn=False,
-        )
+        if evidence == "runout":
+            ev = runout_evidence(truths, j, rng)
+        else:
+            d1 = truths["delta_v1"][j] + SD1 * rng.standard_normal()
+            d2 = truths["delta_v2"][j] + SD2 * rng.standard_normal()
+            ev = [infer.Observe("delta_v1", d1, SD1), infer.Observe("delta_v2", d2, SD2)]
+        post = infer.run("crash3", example_inputs(), ev, n=n, seed=seed * 100_003 + j, warn=False)
         for name in ranks:
             ranks[name].append(post.cdf(name, truths[name][j]))
+        if flags is not None:
+            flags.append(post.flags())
     return {name: np.asarray(v) for name, v in ranks.items()}
 
 
@@ -101,12 +131,18 @@ def main(argv=None) -> int:
     p.add_argument("--samples", type=int, default=200_000, help="model evaluations per reconstruction")
     p.add_argument("--seed", type=int, default=11)
     p.add_argument("--out", default=None, help="folder for the rank histogram figure")
+    p.add_argument("--evidence", choices=("dv", "runout"), default="dv", help="ΔV_1 and ΔV_2, or ΔV_1 and vehicle 2's run-out")
     a = p.parse_args(argv)
-    ranks = run_calibration(a.truths, a.seed, n=a.samples)
-    print(
-        f"{a.truths} synthetic crashes (crash3 illustrative prior, ΔV_1 ± {SD1} m/s, ΔV_2 ± {SD2} m/s), "
-        f"{a.samples:,} evaluations each, seed {a.seed}"
-    )
+    flags: list = []
+    ranks = run_calibration(a.truths, a.seed, n=a.samples, flags=flags, evidence=a.evidence)
+    what = f"ΔV_1 ± {SD1} m/s, ΔV_2 ± {SD2} m/s" if a.evidence == "dv" else f"ΔV_1 ± {SD1} m/s, vehicle 2's run-out"
+    print(f"{a.truths} synthetic crashes (crash3 illustrative prior, {what}), {a.samples:,} evaluations each, seed {a.seed}")
+    counts: dict = {}
+    for f in flags:
+        for name in f:
+            counts[name] = counts.get(name, 0) + 1
+    flagged = sum(1 for f in flags if set(f) - {"degenerate"})
+    print(f"flagged (false alarms): {flagged} of {len(flags)}; flags set: {counts or 'none'}")
     print(f"{'speed':<6}{'interval':>10}{'coverage':>10}{'binomial sd':>13}{'|dev|/sd':>10}")
     for (name, level), (inside, sd) in coverage(ranks).items():
         print(f"{name:<6}{level:>10.0%}{inside:>10.3f}{sd:>13.3f}{abs(inside - level) / sd:>10.2f}")

@@ -304,11 +304,12 @@ def temper(
                 if interrupted["hit"]:
                     raise KeyboardInterrupt
                 beta = run.next_beta(TARGET_ESS)
-                k = (
-                    MIN_MOVES
-                    if acc >= 0.9
-                    else int(min(MAX_MOVES, max(MIN_MOVES, math.ceil(math.log(0.1) / math.log(max(1e-9, 1.0 - acc))))))
-                )
+                if acc >= 0.9:
+                    k = MIN_MOVES
+                elif acc <= 0.0:  # no move accepted (every proposal invalid): as many sweeps as allowed
+                    k = MAX_MOVES
+                else:
+                    k = int(min(MAX_MOVES, max(MIN_MOVES, math.ceil(math.log(0.1) / math.log(max(1e-9, 1.0 - acc))))))
                 remaining = n - run.evals
                 if beta < 1.0 and remaining < k * run.particles:
                     k = remaining // run.particles

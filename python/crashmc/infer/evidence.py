@@ -6,16 +6,111 @@ of latent inputs of its own, with priors like any study input). SI units: m, m/s
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Optional, Union
 
+import numpy as np
+
 from crashmc.crush import FACES
 from crashmc.errors import InputError
-from crashmc.mc.distributions import Correlated, Distribution, Profile, as_distribution
+from crashmc.mc.distributions import (
+    Correlated,
+    Distribution,
+    Empirical,
+    LogNormal,
+    Normal,
+    Profile,
+    Triangular,
+    TruncatedNormal,
+    Uniform,
+    as_distribution,
+)
 
 Value = Union[float, Distribution]
+
+
+#: Largest share of a run-out distance's, drag factor's or stiffness's distribution allowed at
+#: or below 0 (as for a study's inputs outside their valid range): those draws have no run-out
+#: speed or crush energy and weigh 0, which would truncate the prior unannounced; the
+#: truncation is the user's to state (a truncated normal or a lognormal).
+MAX_NONPOSITIVE = 1e-6
+
+
+def known_names(model: str) -> list:
+    """The outputs and inputs of ``model`` that evidence may name (Observe, Bounds, a case
+    file's ``[evidence]`` keys)."""
+    from crashmc import _core
+
+    if model == "crash3":
+        return list(_core.CRASH3_OUTPUTS) + ["bes1", "bes2"] + list(_core.CRASH3_INPUTS)
+    if model == "energy":
+        return list(_core.ENERGY_OUTPUTS) + list(_core.ENERGY_INPUTS)
+    return list(_core.MOMENTUM_OUTPUTS) + list(_core.MOMENTUM_INPUTS)
+
+
+def unknown_name_rule(name: str, model: str, known) -> str:
+    """The rule for an evidence name that is no output or input of ``model``, with the closest
+    known names (difflib)."""
+    known = list(known)
+    lower = {k.lower(): k for k in known}
+    close = difflib.get_close_matches(str(name).lower(), list(lower), n=3, cutoff=0.6)
+    close = [lower[c] for c in close]
+    hint = f"; did you mean {' or '.join(close)}?" if close else f" (outputs and inputs: {', '.join(known)})"
+    return f"is an unknown output: {name!r} is not an output or input of the {model} model{hint}"
+
+
+def check_name(model: str, name: str, field: str) -> None:
+    """InputError naming ``field`` (as the user wrote it, e.g. ``evidence.deltav1``) when
+    ``name`` is no output or input of ``model``: for a case loader, before it reads the
+    value's units from the name."""
+    known = known_names(model)
+    if name not in known:
+        raise InputError(field, unknown_name_rule(name, model, known), show_value=False)
+
+
+def _share_nonpositive(d: Distribution) -> tuple[float, float]:
+    """(mean, probability at or below 0) of a distribution."""
+    from scipy import stats
+
+    if isinstance(d, Normal):
+        return d.mean, float(stats.norm.cdf(0.0, d.mean, d.sd)) if d.sd > 0 else float(d.mean <= 0)
+    if isinstance(d, TruncatedNormal):
+        f = stats.truncnorm((d.lo - d.mean) / d.sd, (d.hi - d.mean) / d.sd, loc=d.mean, scale=d.sd)
+        return float(f.mean()), float(f.cdf(0.0))
+    if isinstance(d, Uniform):
+        w = d.hi - d.lo
+        return 0.5 * (d.lo + d.hi), (min(1.0, max(0.0, -d.lo / w)) if w > 0 else float(d.lo <= 0))
+    if isinstance(d, Triangular):
+        f = stats.triang((d.mode - d.lo) / (d.hi - d.lo), loc=d.lo, scale=d.hi - d.lo) if d.hi > d.lo else None
+        return (d.lo + d.mode + d.hi) / 3, (float(f.cdf(0.0)) if f is not None else float(d.lo <= 0))
+    if isinstance(d, LogNormal):
+        return math.exp(d.mu + 0.5 * d.sigma**2), 0.0
+    if isinstance(d, Empirical):
+        data = np.asarray(d.data, dtype=float)
+        return float(data.mean()), float(np.mean(data <= 0))
+    return math.nan, 0.0
+
+
+def _positive_input(item: str, name: str, v, unit: str, *, zero: bool = False) -> None:
+    """A run-out distance or drag factor: a number > 0 (>= 0 with ``zero``), or a distribution
+    with a positive mean and at most MAX_NONPOSITIVE of its probability at or below 0."""
+    if not isinstance(v, Distribution):
+        f = _finite(item, name, v)
+        if not (f >= 0 if zero else f > 0):
+            raise InputError(f"{item}.{name}", f"must be {'>=' if zero else '>'} 0{unit}", v)
+        return
+    mean, share = _share_nonpositive(v)
+    if not mean > 0 or share > MAX_NONPOSITIVE:
+        raise InputError(
+            f"{item}.{name}",
+            f"must lie in (0, inf): its distribution has mean {mean:.4g}{unit} and {100 * share:.3g} % of its probability "
+            f"at or below 0 (at most {MAX_NONPOSITIVE:g} allowed, and a positive mean); use a truncated normal "
+            "(lo = 0) or a lognormal",
+            v,
+        )
 
 
 def _finite(item: str, name: str, v, *, positive: bool = False) -> float:
@@ -144,11 +239,7 @@ def compile_evidence(model: str, input_names, output_names, evidence) -> Compile
             return [1, output_names.index(name)]
         if name in input_names:
             return [0, input_names.index(name)]
-        raise InputError(
-            f"{item_name}.output",
-            f"{name!r} is not an output or input of the {model} model (outputs: {', '.join(output_names)})",
-            show_value=False,
-        )
+        raise InputError(f"{item_name}.output", unknown_name_rule(name, model, output_names + input_names), show_value=False)
 
     def aux(item_name: str, name: str, v) -> int:
         try:
@@ -200,10 +291,8 @@ def compile_evidence(model: str, input_names, output_names, evidence) -> Compile
                     raise InputError(
                         f"{name}.{what}", "must be a number (SI) or a distribution; strings with units belong in case files", v
                     )
-            if not isinstance(item.distance, Distribution) and not _finite(name, "distance", item.distance) >= 0:
-                raise InputError(f"{name}.distance", "must be >= 0 m", item.distance)
-            if not isinstance(item.drag, Distribution):
-                _finite(name, "drag", item.drag, positive=True)
+            _positive_input(name, "distance", item.distance, " m", zero=True)
+            _positive_input(name, "drag", item.drag, "")
             speed_sd = _finite(name, "speed_sd", item.speed_sd)
             if not speed_sd > 0:
                 raise InputError(f"{name}.speed_sd", "must be > 0 m/s", item.speed_sd)
@@ -275,6 +364,10 @@ def compile_evidence(model: str, input_names, output_names, evidence) -> Compile
                     c.aux_pairs.append(((f"crush.{key[0]}", f"crush.{key[1]}"), v))
                     ab[key[0]], ab[key[1]] = a_idx, b_idx
                 elif key in ("A1", "B1", "A2", "B2"):
+                    if isinstance(v, str):
+                        raise InputError(f"{name}.stiffness.{key}", "must be a number (SI) or a distribution", v)
+                    unit = " N/m" if key[0] == "A" else " N/m²"
+                    _positive_input(name, f"stiffness.{key}", v, unit, zero=key[0] == "A")
                     ab[key] = aux(name, f"crush.{key}", v)
                 else:
                     raise InputError(f"{name}.stiffness", "keys are A1, B1, A2, B2 or pairs of them", str(key))

@@ -71,6 +71,8 @@ def truth() -> dict:
         np.asarray(ex["positions1"].mean),
         np.asarray(ex["depths2"].mean),
         np.asarray(ex["positions2"].mean),
+        face1="front",
+        face2="front",
         **kw,
     )
     target = float(c3.energy)
@@ -117,7 +119,7 @@ def evidence(t: dict) -> dict:
     runouts = [
         crashmc.infer.RunOut(
             i,
-            distance=mc.Normal(round(t[f"distance{i}"], 1), 0.5),
+            distance=mc.TruncatedNormal(round(t[f"distance{i}"], 1), 0.5, lo=0.0, hi=50.0),
             drag=mc.Normal(DRAG, 0.05),
             direction=round(t[f"direction{i}"], 2),
             direction_sd=0.10,

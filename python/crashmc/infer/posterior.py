@@ -11,6 +11,7 @@ from typing import Any, Optional
 import numpy as np
 
 from crashmc.errors import InputError
+from crashmc.infer.tension import Tension
 
 #: A check is flagged when the observed value falls outside this central posterior
 #: predictive probability (two-sided 1 % each side).
@@ -77,7 +78,9 @@ class Posterior:
     (``names``); ``mean_se``, ``quantile_se`` their Monte Carlo errors (from the islands of the
     tempered engine, by the delta method for the weighted engine, ``stream``);
     ``ess``, ``log_evidence`` (natural log, unnormalized Gaussian factors as in §13) and
-    ``log_evidence_se``; ``checks``; ``ok`` and ``warnings`` report failure."""
+    ``log_evidence_se``; ``checks``; ``ok`` and ``warnings`` report failure: ``flagged`` when a
+    check or the simulated-evidence test (``tension``, :mod:`crashmc.infer.tension`) flags the
+    run, ``flags()`` their names, ``pulling`` the item that pulls."""
 
     def __init__(
         self,
@@ -171,7 +174,35 @@ class Posterior:
             or bool(stream is not None and stream.acc.saturated)
         )
         self.contradiction = bool(flagged)
-        self.ok = not (self.degenerate or self.contradiction)
+        #: the simulated-evidence test (crashmc.infer.tension), None when it does not apply
+        self.tension: Optional[Tension] = None
+        #: True when a check or the simulated-evidence test flags the run
+        self.flagged = self.contradiction
+        #: the label of the evidence item that pulls hardest against the model (flagged runs)
+        self.pulling: Optional[str] = min(flagged, key=lambda c: min(c.quantile, 1 - c.quantile)).item if flagged else None
+        self.ok = not (self.degenerate or self.flagged)
+
+    def set_tension(self, t: Optional[Tension]) -> None:
+        """Records the simulated-evidence test: a flag of its own, warnings naming the item that pulls."""
+        self.tension = t
+        if t is None or not t.flagged:
+            return
+        self.warnings.extend(t.reasons())
+        self.flagged = True
+        if self.pulling is None:
+            self.pulling = t.pull
+        self.ok = False
+
+    def flags(self) -> list:
+        """The names of the flags that are set: "contradiction" (a check), "low_evidence",
+        "prior_ess_collapse", "pressed_against_prior_bound" (the simulated-evidence test) and
+        "degenerate" (the sampler's diagnostics)."""
+        out = ["contradiction"] if self.contradiction else []
+        t = self.tension
+        if t is not None:
+            out += ["low_evidence"] * t.low_evidence + ["prior_ess_collapse"] * t.ess_collapse
+            out += ["pressed_against_prior_bound"] * bool(t.pressed)
+        return out + ["degenerate"] * self.degenerate
 
     @property
     def engine(self) -> str:
@@ -389,10 +420,22 @@ class Posterior:
                 f"  {c.item:<28}{c.quantity:<26} quantile {c.quantile:8.4f} (prior {c.prior_quantile:8.4f})"
                 + ("   CONTRADICTS THE MODEL" if c.flagged else "")
             )
+        t = self.tension
+        if t is not None and t.replicates:
+            lines.append(
+                f"  simulated evidence ({t.replicates} sets from the prior draw): log evidence {t.log_z:.2f} "
+                f"(p {t.p_log_z:.3g}), prior ESS {math.exp(t.log_ess):,.1f} (p {t.p_ess:.3g})"
+            )
+        if self.flagged:
+            lines.append("")
+            by = "" if self.pulling is None else f"; pulled by {self.pulling}"
+            lines.append(f"FLAGGED: {', '.join(f for f in self.flags() if f != 'degenerate')}{by}")
         if self.warnings:
             lines.append("")
             lines.extend(f"WARNING: {w}" for w in self.warnings)
         return "\n".join(lines)
 
     def __repr__(self) -> str:
-        return f"<Posterior {self.model}: ESS {self.ess:.0f}, log Z {self.log_evidence:.3f}, ok={self.ok}>"
+        by = "" if self.pulling is None else f", pulled by {self.pulling}"
+        flags = f", flagged: {', '.join(self.flags())}{by}" if self.flagged else ""
+        return f"<Posterior {self.model}: ESS {self.ess:.0f}, log Z {self.log_evidence:.3f}, ok={self.ok}{flags}>"
