@@ -183,7 +183,7 @@ def weak_items():
     2's run-out speed ± 1.5 m/s (distance ± 0.5 m, drag ± 0.08)."""
     return [
         infer.Observe("delta_v1", EV["dv1"], 1.0),
-        infer.RunOut(2, distance=mc.Normal(EV["d"], 0.5), drag=mc.Normal(0.7, 0.08), speed_sd=1.5),
+        infer.RunOut(2, distance=mc.TruncatedNormal(EV["d"], 0.5, 0.0, math.inf), drag=mc.Normal(0.7, 0.08), speed_sd=1.5),
     ]
 
 

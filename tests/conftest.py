@@ -74,6 +74,8 @@ CRASH3_VEHICLES = dict(
     A2=40_000.0,
     B2=8.5e5,
     theta=-2.6,
+    face1="front",
+    face2="front",
 )
 #: CRASH3_VEHICLES with a force direction and restitution: a complete crash3 call
 CRASH3_KW = dict(CRASH3_VEHICLES, theta_e=0.25, e=0.1)

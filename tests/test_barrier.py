@@ -145,15 +145,11 @@ def test_crash3_into_a_barrier_is_the_barrier_equivalent_speed():
     # a vehicle (finite m2) needs all of vehicle 2's fields ...
     with pytest.raises(TypeError, match="missing vehicle 2's depths2, positions2, face2, width2, a2, b2, A2, B2"):
         crashmc.crash3(depths, positions, **dict(kw, m2=1500.0))
-    # ... and a barrier refuses every one of them, naming those given
+    # ... which a barrier does not use: given, they are checked like any input and change nothing
     vehicle2 = dict(face2="front", width2=1.75, a2=1.7, b2=2.4, A2=4e4, B2=8.5e5)
-    with pytest.raises(crashmc.InputError) as exc:
-        crashmc.crash3(depths, positions, depths, positions, **kw, **vehicle2)
-    assert exc.value.arg == "depths2, positions2, face2, width2, a2, b2, A2, B2" and "rigid barrier" in exc.value.rule
-    for k, v in vehicle2.items():
-        with pytest.raises(crashmc.InputError) as exc:
-            crashmc.crash3(depths, positions, **kw, **{k: v})
-        assert exc.value.arg == k
+    assert _same(crashmc.crash3(depths, positions, depths, positions, **kw, **vehicle2), r)
+    with pytest.raises(crashmc.InputError, match="B2"):
+        crashmc.crash3(depths, positions, depths, positions, **kw, **dict(vehicle2, B2=math.nan))
 
 
 def test_monte_carlo_against_a_barrier_refuses_a_speed_input():

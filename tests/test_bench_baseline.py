@@ -47,6 +47,6 @@ def test_crash3_baseline_equals_crashmc(rng, n):
     kw = dict(CRASH3_VEHICLES, theta_e=rng.uniform(0, 0.4, n), e=0.1)
     r = crashmc.crash3(d, w, d[::-1], w, **kw)
     # the baseline's front crushes take no distances to the rear (b1, b2)
-    b = baseline.crash3(d, w, d[::-1], w, **{k: v for k, v in kw.items() if k not in ("b1", "b2")})
+    b = baseline.crash3(d, w, d[::-1], w, **{k: v for k, v in kw.items() if k not in ("b1", "b2", "face1", "face2")})
     for f in ("energy1", "energy2", "x1", "y2", "delta_v1", "v1", "v2"):
         np.testing.assert_allclose(b[f], getattr(r, f), rtol=1e-9)

@@ -222,11 +222,19 @@ def test_cli_exit_codes_for_bad_input(capsys, tmp_path):
 
 def test_cli_mc_on_a_case_with_uncertain_speeds(capsys, tmp_path):
     path = tmp_path / "case.toml"
-    path.write_text(MINIMAL + '[uncertainty]\n"vehicle1.v" = { dist = "normal", mean = "20 mph", sd = "2 mph" }\n')
+    path.write_text(MINIMAL + 'e = 0.0\n[uncertainty]\n"vehicle1.v" = { dist = "normal", mean = "20 mph", sd = "2 mph" }\n')
     code, out, _ = run_cli(capsys, "mc", str(path), "--samples", "20000", "--seed", "3", "--json")
     data = json.loads(out)
     assert code == 0 and data["model"] == "momentum" and data["seed"] == 3
     assert data["statistics"]["delta_v1"]["mean"] == pytest.approx(22.86, rel=0.02)
+
+
+def test_finding2_a_case_without_restitution_names_collision_e(capsys, tmp_path):
+    path = tmp_path / "case.toml"
+    path.write_text(MINIMAL)
+    for command in ("solve", "mc"):
+        code, _, err = run_cli(capsys, command, str(path), *(("--samples", "1000") if command == "mc" else ()))
+        assert code == 2 and "collision.e: is required" in err, err
 
 
 def test_console_script_is_installed():

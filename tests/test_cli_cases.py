@@ -87,7 +87,7 @@ def test_sideswipe_cases_are_solved_as_sliding(capsys):
     assert en["energy"]["v1"] == pytest.approx(20.0, rel=1e-5) and en["energy"]["v2"] == pytest.approx(40.0, rel=1e-5)
     assert en["energy"]["delta_v1"] == pytest.approx(mom["momentum"]["delta_v1"], rel=1e-6)
     case = cli.load_case("sideswipe_energy")
-    pinned = crashmc.energy(**workflow.geometry(case), energy=case.collision["energy"], theta_e=case.collision["theta_e"])
+    pinned = crashmc.energy(**workflow.geometry(case), energy=case.collision["energy"], theta_e=case.collision["theta_e"], e=0.0)
     assert abs(pinned.v1 / units.MPH - 20.0) > 10  # what the pinned reading would have said
     # the sweep and the root search use the separation velocity too
     code, out, _ = run(capsys, "sweep", "sideswipe_energy", "--json", "--points", "361")

@@ -261,19 +261,9 @@ def test_fuzz_crash3(args, d1, d2, faces):
     )
 
 
-#: crash3's description of vehicle 2, which a rigid barrier (m2 = inf) has none of
-VEHICLE2 = ("depths2", "positions2", "face2", "width2", "a2", "b2", "A2", "B2")
-
-
 def _crash3(**kw):
-    """crash3; a one-sample call into a rigid barrier (m2 = inf) refuses vehicle 2's fields,
-    naming them, and is made without them (a batch whose lanes mix barriers and vehicles takes
-    them for its vehicles)."""
-    if np.ndim(kw["m2"]) == 0 and float(kw["m2"]) == math.inf:
-        with pytest.raises(InputError) as exc:
-            crashmc.crash3(**kw)
-        assert exc.value.arg == ", ".join(VEHICLE2) and "rigid barrier" in exc.value.rule
-        kw = {k: v for k, v in kw.items() if k not in VEHICLE2}
+    """crash3 as the fuzz calls it: vehicle 2's fields are given to every call, since a batch
+    whose lanes mix barriers and vehicles needs them (a barrier leaves them unused but checked)."""
     return crashmc.crash3(**kw)
 
 

@@ -342,7 +342,7 @@ def test_evidence_section_errors_name_the_line():
             "distance = ",
             "evidence.runout2.distance.sd: 0.2 has no unit",
         ),
-        ('direction = "-58 deg"', 'direction = "-58 kg"', "direction = ", "is not an angle"),
+        ('direction = "-58 deg"', 'direction = "-58 kg"', "direction = ", "has no angle unit"),
         ('value = "19.5 mph"', 'value = "19.5 kg"', '"delta_v1" = ', "evidence.delta_v1: '19.5 kg' is not a speed"),
     ):
         with pytest.raises(CaseError) as exc:

@@ -9,7 +9,6 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import CRASH3_KW, PROFILE
 
 import crashmc
 from crashmc import mc, workflow
@@ -17,6 +16,8 @@ from crashmc import units as u
 from crashmc.case import CaseError, loads
 from crashmc.cli.commands import _cases_dir
 from crashmc.mc.example import example_inputs
+
+from conftest import CRASH3_KW, PROFILE
 
 CRASH3_CASE = (_cases_dir() / "illustrative_crash3.toml").read_text()
 BOTH_CASE = (_cases_dir() / "illustrative_both_methods.toml").read_text()

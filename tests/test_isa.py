@@ -44,7 +44,7 @@ r = mc.run("crash3", example_inputs(), n=100_000, seed=5, keep=20_000, outputs="
 for name in r.outputs:
     h.update(repr((r.count(name), r.mean(name).hex(), r.std(name).hex(), r.histogram(name)[0].tobytes())).encode())
 s = r.samples
-feed(crashmc.crash3(s["depths1"], s["positions1"], s["depths2"], s["positions2"],
+feed(crashmc.crash3(s["depths1"], s["positions1"], s["depths2"], s["positions2"], face1="front", face2="front",
                     **{KNOWN_SPEED_ARGS.get(k, k): odd(s[k]) if k == "theta_e" else s[k] for k in crashmc._core.CRASH3_INPUTS}))
 print(crashmc._core.ISA, h.hexdigest())
 """

@@ -56,7 +56,7 @@ def _ill_stiffness():
 
 
 def _crash3(theta_e=ILL["theta_e"]):
-    kw = dict(ILL, **_ill_stiffness(), theta_e=theta_e)
+    kw = dict(ILL, **_ill_stiffness(), theta_e=theta_e, face1="front", face2="front")
     return crashmc.crash3(kw.pop("depths1"), kw.pop("positions1"), kw.pop("depths2"), kw.pop("positions2"), **kw)
 
 

@@ -169,3 +169,24 @@ def test_finding11_readme_check_catches_a_comment_the_output_contradicts():
         -0.06,
         32383,
     ]
+
+
+def test_finding5_readme_crush_case_is_valid_as_written():
+    """README's TOML crush case loads without a warning, solves with status OK (vehicle 2 is
+    struck on its right side), and its study has every sample valid."""
+    import warnings
+
+    import crashmc
+    from crashmc import workflow
+    from crashmc.case import loads
+
+    toml_blocks = re.findall(r"```toml\n(.*?)```", README.read_text(), re.S)
+    assert toml_blocks, "README shows a case file"
+    for text in toml_blocks:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", crashmc.PlausibilityWarning)
+            case = loads(text, "README.md")
+        out = workflow.solve(case)
+        assert all(crashmc.Status(int(r.status)) == crashmc.Status.OK for k, r in out.items() if hasattr(r, "status")), out
+        result = workflow.run_mc(case, samples=4096, seed=1)
+        assert result.status_counts["ok"] == 4096, result.status_counts

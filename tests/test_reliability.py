@@ -84,7 +84,7 @@ def test_batches_in_slabs_equal_one_pass():
     n = 600_000  # > 2 slabs
     rng = np.random.default_rng(3)
     theta_e = rng.uniform(-1, 1, n)
-    kw = dict(m1=1500.0, m2=1200.0, k1=1.2, k2=1.1, x1=2.0, y1=0.3, x2=-2.2, y2=0.1, theta=1.3, energy=8e4)
+    kw = dict(m1=1500.0, m2=1200.0, k1=1.2, k2=1.1, x1=2.0, y1=0.3, x2=-2.2, y2=0.1, theta=1.3, energy=8e4, e=0.0)
     whole = crashmc.energy(**kw, theta_e=theta_e)
     parts = [crashmc.energy(**kw, theta_e=theta_e[i : i + 1000]) for i in (0, 262_143, 524_287, n - 1000)]
     for i, p in zip((0, 262_143, 524_287, n - 1000), parts):

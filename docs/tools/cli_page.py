@@ -40,8 +40,11 @@ force angle to the face, moment arm h, γ, equivalent mass, BES, ΔV (magnitude,
 lateral), PDOF in degrees clockwise and as a clock direction, the crush centroid and the
 contact point (a point given in the case wins over the centroid; both are shown), M_eff and
 the separation velocity; `--json` carries the same. Notes say in words what a flagged status
-means. `--out` writes the scene (n–t axes, impulse line, labelled velocities with a scale bar,
-the crushed faces), one crush-profile figure and one stiffness figure per vehicle.
+means. The `diff %` column is the relative difference of the two methods' values in percent:
+|momentum − energy| over the larger of the two (angles wrapped to ±180° first; a value near
+zero, as a separating speed of 10⁻¹⁶, against 1 % of the largest value of its kind). `--out`
+writes the scene (n–t axes, impulse line, labelled velocities with a scale bar, the crushed
+faces), one crush-profile figure and one stiffness figure per vehicle.
 
 **Head-on and rear-end collisions.** When the headings are nearly collinear the energy method
 cannot split the closing speed into the two pre-impact speeds: an error in the closing velocity
@@ -62,13 +65,16 @@ crashmc solve illustrative_crash3 --units metric --out figs/ --json
 The model is crash3 when both vehicles have crush profiles and stiffness and the case gives
 `theta_e`, the energy method when it gives `theta_e` and an energy, and the momentum method
 otherwise. `--samples` (a whole number: `1000000` or `1e6`) and `--seed` override the case's
-`[mc]` table (defaults 100 000 samples, seed 0). A study estimated to take over a minute says
-how long (from a short pilot) and asks; `--yes` runs it without asking. The status line counts
+`[mc]` table (defaults 100 000 samples, seed 0); `--threads` above the machine's cores is
+warned about (the extra threads only take turns and slow the run). A study estimated to take
+over a minute says how long (from a short pilot) and asks; `--yes` runs it without asking. The status line counts
 every flag; ill-conditioned samples enter the ΔV statistics but not the speeds'. With `--out`
 it writes `summary.json` (the marker of a complete report, written last), `summary.csv` and the
 histograms; a folder that already holds a report is refused unless `--force`. `--checkpoint
 FILE` resumes from the file if it exists and updates it after every call of the engine; Ctrl-C
-stops the run, keeps the partial result and exits 130.
+stops the run, keeps the partial result and exits 130. A study in which no sample gives a
+valid result exits 4, says which statuses the samples had and what the most frequent means,
+and writes no report.
 
 ```bash
 crashmc mc my_case.toml --samples 1e6 --seed 1 --progress --checkpoint run.ckpt --out report/
@@ -76,8 +82,9 @@ crashmc mc my_case.toml --engine dask --scheduler tcp://scheduler:8786
 ```""",
     "sweep": """Prints ΔV, the recovered speeds, the closing speeds and the speed amplification as `theta_e`
 goes from 0 to 360° (§9), or, with `--over theta`, as the approach angle theta does with
-theta_e fixed, at `--points` evenly spaced angles (default 361). Crush cases are solved with
-crash3 at every angle, since the crush energy depends on it; a momentum case uses its energy
+theta_e fixed, at `--points` evenly spaced angles (default 361; a whole number from 2 to
+1,000,000, written as `--samples` takes it: `721`, `1e4`, `10_000`). Crush cases are solved
+with crash3 at every angle, since the crush energy depends on it; a momentum case uses its energy
 loss. `--out` writes the figure: the band where both speeds are physical shaded, the
 ill-conditioned band hatched, the poles of the tan² α correction clipped and marked, and a
 panel of post-impact headings.
@@ -91,7 +98,7 @@ the speed ratio |v2|/|v1| (`--speed-ratio`), a vehicle's post-impact direction o
 (`--heading-after1`, `--heading-after2`), or the heading of the closing or separation velocity
 (`--closing-heading`, `--separation-heading`), in degrees CCW from vehicle 1's heading. Give
 exactly one. Each root is printed as theta_e, clockwise PDOF and clock direction, with the
-speeds and ΔV there.
+speeds and ΔV there; when no direction satisfies the evidence it exits 4.
 
 ```bash
 crashmc find-pdof published_4_3 --speed-ratio 2
@@ -118,8 +125,8 @@ evidence and each evidence item's check. See [Reconstruction](reconstruction.md)
 ```bash
 crashmc figure partition --out figs/
 ```""",
-    "cases": """Lists the shipped case files by name and title. Any command that takes a case accepts
-these names as well as paths.""",
+    "cases": """Lists the shipped case files by name and title (`--json`: `{"cases": [{"name", "title"}, …],
+"warnings": […]}`). Any command that takes a case accepts these names as well as paths.""",
 }
 
 HEAD = """# Command line
@@ -137,7 +144,15 @@ crashmc find-pdof published_4_3 --speed-ratio 2
 
 **Common options.** `--units us|si|metric` chooses the units of printed tables and figures
 (default `us`: mph, lb, in, lbf·ft, deg; `metric`: km/h, kg, m, cm of crush, kJ, deg); `--json`
-prints machine-readable output instead. They go before or after the subcommand.
+prints machine-readable output instead; `--strict` refuses implausible inputs (below). They go
+before or after the subcommand.
+
+**Plausibility warnings.** An input inside its valid range but outside the range real vehicles
+and crashes take (a 1480 g vehicle, say) is computed and warned about on stderr, once per
+message: `crashmc: warning: case.toml:3: vehicle1.mass = 1480 g is below …`. `--strict` refuses
+it instead: `crashmc: error: … (--strict)`, exit 2. Every JSON object the command line prints
+carries a `"warnings"` list of these messages (empty when there are none), as does an `mc`
+report's `summary.json`. A `--threads` above the machine's cores is warned about the same way.
 
 **Exit codes.**
 
@@ -146,7 +161,17 @@ prints machine-readable output instead. They go before or after the subcommand.
 | 0 | success (also when the reader of the output goes away, as with `| head`) |
 | 2 | bad input: a case file, an option or an output folder (the message names the file, line, field and rule) |
 | 3 | an internal error (a bug; please report it) |
+| 4 | no result: the run finished but nothing it computed is valid (below); stderr says which status, what it means and what to check |
 | 130 | interrupted (Ctrl-C); a Monte Carlo run keeps its partial result and checkpoint |
+
+**No result is not a success.** `solve` exits 4 when no method gives numbers, e.g. when the
+force on a crushed face comes from inside the vehicle (`force_from_inside`: the crush profile
+is on the wrong face or theta_e is wrong) or the contact points separate (`separating_contact`:
+no impact with these speeds, theta and theta_n); it prints the status and the reason instead
+of a table of undefined numbers. `mc` exits 4 when no sample is valid (and writes no report),
+`sweep` when no angle is, `find-pdof` when no force direction satisfies the evidence. A partial
+result (one method gives numbers, the other none) exits 0 and says which column has no result
+and why; `--json` outputs carry the reasons in `"no_result"`.
 
 **Reports are never half-written or silently replaced.** Each file is written to a temporary
 file and renamed; `summary.json` comes last; a folder that already holds a report or figure is

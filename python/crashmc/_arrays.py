@@ -179,13 +179,15 @@ class Prepared:
         return self.shape == ()
 
 
-def prepare(args: Mapping[str, Any], profiles: tuple[Profile, ...] = (), *, screen: bool = True) -> Prepared:
+def prepare(args: Mapping[str, Any], profiles: tuple[Profile, ...] = (), *, screen: bool = True, skip=()) -> Prepared:
     """Convert and broadcast scalar arguments (in order) together with profiles' leading shapes;
     with ``screen``, scalar arguments outside the plausibility envelope warn (crashmc.plausibility:
-    for arguments named as in the impact solvers)."""
+    for arguments named as in the impact solvers), but those in ``skip`` (values the library
+    filled in, not the user)."""
     arrays = {name: as_float_array(name, v) for name, v in args.items()}
     if screen:
-        plausibility.warn_all(plausibility.check_arguments({k: a for k, a in arrays.items() if a.ndim == 0}), stacklevel=4)
+        scalars = {k: a for k, a in arrays.items() if a.ndim == 0 and k not in skip}
+        plausibility.warn_all(plausibility.check_arguments(scalars), stacklevel=4)
     shapes = {name: a.shape for name, a in arrays.items()}
     shapes.update({p.name: p.lead for p in profiles})
     shape = broadcast_shape(shapes)

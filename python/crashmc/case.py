@@ -229,16 +229,14 @@ def _parse_value(ctx, path: str, value, kind: Optional[str]):
     try:
         if kind is None:
             return value
-        if isinstance(value, list):
-            parsed = [parse_quantity(v, kind, path) for v in value]
-            broken = [(si, v) for si, v in zip(parsed, value) if valid_rule(path, si, v)]
-        else:
-            parsed = parse_quantity(value, kind, path)
-            broken = [(parsed, value)] if valid_rule(path, parsed, value) else []
-        if broken:
-            raise ValueError(valid_rule(path, *broken[0]))
+        items = value if isinstance(value, list) else [value]
+        parsed = [parse_quantity(v, kind, path) for v in items]
+        for si, v in zip(parsed, items):
+            rule = valid_rule(path, si, v)
+            if rule:
+                raise ValueError(rule)
         written[path] = value
-        return parsed
+        return parsed if isinstance(value, list) else parsed[0]
     except ValueError as exc:
         raise CaseError(source, path, str(exc), _line_of(text, path)) from None
 
@@ -382,7 +380,9 @@ def loads(text: str, source: str = "<case>") -> Case:
     case = Case(source, str(raw.get("title", "")), (vehicles[0], vehicles[1]), collision, mc, {}, text, written=written)
     _check(case)
     case.uncertainty = _uncertainty(case, raw.get("uncertainty", {}))
-    case.evidence = _evidence(case, raw.get("evidence", {}))
+    from crashmc.case_evidence import evidence
+
+    case.evidence = evidence(case, raw.get("evidence", {}))
     from crashmc.plausibility import case_warnings, warn_all
 
     case.warnings = case_warnings(case)
@@ -430,7 +430,7 @@ def case_value(case: Case, path: str) -> Optional[float]:
     return None
 
 
-def _distribution(case: Case, path: str, spec: Any, kind: str, error: Optional[Callable[[str, str], CaseError]] = None):
+def _distribution(case: Case, path: str, spec: Any, kind: Optional[str], error: Optional[Callable[[str, str], CaseError]] = None):
     """The distribution a case table describes; ``error(path, rule)`` makes its errors (default:
     an [uncertainty] entry's). A field the case also gives a value: the distribution's
     mean (normal, truncnormal), mode (triangular) or median (lognormal) takes that value when
@@ -453,7 +453,7 @@ def _distribution(case: Case, path: str, spec: Any, kind: str, error: Optional[C
     for key in DISTS[d]:
         if key not in spec:
             raise error(path, f"a {d} distribution needs {', '.join(DISTS[d])}; {key} is missing")
-        k = "dimensionless" if key == "sigma" else kind
+        k = "dimensionless" if key == "sigma" or kind is None else kind
         try:
             params[key] = [parse_quantity(x, k, key) for x in spec[key]] if key == "data" else parse_quantity(spec[key], k, key)
         except ValueError as exc:
@@ -464,6 +464,7 @@ def _distribution(case: Case, path: str, spec: Any, kind: str, error: Optional[C
     rule = _parameter_rule(d, params, spec)
     if rule:
         raise error(path, rule)
+    dist: Any
     try:
         if d == "normal":
             dist = mc.Normal(params["mean"], params["sd"])
@@ -525,6 +526,11 @@ def _uncertainty(case: Case, raw: dict) -> dict:
                 out[path] = {k: parse_quantity(spec[k], "length", k) if k in spec else 0.0 for k in ("sd", "offset_sd")}
             except ValueError as exc:
                 raise case.uncertainty_error(path, str(exc)) from None
+            for k, x in out[path].items():
+                if not (math.isfinite(x) and x >= 0):
+                    raise case.uncertainty_error(f"{path}.{k}", f"must be finite and >= 0, got {spec[k]!r}")
+                if k in spec:
+                    case.written[f"uncertainty.{path}.{k}"] = spec[k]
             continue
         if len(parts) == 2 and parts[1] == "stiffness" and parts[0] in ("vehicle1", "vehicle2"):
             if not isinstance(spec, dict):
@@ -546,140 +552,3 @@ def _uncertainty(case: Case, raw: dict) -> dict:
             raise case.uncertainty_error(path, "is not a field that can be uncertain")
         out[path] = _distribution(case, path, spec, kind)
     return out
-
-
-# ---- [evidence]: reconstruction evidence (docs/model.md §13, crashmc.infer) ---------------------
-
-
-#: Unit kinds of observable outputs and inputs, by name (others are dimensionless).
-def _evidence_kind(name: str) -> str:
-    if name.startswith(("omega",)):
-        return "yaw_rate"
-    if name.startswith(("energy",)):
-        return "energy"
-    if name in ("pdof_x", "alpha1", "alpha2", "theta", "theta_e", "theta_n"):
-        return "angle"
-    if name.startswith(("v1", "v2", "delta_v", "closing_", "separation_", "bes")):
-        return "speed"
-    if name in ("x1", "y1", "x2", "y2", "h1", "h2"):
-        return "length"
-    if name in ("m1", "m2", "m_eff"):
-        return "mass"
-    return "dimensionless"
-
-
-def observable_names() -> set[str]:
-    """Every name an [evidence] observation or bounds may name: the models' outputs and inputs."""
-    from crashmc import _core
-
-    names = {"bes1", "bes2"}
-    for group in ("MOMENTUM", "ENERGY", "CRASH3"):
-        names |= set(getattr(_core, f"{group}_OUTPUTS")) | set(getattr(_core, f"{group}_INPUTS"))
-    return names
-
-
-RUNOUT = {"distance": "length", "drag": "dimensionless", "direction": "angle", "direction_sd": "angle", "speed_sd": "speed"}
-
-
-def _evidence(case: Case, raw: Any) -> list:
-    """``[evidence]``: ``"<output>" = { value = "...", sd = "..." }`` (an observation) or
-    ``{ lo = "...", hi = "..." }`` (bounds), with the output's units; ``[evidence.runout1]`` /
-    ``[evidence.runout2]`` with ``distance`` (a quantity or a distribution), ``drag`` (a number
-    or a distribution), ``direction``, ``direction_sd``, ``speed_sd``; ``[evidence.crush_energy]``
-    with ``rel_sd`` (the momentum model's energy loss against both vehicles' crush and
-    stiffness, with their [uncertainty]). Returns plain dicts in SI
-    (distributions as crashmc.mc distributions)."""
-    src, text = case.source, case.text
-    if not isinstance(raw, dict):
-        raise CaseError(src, "evidence", "must be a table", _line_of(text, "evidence"))
-    items = []
-    for key, spec in raw.items():
-        path = f"evidence.{key}"
-        line = _line_of(text, path) or _line_of(text, "evidence")
-        if key == "crush_energy":
-            if not isinstance(spec, dict):
-                raise CaseError(src, path, "must be a table { rel_sd = ..., label = ... }", line)
-            for k in spec:
-                if k not in ("rel_sd", "label"):
-                    raise CaseError(
-                        src, f"{path}.{k}", "is not a crush-energy field (fields: rel_sd, label)", _line_of(text, f"{path}.{k}")
-                    )
-            if "rel_sd" not in spec:
-                raise CaseError(
-                    src, f"{path}.rel_sd", "is required: the relative model error of the crush energy (e.g. 0.10)", line
-                )
-            rel = spec["rel_sd"]
-            if isinstance(rel, bool) or not isinstance(rel, (int, float)) or not 0 < rel < 10:
-                raise CaseError(
-                    src, f"{path}.rel_sd", "must be a number in (0, 10) (dimensionless)", _line_of(text, f"{path}.rel_sd")
-                )
-            for i in (1, 2):
-                v = case.vehicles[i - 1] if len(case.vehicles) >= i else None
-                if v is None or v.barrier or v.crush is None or not v.stiffness:
-                    raise CaseError(src, path, f"crush-energy evidence needs vehicle{i}.crush and vehicle{i}.stiffness", line)
-            items.append({"kind": "crush_energy", "rel_sd": float(rel), "label": spec.get("label", "crush energy")})
-            continue
-        m = re.fullmatch(r"runout([12])", key)
-        if m:
-            if not isinstance(spec, dict):
-                raise CaseError(src, path, "must be a table of distance, drag, direction, direction_sd, speed_sd", line)
-            for k in spec:
-                if k not in RUNOUT:
-                    raise CaseError(src, f"{path}.{k}", f"is not a run-out field (fields: {', '.join(RUNOUT)})", line)
-            if "distance" not in spec:
-                raise CaseError(src, f"{path}.distance", "is required", line)
-            if "drag" not in spec:
-                raise CaseError(src, f"{path}.drag", "a run-out distance needs a drag factor (s = sqrt(2 f g d))", line)
-            item = {"kind": "runout", "vehicle": int(m.group(1)), "label": f"runout{m.group(1)}"}
-            for k, kind in RUNOUT.items():
-                if k not in spec:
-                    continue
-                v = spec[k]
-                try:
-                    item[k] = (
-                        _distribution(
-                            case, f"{path}.{k}", v, kind, error=lambda p, rule: CaseError(src, p, rule, _line_of(text, p))
-                        )
-                        if isinstance(v, dict)
-                        else parse_quantity(v, kind, f"{path}.{k}")
-                    )
-                except CaseError:
-                    raise
-                except ValueError as exc:
-                    raise CaseError(src, f"{path}.{k}", str(exc), _line_of(text, f"{path}.{k}")) from None
-            items.append(item)
-            continue
-        if not isinstance(spec, dict):
-            raise CaseError(src, path, "must be { value = ..., sd = ... } or { lo = ..., hi = ... }", line)
-        known = observable_names()
-        if key not in known:
-            rule = f"is not an output or input of any model{suggest(key, known)} (or runout1, runout2, crush_energy)"
-            raise CaseError(src, path, rule, line)
-        kind = _evidence_kind(key)
-        keys = set(spec) - {"label"}
-        try:
-            if keys == {"value", "sd"}:
-                items.append(
-                    {
-                        "kind": "observe",
-                        "output": key,
-                        "value": parse_quantity(spec["value"], kind, f"{path}.value"),
-                        "sd": parse_quantity(spec["sd"], kind, f"{path}.sd"),
-                        "label": spec.get("label"),
-                    }
-                )
-            elif keys == {"lo", "hi"}:
-                items.append(
-                    {
-                        "kind": "bounds",
-                        "output": key,
-                        "lo": parse_quantity(spec["lo"], kind, f"{path}.lo"),
-                        "hi": parse_quantity(spec["hi"], kind, f"{path}.hi"),
-                        "label": spec.get("label"),
-                    }
-                )
-            else:
-                raise ValueError("must have value and sd (an observation) or lo and hi (bounds)")
-        except ValueError as exc:
-            raise CaseError(src, path, str(exc), line) from None
-    return items

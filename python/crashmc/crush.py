@@ -185,7 +185,8 @@ def crash3(
     Every physical input is required: vehicle 2's profile, ``face2``, ``width2``, ``a2``,
     ``b2``, ``A2`` and ``B2`` too, unless ``m2 = math.inf`` makes vehicle 2 a rigid barrier
     (infinite mass and yaw inertia, no crush energy of its own, at rest: ``v2`` may only be 0),
-    as in a barrier test or the barrier equivalent speed; they are then refused.
+    as in a barrier test or the barrier equivalent speed: they are then optional and unused
+    (a value given is still checked, as in a batch that mixes barriers and vehicles).
 
     Flags of the force direction (§6): FORCE_FROM_INSIDE where the force on a crushed face
     comes from inside the vehicle (|α| > 90°: the profile is on the wrong face, or theta_e
@@ -197,23 +198,21 @@ def crash3(
         theta = as_float_array("theta_e", theta_e) + math.pi - as_float_array("theta_e2", theta_e2)
     barrier = bool(np.all(as_float_array("m2", m2) == math.inf))
     vehicle2 = dict(depths2=depths2, positions2=positions2, face2=face2, width2=width2, a2=a2, b2=b2, A2=A2, B2=B2)
+    missing = [k for k, v in vehicle2.items() if v is None]
+    placeholders: set[str] = set()
     if barrier:
-        given = [k for k, v in vehicle2.items() if v is not None]
-        if given:
-            raise InputError(
-                ", ".join(given),
-                "describe vehicle 2, but m2 = inf makes it a rigid barrier (no crush, no size)",
-                show_value=False,
-            )
-        # unused: a barrier absorbs no crush energy and its size enters no result
-        depths2, positions2, face2 = [0.0, 0.0], [0.0, 1.0], "front"
-        width2 = a2 = b2 = B2 = 1.0
-        A2 = 0.0
-    else:
-        missing = [k for k, v in vehicle2.items() if v is None]
-        if missing:
-            raise TypeError(f"crash3() is missing vehicle 2's {', '.join(missing)} (only a rigid barrier, m2 = inf, has none)")
-    assert face2 is not None
+        # unused: a barrier absorbs no crush energy and its size enters no result; what is
+        # given is still checked like any input, so a batch's sample equals its one-sample call
+        placeholders = set(missing)
+        depths2 = [0.0, 0.0] if depths2 is None else depths2
+        positions2 = [0.0, 1.0] if positions2 is None else positions2
+        face2 = "front" if face2 is None else face2
+        width2, a2, b2 = (1.0 if x is None else x for x in (width2, a2, b2))
+        A2 = 0.0 if A2 is None else A2
+        B2 = 1.0 if B2 is None else B2
+    elif missing:
+        raise TypeError(f"crash3() is missing vehicle 2's {', '.join(missing)} (only a rigid barrier, m2 = inf, has none)")
+    assert face2 is not None and depths2 is not None and positions2 is not None
     known, measured = known_speeds(m2, v1, v2)
     d1, p1 = _profiles("depths1", depths1, "positions1", positions1)
     d2, p2 = _profiles("depths2", depths2, "positions2", positions2)
@@ -239,7 +238,7 @@ def crash3(
         omega2=omega2,
         **known,
     )
-    prep = prepare(args, (d1, p1, d2, p2))
+    prep = prepare(args, (d1, p1, d2, p2), skip=placeholders)
     s = prep.shape
     f1, f2 = _face("face1", face1), _face("face2", face2)
     return with_measured_speed(

@@ -292,7 +292,14 @@ FIELDS: tuple[Field, ...] = (
         "1 (no sliding at the contact)",
     ),
     Field(
-        "collision.mu", "mu", "dimensionless", "impulse ratio, absolute and signed", FINITE, Range(-1.5, 1.5), None, "|mu| <= 1.5"
+        "collision.mu",
+        "mu",
+        "dimensionless",
+        "impulse ratio, absolute and signed",
+        FINITE,
+        Range(-1.5, 1.5),
+        None,
+        "abs(mu) <= 1.5",
     ),
     Field(
         "collision.mu_max",
@@ -304,7 +311,16 @@ FIELDS: tuple[Field, ...] = (
         None,
         "<= 1.5",
     ),
-    Field("collision.energy", "energy", "energy", "energy dissipated in the crush", NONNEGATIVE),
+    Field(
+        "collision.energy",
+        "energy",
+        "energy",
+        "energy dissipated in the crush",
+        NONNEGATIVE,
+        None,
+        None,
+        "at most the kinetic energy of the reduced mass at a 500 km/h closing speed",
+    ),
     Field("collision.separation_vx", "separation_vx", "speed", "sideswipe: separation velocity x", FINITE, _SPEED),
     Field("collision.separation_vy", "separation_vy", "speed", "sideswipe: separation velocity y", FINITE, _SPEED),
     Field(
@@ -337,8 +353,26 @@ FIELDS: tuple[Field, ...] = (
         None,
         "one turn either way: a larger angle is a slip",
     ),
-    Field("evidence.runout{i}.direction_sd", "direction_sd", "angle", "its standard deviation", POSITIVE),
-    Field("evidence.runout{i}.speed_sd", "speed_sd", "speed", "model error of the run-out speed", POSITIVE),
+    Field(
+        "evidence.runout{i}.direction_sd",
+        "direction_sd",
+        "angle",
+        "its standard deviation",
+        POSITIVE,
+        Range(0.0, 0.5 * math.pi),
+        None,
+        "90 deg",
+    ),
+    Field(
+        "evidence.runout{i}.speed_sd",
+        "speed_sd",
+        "speed",
+        "model error of the run-out speed",
+        POSITIVE,
+        Range(0.0, 20 * units.KPH),
+        None,
+        "20 km/h",
+    ),
 )
 
 _BY_PATH = {f.path: f for f in FIELDS}

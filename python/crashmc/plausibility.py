@@ -71,8 +71,8 @@ def case_warnings(case: Any) -> list[PlausibilityWarning]:
         out.append(PlausibilityWarning(path, _text(written), rule, f"{case.source}:{line}" if line else case.source))
 
     for path, written in case.written.items():
-        f = fields.field(path)
-        if f is None or f.plausible is None or f.kind is None or path.startswith("evidence."):
+        f = fields.field(path) or _observation_field(path)
+        if f is None or f.plausible is None or f.kind is None:
             continue
         values = written if isinstance(written, list) else [written]
         for w in values:
@@ -84,19 +84,60 @@ def case_warnings(case: Any) -> list[PlausibilityWarning]:
         if v.barrier:
             continue
         _vehicle(case, i, v, warn)
-    for path, d in case.uncertainty.items():
+    _energy(case, warn)
+    varied = dict(case.uncertainty)
+    for item in case.evidence or []:
+        if item.get("kind") == "runout":
+            varied.update({f"evidence.runout{item['vehicle']}.{k}": d for k, d in item.items() if hasattr(d, "ppf")})
+    for path, d in varied.items():
+        if isinstance(d, dict):  # a crush profile's spread: sd and offset_sd
+            _profile_spread(case, path, d, warn)
+            continue
         f = fields.field(path)
         if f is None or f.plausible is None or f.kind is None or not hasattr(d, "ppf"):
             continue
+        where = path if path.startswith("evidence.") else f"uncertainty.{path}"
+        written = case.written.get(path)
+        envelope = f.plausible.rule(f.kind, written).removeprefix("must be in ")
         lo, hi = d.ppf(TAILS[0]), d.ppf(TAILS[1])
         if not (f.plausible.contains(lo) and f.plausible.contains(hi)):
-            shown = f"{units.like(lo, f.kind, case.written.get(path))} to {units.like(hi, f.kind, case.written.get(path))}"
-            warn(
-                f"uncertainty.{path}",
-                f"(its central 99.8 %) leaves the plausible range {f.plausible.rule(f.kind, case.written.get(path)).removeprefix('must be in ')}",
-                shown,
-            )
+            shown = f"{units.like(lo, f.kind, written)} to {units.like(hi, f.kind, written)}"
+            warn(where, f"(its central 99.8 %) leaves the plausible range {envelope}", shown)
+            continue
+        for name, x, spread in _parameters(d):
+            width = f.plausible.hi - f.plausible.lo
+            if (spread and x > width) or (not spread and not f.plausible.contains(x)):
+                shown = f"{name} {units.like(x, f.kind, written)}"
+                warn(where, f"has a parameter beyond the plausible range {envelope}: a slip", shown)
+                break
     return out
+
+
+def _parameters(d: Any) -> list[tuple[str, float, bool]]:
+    """(name, value, is a spread) of a distribution's finite parameters in the input's unit."""
+    out = []
+    for name in ("mean", "mode", "lo", "hi", "sd"):
+        x = getattr(d, name, None)
+        if isinstance(x, float) and np.isfinite(x):
+            out.append((name, x, name == "sd"))
+    return out
+
+
+#: the envelope of an observed output's value and sd, by unit kind
+OBSERVED = {"speed": fields._SPEED, "angle": fields._TURN}
+
+
+def _observation_field(path: str):
+    """A field for an [evidence] observation's value, sd or bounds (evidence.<output>.value):
+    speeds and angles are held to the envelope of every speed and angle."""
+    parts = path.split(".")
+    if len(parts) != 3 or parts[0] != "evidence" or parts[2] not in ("value", "sd", "lo", "hi"):
+        return None
+    from crashmc.case_evidence import _evidence_kind
+
+    kind = _evidence_kind(parts[1])
+    rng = OBSERVED.get(kind)
+    return None if rng is None else fields.Field(path, None, kind, "observed output", plausible=rng)
 
 
 def _text(written: Any) -> str:
@@ -144,29 +185,27 @@ def _vehicle(case: Any, i: int, v: Any, warn) -> None:
                 f"{units.like(across, 'length', wd)} across the {face} face",
             )
     for axis in ("x", "y"):
-        if axis not in val:
+        bounds = outline(val, axis)
+        if axis not in val or bounds is None:
             continue
-        c = val[axis]
+        lo, hi = bounds
         wc = case.written.get(f"{p}.{axis}")
-        # the body frame (§1): +y forward, +x right
-        if axis == "y" and "a" in val and "b" in val:
-            lo, hi = -val["b"] - OUTLINE_MARGIN, val["a"] + OUTLINE_MARGIN
-        elif axis == "x" and "width" in val:
-            lo, hi = -0.5 * val["width"] - OUTLINE_MARGIN, 0.5 * val["width"] + OUTLINE_MARGIN
-        elif "k" in val:
-            lo, hi = -CONTACT_K * val["k"], CONTACT_K * val["k"]
-        else:
-            continue
-        if not lo <= c <= hi:
+        shown = case.uncertainty.get(f"{p}.{axis}")
+        if not lo <= val[axis] <= hi:
             warn(
                 f"{p}.{axis}",
                 f"lies outside the vehicle's outline ({units.like(lo, 'length', wc)} to {units.like(hi, 'length', wc)})",
             )
-    if v.stiffness is not None and {"b0", "b1", "test_mass", "test_width"} <= set(v.stiffness):
+        elif shown is not None and hasattr(shown, "ppf") and not lo <= shown.ppf(TAILS[0]) <= shown.ppf(TAILS[1]) <= hi:
+            warn(
+                f"uncertainty.{p}.{axis}",
+                f"(its central 99.8 %) leaves the vehicle's outline ({units.like(lo, 'length', wc)} to {units.like(hi, 'length', wc)})",
+                f"{units.like(shown.ppf(TAILS[0]), 'length', wc)} to {units.like(shown.ppf(TAILS[1]), 'length', wc)}",
+            )
+    derived = _derived_stiffness(v.stiffness or {})
+    if derived is not None:
+        A, B = derived
         s = v.stiffness
-        from crashmc.crush import stiffness_from_barrier
-
-        A, B, _ = stiffness_from_barrier(s["test_mass"], s["b0"], s["b1"], s["test_width"])
         for name, value in (("A", A), ("B", B)):
             f = fields.field(f"{p}.stiffness.{name}")
             assert f is not None and f.plausible is not None and f.kind is not None
@@ -175,8 +214,66 @@ def _vehicle(case: Any, i: int, v: Any, warn) -> None:
                     f"{p}.stiffness",
                     f"gives {name} = {units.like(float(value), f.kind, '1 lbf/in' if name == 'A' else '1 lbf/in^2')}, "
                     f"{_range_rule(f, '1 lbf/in' if name == 'A' else '1 lbf/in^2')}",
-                    f"b0 {case.written.get(p + '.stiffness.b0')}, b1 {case.written.get(p + '.stiffness.b1')}",
+                    ", ".join(f"{k} {case.written.get(f'{p}.stiffness.{k}')}" for k in s if k not in ("A", "B")),
                 )
+
+
+def _profile_spread(case: Any, path: str, spread: Mapping[str, float], warn) -> None:
+    """A crush profile's sd and offset_sd against the vehicle's size across (depths) or along
+    (positions) the face: a spread as large as the vehicle is a slip."""
+    v = case.vehicles[int(path[7]) - 1]
+    if v.crush is None:
+        return
+    along, across = _face_sizes(v.values, v.crush["face"])
+    limit = DEPTH_SHARE * across if path.endswith("depths") else along
+    for k, x in spread.items():
+        shown = case.written.get(f"uncertainty.{path}.{k}")
+        if np.isfinite(limit) and x > limit:
+            where = "across" if path.endswith("depths") else "along"
+            warn(
+                f"uncertainty.{path}",
+                f"{k} exceeds {units.like(limit, 'length', shown)}, the vehicle's size {where} the face",
+                shown,
+            )
+
+
+def _derived_stiffness(s: Mapping[str, float]):
+    """(A, B) of a barrier line or an energy line (§7), or None for a given A, B."""
+    if {"b0", "b1", "test_mass", "test_width"} <= set(s):
+        from crashmc.crush import stiffness_from_barrier
+
+        A, B, _ = stiffness_from_barrier(s["test_mass"], s["b0"], s["b1"], s["test_width"])
+        return float(A), float(B)
+    if {"d0", "d1"} <= set(s):
+        return s["d0"] * s["d1"], s["d1"] ** 2
+    return None
+
+
+def outline(val: Mapping[str, float], axis: str):
+    """(lo, hi) of a contact point's coordinate ``axis`` on the vehicle of ``val`` (body frame
+    §1: +y forward, +x right) with the margin, or None without the sizes it needs."""
+    if axis == "y" and "a" in val and "b" in val:
+        return -val["b"] - OUTLINE_MARGIN, val["a"] + OUTLINE_MARGIN
+    if axis == "x" and "width" in val:
+        return -0.5 * val["width"] - OUTLINE_MARGIN, 0.5 * val["width"] + OUTLINE_MARGIN
+    if "k" in val:
+        return -CONTACT_K * val["k"], CONTACT_K * val["k"]
+    return None
+
+
+def _energy(case: Any, warn) -> None:
+    """The dissipated energy against the reduced mass at a 500 km/h closing speed."""
+    m = [v.values.get("mass") for v in case.vehicles]
+    if "energy" not in case.collision or None in m or min(m) <= 0:
+        return
+    m_red = m[0] if m[1] == float("inf") else m[0] * m[1] / (m[0] + m[1])
+    limit = 0.5 * m_red * (2 * fields.PLAUSIBLE_SPEED) ** 2
+    if case.collision["energy"] > limit:
+        shown = case.written.get("collision.energy")
+        warn(
+            "collision.energy",
+            f"exceeds {units.like(limit, 'energy', shown)}, the kinetic energy of the reduced mass at a 500 km/h closing speed",
+        )
 
 
 def check_arguments(values: Mapping[str, Any]) -> list[PlausibilityWarning]:
@@ -195,6 +292,49 @@ def check_arguments(values: Mapping[str, Any]) -> list[PlausibilityWarning]:
             continue
         if np.isfinite(x) and not f.plausible.contains(x):
             out.append(PlausibilityWarning(name, units.like(x, f.kind), _range_rule(f, None)))
+    return out + _argument_relations(values)
+
+
+def _argument_relations(values: Mapping[str, Any]) -> list[PlausibilityWarning]:
+    """The relations of one vehicle's scalar arguments: k against a + b, the contact point
+    against the outline, the dissipated energy against the reduced mass."""
+    out = []
+    scalar = {k: float(v) for k, v in values.items() if np.ndim(v) == 0 and np.isfinite(np.asarray(v, dtype=float))}
+    for i in ("1", "2"):
+        val = {name: scalar[name + i] for name in ("k", "a", "b", "width") if name + i in scalar}
+        if (
+            {"k", "a", "b"} <= set(val)
+            and val["a"] + val["b"] > 0
+            and not K_RATIO[0] <= val["k"] / (val["a"] + val["b"]) <= K_RATIO[1]
+        ):
+            out.append(
+                PlausibilityWarning(
+                    f"k{i}",
+                    units.like(val["k"], "length"),
+                    f"is {val['k'] / (val['a'] + val['b']):.2f} of a{i} + b{i}; real vehicles have 0.25-0.40",
+                )
+            )
+        for axis in ("x", "y"):
+            bounds = outline(val, axis)
+            c = scalar.get(axis + i)
+            if bounds is not None and c is not None and not bounds[0] <= c <= bounds[1]:
+                shown = f"{units.like(bounds[0], 'length')} to {units.like(bounds[1], 'length')}"
+                out.append(
+                    PlausibilityWarning(axis + i, units.like(c, "length"), f"lies outside the vehicle's outline ({shown})")
+                )
+    m1, m2, energy = scalar.get("m1"), values.get("m2"), scalar.get("energy")
+    if energy is not None and m1 is not None and m2 is not None and np.ndim(m2) == 0 and m1 > 0 and float(m2) > 0:
+        m2 = float(m2)
+        m_red = m1 if m2 == float("inf") else m1 * m2 / (m1 + m2)
+        limit = 0.5 * m_red * (2 * fields.PLAUSIBLE_SPEED) ** 2
+        if energy > limit:
+            out.append(
+                PlausibilityWarning(
+                    "energy",
+                    units.like(energy, "energy"),
+                    f"exceeds {units.like(limit, 'energy')}, the kinetic energy of the reduced mass at a 500 km/h closing speed",
+                )
+            )
     return out
 
 

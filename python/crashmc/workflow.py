@@ -360,6 +360,8 @@ def mc_inputs(case: Case) -> tuple[str, dict]:
             x, y = contact_point(case, i)
             inputs[f"x{i}"] = u.get(f"vehicle{i}.x", x)
             inputs[f"y{i}"] = u.get(f"vehicle{i}.y", y)
+    if not is_sideswipe(case) and "collision.e" not in u:
+        case.need("collision.e")  # a pinned contact's restitution has no default
     for key, value in case.collision.items():
         inputs[key] = u.get(f"collision.{key}", value)
     for path, dist in u.items():

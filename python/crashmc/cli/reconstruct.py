@@ -18,11 +18,13 @@ except ModuleNotFoundError:  # Python 3.10
 
 def add_parser(subparsers, common_parent: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Register ``reconstruct`` on ``subparsers`` (with ``common_parent``'s global options)."""
+    from crashmc.cli import _samples
+
     p = subparsers.add_parser(
         "reconstruct", parents=[common_parent], help="posterior pre-impact speeds from the case's [evidence] (§13)"
     )
     p.add_argument("case", help="case file (TOML) with an [evidence] section, or a shipped case's name")
-    p.add_argument("--samples", type=float, default=None, help="model evaluations to spend (default: [mc] samples, else 1e6)")
+    p.add_argument("--samples", type=_samples, default=None, help="model evaluations to spend (default: [mc] samples, else 1e6)")
     p.add_argument("--seed", type=int, default=None, help="random seed (default: [mc] seed, else 1)")
     p.add_argument("--out", default=None, help="folder for the figures (PNG and SVG)")
     p.add_argument("--threads", type=int, default=None, help="threads (default: all cores)")
@@ -200,8 +202,9 @@ def cmd_reconstruct(args) -> int:
                 for c in post.checks
             ],
         }
-        json.dump(doc, sys.stdout, indent=2)
-        print()
+        from crashmc.cli import report
+
+        report.emit_json(doc)
     else:
         print(f"{case.title or args.case}")
         print(post.format(display))

@@ -12,31 +12,18 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Optional, Union
 
-import numpy as np
-
 from crashmc.crush import FACES
 from crashmc.errors import InputError
 from crashmc.mc.distributions import (
     Correlated,
     Distribution,
-    Empirical,
-    LogNormal,
-    Normal,
     Profile,
-    Triangular,
-    TruncatedNormal,
-    Uniform,
     as_distribution,
+    outside,
 )
+from crashmc.mc.plan import MAX_OUTSIDE
 
 Value = Union[float, Distribution]
-
-
-#: Largest share of a run-out distance's, drag factor's or stiffness's distribution allowed at
-#: or below 0 (as for a study's inputs outside their valid range): those draws have no run-out
-#: speed or crush energy and weigh 0, which would truncate the prior unannounced; the
-#: truncation is the user's to state (a truncated normal or a lognormal).
-MAX_NONPOSITIVE = 1e-6
 
 
 def known_names(model: str) -> list:
@@ -71,29 +58,6 @@ def check_name(model: str, name: str, field: str) -> None:
         raise InputError(field, unknown_name_rule(name, model, known), show_value=False)
 
 
-def _share_nonpositive(d: Distribution) -> tuple[float, float]:
-    """(mean, probability at or below 0) of a distribution."""
-    from scipy import stats
-
-    if isinstance(d, Normal):
-        return d.mean, float(stats.norm.cdf(0.0, d.mean, d.sd)) if d.sd > 0 else float(d.mean <= 0)
-    if isinstance(d, TruncatedNormal):
-        f = stats.truncnorm((d.lo - d.mean) / d.sd, (d.hi - d.mean) / d.sd, loc=d.mean, scale=d.sd)
-        return float(f.mean()), float(f.cdf(0.0))
-    if isinstance(d, Uniform):
-        w = d.hi - d.lo
-        return 0.5 * (d.lo + d.hi), (min(1.0, max(0.0, -d.lo / w)) if w > 0 else float(d.lo <= 0))
-    if isinstance(d, Triangular):
-        f = stats.triang((d.mode - d.lo) / (d.hi - d.lo), loc=d.lo, scale=d.hi - d.lo) if d.hi > d.lo else None
-        return (d.lo + d.mode + d.hi) / 3, (float(f.cdf(0.0)) if f is not None else float(d.lo <= 0))
-    if isinstance(d, LogNormal):
-        return math.exp(d.mu + 0.5 * d.sigma**2), 0.0
-    if isinstance(d, Empirical):
-        data = np.asarray(d.data, dtype=float)
-        return float(data.mean()), float(np.mean(data <= 0))
-    return math.nan, 0.0
-
-
 def _positive_input(item: str, name: str, v, unit: str, *, zero: bool = False) -> None:
     """A run-out distance or drag factor: a number > 0 (>= 0 with ``zero``), or a distribution
     with a positive mean and at most MAX_NONPOSITIVE of its probability at or below 0."""
@@ -102,12 +66,14 @@ def _positive_input(item: str, name: str, v, unit: str, *, zero: bool = False) -
         if not (f >= 0 if zero else f > 0):
             raise InputError(f"{item}.{name}", f"must be {'>=' if zero else '>'} 0{unit}", v)
         return
-    mean, share = _share_nonpositive(v)
-    if not mean > 0 or share > MAX_NONPOSITIVE:
+    # as for a study's inputs (mc.plan.MAX_OUTSIDE): draws at or below 0 have no run-out speed
+    # or crush energy and weigh 0, which would truncate the prior unannounced
+    mean, share = v.mean_value(), outside(v, 0.0, math.inf)
+    if not mean > 0 or share > MAX_OUTSIDE:
         raise InputError(
             f"{item}.{name}",
             f"must lie in (0, inf): its distribution has mean {mean:.4g}{unit} and {100 * share:.3g} % of its probability "
-            f"at or below 0 (at most {MAX_NONPOSITIVE:g} allowed, and a positive mean); use a truncated normal "
+            f"at or below 0 (at most {100 * MAX_OUTSIDE:g} % allowed, and a positive mean); use a truncated normal "
             "(lo = 0) or a lognormal",
             v,
         )

@@ -395,19 +395,21 @@ class Posterior:
             engine = f"weighted engine: {self.stream.acc.n:,} proposals weighted in place, {self.particles:,} kept as draws"
             ess = f"ESS {self.ess:,.0f} of {self.stream.acc.n:,} proposals"
             stages = ""
+        names = self.summary_names()
+        wn = max([16, *(len(n) + 2 for n in names)])
         lines = [
             f"crashmc reconstruction ({self.model}): {self.evals:,} model evaluations, {engine}, seed {self.seed}",
             f"{ess}; log evidence {self.log_evidence:.3f} ± {self.log_evidence_se:.3f}{stages}",
             "",
-            f"{'quantity':<16}{'unit' if display else '':>7}{'prior 5%':>10}{'50%':>10}{'95%':>10}   "
+            f"{'quantity':<{wn}}{'unit' if display else '':>7}{'prior 5%':>10}{'50%':>10}{'95%':>10}   "
             f"{'post. 5%':>10}{'50%':>10}{'95%':>10}{'mean':>10}",
         ]
-        for n in self.summary_names():
+        for n in names:
             unit, conv = display(n) if display else ("", float)
             p = [conv(v) for v in self.prior_quantile(n, [0.05, 0.5, 0.95])]
             q = [conv(v) for v in self.quantile(n, [0.05, 0.5, 0.95])]
             lines.append(
-                f"{n:<16}{unit:>7}"
+                f"{n:<{wn}}{unit:>7}"
                 + "".join(f"{v:>10.4g}" for v in p)
                 + "   "
                 + "".join(f"{v:>10.4g}" for v in q)
@@ -415,9 +417,11 @@ class Posterior:
             )
         lines.append("")
         lines.append("evidence checks (where the observation falls in the posterior predictive):")
+        wi = max([28, *(len(c.item) + 2 for c in self.checks)])
+        wq = max([26, *(len(c.quantity) + 2 for c in self.checks)])
         for c in self.checks:
             lines.append(
-                f"  {c.item:<28}{c.quantity:<26} quantile {c.quantile:8.4f} (prior {c.prior_quantile:8.4f})"
+                f"  {c.item:<{wi}}{c.quantity:<{wq}} quantile {c.quantile:8.4f} (prior {c.prior_quantile:8.4f})"
                 + ("   CONTRADICTS THE MODEL" if c.flagged else "")
             )
         t = self.tension

@@ -65,6 +65,11 @@ class Distribution:
         """The value a case file's own value must equal: the mean, mode or median parameter."""
         raise NotImplementedError
 
+    def mean_value(self) -> float:
+        """The distribution's mean."""
+        f = self.frozen()
+        return self.center() if f is None else float(f.mean())
+
     def ppf(self, q: float) -> float:
         """The q-quantile."""
         f = self.frozen()
@@ -275,6 +280,9 @@ class Empirical(Distribution):
 
     def ppf(self, q: float) -> float:
         return float(np.quantile(self.data, q))
+
+    def mean_value(self) -> float:
+        return float(np.mean(self.data))
 
     def _key(self):
         return ("empirical", list(self.data))

@@ -270,7 +270,9 @@ def cmd_nhtsa(args) -> int:
         p = write_case(test, res, args.case)
         print(f"wrote {p}", file=log)
     if getattr(args, "json", False):
-        print(json.dumps(_json_payload(res, system), indent=2, default=_default, allow_nan=True))
+        from crashmc.cli.report import emit_json
+
+        emit_json(json.loads(json.dumps(_json_payload(res, system), default=_default, allow_nan=True)))
     else:
         _print(res, system)
     return 0
