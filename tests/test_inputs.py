@@ -258,7 +258,7 @@ def test_finding5_monte_carlo_inputs_warn_and_the_result_carries_them():
     inputs = dict(example_inputs(), m1=mc.Normal(16.5, 0.4))
     with pytest.warns(crashmc.PlausibilityWarning, match="m1"):
         result = mc.run("crash3", inputs, n=2000, seed=1)
-    assert any(w.field == "m1" for w in result.warnings)
+    assert any(w.field == "m1" for w in result.plausibility_warnings)
 
 
 # ---- a distribution's support and the input's valid range -------------------------------------
@@ -336,3 +336,37 @@ def test_quantities_with_units_enter_the_api_in_si():
     for name, wrong in (("m1", q(3, "m")), ("theta", q(3, "")), ("v1", q(15, "kg")), ("e", q(5, "deg"))):
         with pytest.raises(crashmc.InputError, match=f"^{name} must be"):
             crashmc.momentum(**dict(args, **{name: wrong}))
+
+
+def test_finding6_invalid_input_counts_name_the_inputs_responsible(tmp_path, capsys):
+    from crashmc import cli
+
+    text = _replace(
+        CRASH3_CASE,
+        '"collision.e" = { dist = "truncnormal", mean = 0.10, sd = 0.05, lo = 0.0, hi = 0.3 }',
+        '"collision.e" = { dist = "normal", mean = 0.10, sd = 0.032 }',  # 0.09 % below 0: accepted
+    )
+    path = tmp_path / "case.toml"
+    path.write_text(text)
+    assert cli.main(["mc", str(path), "--samples", "100000", "--seed", "1"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"invalid_input [1-9][\d,]*", out), out
+    assert "invalid_input: a sampled input left its valid range" in out and "e (0.0889 % of its draws)" in out
+    result = mc.run("crash3", dict(example_inputs(), e=mc.Normal(0.1, 0.032)), n=100_000, seed=1)
+    n_bad = result.status_counts["invalid_input"]
+    assert list(result.invalid_inputs) == ["e"]
+    # the count is what the distribution's share predicts (binomial, 5 sd)
+    p = result.invalid_inputs["e"]
+    assert abs(n_bad - p * result.n) < 5 * math.sqrt(p * result.n)
+
+
+def test_finding13_both_speeds_without_theta_n_are_refused_by_solve_and_mc(tmp_path, capsys):
+    from crashmc import cli
+
+    text = (_cases_dir() / "published_4_3.toml").read_text().replace('y = "60 in"\n', 'y = "60 in"\nv = "20 mph"\n')
+    path = tmp_path / "both.toml"
+    path.write_text(text)
+    for command in (["solve"], ["mc", "--samples", "1000"]):
+        assert cli.main([command[0], str(path), *command[1:]]) == 2
+        err = capsys.readouterr().err
+        assert "both pre-impact speeds are given but no collision.theta_n" in err, err

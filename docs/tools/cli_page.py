@@ -162,6 +162,7 @@ report's `summary.json`. A `--threads` above the machine's cores is warned about
 | 2 | bad input: a case file, an option or an output folder (the message names the file, line, field and rule) |
 | 3 | an internal error (a bug; please report it) |
 | 4 | no result: the run finished but nothing it computed is valid (below); stderr says which status, what it means and what to check |
+| 5 | a flagged reconstruction (`crashmc reconstruct`): the evidence conflicts with the model or the prior, or the sampler did not reach a sound posterior; the report says which item pulls |
 | 130 | interrupted (Ctrl-C); a Monte Carlo run keeps its partial result and checkpoint |
 
 **No result is not a success.** `solve` exits 4 when no method gives numbers, e.g. when the

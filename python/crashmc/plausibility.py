@@ -382,6 +382,12 @@ def check_inputs(inputs: Mapping[Any, Any]) -> list[PlausibilityWarning]:
     return out
 
 
+def screen_plan(plan: Any) -> list[PlausibilityWarning]:
+    """:func:`check_inputs` of a Monte Carlo plan's own inputs (a pair's placeholders left out)."""
+    paired = {k for key, _ in plan.pairs for k in key}
+    return check_inputs({k: v for k, v in zip(plan.input_names, plan.scalars) if k not in paired})
+
+
 def warn_all(found: list[PlausibilityWarning], stacklevel: int = 3) -> None:
     """Issue each warning (``warnings.simplefilter("error", PlausibilityWarning)`` refuses)."""
     for w in found:

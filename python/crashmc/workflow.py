@@ -282,8 +282,9 @@ def check_solvable(case: Case) -> None:
     if can_energy(case) and not can_momentum(case) and len(speeds_given(case)) == 2 and not case.vehicles[1].barrier:
         raise case.error(
             "vehicle2.v",
-            "the energy method takes one known speed (it finds the other); "
-            "give collision.theta_n too to run the momentum method with both",
+            "both pre-impact speeds are given but no collision.theta_n: the energy method takes at most one "
+            "known speed (it finds the other), so drop one of vehicle1.v and vehicle2.v, or give collision.theta_n "
+            "to run the momentum method with both",
         )
 
 
@@ -324,6 +325,7 @@ def mc_model(case: Case) -> str:
 
 def mc_inputs(case: Case) -> tuple[str, dict]:
     """(model, inputs) for :func:`crashmc.mc.run`, with the case's uncertainty applied."""
+    check_solvable(case)  # the same refusals as solve: no input is dropped unannounced
     model = mc_model(case)
     u = case.uncertainty
     inputs: dict[Any, Any] = {}

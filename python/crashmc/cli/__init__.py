@@ -11,6 +11,8 @@ Exit codes:
 * 4: the run finished but gave no valid result (every method's status, or every sample's,
   leaves the outputs undefined, a sweep with no valid angle, no force direction that
   satisfies the evidence): stderr says which status and what to check;
+* 5: a reconstruction finished but is flagged (evidence in conflict with the model or the
+  prior, or a sampler problem): the report says which item pulls;
 * 130: interrupted.
 
 Global options, before or after the subcommand: ``--json`` prints machine-readable output

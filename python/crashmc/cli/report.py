@@ -442,6 +442,13 @@ def print_mc(case, result, system: str, seconds: Optional[float] = None, table: 
     )
     print("status: " + ", ".join(f"{k} {v:,}" for k, v in result.status_counts.items() if v))
     flagged = {k: v for k, v in result.status_counts.items() if v and k != "ok"}
+    if flagged.get("invalid_input"):
+        causes = ", ".join(f"{name} ({100 * p:.3g} % of its draws)" for name, p in result.invalid_inputs.items())
+        print(
+            "  invalid_input: a sampled input left its valid range"
+            + (f"; the inputs whose distributions reach outside it: {causes}" if causes else "")
+            + ": left out"
+        )
     if flagged.get("ill_conditioned"):
         print(
             f"  ill_conditioned: near-collinear headings; their ΔV is in the statistics, their pre-impact speeds are not "
@@ -524,6 +531,7 @@ def mc_report(case, result, system: str, out_dir: Optional[str], force: bool) ->
         complete=result.complete,
         model=result.model,
         status_counts=result.status_counts,
+        invalid_inputs=result.invalid_inputs,
         units=system,
         statistics=stats,
         warnings=list(WARNINGS),

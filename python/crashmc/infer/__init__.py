@@ -33,6 +33,7 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
+from crashmc import plausibility
 from crashmc._arrays import threads_arg
 from crashmc.errors import InputError
 from crashmc.infer.engine import (
@@ -135,6 +136,8 @@ def run(
         raise InputError("seed", "must be a whole number in [0, 2**64)", seed)
     threads = threads_arg(threads)
     plan = make_plan(model, inputs, n=1, seed=0, outputs="all", accept=accept)
+    doubtful = plausibility.screen_plan(plan)
+    plausibility.warn_all(doubtful)
     input_names, output_names = list(plan.input_names), list(plan.outputs)
     compiled = compile_evidence(model, input_names, output_names, evidence)
     if outputs is None:
@@ -172,6 +175,7 @@ def run(
         )
     else:
         post = _tempered(spec, r, n=n, seed=seed, client=client, threads=threads, progress=progress, checkpoint=path)
+    post.plausibility_warnings = list(doubtful)
     if warn:
         for w in post.warnings:
             warnings.warn(w, ReconstructionWarning, stacklevel=2)

@@ -138,6 +138,8 @@ class Posterior:
         #: the weighted engine's statistics of every proposal (None for a tempered run)
         self.stream = stream
         self.warnings = []
+        #: the plausibility warnings of the prior's inputs (crashmc.PlausibilityWarning)
+        self.plausibility_warnings: list = []
         if stream is not None:
             acc = stream.acc
             self.ess = float(acc.ess)

@@ -119,8 +119,7 @@ def run(
     )
     if isinstance(keep, bool) or not isinstance(keep, int) or keep < 0:
         raise InputError("keep", "must be a whole number >= 0", keep)
-    paired = {k for key, _ in plan.pairs for k in key}  # their scalars are placeholders
-    doubtful = plausibility.check_inputs({k: v for k, v in zip(plan.input_names, plan.scalars) if k not in paired})
+    doubtful = plausibility.screen_plan(plan)
     plausibility.warn_all(doubtful)
     study = plan.study()
     if sampler != "random":
@@ -138,7 +137,7 @@ def run(
         acc, complete, label = run_dask(plan, study, engine), True, "dask"
     samples = _samples(plan, study, keep) if keep and sampler == "random" else None
     result = MCResult(plan, acc, complete=complete, samples=samples, engine=label)
-    result.warnings = list(doubtful)
+    result.plausibility_warnings = list(doubtful)
     return result
 
 

@@ -31,7 +31,7 @@ class MCResult:
         self.samples = samples
         self.engine = engine
         #: the plausibility warnings of the study's inputs (crashmc.PlausibilityWarning)
-        self.warnings: list = []
+        self.plausibility_warnings: list = []
 
     # ---- bookkeeping ---------------------------------------------------------------------
     @property
@@ -146,7 +146,9 @@ class MCResult:
         return rows
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary: the study's identity, status counts and per-output statistics."""
+        """JSON-ready summary: the study's identity, status counts (with the inputs that can
+        make invalid_input samples), the plausibility warnings of its inputs and per-output
+        statistics."""
         return dict(
             model=self.model,
             n=self.n,
@@ -155,6 +157,8 @@ class MCResult:
             complete=self.complete,
             engine=self.engine,
             status_counts=self.status_counts,
+            invalid_inputs=self.invalid_inputs,
+            plausibility_warnings=[str(w) for w in self.plausibility_warnings],
             statistics=self.summary(),
         )
 
