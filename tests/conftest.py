@@ -122,3 +122,12 @@ import os as _os  # noqa: E402
 _hyp_settings.register_profile("ci", derandomize=True, print_blob=True)
 if _os.environ.get("CI"):
     _hyp_settings.load_profile("ci")
+
+
+#: lines a test reports for the end of the run (the mutation test's counts of each outcome)
+REPORT: list[str] = []
+
+
+def pytest_terminal_summary(terminalreporter):
+    for line in REPORT:
+        terminalreporter.write_line(line)

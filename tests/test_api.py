@@ -17,7 +17,7 @@ from conftest import CRASH3_KW, PROFILE, random_momentum_inputs
 
 
 def _fields(cls):
-    return [f.name for f in dataclasses.fields(cls)]
+    return [f.name for f in dataclasses.fields(cls) if f.name != "warnings"]
 
 
 @pytest.mark.parametrize(

@@ -248,7 +248,8 @@ def test_finding5_shipped_cases_are_plausible():
 def test_finding5_scalar_api_arguments_warn_and_arrays_do_not():
     args = dict(m1=1.48, m2=1400, k1=1.3, k2=1.3, x1=0, y1=1.5, x2=0, y2=1.5, theta=-2.4, v1=15, v2=10, theta_n=0.3, e=0.1)
     with pytest.warns(crashmc.PlausibilityWarning, match=r"m1 = 1\.48 kg"):
-        crashmc.momentum(**args)
+        r = crashmc.momentum(**args)
+    assert [w.field for w in r.warnings] == ["m1"]  # the result carries them
     with warnings.catch_warnings():
         warnings.simplefilter("error", crashmc.PlausibilityWarning)
         crashmc.momentum(**dict(args, m1=np.array([1.48, 1500.0])))

@@ -4,7 +4,7 @@ dropped or of another dimension, 0, negative, NaN, inf, ×10⁴, left out). Each
 refused naming the field, warned about naming the field, give no result (a status that says
 why), leave the answer unchanged, or be a legitimate value: valid and inside the plausibility
 envelope, which the loader confirms by raising nothing. None may change the answer silently.
-The counts of each outcome are printed (``pytest -s``) and checked."""
+The counts of each outcome are printed at the end of the run and checked."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from crashmc import fields, units, workflow
 from crashmc.case import CaseError, loads
 from crashmc.cli.commands import _cases_dir, shipped_cases
 
-from conftest import CRASH3_KW, PROFILE
+from conftest import CRASH3_KW, PROFILE, REPORT
 
 #: a quantity in a case file: "NUMBER UNIT" inside quotes
 QUANTITY = re.compile(r'"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?) ([^"]+)"')
@@ -168,7 +168,9 @@ def test_every_case_file_mutation_is_refused_flagged_or_legitimate():
             counts[outcome.split(",")[0]] += 1
             if outcome not in ("refused", "warned", "no result", "unchanged", "legitimate"):
                 bad.append((name, field, kind, outcome))
-    print(f"\ncase-file mutations: {sum(counts.values())} tried; " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    REPORT.append(
+        f"case-file mutations: {sum(counts.values())} tried; " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+    )
     assert not bad, bad[:20]
     assert sum(counts.values()) >= 2000
     assert counts["silent"] == 0
@@ -226,6 +228,8 @@ def test_every_api_argument_mutation_is_refused_flagged_or_legitimate():
                         r = call(kw)
                     except (TypeError, crashmc.InputError) as exc:
                         outcome = "refused" if re.search(rf"\b{arg}\b", str(exc)) else f"refused, not named: {exc}"
+                        if kind == "omitted" and fn not in f.required and arg not in ("theta",):
+                            outcome = f"refused, but the field table does not require it for {fn}"
                     else:
                         flagged = [str(w.message) for w in caught if issubclass(w.category, crashmc.PlausibilityWarning)]
                         if any(m.startswith(f"{arg} = ") for m in flagged):
@@ -234,6 +238,8 @@ def test_every_api_argument_mutation_is_refused_flagged_or_legitimate():
                             outcome = "no result"
                         elif np.allclose(_numbers([r]), _numbers([reference]), rtol=1e-12, equal_nan=True):
                             outcome = "unchanged"
+                        elif kind == "omitted" and fn in f.required:
+                            outcome = "silent"  # the field table says the model requires it
                         elif kind == "omitted" and arg in DOCUMENTED_DEFAULTS:
                             outcome = "documented default"
                         elif arg == "m2" and kind == "inf":
@@ -251,7 +257,7 @@ def test_every_api_argument_mutation_is_refused_flagged_or_legitimate():
                     "documented barrier",
                 ):
                     bad.append((fn, arg, kind, outcome))
-    print(f"\nAPI mutations: {sum(counts.values())} tried; " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    REPORT.append(f"API mutations: {sum(counts.values())} tried; " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
     assert not bad, bad[:20]
     assert counts["silent"] == 0
 

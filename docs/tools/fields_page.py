@@ -34,14 +34,15 @@ def _range(r, kind) -> str:
 
 def table() -> str:
     rows = [
-        "| field | unit | valid (else an error) | plausible (else a warning) | default | envelope source |",
-        "|---|---|---|---|---|---|",
+        "| field | unit | valid (else an error) | plausible (else a warning) | required by | default | envelope source |",
+        "|---|---|---|---|---|---|---|",
     ]
     for f in fields.FIELDS:
         path = f.path.replace("{i}", "N")
         valid = "" if f.kind is None else _range(f.valid, f.kind) or "finite"
         rows.append(
-            f"| `{path}` | {_unit(f.kind)} | {valid} | {_range(f.plausible, f.kind)} | {f.default or ''} | {f.source.replace('|', '/')} |"
+            f"| `{path}` | {_unit(f.kind)} | {valid} | {_range(f.plausible, f.kind)} | {', '.join(f.required)} "
+            f"| {f.default or ''} | {f.source.replace('|', '/')} |"
         )
     p = plausibility
     rows += [

@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike
 
 from crashmc import plausibility
 from crashmc.errors import InputError
+from crashmc.results import columns
 from crashmc.status import Status
 
 __all__ = [
@@ -173,6 +174,8 @@ class Prepared:
     n: int
     columns: list[np.ndarray]
     values: dict[str, Any]
+    #: the plausibility warnings of the scalar arguments (issued already)
+    warnings: tuple = ()
 
     @property
     def scalar(self) -> bool:
@@ -185,9 +188,10 @@ def prepare(args: Mapping[str, Any], profiles: tuple[Profile, ...] = (), *, scre
     for arguments named as in the impact solvers), but those in ``skip`` (values the library
     filled in, not the user)."""
     arrays = {name: as_float_array(name, v) for name, v in args.items()}
+    doubtful: list = []
     if screen:
-        scalars = {k: a for k, a in arrays.items() if a.ndim == 0 and k not in skip}
-        plausibility.warn_all(plausibility.check_arguments(scalars), stacklevel=4)
+        doubtful = plausibility.check_arguments({k: a for k, a in arrays.items() if a.ndim == 0 and k not in skip})
+        plausibility.warn_all(doubtful, stacklevel=4)
     shapes = {name: a.shape for name, a in arrays.items()}
     shapes.update({p.name: p.lead for p in profiles})
     shape = broadcast_shape(shapes)
@@ -195,7 +199,7 @@ def prepare(args: Mapping[str, Any], profiles: tuple[Profile, ...] = (), *, scre
     cols = [column(a, shape) for a in arrays.values()]
     values = dict(args)
     values.update({p.name: p.values.tolist() if p.values.ndim == 1 else p.values for p in profiles})
-    return Prepared(shape, n, cols, values)
+    return Prepared(shape, n, cols, values, tuple(doubtful))
 
 
 def finish(prep: Prepared, raw: tuple[dict, np.ndarray, tuple[str, str] | None]) -> tuple[dict[str, Any], Any]:
@@ -231,7 +235,7 @@ def output_indices(outputs: Optional[Sequence[str]], cls: type) -> Optional[list
         return None
     if isinstance(outputs, str):
         outputs = [outputs]
-    names = [f.name for f in dataclasses.fields(cls) if f.name != "status"]
+    names = [n for n in columns(cls) if n != "status"]
     wanted = set()
     for o in outputs:
         if o not in names:
@@ -252,7 +256,7 @@ def out_buffers(
         raise InputError("out", "is for batch calls (array arguments), not scalar ones", show_value=False)
     if not isinstance(out, cls):
         raise TypeError(f"out must be a {cls.__name__} from an earlier call, got {type(out).__name__}")
-    names = [f.name for f in dataclasses.fields(cls)]
+    names = columns(cls)
     present = [i for i, n in enumerate(names[:-1]) if getattr(out, n) is not None]
     if present != (list(range(len(names) - 1)) if selected is None else selected):
         raise InputError("out", "must come from a call with the same outputs= selection", show_value=False)
@@ -285,7 +289,7 @@ def solve(cls: type, prep: Prepared, out: Any, outputs: Optional[Sequence[str]],
     cols, status = finish(prep, core(buffers, selected))
     if buffers:
         return out
-    return cls(**{f.name: cols.get(f.name) for f in dataclasses.fields(cls) if f.name != "status"}, status=status)
+    return cls(**{n: cols.get(n) for n in columns(cls) if n != "status"}, status=status, warnings=prep.warnings)
 
 
 #: The core's known-speed columns and the energy methods' arguments that fill them (§4).

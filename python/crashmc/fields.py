@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import difflib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional
 
 from crashmc import units
@@ -72,7 +72,8 @@ class Field:
     """One input: ``path`` as written in a case file (``vehicle{i}`` for either vehicle),
     ``api`` the argument name of the Python API (``{i}`` for the vehicle's number), ``kind``
     a unit kind of :data:`crashmc.units.KINDS`, its valid and plausible ranges, and the
-    documented default (None: required wherever the model uses it)."""
+    documented default (None: required wherever the model uses it), and the models that
+    require it."""
 
     path: str
     api: Optional[str]
@@ -82,6 +83,8 @@ class Field:
     plausible: Optional[Range] = None
     default: Optional[str] = None
     source: str = ""
+    #: the models (momentum, energy, crash3) whose solver requires it: left out, it is refused
+    required: tuple[str, ...] = ()
 
 
 #: Speeds beyond any road crash (250 km/h): the plausible bound on every speed.
@@ -374,6 +377,29 @@ FIELDS: tuple[Field, ...] = (
         "20 km/h",
     ),
 )
+
+_ALL = ("momentum", "energy", "crash3")
+_REQUIRED = {
+    "vehicle{i}.mass": _ALL,
+    "vehicle{i}.k": _ALL,
+    "vehicle{i}.x": ("momentum", "energy"),
+    "vehicle{i}.y": ("momentum", "energy"),
+    "vehicle{i}.v": ("momentum",),
+    "vehicle{i}.width": ("crash3",),
+    "vehicle{i}.a": ("crash3",),
+    "vehicle{i}.b": ("crash3",),
+    "vehicle{i}.crush.face": ("crash3",),
+    "vehicle{i}.crush.depths": ("crash3",),
+    "vehicle{i}.crush.positions": ("crash3",),
+    "vehicle{i}.stiffness.A": ("crash3",),
+    "vehicle{i}.stiffness.B": ("crash3",),
+    "collision.theta": ("momentum", "energy"),  # crash3: theta or vehicle 2's own force direction
+    "collision.theta_n": ("momentum",),
+    "collision.theta_e": ("energy", "crash3"),
+    "collision.e": _ALL,  # the energy method's sideswipe holds the rebound in its separation velocity
+    "collision.energy": ("energy",),
+}
+FIELDS = tuple(replace(f, required=_REQUIRED.get(f.path, ())) for f in FIELDS)
 
 _BY_PATH = {f.path: f for f in FIELDS}
 _BY_API = {f.api: f for f in FIELDS if f.api is not None and "{i}" in f.api}

@@ -8,7 +8,7 @@ The field lists equal the Rust core's output columns (checked by the test suite)
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Any, Union
 
 import numpy as np
@@ -18,13 +18,22 @@ from crashmc.status import is_valid
 Array = Union[np.ndarray, float]
 
 
+def columns(cls: type) -> list[str]:
+    """The output fields of a result type, in the core's order, ``status`` last (its
+    ``warnings`` are no column)."""
+    return [f.name for f in fields(cls) if f.name != "warnings"]
+
+
+@dataclass(frozen=True, slots=True, repr=False)
 class _Result:
-    __slots__ = ()
+    #: the plausibility warnings of the call's scalar arguments (crashmc.PlausibilityWarning),
+    #: also issued as warnings; not an output column
+    warnings: tuple = field(default=(), kw_only=True, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
-        """All fields by name (the status included), but those an ``outputs=`` selection left
-        out (None)."""
-        return {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None}  # type: ignore[arg-type]
+        """All output fields by name (the status included), but those an ``outputs=`` selection
+        left out (None)."""
+        return {n: getattr(self, n) for n in columns(type(self)) if getattr(self, n) is not None}
 
     @property
     def valid(self) -> Any:
