@@ -165,7 +165,18 @@ def cases(s: dict):
         ),
         "crash3": (
             lambda t, out=None, outputs=None: crashmc.crash3(
-                d1, PROFILE_W, PROFILE_D, PROFILE_W, b1=2.6, b2=2.4, **c3, threads=t, out=out, outputs=outputs
+                d1,
+                PROFILE_W,
+                PROFILE_D,
+                PROFILE_W,
+                face1="front",
+                face2="front",
+                b1=2.6,
+                b2=2.4,
+                **c3,
+                threads=t,
+                out=out,
+                outputs=outputs,
             ),
             lambda: nb.crash3(d1, PROFILE_W, PROFILE_D, PROFILE_W, **c3),
             lambda i: reference.crash3(

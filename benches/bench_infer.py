@@ -5,7 +5,7 @@ reconstruction, and the weighted engine's proposals/s against the forward engine
 
 The problem: the momentum model (benches/numpy_baseline.py has the same kernel in numpy) with
 v1 ~ N(13, 3), v2 ~ N(11, 3) m/s, theta_n ~ N(0.3, 0.1) rad uncertain, and vehicle 2's run-out
-distance ~ N(d, 0.3) m and drag ~ N(0.7, 0.05) (5 latent normals); evidence: a recorder's
+distance ~ N(d, 0.3) m truncated at 0 and drag ~ N(0.7, 0.05) (5 latent normals); evidence: a recorder's
 ΔV_1 ± 0.25 m/s and vehicle 2's run-out (speed ± 0.3 m/s, direction ± 0.05 rad), simulated
 from a true crash. The reference posterior pools 8 independent crashmc.infer runs of 65536 particles
 (an independent check of the same code, not of its bias: the exactness tests cover that).
@@ -63,7 +63,13 @@ def items():
     return [
         infer.Observe("delta_v1", EV["dv1"], 0.25),
         infer.RunOut(
-            2, distance=mc.Normal(EV["d"], 0.3), drag=mc.Normal(0.7, 0.05), direction=EV["phi"], direction_sd=0.05, speed_sd=0.3
+            2,
+            # truncated at 0, as log_prob's d >= 0
+            distance=mc.TruncatedNormal(EV["d"], 0.3, 0.0, math.inf),
+            drag=mc.Normal(0.7, 0.05),
+            direction=EV["phi"],
+            direction_sd=0.05,
+            speed_sd=0.3,
         ),
     ]
 

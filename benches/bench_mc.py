@@ -101,7 +101,9 @@ def run_numpy(n: int, rust_solve: bool, chunk: int = 1 << 20) -> float:
             e=x["e"],
         )
         if rust_solve:
-            r = crashmc.crash3(x["depths1"], W, x["depths2"], W, b1=2.70, b2=2.55, omega2=x["omega2"], **kw)
+            r = crashmc.crash3(
+                x["depths1"], W, x["depths2"], W, face1="front", face2="front", b1=2.70, b2=2.55, omega2=x["omega2"], **kw
+            )
             out = {"delta_v1": r.delta_v1, "delta_v2": r.delta_v2, "v1": r.v1, "v2": r.v2, "energy": r.energy}
         else:
             out = nb.crash3(x["depths1"], W, x["depths2"], W, **kw)

@@ -204,8 +204,9 @@ def test_contradicting_runout_is_flagged_and_collapses_the_prior_ess():
         (
             infer.RunOut(2, distance=14.0, drag=0.7, direction=-126.0, direction_sd=0.1),
             "evidence[0] (runout2).direction",
-            "radians",
+            "within one turn",
         ),
+        (infer.RunOut(2, distance=14.0, drag=0.7), "evidence[0] (runout2).speed_sd", "has no default"),
         (infer.RunOut(2, distance=14.0, drag=0.7, direction=-2.2), "evidence[0] (runout2).direction_sd", "needs its sd"),
         (infer.RunOut(2, distance=-1.0, drag=0.7), "evidence[0] (runout2).distance", ">= 0"),
         ("delta_v1", "evidence[0]", "must be an infer"),

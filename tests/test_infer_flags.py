@@ -133,7 +133,7 @@ def test_finding8_runout_inputs_outside_their_range_are_refused():
         (dict(distance=mc.Uniform(-1.0, 2.0), drag=0.7), "distance", "at or below 0"),
     ):
         with pytest.raises(InputError) as exc:
-            infer.run("crash3", example_inputs(), [infer.RunOut(2, **kw)], n=10_000, seed=1)
+            infer.run("crash3", example_inputs(), [infer.RunOut(2, **kw, speed_sd=0.5)], n=10_000, seed=1)
         assert exc.value.arg == f"evidence[0] (runout2).{field}" and rule in exc.value.rule, exc.value
         if field == "distance" and not isinstance(kw["distance"], float):
             assert "truncated normal" in exc.value.rule and "lognormal" in exc.value.rule
@@ -141,7 +141,7 @@ def test_finding8_runout_inputs_outside_their_range_are_refused():
     ok = run_quiet(
         "crash3",
         example_inputs(),
-        [infer.RunOut(2, distance=mc.TruncatedNormal(0.3, 0.4, lo=0.0), drag=mc.Normal(0.7, 0.05))],
+        [infer.RunOut(2, distance=mc.TruncatedNormal(0.3, 0.4, lo=0.0), drag=mc.Normal(0.7, 0.05), speed_sd=0.5)],
         n=30_000,
         seed=1,
     )

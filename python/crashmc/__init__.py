@@ -22,7 +22,7 @@ from crashmc.crush import (
     stiffness_from_barrier,
     stiffness_from_energy_line,
 )
-from crashmc.errors import InputError, InternalError, PlausibilityWarning
+from crashmc.errors import InputError, InternalError, PlausibilityWarning, UnusedInputWarning
 from crashmc.impact import energy, momentum, nondimensional
 from crashmc.memory import ColumnCache, column_cache
 from crashmc.pdof import PdofRoots, heading, pdof_from_evidence, pdof_from_speed_ratio, sweep_theta_e
@@ -48,6 +48,7 @@ __all__ = [
     "FACES",
     "InputError",
     "PlausibilityWarning",
+    "UnusedInputWarning",
     "InternalError",
     "MomentumResult",
     "NondimResult",

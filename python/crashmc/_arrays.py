@@ -182,15 +182,18 @@ class Prepared:
         return self.shape == ()
 
 
-def prepare(args: Mapping[str, Any], profiles: tuple[Profile, ...] = (), *, screen: bool = True, skip=()) -> Prepared:
+def prepare(
+    args: Mapping[str, Any], profiles: tuple[Profile, ...] = (), *, screen: bool = True, skip=(), extra: tuple = ()
+) -> Prepared:
     """Convert and broadcast scalar arguments (in order) together with profiles' leading shapes;
     with ``screen``, scalar arguments outside the plausibility envelope warn (crashmc.plausibility:
     for arguments named as in the impact solvers), but those in ``skip`` (values the library
-    filled in, not the user)."""
+    filled in, not the user); ``extra`` warnings of the caller's own checks join them."""
     arrays = {name: as_float_array(name, v) for name, v in args.items()}
     doubtful: list = []
     if screen:
         doubtful = plausibility.check_arguments({k: a for k, a in arrays.items() if a.ndim == 0 and k not in skip})
+        doubtful += [w for w in extra if not plausibility.SCREENED.get()]
         plausibility.warn_all(doubtful, stacklevel=4)
     shapes = {name: a.shape for name, a in arrays.items()}
     shapes.update({p.name: p.lead for p in profiles})
@@ -305,6 +308,10 @@ def known_speeds(m2: ArrayLike, v1: Optional[ArrayLike], v2: Optional[ArrayLike]
     sample."""
     nan = float("nan")
     wall = as_float_array("m2", m2) == math.inf
+    both = v1 is not None and v2 is not None and np.ndim(v1) == 0 and np.ndim(v2) == 0 and not np.any(wall)
+    if both and math.isfinite(float(as_float_array("v1", v1))) and math.isfinite(float(as_float_array("v2", v2))):
+        rule = "are both given: the energy method takes at most one known speed and finds the other"
+        raise InputError("v1/v2", rule, show_value=False)
     if not np.any(wall):
         return dict(known_v1=nan if v1 is None else v1, known_v2=nan if v2 is None else v2), None
     if v2 is not None:

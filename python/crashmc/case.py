@@ -79,6 +79,8 @@ VEHICLE = _schema("vehicle{i}")
 CRUSH = _schema("vehicle{i}.crush")
 STIFFNESS = _schema("vehicle{i}.stiffness")
 COLLISION = _schema("collision")
+#: the three ways to give a vehicle's stiffness (§7)
+STIFFNESS_FORMS = ({"A", "B"}, {"b0", "b1", "test_mass", "test_width"}, {"d0", "d1"})
 MC = {"samples": int, "seed": int}
 TOP = {"title", "vehicle1", "vehicle2", "collision", "mc", "uncertainty", "evidence"}
 DISTS = {
@@ -211,6 +213,9 @@ def parse_quantity(value, kind: str, field: str) -> float:
     if kind != "dimensionless" and isinstance(value, (int, float)) and not isinstance(value, bool):
         key = field.rsplit(".", 1)[-1]
         us, si = EXAMPLE_UNIT.get(kind, units.KINDS[kind][1]), units.KINDS[kind][0]
+        if key.endswith("[]"):  # a point of a profile: every point carries its unit
+            key = key[:-2]
+            raise ValueError(f'{value!r} has no unit: write every point with its unit, e.g. {key} = ["{value!r} {si}", ...]')
         raise ValueError(f'{value!r} has no unit: write it with its unit, e.g. {key} = "{value!r} {us}" or "{value!r} {si}"')
     return units.parse(value, kind)
 
@@ -229,8 +234,15 @@ def _parse_value(ctx, path: str, value, kind: Optional[str]):
     try:
         if kind is None:
             return value
+        profile = path.rsplit(".", 1)[-1] in ("depths", "positions")
+        if profile != isinstance(value, list):
+            raise ValueError(
+                f'must be a list of at least 2 points, each with its unit (e.g. ["0.1 m", "0.3 m"]), got {value!r}'
+                if profile
+                else f"must be a single value, not a list, got {value!r}"
+            )
         items = value if isinstance(value, list) else [value]
-        parsed = [parse_quantity(v, kind, path) for v in items]
+        parsed = [parse_quantity(v, kind, path + ("[]" if profile else "")) for v in items]
         for si, v in zip(parsed, items):
             rule = valid_rule(path, si, v)
             if rule:
@@ -270,7 +282,11 @@ def _check(case: Case) -> None:
             if c["face"] not in FACES:
                 raise case.error(f"vehicle{i}.crush.face", f"must be one of {', '.join(FACES)}, got {c['face']!r}")
             if len(c["depths"]) != len(c["positions"]) or len(c["depths"]) < 2:
-                raise case.error(f"vehicle{i}.crush.depths", "needs as many points as positions, at least 2")
+                raise case.error(
+                    f"vehicle{i}.crush.depths",
+                    f"needs as many points as positions, at least 2: got {len(c['depths'])} depths and "
+                    f"{len(c['positions'])} positions",
+                )
             for key in ("width", "a", "b"):
                 if key not in v.values:
                     raise case.error(f"vehicle{i}.{key}", "is required with a crush profile")
@@ -283,9 +299,14 @@ def _check(case: Case) -> None:
                         f"must increase strictly along the face, got {shown[j - 1]!r} then {shown[j]!r} (points {j} and {j + 1})",
                     )
         if v.stiffness is not None:
-            s = set(v.stiffness)
-            if not ({"A", "B"} <= s or {"b0", "b1", "test_mass", "test_width"} <= s or {"d0", "d1"} <= s):
-                raise case.error(f"vehicle{i}.stiffness", "give A and B, or b0, b1, test_mass and test_width, or d0 and d1")
+            given = set(v.stiffness)
+            matching = [f for f in STIFFNESS_FORMS if f & given]
+            if len(matching) != 1 or matching[0] != given:
+                shown = ", ".join(sorted(given))
+                raise case.error(
+                    f"vehicle{i}.stiffness",
+                    f"give one form: A and B, or b0, b1, test_mass and test_width, or d0 and d1 (got {shown})",
+                )
     crushed = [v.crush is not None for v in case.vehicles]
     if crushed[0] != crushed[1] and not case.vehicles[1].barrier:
         i = crushed.index(False) + 1
@@ -353,7 +374,8 @@ def loads(text: str, source: str = "<case>") -> Case:
                 raise CaseError(
                     source,
                     f"{name}.barrier",
-                    "barrier = true makes vehicle2 a rigid barrier (vehicle1 is the vehicle)",
+                    f"may only be true (TOML's true, unquoted), and only on vehicle2: barrier = true makes vehicle2 a "
+                    f"rigid barrier (vehicle1 is the vehicle); got {wall!r} on {name}",
                     _line_of(text, f"{name}.barrier"),
                 )
             if rv or crush is not None or stiff is not None:
@@ -531,6 +553,13 @@ def _uncertainty(case: Case, raw: dict) -> dict:
                     raise case.uncertainty_error(f"{path}.{k}", f"must be finite and >= 0, got {spec[k]!r}")
                 if k in spec:
                     case.written[f"uncertainty.{path}.{k}"] = spec[k]
+            if parts[2] == "positions":
+                from crashmc.mc import Profile
+                from crashmc.mc.plan import profile_order_rule
+
+                rule = profile_order_rule(Profile(v.crush["positions"], out[path]["sd"], out[path]["offset_sd"]))
+                if rule:
+                    raise case.uncertainty_error(path, f"{rule} (sd = {spec.get('sd', '0')!r})")
             continue
         if len(parts) == 2 and parts[1] == "stiffness" and parts[0] in ("vehicle1", "vehicle2"):
             if not isinstance(spec, dict):
@@ -539,12 +568,15 @@ def _uncertainty(case: Case, raw: dict) -> dict:
             if sorted(pair) not in (["A", "B"], ["b0", "b1"], ["d0", "d1"]):
                 raise case.uncertainty_error(path, "vary A and B, or b0 and b1, or d0 and d1 (plus an optional rho)")
             first, second = sorted(pair, key=lambda k: ("A", "b0", "d0", "B", "b1", "d1").index(k))
+            rho = spec.get("rho", 0.0)
+            if isinstance(rho, bool) or not isinstance(rho, (int, float)) or not -1.0 <= rho <= 1.0:
+                raise case.uncertainty_error(f"{path}.rho", f"must be a number in [-1, 1] (a correlation), got {rho!r}")
             out[path] = (
                 first,
                 second,
                 _distribution(case, f"{path}.{first}", spec[first], STIFFNESS[first]),
                 _distribution(case, f"{path}.{second}", spec[second], STIFFNESS[second]),
-                float(spec.get("rho", 0.0)),
+                float(rho),
             )
             continue
         kind = _kind_of(case, path)

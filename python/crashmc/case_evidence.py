@@ -66,6 +66,8 @@ def evidence(case: Case, raw: Any) -> list:
     for key, spec in raw.items():
         path = f"evidence.{key}"
         line = _line_of(text, path) or _line_of(text, "evidence")
+        if isinstance(spec, dict) and "label" in spec and not isinstance(spec["label"], str):
+            raise CaseError(src, f"{path}.label", f"must be text (a quoted string), got {spec['label']!r}", line)
         if key == "crush_energy":
             if not isinstance(spec, dict):
                 raise CaseError(src, path, "must be a table { rel_sd = ..., label = ... }", line)
@@ -100,6 +102,9 @@ def evidence(case: Case, raw: Any) -> list:
                 raise CaseError(src, f"{path}.distance", "is required", line)
             if "drag" not in spec:
                 raise CaseError(src, f"{path}.drag", "a run-out distance needs a drag factor (s = sqrt(2 f g d))", line)
+            if "speed_sd" not in spec:
+                rule = 'is required: the model error of the run-out speed, e.g. speed_sd = "0.5 m/s" (it has no default)'
+                raise CaseError(src, f"{path}.speed_sd", rule, line)
             item = {"kind": "runout", "vehicle": int(m.group(1)), "label": f"runout{m.group(1)}"}
             for k, kind in RUNOUT.items():
                 if k not in spec:

@@ -28,6 +28,7 @@ from crashmc._arrays import (
     threads_arg,
     with_measured_speed,
 )
+from crashmc import plausibility
 from crashmc.errors import InputError
 from crashmc.results import Centroid, ContactPoint, Crash3Result, Stiffness
 
@@ -238,7 +239,10 @@ def crash3(
         omega2=omega2,
         **known,
     )
-    prep = prepare(args, (d1, p1, d2, p2), skip=placeholders)
+    shapes = dict(args, face1=face1, face2=face2)
+    profiles = {"depths1": d1.values, "positions1": p1.values, "depths2": d2.values, "positions2": p2.values}
+    doubtful = () if barrier else tuple(plausibility.check_profiles(shapes, profiles))
+    prep = prepare(args, (d1, p1, d2, p2), skip=placeholders, extra=doubtful)
     s = prep.shape
     f1, f2 = _face("face1", face1), _face("face2", face2)
     return with_measured_speed(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from crashmc._core import InternalError
 
-__all__ = ["InputError", "InternalError", "PlausibilityWarning"]
+__all__ = ["InputError", "InternalError", "PlausibilityWarning", "UnusedInputWarning"]
 
 
 class InputError(ValueError):
@@ -36,3 +36,9 @@ class PlausibilityWarning(UserWarning):
     def __init__(self, field: str, value: str, rule: str, where: str = ""):
         self.field, self.value, self.rule, self.where = field, value, rule, where
         super().__init__(f"{where + ': ' if where else ''}{field} = {value} {rule}")
+
+
+class UnusedInputWarning(PlausibilityWarning):
+    """An input that no method of this calculation uses (``theta_n`` for the energy method, a
+    crash3 case's ``energy``): the result does not depend on it, which the user should know. A
+    PlausibilityWarning, so ``--strict`` refuses it too."""

@@ -350,11 +350,8 @@ FIELDS: tuple[Field, ...] = (
         "evidence.runout{i}.direction",
         "direction",
         "angle",
-        "run-out direction in vehicle 1's pre-impact frame",
-        FINITE,
+        "run-out direction in vehicle 1's pre-impact frame (one turn either way)",
         _TURN,
-        None,
-        "one turn either way: a larger angle is a slip",
     ),
     Field(
         "evidence.runout{i}.direction_sd",

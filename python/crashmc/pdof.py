@@ -236,7 +236,8 @@ def pdof_from_evidence(
         if v is not None
     }
     if len(given) != 1:
-        raise InputError("evidence", f"give exactly one of {', '.join(EVIDENCE)}", show_value=False)
+        named = ", ".join(given) or "none"
+        raise InputError("evidence", f"must be exactly one of {', '.join(EVIDENCE)} (given: {named})", show_value=False)
     ((name, target),) = given.items()
     target = float(target)
     if not math.isfinite(target):

@@ -163,7 +163,7 @@ def _vehicle(case: Any, i: int, v: Any, warn) -> None:
         if not K_RATIO[0] <= ratio <= K_RATIO[1]:
             warn(
                 f"{p}.k",
-                f"is {ratio:.2f} of the length a + b = {units.like(length, 'length', case.written.get(p + '.k'))}; "
+                f"is {ratio:.3g} of the length a + b = {units.like(length, 'length', case.written.get(p + '.k'))}; "
                 f"real vehicles have 0.25-0.40 (flagged outside {K_RATIO[0]}-{K_RATIO[1]})",
             )
     if v.crush is not None:
@@ -201,6 +201,15 @@ def _vehicle(case: Any, i: int, v: Any, warn) -> None:
                 f"uncertainty.{p}.{axis}",
                 f"(its central 99.8 %) leaves the vehicle's outline ({units.like(lo, 'length', wc)} to {units.like(hi, 'length', wc)})",
                 f"{units.like(shown.ppf(TAILS[0]), 'length', wc)} to {units.like(shown.ppf(TAILS[1]), 'length', wc)}",
+            )
+    if v.crush is not None and "x" in val and "y" in val:
+        off = off_face(val, v.crush["face"], max(v.crush["depths"]), (val["x"], val["y"]))
+        if off is not None:
+            wc = case.written.get(f"{p}.x")
+            warn(
+                f"{p}.x",
+                f"(with y = {case.written.get(p + '.y')}) lies {units.like(off, 'length', wc)} off the crushed "
+                f"{v.crush['face']} face, beyond its deepest crush: the impulse would not act where the damage is",
             )
     derived = _derived_stiffness(v.stiffness or {})
     if derived is not None:
@@ -249,6 +258,20 @@ def _derived_stiffness(s: Mapping[str, float]):
     return None
 
 
+def off_face(val: Mapping[str, float], face: str, depth: float, point: tuple[float, float]):
+    """How far (m) a contact point lies from the undamaged line of the crushed ``face``, beyond
+    the deepest crush ``depth`` and the outline margin (body frame §1: +y forward, +x right), or
+    None when it lies within: a point given for the impulse should be in the damage."""
+    x, y = point
+    needed = {"front": "a", "rear": "b", "right": "width", "left": "width"}[face]
+    if needed not in val:
+        return None
+    line = val[needed] * (0.5 if needed == "width" else 1.0)
+    inward = {"front": line - y, "rear": line + y, "right": line - x, "left": line + x}[face]
+    off = inward - depth - OUTLINE_MARGIN
+    return off if off > 0 else None
+
+
 def outline(val: Mapping[str, float], axis: str):
     """(lo, hi) of a contact point's coordinate ``axis`` on the vehicle of ``val`` (body frame
     §1: +y forward, +x right) with the margin, or None without the sizes it needs."""
@@ -290,7 +313,8 @@ def check_arguments(values: Mapping[str, Any]) -> list[PlausibilityWarning]:
             x = float(value)
         except (TypeError, ValueError):
             continue
-        if np.isfinite(x) and not f.plausible.contains(x):
+        # a value outside the valid range is refused by the solver: no warning on top
+        if f.valid.contains(x) and not f.plausible.contains(x):
             out.append(PlausibilityWarning(name, units.like(x, f.kind), _range_rule(f, None)))
     return out + _argument_relations(values)
 
@@ -311,7 +335,7 @@ def _argument_relations(values: Mapping[str, Any]) -> list[PlausibilityWarning]:
                 PlausibilityWarning(
                     f"k{i}",
                     units.like(val["k"], "length"),
-                    f"is {val['k'] / (val['a'] + val['b']):.2f} of a{i} + b{i}; real vehicles have 0.25-0.40",
+                    f"is {val['k'] / (val['a'] + val['b']):.3g} of a{i} + b{i}; real vehicles have 0.25-0.40",
                 )
             )
         for axis in ("x", "y"):
@@ -386,6 +410,70 @@ def screen_plan(plan: Any) -> list[PlausibilityWarning]:
     """:func:`check_inputs` of a Monte Carlo plan's own inputs (a pair's placeholders left out)."""
     paired = {k for key, _ in plan.pairs for k in key}
     return check_inputs({k: v for k, v in zip(plan.input_names, plan.scalars) if k not in paired})
+
+
+def check_profiles(args: Mapping[str, Any], profiles: Mapping[str, Any]) -> list[PlausibilityWarning]:
+    """The crush profiles of a crash3 call against their vehicles (scalar sizes, one profile
+    each): positions within the face, the deepest crush at most DEPTH_SHARE of the vehicle's
+    size across it."""
+    out = []
+    for i in ("1", "2"):
+        face, d, p = args.get("face" + i), profiles.get("depths" + i), profiles.get("positions" + i)
+        val: dict[str, Any] = {k: args.get(k + i) for k in ("width", "a", "b")}
+        if face is None or d is None or p is None or any(v is None or np.ndim(v) != 0 for v in val.values()):
+            continue
+        m = args.get("m" + i)
+        if np.ndim(d) != 1 or np.ndim(p) != 1 or m is None or np.ndim(m) != 0 or float(m) == float("inf"):
+            continue
+        along, across = _face_sizes({k: float(v) for k, v in val.items()}, face)
+        if min(p) < -FACE_MARGIN * along or max(p) > (1 + FACE_MARGIN) * along:
+            out.append(
+                PlausibilityWarning(
+                    f"positions{i}", f"{min(p):.4g} m to {max(p):.4g} m", f"reach beyond the {face} face, {along:.4g} m long"
+                )
+            )
+        if max(d) > DEPTH_SHARE * across:
+            out.append(
+                PlausibilityWarning(
+                    f"depths{i}",
+                    f"{max(d):.4g} m",
+                    f"is over {DEPTH_SHARE:.0%} of the vehicle's {across:.4g} m across the {face} face",
+                )
+            )
+    return out
+
+
+def check_evidence(items) -> list[PlausibilityWarning]:
+    """The plausibility warnings of a reconstruction's evidence items (crashmc.infer): a
+    run-out's distance, drag and error terms by crashmc.fields (distributions over their
+    central 99.8 %), an observed speed or angle within the envelope of every speed and angle."""
+    from crashmc.case_evidence import _evidence_kind
+
+    out = []
+    for k, item in enumerate(items):
+        default = f"runout{item.vehicle}" if hasattr(item, "vehicle") else getattr(item, "output", type(item).__name__.lower())
+        label = getattr(item, "label", None) or default
+        name = f"evidence[{k}] ({label})"
+        if hasattr(item, "distance") and hasattr(item, "speed_sd"):
+            for part in ("distance", "drag", "direction_sd", "speed_sd"):
+                f = fields.field(f"evidence.runout{item.vehicle}.{part}") if item.vehicle in (1, 2) else None
+                value = getattr(item, part)
+                if f is None or f.plausible is None or f.kind is None or value is None or isinstance(value, str):
+                    continue
+                ends = (value.ppf(TAILS[0]), value.ppf(TAILS[1])) if hasattr(value, "ppf") else (float(value),)
+                if all(f.valid.contains(x) for x in ends) and not all(f.plausible.contains(x) for x in ends):
+                    shown = " to ".join(units.like(x, f.kind) for x in ends)
+                    out.append(PlausibilityWarning(f"{name}.{part}", shown, _range_rule(f, None)))
+        elif hasattr(item, "output") and hasattr(item, "value"):
+            rng = OBSERVED.get(_evidence_kind(item.output))
+            value = float(item.value)
+            if rng is not None and np.isfinite(value) and not rng.contains(value):
+                kind = _evidence_kind(item.output)
+                bounds = rng.rule(kind).removeprefix("must be in ")
+                out.append(
+                    PlausibilityWarning(f"{name}.value", units.like(value, kind), f"is outside the plausible range {bounds}")
+                )
+    return out
 
 
 def warn_all(found: list[PlausibilityWarning], stacklevel: int = 3) -> None:

@@ -15,9 +15,9 @@ import numpy as np
 import crashmc
 from crashmc import mc
 from crashmc.case import Case
-from crashmc.errors import InputError
+from crashmc.errors import InputError, PlausibilityWarning, UnusedInputWarning
 from crashmc.pdof import theta_e_grid
-from crashmc.plausibility import screened
+from crashmc.plausibility import screened, warn_all
 
 
 def stiffness_ab(case: Case, i: int) -> tuple[float, float]:
@@ -305,7 +305,95 @@ def solve(case: Case) -> dict[str, Any]:
     elif "momentum" in out and out["momentum"].status == crashmc.Status.OK:
         out["energy"] = energy_from_momentum(case, out["momentum"])
         out["energy_from_momentum"] = True
+    ran = {m for m in ("momentum", "energy") if m in out and not (m == "energy" and "energy_from_momentum" in out)}
+    warn_all(unused_inputs(case, ran, {}, fed="energy_from_momentum" in out))
+    if "energy" in ran:
+        warn_all(_speed_check(case, out["energy"]))
     return out
+
+
+#: a known speed and the one the crush and headings give differ by more than this share of the
+#: known speed plus SPEED_CHECK_FLOOR: one of them is wrong (docs/model.md §4)
+SPEED_CHECK_SHARE = 0.2
+SPEED_CHECK_FLOOR = 5.0 * crashmc.units.KPH
+
+
+def _speed_check(case: Case, en) -> list:
+    """A PlausibilityWarning when the energy method's known speed and the speed the crush (and,
+    against a vehicle, the two-equation solution) gives disagree beyond the share above."""
+    known = known_speed(case)
+    d = float(np.asarray(en.speed_consistency)) if en.speed_consistency is not None else math.nan
+    if len(known) != 1 or not math.isfinite(d):
+        return []
+    ((arg, v),) = known.items()
+    if abs(d) <= SPEED_CHECK_SHARE * abs(v) + SPEED_CHECK_FLOOR:
+        return []
+    path = f"vehicle{arg[-1]}.v"
+    solved = v - d
+    shown = case.written.get(path)
+    rule = (
+        f"disagrees with the {crashmc.units.like(solved, 'speed', shown)} that the crush and headings give "
+        f"(by {crashmc.units.like(abs(d), 'speed', shown)}, over {SPEED_CHECK_SHARE:.0%} + "
+        f"{crashmc.units.like(SPEED_CHECK_FLOOR, 'speed', shown)}): one of them is wrong (a unit slip in the speed?)"
+    )
+    return [PlausibilityWarning(path, str(shown), rule, _where(case, path))]
+
+
+def _where(case: Case, path: str) -> str:
+    from crashmc.case import _line_of, _uncertainty_line
+
+    line = _uncertainty_line(case.text, path.removeprefix("uncertainty.")) if path.startswith("uncertainty.") else None
+    line = line or _line_of(case.text, path)
+    return f"{case.source}:{line}" if line else case.source
+
+
+#: what each method reads of [collision], and why another does not
+_COLLISION_USE = {
+    "theta_n": ("momentum", "the n-t axes of the momentum method"),
+    "mu_frac": ("momentum", "the momentum method's impulse ratio"),
+    "mu": ("momentum", "the momentum method's impulse ratio"),
+    "mu_max": ("momentum", "the momentum method's impulse ratio"),
+    "theta_e": ("energy", "the energy method's force direction"),
+    "energy": ("energy", "the energy method's dissipated energy"),
+    "separation_vx": ("energy", "the energy method's sideswipe"),
+    "separation_vy": ("energy", "the energy method's sideswipe"),
+}
+
+
+def unused_inputs(case: Case, ran: set, uncertainty: dict, *, fed: bool = False) -> list:
+    """UnusedInputWarnings for the case's [collision] fields (and ``uncertainty`` entries) that
+    none of the methods in ``ran`` ("momentum", "energy", "crash3") reads; ``fed``: the energy
+    method is fed the momentum result (solve)."""
+    reads = set()
+    for m in ran:
+        reads |= {k for k, (method, _) in _COLLISION_USE.items() if method == ("energy" if m == "crash3" else m)}
+    if "crash3" in ran or ("energy" in ran and has_crush(case)):
+        reads.discard("energy")  # the crush profiles give the energy
+    out = []
+    for key in list(case.collision) + [p.split(".", 1)[1] for p in uncertainty if p.startswith("collision.")]:
+        if key in _COLLISION_USE and key not in reads:
+            method, what = _COLLISION_USE[key]
+            path = f"collision.{key}"
+            why = (
+                "the crush profiles give the energy"
+                if key == "energy" and has_crush(case)
+                else f"it is {what}, and the {method} method does not run"
+                + (" (it is fed the momentum result)" if method == "energy" and fed else "")
+            )
+            varied = key not in case.collision
+            shown = _uncertainty_text(case, key) if varied else case.written.get(path, case.collision.get(key))
+            where = f"uncertainty.{path}" if varied else path
+            out.append(UnusedInputWarning(where, str(shown), f"is not used: {why}", _where(case, where)))
+    return out
+
+
+def _uncertainty_text(case: Case, key: str) -> str:
+    """The [uncertainty] entry of collision.``key`` as written (its line's value)."""
+    from crashmc.case import _uncertainty_line
+
+    line = _uncertainty_line(case.text, f"collision.{key}")
+    text = case.text.splitlines()[line - 1] if line else ""
+    return text.split("=", 1)[1].strip() if "=" in text else "its distribution"
 
 
 # ---- Monte Carlo -------------------------------------------------------------------------------
@@ -327,6 +415,7 @@ def mc_inputs(case: Case) -> tuple[str, dict]:
     """(model, inputs) for :func:`crashmc.mc.run`, with the case's uncertainty applied."""
     check_solvable(case)  # the same refusals as solve: no input is dropped unannounced
     model = mc_model(case)
+    warn_all(unused_inputs(case, {model}, case.uncertainty))
     u = case.uncertainty
     inputs: dict[Any, Any] = {}
     wall = case.vehicles[1].barrier

@@ -136,7 +136,7 @@ def run(
         raise InputError("seed", "must be a whole number in [0, 2**64)", seed)
     threads = threads_arg(threads)
     plan = make_plan(model, inputs, n=1, seed=0, outputs="all", accept=accept)
-    doubtful = plausibility.screen_plan(plan)
+    doubtful = plausibility.screen_plan(plan) + plausibility.check_evidence(evidence)
     plausibility.warn_all(doubtful)
     input_names, output_names = list(plan.input_names), list(plan.outputs)
     compiled = compile_evidence(model, input_names, output_names, evidence)

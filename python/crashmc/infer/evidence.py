@@ -120,13 +120,14 @@ class RunOut:
     distribution (latent inputs of their own); the direction of travel ``direction`` φ (rad,
     CCW from vehicle 1's heading, like theta; None: speed only). The factor compares the
     model's post-impact velocity (v{i}x_after, v{i}y_after) with s (-sin φ, cos φ):
-    Gaussian errors ``speed_sd`` (m/s) on the speed and ``direction_sd`` (rad) on φ."""
+    Gaussian errors ``speed_sd`` (m/s, required: the run-out model's error has no default) on
+    the speed and ``direction_sd`` (rad) on φ."""
 
     vehicle: int
     distance: Value
     direction: Optional[float] = None
     drag: Optional[Value] = None
-    speed_sd: float = 0.5
+    speed_sd: Optional[float] = None
     direction_sd: Optional[float] = None
     label: Optional[str] = None
 
@@ -259,9 +260,6 @@ def compile_evidence(model: str, input_names, output_names, evidence) -> Compile
                     )
             _positive_input(name, "distance", item.distance, " m", zero=True)
             _positive_input(name, "drag", item.drag, "")
-            speed_sd = _finite(name, "speed_sd", item.speed_sd)
-            if not speed_sd > 0:
-                raise InputError(f"{name}.speed_sd", "must be > 0 m/s", item.speed_sd)
             if item.direction is None:
                 direction, dsd = math.nan, 1.0
             else:
@@ -273,8 +271,17 @@ def compile_evidence(model: str, input_names, output_names, evidence) -> Compile
                     raise InputError(f"{name}.direction_sd", "must be > 0 rad", item.direction_sd)
                 if abs(direction) > 2 * math.pi + 1e-9:
                     raise InputError(
-                        f"{name}.direction", "is an angle in radians (|φ| <= 2π); give degrees in case files", direction
+                        f"{name}.direction", "must lie within one turn either way (|direction| <= 2π rad)", direction
                     )
+            if item.speed_sd is None:
+                raise InputError(
+                    f"{name}.speed_sd",
+                    "is required: the model error of the run-out speed (m/s), e.g. 0.5; it has no default",
+                    show_value=False,
+                )
+            speed_sd = _finite(name, "speed_sd", item.speed_sd)
+            if not speed_sd > 0:
+                raise InputError(f"{name}.speed_sd", "must be > 0 m/s", item.speed_sd)
             tag = f"runout{i}" if label == f"runout{i}" else label.replace(" ", "_")
             kd = aux(name, f"{tag}.distance", item.distance)
             kf = aux(name, f"{tag}.drag", item.drag)

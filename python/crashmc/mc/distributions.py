@@ -230,6 +230,20 @@ class LogNormal(Distribution):
         object.__setattr__(self, "sigma", _finite("sigma", self.sigma))
         if self.sigma < 0:
             raise InputError("sigma", "must be >= 0", self.sigma)
+        if abs(self.mu) > 700:  # exp(mu) leaves the float64 range
+            raise InputError(
+                "mu",
+                f"is the log of the median (exp(mu) overflows): for a median of {self.mu:g} give mu = log({self.mu:g}) "
+                "or use LogNormal.from_median",
+                self.mu,
+            )
+
+    @classmethod
+    def from_median(cls, median: float, sigma: float) -> "LogNormal":
+        """The log-normal of ``median`` (the variable's own unit) and log-space ``sigma``."""
+        if not median > 0:
+            raise InputError("median", "must be > 0 for a log-normal", median)
+        return cls(math.log(median), sigma)
 
     @classmethod
     def from_mean_sd(cls, mean: float, sd: float) -> "LogNormal":

@@ -316,6 +316,10 @@ def make_plan(
             v = inputs[name]
             p = v if isinstance(v, Profile) else Profile(np.asarray(v, dtype=float))
             profiles.append(p)
+        for name, p in zip(PROFILE_INPUTS, profiles):
+            rule = profile_order_rule(p) if name.startswith("positions") else None
+            if rule:
+                raise InputError(name, rule, show_value=False)
         for i in ("1", "2"):
             if len(profiles[PROFILE_INPUTS.index("depths" + i)].mean) != len(
                 profiles[PROFILE_INPUTS.index("positions" + i)].mean
@@ -364,6 +368,24 @@ def support_rule(name: str, d: Any) -> Optional[str]:
     return outside_rule(fields.api_field(KNOWN_SPEED_NAMES.get(name, name)), d)
 
 
+def profile_order_rule(p: Profile) -> Optional[str]:
+    """The rule a sampled positions profile breaks when more than :data:`MAX_OUTSIDE` of its
+    draws would not increase along the face (then invalid input), or None. Each gap between
+    neighbouring points is normal with variance sd_j² + sd_{j+1}² (a common offset cancels);
+    the union bound over the gaps bounds the share."""
+    from scipy import stats
+
+    mean, sd = np.asarray(p.mean), np.asarray(p.sd)
+    gaps, spread = np.diff(mean), np.hypot(sd[1:], sd[:-1])
+    share = float(np.sum([stats.norm.cdf(-g / s) if s > 0 else float(g <= 0) for g, s in zip(gaps, spread)]))
+    if share <= MAX_OUTSIDE:
+        return None
+    return (
+        f"varies its points so much that up to {100 * min(share, 1.0):.3g} % of the draws would not increase along the face "
+        f"(the smallest gap is {gaps.min():.4g} m): those samples would be invalid input; use a smaller sd or offset_sd"
+    )
+
+
 def invalid_share(name: str, d: Any) -> float:
     """The probability that input ``name``'s distribution ``d`` draws outside the input's
     valid range (0 for inputs without one)."""
@@ -404,6 +426,10 @@ def _model_inputs(model: str, inputs: dict) -> tuple[str, tuple[str, ...], list[
         return "/".join(faces), tuple(faces), list(_core.CRASH3_INPUTS)
     if model == "energy":
         side = "separation_vx" in inputs or "separation_vy" in inputs
+        if side:  # a sideswipe's separation velocity holds the rebound: e is 0 by definition
+            if "e" in inputs and not (isinstance(inputs["e"], (int, float)) and inputs["e"] == 0.0):
+                raise InputError("e", "must be 0 with a separation velocity (a sideswipe: it holds the rebound)", inputs["e"])
+            inputs["e"] = 0.0
         return ("sideswipe" if side else "pinned"), (), list(_core.ENERGY_INPUTS)
     forms = [f for f in RATIO_FORMS if f in inputs]
     if len(forms) > 1:
