@@ -98,7 +98,10 @@ the speed ratio |v2|/|v1| (`--speed-ratio`), a vehicle's post-impact direction o
 (`--heading-after1`, `--heading-after2`), or the heading of the closing or separation velocity
 (`--closing-heading`, `--separation-heading`), in degrees CCW from vehicle 1's heading. Give
 exactly one. Each root is printed as theta_e, clockwise PDOF and clock direction, with the
-speeds and ΔV there; when no direction satisfies the evidence it exits 4.
+speeds and ΔV there; when no direction satisfies the evidence it exits 4. A heading must be
+finite and one beyond a turn (±360°) is warned about (`--heading-after1 = 3500 deg is outside
+one turn …`); `--speed-ratio` must be finite and above 0 (a vehicle at rest is a known speed:
+give it in the case and run `solve`), and one above 20 is warned about.
 
 ```bash
 crashmc find-pdof published_4_3 --speed-ratio 2
@@ -109,7 +112,21 @@ summary, the measured ΔV of each vehicle with its spread over sensors, restitut
 force, crush and energy, and the stiffness coefficients by every method of [§12](model.md).
 `--out` writes the figures (filtered pulses, barrier force against time and against dynamic
 crush with the fitted lines, the crush profile), `--case OUT.toml` a case file of the test
-(a barrier test's vehicle 2 is `barrier = true`).
+(a barrier test's vehicle 2 is `barrier = true`). Every value of that case file the test does
+not measure (k, the overhangs, the order and placing of the crush points, b0, theta_n,
+theta_e, e of a vehicle-to-vehicle test, mu_frac) carries an inline comment saying what was
+assumed and why, theta_e's also whether the CDC clocks contradict it. An existing `--case`
+file is refused unless `--force`, and so is one in a folder that does not exist (it is not
+created); the file is written whole or not at all.
+
+Warnings (`crashmc: warning: …`; `--strict` refuses them): a `--sill-spacing` (metres) outside
+0.5-3 m, say 750 typed for 750 mm, or wider than the vehicle; a `--b0` outside the case
+files' plausible no-damage speeds; and crush depths that contradict the test's own numbers
+(negative, deeper than its listed maximum crush CRHDST, a crush width wider than the vehicle),
+as in test 7292, whose DPD1-6 are coordinate-machine readings of the bumper reinforcement. The
+warning says what is inconsistent and what the exported case does about it (negative depths set
+to 0, the rest kept as they are), and the case file carries it as a comment. Lengths in the
+notes (the assumed sill spacing) are in `--units` like every other printed length.
 
 ```bash
 crashmc nhtsa v10146.zip --out figs/ --case camry.toml

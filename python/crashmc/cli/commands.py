@@ -8,6 +8,7 @@ import math
 import os
 import sys
 import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Optional
@@ -19,7 +20,7 @@ from crashmc import units, workflow
 from crashmc.case import Case, CaseError, load, loads
 from crashmc.cli import report
 from crashmc.cli.report import FIELDS, SOLVE_ROWS, emit_json, fmt, show, status_name, unit
-from crashmc.errors import InputError
+from crashmc.errors import InputError, PlausibilityWarning
 
 EXIT_OK, EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 2, 3, 130
 #: the run finished but gave no valid result (every sample invalid, a status with no numbers)
@@ -451,13 +452,61 @@ def cmd_sweep(args) -> int:
     return EXIT_OK
 
 
+#: find-pdof's heading options (deg CCW from vehicle 1's heading)
+HEADING_OPTIONS = ("heading_after1", "heading_after2", "closing_heading", "separation_heading")
+#: a --speed-ratio above this is warned about: one vehicle would be nearly at rest
+SPEED_RATIO_PLAUSIBLE = 20.0
+
+
+def _check_find_pdof_options(args) -> None:
+    """find-pdof's evidence as the user typed it: a heading must be finite and is warned about
+    beyond one turn (±360 deg); --speed-ratio must be finite and > 0 and is warned about above
+    :data:`SPEED_RATIO_PLAUSIBLE` (both as :class:`crashmc.PlausibilityWarning`)."""
+    for k in HEADING_OPTIONS:
+        v = getattr(args, k, None)
+        if v is None:
+            continue
+        option = "--" + k.replace("_", "-")
+        if not math.isfinite(v):
+            raise InputError(option, "must be finite (deg CCW from vehicle 1's heading)", v)
+        if abs(v) > 360.0:
+            wrapped = math.remainder(v, 360.0)
+            warnings.warn(
+                PlausibilityWarning(
+                    option,
+                    f"{v:g} deg",
+                    f"is outside one turn [-360, 360 deg]: a direction in deg CCW from vehicle 1's heading, read as "
+                    f"{wrapped:g} deg (a value in other units, or a typing error?)",
+                ),
+                stacklevel=2,
+            )
+    r = getattr(args, "speed_ratio", None)
+    if r is None:
+        return
+    if not (math.isfinite(r) and r > 0):
+        raise InputError(
+            "--speed-ratio",
+            "must be finite and > 0 (|v2| / |v1|; a vehicle at rest is a known speed: give it as vehicle1.v or vehicle2.v "
+            "in the case and run crashmc solve)",
+            r,
+        )
+    if r > SPEED_RATIO_PLAUSIBLE:
+        warnings.warn(
+            PlausibilityWarning(
+                "--speed-ratio",
+                f"{r:g}",
+                f"is above {SPEED_RATIO_PLAUSIBLE:g}: vehicle 2 would move over {SPEED_RATIO_PLAUSIBLE:g} times as fast as "
+                f"vehicle 1, which would be nearly at rest (the ratio is |v2| / |v1|; for |v1| / |v2| = {r:g} give "
+                f"{1 / r:.3g})",
+            ),
+            stacklevel=2,
+        )
+
+
 def cmd_find_pdof(args) -> int:
+    _check_find_pdof_options(args)
     case = load_case(args.case)
-    evidence = {
-        k: getattr(args, k)
-        for k in ("heading_after1", "heading_after2", "closing_heading", "separation_heading")
-        if getattr(args, k) is not None
-    }
+    evidence = {k: getattr(args, k) for k in HEADING_OPTIONS if getattr(args, k) is not None}
     evidence = {k: math.radians(v) for k, v in evidence.items()}
     if args.speed_ratio is not None:
         evidence["speed_ratio"] = args.speed_ratio

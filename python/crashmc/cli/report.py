@@ -236,12 +236,14 @@ def status_notes(case, out: dict, system: str) -> list[str]:
             f"ΔV and the closing speed ({show(en.closing_speed_before, 'speed', system):.1f} {unit('speed', system)}) are "
             "determined. Give one known speed (vehicle1.v or vehicle2.v), or reconstruct from evidence"
         )
-    elif s == S.NEGATIVE_SPEED:
+    known = [i for i in (1, 2) if "v" in case.vehicles[i - 1].values] if out.get("momentum") is None else []
+    negative = negative_speed_notes(en, known, system)
+    notes += negative
+    if s == S.NEGATIVE_SPEED and not negative:
         notes.append(
             "a recovered pre-impact speed is negative (moving backwards): the inputs (theta_e, theta, energy) are "
             "inconsistent with forward travel"
         )
-    known = [i for i in (1, 2) if "v" in case.vehicles[i - 1].values] if out.get("momentum") is None else []
     if len(known) == 1 and crashmc.is_valid(en.status):
         i = known[0]
         d = float(en.speed_consistency)
@@ -253,6 +255,41 @@ def status_notes(case, out: dict, system: str) -> list[str]:
         notes.append(
             f"vehicle {i}'s speed is known; vehicle {3 - i}'s follows from the closing speed along the force line "
             f"(§4), error amplification {float(en.speed_amplification):.2f}{check}"
+        )
+    return notes
+
+
+#: a recovered speed this close to zero (m/s) is zero up to round-off, not a vehicle moving backwards
+ROUND_OFF_SPEED = 1e-6
+
+
+def negative_speed_notes(en, known, system: str) -> list[str]:
+    """Per vehicle whose pre-impact speed the energy method recovered (not a known speed of
+    the case, listed in ``known``) and reports (a status with numbers, not ILL_CONDITIONED or
+    SINGULAR_HEADING, which leave the speeds undetermined): a note when that speed is negative,
+    whatever the status says (STEEP_FORCE_ANGLE, say, takes the status before NEGATIVE_SPEED)."""
+    S = crashmc.Status
+    s = int(en.status)
+    if not has_result(s) or s in (S.ILL_CONDITIONED, S.SINGULAR_HEADING):
+        return []
+    notes = []
+    for i in (1, 2):
+        if i in known:
+            continue
+        v = float(getattr(en, f"v{i}"))
+        if not (math.isfinite(v) and v < 0):
+            continue
+        shown = f"{show(v, 'speed', system):.1f} {unit('speed', system)}"
+        if v > -ROUND_OFF_SPEED:
+            notes.append(
+                f"vehicle {i}'s recovered pre-impact speed is negative only by round-off ({v:.1e} m/s): it was at rest, "
+                "not moving backwards"
+            )
+            continue
+        flag = "" if s == S.NEGATIVE_SPEED else f"; the status shows {S(s).name}, which takes precedence over NEGATIVE_SPEED"
+        notes.append(
+            f"vehicle {i}'s recovered pre-impact speed is negative, {shown}: it would be moving backwards along its "
+            f"heading{flag}; the inputs (theta_e, theta, energy) are inconsistent with forward travel: check theta_e first"
         )
     return notes
 

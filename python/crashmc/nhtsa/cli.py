@@ -6,6 +6,13 @@ speeds of the stiffness table, in mph; repeatable), ``--sill-spacing`` (m), ``--
 parent ``--units us|si|metric`` (text, figures and JSON alike) and ``--json``. FILE may also
 name a shipped test by number or file name (``10146``, ``v07292.zip``). Every vector is in
 crashmc's frame (docs/model.md §1: x right, y forward, the vehicle's axes at contact), named.
+
+``--case`` refuses an existing file unless ``--force`` and a folder that does not exist; every
+value of the case file that the test does not measure carries a comment saying what was
+assumed. Options outside the range real tests take (``--sill-spacing`` outside 0.5-3 m, a
+``--b0`` outside the case files' envelope) and crush depths that contradict the test's own
+numbers (negative, deeper than its listed maximum crush) are reported as
+:class:`crashmc.PlausibilityWarning`, as ``crashmc: warning: ...`` on the command line.
 """
 
 from __future__ import annotations
@@ -13,20 +20,31 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import re
 import sys
+import tempfile
+import textwrap
+import warnings
 from pathlib import Path
 from typing import Optional
 
 import numpy as np
 
 import crashmc
-from crashmc import units
-from crashmc.errors import InputError
+from crashmc import fields, units
+from crashmc.errors import InputError, PlausibilityWarning
 from crashmc.nhtsa.analysis import analyze, frame_text, public, vtv_theta, yaw_radius
 from crashmc.nhtsa.reader import CrashTest, read_test, sae_to_model
 from crashmc.nhtsa.shipped import resolve
 
-__all__ = ["add_parser", "cmd_nhtsa", "write_case", "figures", "DISPLAY"]
+__all__ = ["add_parser", "cmd_nhtsa", "write_case", "crush_warning", "figures", "DISPLAY", "SILL_SPACING_PLAUSIBLE"]
+
+#: the plausible lateral spacing of a car's left/right sill accelerometers (m): outside it,
+#: --sill-spacing is warned about (a value in mm typed as metres, say)
+SILL_SPACING_PLAUSIBLE = (0.5, 3.0)
+#: --b0 is refused outside [0, B0_VALID_MPH) mph
+B0_VALID_MPH = 30.0
 
 #: display units per system: kind -> (SI per display unit, label)
 DISPLAY = {
@@ -77,16 +95,24 @@ def add_parser(subparsers, common_parent: argparse.ArgumentParser) -> argparse.A
         type=float,
         action="append",
         default=None,
-        help="no-damage speed of the stiffness table, mph (repeatable; default 3, 4, 5)",
+        help="no-damage speed of the stiffness table, mph (repeatable; default 3, 4, 5; refused outside [0, 30), "
+        "warned about outside the case files' plausible range)",
     )
     p.add_argument(
         "--sill-spacing",
         type=float,
         default=None,
-        help="lateral spacing of the left/right accelerometer pair, m (default 0.75 x vehicle width)",
+        help="lateral spacing of the left/right accelerometer pair, m (default 0.75 x vehicle width; must be > 0, "
+        "warned about outside 0.5-3 m or wider than the vehicle)",
     )
     p.add_argument("--out", default=None, help="folder for the figures (PNG and SVG)")
-    p.add_argument("--case", default=None, help="write a case file (TOML) of the test")
+    p.add_argument(
+        "--case",
+        default=None,
+        help="write a case file (TOML) of the test, assumed values commented; its folder must exist, and an "
+        "existing file is refused unless --force",
+    )
+    p.add_argument("--force", action="store_true", default=False, help="replace an existing --case file")
     p.set_defaults(func=cmd_nhtsa)
     return p
 
@@ -142,7 +168,7 @@ def _print(res: dict, system: str, out=None) -> None:
                 f"    yaw at end of record {math.degrees(d['final_yaw']):.1f} deg, rate {math.degrees(d['final_yaw_rate']):.0f} deg/s "
                 f"(CCW positive; sill spacing assumed {_fmt(d['sill_spacing'], 'length', system, _LD[system])})"
             )
-        for n in dict.fromkeys(d["notes"]):
+        for n in dict.fromkeys(_notes_in_units(d["notes"], d["sill_spacing"], system)):
             w(f"    note: {n}")
         if v["restitution"] is not None:
             w(f"  restitution e = ΔV/V - 1 = {v['restitution']:.3f} ± {v['restitution_spread']:.3f} (accelerometers)")
@@ -230,11 +256,27 @@ def _in_units(obj, system: str, seen: dict, key: Optional[str] = None):
     return float(obj) / factor
 
 
+_APART = re.compile(r"assumed (\d+(?:\.\d+)?) m apart")
+
+
+def _notes_in_units(notes, spacing: Optional[float], system: str) -> list[str]:
+    """The ΔV notes with the sill spacing ("assumed 1.384 m apart", metres in
+    :mod:`crashmc.nhtsa.signals`) in ``system``'s length unit, as every other printed length."""
+
+    def length(m: re.Match) -> str:
+        d = spacing if spacing is not None else float(m.group(1))
+        return f"assumed {_fmt(d, 'length', system, _LD[system])} apart"
+
+    return [_APART.sub(length, n) for n in notes]
+
+
 def _json_payload(res: dict, system: str) -> dict:
     """The result in ``system``'s units (``units_system``; ``units``: field -> unit label),
-    vectors in crashmc's frame (``delta_v.axes``)."""
+    vectors in crashmc's frame (``delta_v.axes``); the notes' lengths in those units too."""
     seen: dict = {}
     pub = _in_units(public(res), system, seen)
+    for got, want in zip(pub["vehicles"], res["vehicles"]):
+        got["delta_v"]["notes"] = _notes_in_units(want["delta_v"]["notes"], want["delta_v"]["sill_spacing"], system)
     pub["units_system"] = system
     pub["units"] = dict(sorted(seen.items()))
     pub["crashmc"] = crashmc.__version__
@@ -249,25 +291,112 @@ def _default(o):
     raise TypeError(type(o).__name__)
 
 
+def _check_b0(b0s: list) -> None:
+    """--b0: refused outside [0, 30) mph or non-finite; warned about outside the plausible
+    no-damage speeds of the case files' envelope (``vehicle{i}.stiffness.b0``)."""
+    f = fields.field("vehicle1.stiffness.b0")
+    plausible = f.plausible if f is not None else None
+    for b in b0s:
+        if not (math.isfinite(b) and 0 <= b < B0_VALID_MPH):
+            raise InputError("--b0", f"must be finite and in [0, {B0_VALID_MPH:g}) mph", b)
+        if plausible is not None and not plausible.contains(b * units.MPH):
+            lo, hi = plausible.lo / units.MPH, plausible.hi / units.MPH
+            warnings.warn(
+                PlausibilityWarning(
+                    "--b0",
+                    f"{b:g} mph",
+                    f"is outside the plausible range [{lo:g}, {hi:g} mph] of a no-damage speed"
+                    + (f"; the case files' envelope: {f.source}" if f is not None and f.source else ""),
+                ),
+                stacklevel=2,
+            )
+
+
+def _check_sill_spacing(spacing: Optional[float]) -> None:
+    """--sill-spacing (m): refused when non-finite or not > 0; warned about outside
+    :data:`SILL_SPACING_PLAUSIBLE` (a spacing in mm typed as metres is 1000 times too large)."""
+    if spacing is None:
+        return
+    if not (math.isfinite(spacing) and spacing > 0):
+        raise InputError("--sill-spacing", "must be finite and > 0 (m)", spacing)
+    lo, hi = SILL_SPACING_PLAUSIBLE
+    if lo <= spacing <= hi:
+        return
+    hint = "the option is in metres"
+    if lo <= spacing / 1000 <= hi:
+        hint += f": {spacing:g} mm would be --sill-spacing {spacing / 1000:g}"
+    elif lo <= spacing * units.IN <= hi:
+        hint += f": {spacing:g} in would be --sill-spacing {spacing * units.IN:.3g}"
+    warnings.warn(
+        PlausibilityWarning(
+            "--sill-spacing",
+            f"{spacing:g} m",
+            f"is outside the plausible range [{lo:g}, {hi:g} m] of a car's left/right sill accelerometer spacing "
+            f"({hint}); the yaw angle found scales with 1/spacing, and the ground-frame ΔV turns with it",
+        ),
+        stacklevel=2,
+    )
+
+
+def _check_spacing_against_width(test: CrashTest, spacing: Optional[float]) -> None:
+    """A plausible --sill-spacing wider than a vehicle of the test."""
+    if spacing is None or not SILL_SPACING_PLAUSIBLE[0] <= spacing <= SILL_SPACING_PLAUSIBLE[1]:
+        return
+    for veh in test.vehicles:
+        if veh.width is not None and spacing > veh.width:
+            warnings.warn(
+                PlausibilityWarning(
+                    "--sill-spacing",
+                    f"{spacing:g} m",
+                    f"is wider than vehicle {veh.number} of test {test.number} ({veh.width:g} m wide): its sill "
+                    "accelerometers lie inside its width",
+                ),
+                stacklevel=2,
+            )
+
+
+def _case_target(spec, force: bool) -> Path:
+    """The --case file to write: refused (:class:`crashmc.InputError`, exit 2) when it exists
+    and ``force`` is not given, when it is a folder, and when its folder does not exist (it is
+    never created) or cannot be written."""
+    if not str(spec).strip():
+        raise InputError("--case", "must name a file (OUT.toml)", str(spec))
+    p = Path(spec)
+    if p.is_dir():
+        raise InputError("--case", "is a folder: give the case file's name (OUT.toml)", str(p))
+    if p.exists() and not force:
+        raise InputError("--case", "already exists; use --force to replace it", str(p))
+    parent = p.parent
+    if not parent.is_dir():
+        raise InputError("--case", f"is in a folder that does not exist ({parent}): create it first, it is not created", str(p))
+    if not os.access(parent, os.W_OK):
+        raise InputError("--case", f"is in a folder that is not writable ({parent})", str(p))
+    return p
+
+
 def cmd_nhtsa(args) -> int:
-    """Run ``crashmc nhtsa``: returns 0; bad input raises :class:`crashmc.InputError`."""
+    """Run ``crashmc nhtsa``: returns 0; bad input raises :class:`crashmc.InputError`;
+    implausible options and inconsistent crush depths issue :class:`crashmc.PlausibilityWarning`."""
     system = _units_arg(args)
     path = resolve(args.file, "FILE")
     b0s = getattr(args, "b0", None) or [3.0, 4.0, 5.0]
-    for b in b0s:
-        if not (math.isfinite(b) and 0 <= b < 30):
-            raise InputError("--b0", "must be in [0, 30) mph", b)
+    _check_b0(b0s)
     spacing = getattr(args, "sill_spacing", None)
-    if spacing is not None and not (math.isfinite(spacing) and spacing > 0):
-        raise InputError("--sill-spacing", "must be finite and > 0 (m)", spacing)
+    _check_sill_spacing(spacing)
+    case_path = _case_target(args.case, bool(getattr(args, "force", False))) if getattr(args, "case", None) else None
     test = read_test(path)
+    _check_spacing_against_width(test, spacing)
+    for veh in test.vehicles:
+        w = crush_warning(test, veh, system)
+        if w is not None:
+            warnings.warn(w, stacklevel=2)
     res = analyze(test, b0_values=[b * units.MPH for b in b0s], sill_spacing=spacing)
     log = sys.stderr if getattr(args, "json", False) else sys.stdout
     if getattr(args, "out", None):
         for p in figures(test, res, args.out, system=system):
             print(f"wrote {p}", file=log)
-    if getattr(args, "case", None):
-        p = write_case(test, res, args.case)
+    if case_path is not None:
+        p = write_case(test, res, case_path, system=system)
         print(f"wrote {p}", file=log)
     if getattr(args, "json", False):
         from crashmc.cli.report import emit_json
@@ -291,60 +420,263 @@ def _recorded(v: Optional[float], what: str) -> float:
     return v
 
 
-def write_case(test: CrashTest, res: dict, path) -> Path:
+def _length(v: float, system: str) -> str:
+    """A length as the text report prints it (--units)."""
+    f, label = DISPLAY[system]["length"]
+    return f"{v / f:.{_LD[system]}f} {label}"
+
+
+def _points(items, system: str) -> str:
+    """``C1 = -1.3 in`` / ``C5 = 19.0 in and C6 = 21.5 in`` of (point number, depth) pairs."""
+    parts = [f"C{j} = {_length(d, system)}" for j, d in items]
+    return parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1]
+
+
+def _exported_profile(veh) -> bool:
+    """Whether :func:`write_case` writes the vehicle's crush profile."""
+    return bool(veh.crush.complete and veh.width and veh.crush.width is not None)
+
+
+def crush_warning(test: CrashTest, veh, system: str = "si") -> Optional[PlausibilityWarning]:
+    """A :class:`crashmc.PlausibilityWarning` when the vehicle's crush depths (DPD1-6) are
+    inconsistent with the test's own numbers: negative (beyond the undeformed line), deeper
+    than its listed maximum crush (CRHDST), or spread over a crush width (LENCNT) wider than
+    the vehicle; it says what is inconsistent and what the case file of :func:`write_case`
+    does about it (lengths in ``system``'s units). None when they are consistent."""
+    c = veh.crush
+    depths = [(j, d) for j, d in enumerate(c.depths, 1) if d is not None]
+    if not depths:
+        return None
+    problems = []
+    negative = [(j, d) for j, d in depths if d < 0]
+    if negative:
+        problems.append(
+            f"{_points(negative, system)} {'is' if len(negative) == 1 else 'are'} negative (beyond the undeformed line)"
+        )
+    over = []
+    if c.max_crush is not None:
+        over = [(j, d) for j, d in depths if d > c.max_crush + 0.5e-3]  # the files give whole mm
+        if over:
+            problems.append(
+                f"{_points(over, system)} {'exceeds' if len(over) == 1 else 'exceed'} the test's listed maximum crush "
+                f"(CRHDST) of {_length(c.max_crush, system)}"
+            )
+    wide = c.width is not None and veh.width is not None and c.width > veh.width + 0.5e-3
+    if wide:
+        problems.append(
+            f"the crush width (LENCNT) of {_length(c.width, system)} exceeds the vehicle's width of {_length(veh.width, system)}"
+        )
+    if not problems:
+        return None
+    label = veh.comment.strip()
+    if "CMM" in label.upper().split() or "CMM" in re.split(r"[^A-Z]+", label.upper()):
+        problems.append(
+            "the test labels them coordinate-measuring-machine (CMM) readings: they look like coordinates of the part, "
+            "not crush measured from the undeformed line"
+        )
+    if _exported_profile(veh):
+        done = []
+        if negative:
+            done.append(f"sets {', '.join(f'C{j}' for j, _ in negative)} to 0 (crush must be >= 0)")
+        if over:
+            done.append(f"keeps {', '.join(f'C{j}' for j, _ in over)} as the test gives {'it' if len(over) == 1 else 'them'}")
+        if wide:
+            done.append("keeps the crush width, so the profile's ends lie outside the vehicle")
+        done.append("lists the depths C6 first (C1 taken on the vehicle's right)")
+        export = (
+            "the exported case (--case) "
+            + (", ".join(done[:-1]) + " and " + done[-1] if len(done) > 1 else done[0])
+            + ": it does not repair the data; check the profile before solving with it"
+        )
+    else:
+        export = "the exported case (--case) has no crush profile (the test does not record every depth and the widths)"
+    value = "[" + ", ".join("n/a" if d is None else f"{d / DISPLAY[system]['length'][0]:.{_LD[system]}f}" for d in c.depths) + "]"
+    where = f" (labelled {label!r})" if label else ""
+    return PlausibilityWarning(
+        f"nhtsa {test.number} vehicle {veh.number} crush DPD1-6",
+        f"{value} {DISPLAY[system]['length'][1]}",
+        f"is inconsistent{where}: " + "; ".join(problems) + "; " + export,
+    )
+
+
+def _comment(text: str) -> list[str]:
+    """``text`` as TOML comment lines."""
+    return ["# " + line for line in textwrap.wrap(text, 110, break_on_hyphens=False)]
+
+
+def _cdc_theta_e(test: CrashTest, theta: float) -> list[tuple[int, int, float]]:
+    """(vehicle, CDC clock, theta_e in deg that puts the vehicle's force at the centre of the
+    clock's 30 deg sector) per vehicle with a CDC clock; vehicle 2's own force direction is
+    theta_e + 180 deg - theta (§4)."""
+    out = []
+    for veh in test.vehicles:
+        clock = veh.damage.clock if veh.damage else None
+        if clock is None:
+            continue
+        own = math.degrees(float(units.clock_to_theta_e(clock)))
+        centre = own if veh.number == 1 else own - 180.0 + math.degrees(theta)
+        out.append((veh.number, clock, math.remainder(centre, 360.0)))
+    return out
+
+
+def _theta_e_comment(test: CrashTest, theta: float) -> str:
+    """What theta_e = 0 assumes, and whether the CDC clocks contradict it."""
+    if test.configuration == "VTB":
+        head = "assumed: the force from straight ahead (a frontal barrier test)"
+    else:
+        head = "assumed: the force along vehicle 1's axis, from straight ahead (the test measures no force direction)"
+    cdc = _cdc_theta_e(test, theta)
+    if not cdc:
+        return head + "; the test records no CDC clock to check it against"
+    sector = {i: f"vehicle {i}'s CDC ({clock} o'clock) puts theta_e at {c - 15:.0f} to {c + 15:.0f} deg" for i, clock, c in cdc}
+    against = [i for i, _, c in cdc if abs(math.remainder(c, 360.0)) > 15.0 + 1e-9]
+    if not against:
+        return head + "; the CDC does not contradict it: " + "; ".join(sector.values())
+    agree = [sector[i] for i, _, _ in cdc if i not in against]
+    text = head + "; " + "; ".join(f"{sector[i]}: it contradicts 0 deg" for i in against)
+    if agree:
+        text += "; " + "; ".join(agree)
+    if len(cdc) == 2:
+        (_, _, c1), (_, _, c2) = cdc
+        d = math.remainder(c2 - c1, 360.0)
+        if abs(d) < 30.0:
+            lo, hi = max(c1, c1 + d) - 15.0, min(c1, c1 + d) + 15.0
+            text += f"; both CDCs allow {lo:.0f} to {hi:.0f} deg"
+        else:
+            text += "; no theta_e satisfies both CDCs"
+    return text + ": choose theta_e (or its uncertainty) before solving"
+
+
+def _theta_comment(test: CrashTest, theta: float) -> str:
+    if test.configuration == "VTB":
+        return "the rigid barrier faces vehicle 1 head-on"
+    ang = test.info.impact_angle or 0.0
+    off = abs(math.degrees(math.remainder(ang, 2 * math.pi)))
+    dmg = test.vehicle(2).damage if len(test.vehicles) > 1 else None
+    clock = dmg.clock if dmg else None
+    if clock is not None and clock not in (6, 12):
+        sense = f"the sense of the turn from vehicle 2's CDC ({clock} o'clock)"
+    else:
+        sense = "the sense of the turn assumed (vehicle 2's CDC does not tell it)"
+    return f"head-on turned by the test's impact angle (IMPANG {math.degrees(ang):.0f} deg: {off:.0f} deg off head-on); {sense}"
+
+
+def write_case(test: CrashTest, res: dict, path, *, system: str = "si") -> Path:
     """A case file (TOML, quantities with units) of the test: vehicles, their crush profiles
     and stiffness (for a barrier test, the Campbell line with V at the first b0), the
     collision geometry. A barrier test's vehicle 2 is the rigid barrier (``barrier = true``:
-    infinite mass, at rest, no crush; §2). Checked by loading it with :func:`crashmc.case.load`."""
+    infinite mass, at rest, no crush; §2). Every value the test does not measure carries an
+    inline comment saying what was assumed and why; crush depths inconsistent with the test
+    (:func:`crush_warning`, lengths in ``system``'s units) carry the warning's text as a
+    comment. Checked with :func:`crashmc.case.loads` before it is written (atomically: a
+    temporary file renamed); the folder is never created."""
     from crashmc import case as case_mod
 
     lines = [f'title = "NHTSA test {test.number}: {test.info.title.replace(chr(34), chr(39))}"', ""]
     theta = math.pi if test.configuration == "VTB" else vtv_theta(test)
+    faces = {}
     for i in (1, 2):
         veh = test.vehicles[i - 1] if i <= len(test.vehicles) else None
         lines.append(f"[vehicle{i}]")
         if veh is None:
             lines += ["barrier = true  # the rigid barrier: infinite mass, at rest, no crush", ""]
             continue
-        k = yaw_radius(veh) or 1.3
+        k = yaw_radius(veh)
         lines.append(f"mass = {_q(_recorded(veh.mass, f'vehicle {i} mass'), 'kg')}")
-        lines.append(f"k = {_q(k, 'm')}  # sqrt(a' b') from the axle distances: an assumption")
+        if k is not None:
+            lines.append(f"k = {_q(k, 'm')}  # assumed: sqrt(a' b') from the axle distances (the test gives no yaw inertia)")
+        else:
+            lines.append(f"k = {_q(1.3, 'm')}  # assumed: a typical car's; the test records no axle distances or yaw inertia")
         if veh.width and veh.length and veh.wheelbase and veh.cg_behind_front_axle:
             a = veh.cg_behind_front_axle + 0.5 * (veh.length - veh.wheelbase)
             lines.append(f"width = {_q(veh.width, 'm')}")
-            lines.append(f"a = {_q(a, 'm')}  # overhangs taken as equal: an assumption")
-            lines.append(f"b = {_q(veh.length - a, 'm')}")
-        lines.append(f"v = {_q(veh.speed or 0.0, 'km/h', 5)}" if veh.speed is None else f'v = "{veh.speed / units.KPH:.2f} km/h"')
-        if veh.crush.complete and veh.width and veh.crush.width is not None:
-            d = np.clip(np.asarray(veh.crush.depths, dtype=float), 0, None)
+            lines.append(f"a = {_q(a, 'm')}  # assumed: front and rear overhangs taken as equal (the test gives neither)")
+            lines.append(f"b = {_q(veh.length - a, 'm')}  # the length less a (so assumed with it)")
+        if veh.speed is None:
+            lines.append(f"v = {_q(0.0, 'km/h')}  # assumed: at rest; the test records no speed for this vehicle")
+        else:
+            lines.append(f'v = "{veh.speed / units.KPH:.2f} km/h"')
+        if _exported_profile(veh) and veh.width is not None and veh.crush.width is not None:
+            c = veh.crush
+            faces[i] = c.face or "front"
+            d = np.clip(np.asarray(c.depths, dtype=float), 0, None)
             # C1 is taken on the vehicle's right (facing the damaged front): §6 runs from the front-left corner
             d = d[::-1]
             off = 0.5 * (veh.width - veh.crush.width)
-            pos = off + veh.crush.positions
+            pos = off + c.positions
             lines.append(f"[vehicle{i}.crush]")
-            lines.append(f'face = "{veh.crush.face or "front"}"')
-            lines.append("depths = [" + ", ".join(f'"{x * 1e3:.0f} mm"' for x in d) + "]")
-            lines.append("positions = [" + ", ".join(f'"{x * 1e3:.0f} mm"' for x in pos) + "]")
+            warning = crush_warning(test, veh, system)
+            if warning is not None:
+                lines += _comment(f"crashmc: warning: {warning}")
+            dmg = veh.damage
+            face_note = f"from the CDC {dmg.text}" if c.face and dmg is not None else "assumed: the test records no CDC face"
+            lines.append(f'face = "{faces[i]}"  # {face_note}')
+            lines.append(
+                "depths = ["
+                + ", ".join(f'"{x * 1e3:.0f} mm"' for x in d)
+                + "]  # the test's C1-C6 in reverse order: assumed C1 on the vehicle's right"
+            )
+            where = (
+                f"its damage offset DAMDST of {c.offset * 1e3:.0f} mm is not applied"
+                if c.offset
+                else "the test's damage offset DAMDST is 0"
+                if c.offset is not None
+                else "the test records no damage offset"
+            )
+            lines.append(
+                "positions = ["
+                + ", ".join(f'"{x * 1e3:.0f} mm"' for x in pos)
+                + f"]  # assumed: the crush width centred on the vehicle, points equally spaced ({where})"
+            )
+        elif veh.crush.depths and any(x is not None for x in veh.crush.depths):
+            lines += _comment(f"no [vehicle{i}.crush]: the test does not record every depth and the widths")
         stiff = next((s for s in res["vehicles"][i - 1]["stiffness"] if s["method"] == "campbell_impact_speed"), None)
         if stiff:
             lines.append(f"[vehicle{i}.stiffness]  # Campbell with V, {stiff['note']}")
-            lines.append(f'b0 = "{stiff["b0"] / units.KPH:.3f} km/h"')
-            lines.append(f'b1 = "{stiff["b1"]:.4f} 1/s"')
+            lines.append(f'b0 = "{stiff["b0"] / units.KPH:.3f} km/h"  # assumed: the no-damage speed (--b0); no test gives it')
+            lines.append(f'b1 = "{stiff["b1"]:.4f} 1/s"  # from the impact speed, b0 and the average crush')
             lines.append(f"test_mass = {_q(_recorded(veh.mass, f'vehicle {i} mass'), 'kg')}")
             lines.append(f"test_width = {_q(_recorded(veh.crush.width, f'vehicle {i} crush width'), 'm')}")
+        elif i in faces:
+            lines += _comment(f"no [vehicle{i}.stiffness]: only a barrier test gives one; add it before solving from the crush")
         lines.append("")
     lines.append("[collision]")
-    lines.append(f'theta = "{math.degrees(theta):.2f} deg"')
-    lines.append('theta_n = "0 deg"')
-    lines.append('theta_e = "0 deg"')
+    lines.append(f'theta = "{math.degrees(theta):.2f} deg"  # {_theta_comment(test, theta)}')
+    if test.configuration == "VTB":
+        normal = "assumed: the normal along vehicle 1's axis, square to the barrier face (a frontal barrier test)"
+    else:
+        normal = "assumed: the normal along vehicle 1's axis" + (
+            " (the normal of its crushed front)"
+            if faces.get(1, "front") == "front"
+            else f" (check it: its crushed face is its {faces[1]})"
+        )
+    ang = test.info.impact_angle or 0.0
+    if test.configuration == "VTB" and abs(math.remainder(ang, 2 * math.pi)) > 1e-9:
+        normal += f"; the test's impact angle (IMPANG {math.degrees(ang):.0f} deg) is not applied"
+    lines.append(f'theta_n = "0 deg"  # {normal}')
+    lines.append(f'theta_e = "0 deg"  # {_theta_e_comment(test, theta)}')
     e = res["vehicles"][0]["restitution"]
-    lines.append(f"e = {max(0.0, min(1.0, e)):.3f}  # measured restitution" if e is not None else "e = 0.0")
-    lines.append("mu_frac = 1.0")
+    if e is not None:
+        ec = max(0.0, min(1.0, e))
+        clipped = f" ({e:.3f} clipped to [0, 1])" if ec != e else ""
+        lines.append(f"e = {ec:.3f}  # measured: e = ΔV/V - 1 from the accelerometers{clipped}")
+    else:
+        lines.append(
+            "e = 0.0  # assumed: a fully plastic impact; the test measures no restitution "
+            "(docs/validation.md takes 0.1 for a high-speed frontal impact)"
+        )
+    lines.append("mu_frac = 1.0  # assumed: a common velocity at the contact (full engagement, no sliding)")
     text = "\n".join(lines) + "\n"
     p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(text, encoding="utf-8")
-    case_mod.load(p)
+    case_mod.loads(text, str(p))
+    try:
+        fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600; a case file is meant to be shared
+        os.replace(tmp, p)
+    except OSError as exc:
+        raise InputError("case file", f"cannot be written ({exc.strerror})", str(p)) from None
     return p
 
 
