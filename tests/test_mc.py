@@ -319,11 +319,18 @@ def test_energy_and_momentum_models():
     assert side.status_counts["ok"] > 0
     mom = mc.run("momentum", dict(LINEAR, v1=mc.Normal(15, 1), mu_frac=mc.Uniform(0.5, 1.0)), n=20_000, seed=1)
     assert mom.count("delta_v1") > 0
-    # e is a required input of every model, a sideswipe's too: no default restitution
-    for model, study in (("energy", sideswipe), ("momentum", dict(LINEAR, v1=15.0))):
+    # e is a required input of a pinned contact: no default restitution; a sideswipe's separation
+    # velocity holds the rebound, so its e is 0 by definition (given otherwise, refused)
+    pinned = dict(geo, energy=8e4, theta_e=-0.6)
+    for model, study in (("energy", pinned), ("momentum", dict(LINEAR, v1=15.0))):
         with pytest.raises(crashmc.InputError, match=f"required input of the {model} model") as exc:
             mc.run(model, {k: v for k, v in study.items() if k != "e"}, n=10, seed=1)
         assert exc.value.arg == "e"
+    no_e = mc.run("energy", {k: v for k, v in sideswipe.items() if k != "e"}, n=20_000, seed=1)
+    assert no_e.mean("delta_v1") == side.mean("delta_v1")
+    with pytest.raises(crashmc.InputError, match="must be 0 with a separation velocity") as exc:
+        mc.run("energy", dict(sideswipe, e=0.1), n=10, seed=1)
+    assert exc.value.arg == "e"
 
 
 def test_quasi_monte_carlo_designs_agree_with_random_sampling(reference_run):

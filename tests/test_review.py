@@ -8,13 +8,14 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import CRASH3_KW, PROFILE
 
 import crashmc
 from crashmc import cli, infer, mc, workflow
 from crashmc.case import CaseError, loads
 from crashmc.cli.commands import _cases_dir, shipped_cases
 from crashmc.mc.example import example_inputs
+
+from conftest import CRASH3_KW, PROFILE
 
 CRASH3_CASE = (_cases_dir() / "illustrative_crash3.toml").read_text()
 #: the crash3 case without its [uncertainty]: what solve reads

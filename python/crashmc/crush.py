@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -239,7 +239,8 @@ def crash3(
         omega2=omega2,
         **known,
     )
-    shapes = dict(args, face1=face1, face2=face2)
+    sizes = ("m1", "m2", "width1", "a1", "b1", "width2", "a2", "b2")
+    shapes: dict[str, Any] = {k: as_float_array(k, args[k]) for k in sizes} | dict(face1=face1, face2=face2)
     profiles = {"depths1": d1.values, "positions1": p1.values, "depths2": d2.values, "positions2": p2.values}
     doubtful = () if barrier else tuple(plausibility.check_profiles(shapes, profiles))
     prep = prepare(args, (d1, p1, d2, p2), skip=placeholders, extra=doubtful)

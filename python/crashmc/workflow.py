@@ -323,8 +323,8 @@ def _speed_check(case: Case, en) -> list:
     against a vehicle, the two-equation solution) gives disagree beyond the share above."""
     known = known_speed(case)
     d = float(np.asarray(en.speed_consistency)) if en.speed_consistency is not None else math.nan
-    if len(known) != 1 or not math.isfinite(d):
-        return []
+    if len(known) != 1 or not math.isfinite(d) or _two_equation_amplification(case) > crashmc._core.AMPLIFICATION_MAX:
+        return []  # near collinear headings the two-equation solution cannot contradict a known speed
     ((arg, v),) = known.items()
     if abs(d) <= SPEED_CHECK_SHARE * abs(v) + SPEED_CHECK_FLOOR:
         return []
@@ -337,6 +337,19 @@ def _speed_check(case: Case, en) -> list:
         f"{crashmc.units.like(SPEED_CHECK_FLOOR, 'speed', shown)}): one of them is wrong (a unit slip in the speed?)"
     )
     return [PlausibilityWarning(path, str(shown), rule, _where(case, path))]
+
+
+def _two_equation_amplification(case: Case) -> float:
+    """How much the two-equation speed recovery amplifies a closing-velocity error (§4): the
+    largest singular value of d(v1, v2)/d(qx, qy) = [[cot theta, 1], [1/sin theta, 0]]; 0 for a
+    barrier, whose known speed is its own 0."""
+    if case.vehicles[1].barrier:
+        return 0.0
+    st, ct = math.sin(case.need("collision.theta")), math.cos(case.need("collision.theta"))
+    if abs(st) < 1e-12:
+        return math.inf
+    a, b, c = ct / st, 1.0, 1.0 / st
+    return 0.5 * (math.hypot(a, b - c) + math.hypot(a, b + c))
 
 
 def _where(case: Case, path: str) -> str:
