@@ -170,14 +170,21 @@ def build_parser() -> argparse.ArgumentParser:
     w.set_defaults(func=cmd_sweep)
     f = sub.add_parser("find-pdof", parents=[shared], help="force directions that satisfy scene evidence (§9)")
     f.add_argument("case", help=case_help)
-    f.add_argument("--speed-ratio", type=float, metavar="RATIO", help="|v2| / |v1|, the ratio of the pre-impact speeds")
+    f.add_argument(
+        "--speed-ratio",
+        type=float,
+        metavar="RATIO",
+        help="|v2| / |v1|, the ratio of the pre-impact speeds (> 0; warned above 20)",
+    )
     for name, what in (
         ("heading-after1", "vehicle 1's post-impact direction of travel"),
         ("heading-after2", "vehicle 2's post-impact direction of travel"),
         ("closing-heading", "the heading of the closing velocity"),
         ("separation-heading", "the heading of the separation velocity"),
     ):
-        f.add_argument(f"--{name}", type=float, metavar="DEG", help=f"{what}, deg CCW from vehicle 1's heading")
+        f.add_argument(
+            f"--{name}", type=float, metavar="DEG", help=f"{what}, deg CCW from vehicle 1's heading (warned beyond one turn)"
+        )
     f.set_defaults(func=cmd_find_pdof)
     from crashmc.nhtsa.cli import add_parser as add_nhtsa
 

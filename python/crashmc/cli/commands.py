@@ -513,7 +513,8 @@ def cmd_find_pdof(args) -> int:
     if len(evidence) != 1:
         raise InputError(
             "evidence",
-            "give exactly one of --speed-ratio, --heading-after1, --heading-after2, --closing-heading, --separation-heading",
+            "must be exactly one of --speed-ratio, --heading-after1, --heading-after2, --closing-heading, "
+            f"--separation-heading (given: {len(evidence)})",
             show_value=False,
         )
     roots = workflow.find_pdof(case, **evidence)
