@@ -100,9 +100,15 @@ def test_a_barrier_is_at_rest_in_the_energy_methods():
     assert exc.value.arg == "v2"
     at_rest = crashmc.energy(**kw)
     assert _same(crashmc.energy(**kw, v2=0.0), at_rest) and at_rest.v2 == 0.0
-    with pytest.raises(crashmc.InputError, match="^v2 must be 0 where m2 = inf") as exc:
-        crashmc.crash3(BES_DEPTHS, BES_POSITIONS, **BES_CAR, v2=np.array([0.0, 2.0]))
-    assert exc.value.arg == "v2"
+    # a batch reports per sample (§10): the moving barrier's sample is INVALID_INPUT, NaN throughout
+    batch = crashmc.crash3(BES_DEPTHS, BES_POSITIONS, **BES_CAR, v2=np.array([0.0, 2.0]))
+    assert list(batch.status) == [crashmc.Status.OK, crashmc.Status.INVALID_INPUT]
+    assert np.isnan(batch.v1[1]) and np.isnan(batch.energy[1]) and np.isfinite(batch.v1[0])
+    with pytest.raises(crashmc.InputError, match="^omega2 must be 0 where m2 = inf") as exc:
+        crashmc.crash3(BES_DEPTHS, BES_POSITIONS, **BES_CAR, omega2=1.0)
+    assert exc.value.arg == "omega2"
+    spinning = crashmc.energy(**dict(kw, omega2=np.array([0.0, 3.0])))
+    assert list(spinning.status) == [crashmc.Status.OK, crashmc.Status.INVALID_INPUT]
     r = crashmc.crash3(BES_DEPTHS, BES_POSITIONS, **BES_CAR, v2=0.0)
     assert _same(r, crashmc.crash3(BES_DEPTHS, BES_POSITIONS, **BES_CAR)) and r.v2 == 0.0
 

@@ -36,17 +36,19 @@ __all__ = [
     "prepare",
     "solve",
     "threads_arg",
-    "with_measured_speed",
+    "Barrier",
+    "barrier_speeds",
 ]
 
 
-def as_float_array(name: str, value: Any) -> np.ndarray:
-    """``value`` as a float64 array, or TypeError naming ``name``."""
+def as_float_array(name: str, value: Any, kind: Optional[str] = None) -> np.ndarray:
+    """``value`` as a float64 array, or TypeError naming ``name``; a pint quantity converts to
+    SI by ``kind`` (a units.KINDS key; default: the kind crashmc.fields gives ``name``)."""
     if type(value) is float:
         # the common scalar argument, without the checks below (a fifth of a scalar call)
         return np.array(value)
     if hasattr(value, "magnitude") and hasattr(value, "units") and hasattr(value, "to"):
-        return np.asarray(_from_quantity(name, value), dtype=np.float64)
+        return np.asarray(_from_quantity(name, value, kind), dtype=np.float64)
     if isinstance(value, (str, bytes, Mapping)) or value is None:
         raise TypeError(f"{name} must be a real number or an array of real numbers, got {type(value).__name__}")
     if isinstance(value, np.ma.MaskedArray):
@@ -69,23 +71,24 @@ def as_float_array(name: str, value: Any) -> np.ndarray:
     raise TypeError(f"{name} must be a real number or an array of real numbers, got dtype {arr.dtype}")
 
 
-def _from_quantity(name: str, q: Any) -> Any:
+def _from_quantity(name: str, q: Any, kind: Optional[str] = None) -> Any:
     """A pint Quantity argument in the SI unit of the argument's kind (crashmc.fields); a
     quantity of another dimension, or one for an argument without a kind, is refused (numpy
     would silently drop its unit)."""
     from crashmc import fields, units
 
     f = fields.api_field(name)
-    if f is None or f.kind is None:
+    kind = kind or (f.kind if f is not None else None)
+    if kind is None:
         raise InputError(name, "takes a plain number (SI), not a quantity with units", f"{q:~}")
     angular = dict(q.to_root_units().units._units).get("radian", 0) == 1
     try:
-        if angular != (f.kind in units.ANGULAR):
+        if angular != (kind in units.ANGULAR):
             raise ValueError
-        return q.to(units.KINDS[f.kind][0] or "dimensionless").magnitude
+        return q.to(units.KINDS[kind][0] or "dimensionless").magnitude
     except Exception:  # noqa: BLE001 - pint's DimensionalityError and the angle rule alike
-        si = units.KINDS[f.kind][0] or "a pure number"
-        raise InputError(name, f"must be {units._a(f.kind)} (convertible to {si})", f"{q:~}") from None
+        si = units.KINDS[kind][0] or "a pure number"
+        raise InputError(name, f"must be {units._a(kind)} (convertible to {si})", f"{q:~}") from None
 
 
 #: Upper bound of ``threads``: more would only exhaust the machine.
@@ -183,13 +186,20 @@ class Prepared:
 
 
 def prepare(
-    args: Mapping[str, Any], profiles: tuple[Profile, ...] = (), *, screen: bool = True, skip=(), extra: tuple = ()
+    args: Mapping[str, Any],
+    profiles: tuple[Profile, ...] = (),
+    *,
+    screen: bool = True,
+    skip=(),
+    extra: tuple = (),
+    kinds: Optional[Mapping[str, str]] = None,
 ) -> Prepared:
     """Convert and broadcast scalar arguments (in order) together with profiles' leading shapes;
     with ``screen``, scalar arguments outside the plausibility envelope warn (crashmc.plausibility:
     for arguments named as in the impact solvers), but those in ``skip`` (values the library
-    filled in, not the user); ``extra`` warnings of the caller's own checks join them."""
-    arrays = {name: as_float_array(name, v) for name, v in args.items()}
+    filled in, not the user); ``extra`` warnings of the caller's own checks join them; ``kinds``
+    gives the unit kind of arguments whose name means something else in the field table."""
+    arrays = {name: as_float_array(name, v, (kinds or {}).get(name)) for name, v in args.items()}
     doubtful: list = []
     if screen:
         doubtful = plausibility.check_arguments({k: a for k, a in arrays.items() if a.ndim == 0 and k not in skip})
@@ -213,6 +223,8 @@ def finish(prep: Prepared, raw: tuple[dict, np.ndarray, tuple[str, str] | None])
             arg, rule = reason
             if arg == "inputs":
                 raise InputError(_extreme_arguments(prep.values), rule, show_value=False)
+            if arg == "ratio":  # the core's name of the impulse-ratio column: the form given
+                arg = next((k for k in ("mu_frac", "mu", "mu_max") if k in prep.values), arg)
             raise InputError(KNOWN_SPEED_ARGS.get(arg, arg), rule, prep.values.get(arg))
         return {k: float(v[0]) for k, v in cols.items()}, Status(int(status[0]))
     return {k: v.reshape(prep.shape) for k, v in cols.items()}, status.reshape(prep.shape)
@@ -291,6 +303,7 @@ def solve(cls: type, prep: Prepared, out: Any, outputs: Optional[Sequence[str]],
     buffers = out_buffers(out, cls, prep, selected)
     cols, status = finish(prep, core(buffers, selected))
     if buffers:
+        object.__setattr__(out, "warnings", prep.warnings)  # this call's, not the earlier one's
         return out
     return cls(**{n: cols.get(n) for n in columns(cls) if n != "status"}, status=status, warnings=prep.warnings)
 
@@ -299,37 +312,62 @@ def solve(cls: type, prep: Prepared, out: Any, outputs: Optional[Sequence[str]],
 KNOWN_SPEED_ARGS = {"known_v1": "v1", "known_v2": "v2"}
 
 
-def known_speeds(m2: ArrayLike, v1: Optional[ArrayLike], v2: Optional[ArrayLike]) -> tuple[dict[str, ArrayLike], Any]:
-    """The core's known-speed columns (NaN: unknown) from the ``v1=`` / ``v2=`` arguments of
-    the energy methods (§4), and vehicle 1's measured speed where vehicle 2 is a rigid barrier
-    (else None). A barrier (``m2 = inf``) is at rest by definition: its known speed is 0, a
-    ``v2`` other than 0 is refused, and a given ``v1`` is not an input there but a measurement
-    to compare (:func:`with_measured_speed`). The core allows at most one known speed per
-    sample."""
-    nan = float("nan")
-    wall = as_float_array("m2", m2) == math.inf
-    both = v1 is not None and v2 is not None and np.ndim(v1) == 0 and np.ndim(v2) == 0 and not np.any(wall)
-    if both and math.isfinite(float(as_float_array("v1", v1))) and math.isfinite(float(as_float_array("v2", v2))):
-        rule = "are both given: the energy method takes at most one known speed and finds the other"
-        raise InputError("v1/v2", rule, show_value=False)
-    if not np.any(wall):
-        return dict(known_v1=nan if v1 is None else v1, known_v2=nan if v2 is None else v2), None
-    if v2 is not None:
-        speed = np.broadcast_to(as_float_array("v2", v2), np.broadcast_shapes(np.shape(wall), np.shape(v2)))
-        if np.any(np.broadcast_to(wall, speed.shape) & (speed != 0.0)):
-            raise InputError("v2", "must be 0 where m2 = inf: a rigid barrier is at rest", v2)
-    known_v2 = np.where(wall, 0.0, nan if v2 is None else as_float_array("v2", v2))
-    if v1 is None:
-        return dict(known_v1=nan, known_v2=known_v2), None
-    speed1 = as_float_array("v1", v1)
-    measured = np.where(wall, speed1, nan)
-    return dict(known_v1=np.where(wall, nan, speed1), known_v2=known_v2), measured
+@dataclass(frozen=True)
+class Barrier:
+    """What a rigid barrier (``m2 = inf``, at rest by definition) makes of the energy methods'
+    speed arguments: the core's known-speed columns, vehicle 1's measured speed (a given ``v1``
+    against a barrier is compared with the crush's, not used), and the samples whose barrier
+    moves or turns (``v2`` or ``omega2`` other than 0: refused in a scalar call, INVALID_INPUT
+    per sample in a batch, §10)."""
 
+    known: dict
+    measured: Any = None
+    moving: Any = None
 
-def with_measured_speed(result: Any, measured: Any) -> Any:
-    """``result`` with ``speed_consistency`` = the measured speed of vehicle 1 less the one the
-    crush gives, where vehicle 2 is a rigid barrier and vehicle 1's speed was given."""
-    if measured is None or result.speed_consistency is None or result.v1 is None:
+    def finish(self, result: Any) -> Any:
+        """``result`` with the barrier's samples settled (arrays written in place, so an
+        ``out=`` record is filled too)."""
+        if self.measured is not None and result.speed_consistency is not None:
+            if result.v1 is None:
+                raise InputError(
+                    "outputs", "with a measured v1 against a barrier, speed_consistency needs v1 too", show_value=False
+                )
+            d = np.where(np.isnan(self.measured), result.speed_consistency, self.measured - np.asarray(result.v1))
+            if np.ndim(result.speed_consistency) == 0:
+                result = dataclasses.replace(result, speed_consistency=float(d))
+            else:
+                result.speed_consistency[...] = d.reshape(np.shape(result.speed_consistency))
+        if self.moving is not None and np.any(self.moving):
+            mask = np.broadcast_to(self.moving, np.shape(result.status))
+            for name in columns(type(result)):
+                column = getattr(result, name)
+                if name != "status" and isinstance(column, np.ndarray):
+                    column[mask] = np.nan
+            result.status[mask] = Status.INVALID_INPUT
         return result
-    d = np.where(np.isnan(measured), result.speed_consistency, measured - np.asarray(result.v1))
-    return dataclasses.replace(result, speed_consistency=float(d) if np.ndim(d) == 0 else d.reshape(np.shape(result.v1)))
+
+
+def barrier_speeds(m2: ArrayLike, v1: Optional[ArrayLike], v2: Optional[ArrayLike], omega2: ArrayLike) -> Barrier:
+    """The :class:`Barrier` of an energy-method call (the core allows at most one known speed
+    per sample; with no barrier, ``v1`` and ``v2`` are the known speeds as given)."""
+    nan = float("nan")
+    speed1 = None if v1 is None else as_float_array("v1", v1)
+    speed2 = None if v2 is None else as_float_array("v2", v2)
+    wall = as_float_array("m2", m2) == math.inf
+    if not np.any(wall):
+        if speed1 is not None and speed2 is not None and speed1.ndim == 0 and speed2.ndim == 0:
+            if math.isfinite(float(speed1)) and math.isfinite(float(speed2)):
+                rule = "are both given: the energy method takes at most one known speed and finds the other"
+                raise InputError("v1/v2", rule, show_value=False)
+        return Barrier(dict(known_v1=nan if speed1 is None else speed1, known_v2=nan if speed2 is None else speed2))
+    turn = as_float_array("omega2", omega2)
+    moving = wall & (turn != 0.0) if speed2 is None else wall & (((speed2 != 0.0) & ~np.isnan(speed2)) | (turn != 0.0))
+    if np.ndim(moving) == 0 and bool(moving):  # a scalar call refuses; a batch flags the sample
+        arg, value = ("v2", v2) if speed2 is not None and speed2 != 0.0 else ("omega2", omega2)
+        raise InputError(arg, "must be 0 where m2 = inf: a rigid barrier is at rest", value)
+    known = dict(
+        known_v1=nan if speed1 is None else np.where(wall, nan, speed1),
+        known_v2=np.where(wall, 0.0, nan if speed2 is None else speed2),
+    )
+    measured = None if speed1 is None else np.where(wall, speed1, nan)
+    return Barrier(known, measured, moving)

@@ -475,6 +475,9 @@ def _distribution(case: Case, path: str, spec: Any, kind: Optional[str], error: 
     for key in DISTS[d]:
         if key not in spec:
             raise error(path, f"a {d} distribution needs {', '.join(DISTS[d])}; {key} is missing")
+        if (key == "data") != isinstance(spec[key], list):
+            shape_rule = "must be a list of values, each with its unit" if key == "data" else "must be a single value, not a list"
+            raise error(f"{path}.{key}", f"{shape_rule}, got {spec[key]!r}")
         k = "dimensionless" if key == "sigma" or kind is None else kind
         try:
             params[key] = [parse_quantity(x, k, key) for x in spec[key]] if key == "data" else parse_quantity(spec[key], k, key)

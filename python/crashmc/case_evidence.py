@@ -14,17 +14,24 @@ from crashmc.fields import suggest
 
 #: Unit kinds of observable outputs and inputs, by name (others are dimensionless).
 def _evidence_kind(name: str) -> str:
+    """The unit kind of an observable name: an input's from crashmc.fields, an output's by the
+    quantity it is (docs/model.md §3-§4)."""
+    f = ft.api_field({"known_v1": "v1", "known_v2": "v2"}.get(name, name))
+    if f is not None and f.kind is not None:
+        return f.kind
     if name.startswith(("omega",)):
         return "yaw_rate"
     if name.startswith(("energy",)):
         return "energy"
-    if name in ("pdof_x", "alpha1", "alpha2", "theta", "theta_e", "theta_n"):
+    if name.startswith("impulse"):
+        return "impulse"
+    if name in ("pdof_x", "alpha1", "alpha2"):
         return "angle"
-    if name.startswith(("v1", "v2", "delta_v", "closing_", "separation_", "bes")):
+    if name.startswith(("v1", "v2", "delta_v", "closing_", "separation_", "bes", "speed_consistency")):
         return "speed"
-    if name in ("x1", "y1", "x2", "y2", "h1", "h2"):
+    if name in ("h1", "h2"):
         return "length"
-    if name in ("m1", "m2", "m_eff"):
+    if name == "m_eff":
         return "mass"
     return "dimensionless"
 

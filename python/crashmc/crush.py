@@ -21,12 +21,11 @@ from crashmc._arrays import (
     as_float_array,
     as_profile,
     finish,
-    known_speeds,
+    barrier_speeds,
     pair_profiles,
     prepare,
     solve,
     threads_arg,
-    with_measured_speed,
 )
 from crashmc import plausibility
 from crashmc.errors import InputError
@@ -113,9 +112,20 @@ def contact_point(
     return ContactPoint(**cols, status=status)
 
 
+#: the unit kinds of the stiffness functions' arguments (b0, b1 are a barrier line's here, not
+#: the CG-to-rear distance b1 of the impact solvers)
+STIFFNESS_KINDS = {
+    "mass": "mass",
+    "b0": "speed",
+    "b1": "barrier_slope",
+    "width": "length",
+    "d0": "energy_line_d0",
+    "d1": "energy_line_d1",
+}
+
+
 def _stiffness(core_fn, args: dict) -> Stiffness:
-    # b1 is the barrier line's slope here, not a CG-to-rear distance: not screened by name
-    prep: Prepared = prepare(args, screen=False)
+    prep: Prepared = prepare(args, screen=False, kinds=STIFFNESS_KINDS)
     cols, status = finish(prep, core_fn(prep.columns, prep.n))
     return Stiffness(**cols, status=status)
 
@@ -214,7 +224,7 @@ def crash3(
     elif missing:
         raise TypeError(f"crash3() is missing vehicle 2's {', '.join(missing)} (only a rigid barrier, m2 = inf, has none)")
     assert face2 is not None and depths2 is not None and positions2 is not None
-    known, measured = known_speeds(m2, v1, v2)
+    wall = barrier_speeds(m2, v1, v2, omega2)
     d1, p1 = _profiles("depths1", depths1, "positions1", positions1)
     d2, p2 = _profiles("depths2", depths2, "positions2", positions2)
     args = dict(
@@ -237,16 +247,16 @@ def crash3(
         e=e,
         omega1=omega1,
         omega2=omega2,
-        **known,
+        **wall.known,
     )
     sizes = ("m1", "m2", "width1", "a1", "b1", "width2", "a2", "b2")
     shapes: dict[str, Any] = {k: as_float_array(k, args[k]) for k in sizes} | dict(face1=face1, face2=face2)
     profiles = {"depths1": d1.values, "positions1": p1.values, "depths2": d2.values, "positions2": p2.values}
-    doubtful = () if barrier else tuple(plausibility.check_profiles(shapes, profiles))
+    doubtful = tuple(plausibility.check_profiles(shapes, profiles))
     prep = prepare(args, (d1, p1, d2, p2), skip=placeholders, extra=doubtful)
     s = prep.shape
     f1, f2 = _face("face1", face1), _face("face2", face2)
-    return with_measured_speed(
+    return wall.finish(
         solve(
             Crash3Result,
             prep,
@@ -255,6 +265,5 @@ def crash3(
             lambda b, sel: _core.crash3(
                 prep.columns, d1.block(s), p1.block(s), f1, d2.block(s), p2.block(s), f2, prep.n, threads_arg(threads), b, sel
             ),
-        ),
-        measured,
+        )
     )

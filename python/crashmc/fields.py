@@ -331,7 +331,7 @@ FIELDS: tuple[Field, ...] = (
         "distance",
         "length",
         "run-out distance to rest",
-        POSITIVE,
+        NONNEGATIVE,
         Range(0.0, 200.0),
         None,
         "200 m",

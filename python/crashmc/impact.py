@@ -12,7 +12,7 @@ from typing import Optional
 import numpy as np
 
 from crashmc import _core
-from crashmc._arrays import ArrayLike, as_float_array, known_speeds, prepare, solve, threads_arg, with_measured_speed
+from crashmc._arrays import ArrayLike, as_float_array, barrier_speeds, prepare, solve, threads_arg
 from crashmc.errors import InputError
 from crashmc.results import EnergyResult, MomentumResult, NondimResult
 
@@ -82,10 +82,9 @@ def momentum(
         omega2=omega2,
         theta_n=theta_n,
         e=e,
-        ratio=ratio,
+        **{mode: ratio},  # the core's ratio column, named for the form the user gave
     )
     prep = prepare(args)
-    prep.values[mode] = prep.values.pop("ratio")
     return solve(
         MomentumResult,
         prep,
@@ -137,7 +136,8 @@ def energy(
     speed less the two-equation solution's, where that is determined.
 
     ``m2 = math.inf`` makes vehicle 2 a rigid barrier (infinite mass and yaw inertia), at rest
-    by definition (``v2`` may only be 0); ``v1`` is then vehicle 1's impact speed from the
+    by definition (``v2`` and ``omega2`` may only be 0; a batch sample whose barrier moves is
+    INVALID_INPUT); ``v1`` is then vehicle 1's impact speed from the
     crush, and a ``v1`` given (a measured speed) is compared with it: ``speed_consistency`` is
     the measured speed less the one the crush gives.
 
@@ -156,7 +156,7 @@ def energy(
         e = 0.0
     elif e is None:
         raise TypeError("energy() needs e, the restitution of the pinned contact (or the separation velocity of a sideswipe)")
-    known, measured = known_speeds(m2, v1, v2)
+    barrier = barrier_speeds(m2, v1, v2, omega2)
     args = dict(
         m1=m1,
         m2=m2,
@@ -174,7 +174,7 @@ def energy(
         separation_vy=0.0 if separation_vy is None else separation_vy,
         omega1=omega1,
         omega2=omega2,
-        **known,
+        **barrier.known,
     )
     prep = prepare(args)
     result = solve(
@@ -184,7 +184,7 @@ def energy(
         outputs,
         lambda b, sel: _core.energy(prep.columns, prep.n, sideswipe, threads_arg(threads), b, sel),
     )
-    return with_measured_speed(result, measured)
+    return barrier.finish(result)
 
 
 def nondimensional(

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextvars
 import functools
+import math
 import warnings
 from collections.abc import Mapping
 from typing import Any
@@ -77,7 +78,7 @@ def case_warnings(case: Any) -> list[PlausibilityWarning]:
         values = written if isinstance(written, list) else [written]
         for w in values:
             si = units.parse(w, f.kind) if isinstance(w, str) else float(w)
-            if not f.plausible.contains(si):
+            if math.isfinite(si) and not f.plausible.contains(si):  # an infinite bound is one-sided
                 warn(path, _range_rule(f, w), w)
                 break
     for i, v in enumerate(case.vehicles, 1):
@@ -116,7 +117,7 @@ def case_warnings(case: Any) -> list[PlausibilityWarning]:
 def _parameters(d: Any) -> list[tuple[str, float, bool]]:
     """(name, value, is a spread) of a distribution's finite parameters in the input's unit."""
     out = []
-    for name in ("mean", "mode", "lo", "hi", "sd"):
+    for name in ("mean", "mode", "sd"):  # truncation bounds are limits, not values drawn
         x = getattr(d, name, None)
         if isinstance(x, float) and np.isfinite(x):
             out.append((name, x, name == "sd"))
@@ -305,7 +306,10 @@ def check_arguments(values: Mapping[str, Any]) -> list[PlausibilityWarning]:
     if SCREENED.get():
         return []
     out = []
+    barrier = np.ndim(values.get("m2", 0.0)) == 0 and float(values.get("m2", 0.0)) == float("inf")
     for name, value in values.items():
+        if barrier and name in ("k2", "x2", "y2", "width2", "a2", "b2", "A2", "B2"):
+            continue  # a rigid barrier's size enters no result
         f = fields.api_field(name)
         if f is None or f.plausible is None or f.kind is None or np.ndim(value) != 0:
             continue
@@ -388,6 +392,7 @@ def check_inputs(inputs: Mapping[Any, Any]) -> list[PlausibilityWarning]:
         return []
     out = []
     for name, value in inputs.items():
+        name = {"known_v1": "v1", "known_v2": "v2"}.get(name, name) if isinstance(name, str) else name
         f = fields.api_field(name) if isinstance(name, str) else None
         if f is None or f.plausible is None or f.kind is None:
             continue
@@ -449,6 +454,8 @@ def check_evidence(items) -> list[PlausibilityWarning]:
     central 99.8 %), an observed speed or angle within the envelope of every speed and angle."""
     from crashmc.case_evidence import _evidence_kind
 
+    if SCREENED.get():
+        return []
     out = []
     for k, item in enumerate(items):
         default = f"runout{item.vehicle}" if hasattr(item, "vehicle") else getattr(item, "output", type(item).__name__.lower())

@@ -152,10 +152,12 @@ def cmd_reconstruct(args) -> int:
     n = int(args.samples) if args.samples is not None else int(case.mc.get("samples", 10**6))
     seed = args.seed if args.seed is not None else int(case.mc.get("seed", 1))
     from crashmc.cli.commands import engine_kwargs
+    from crashmc.plausibility import screened
 
     kw = engine_kwargs(args)
     try:
-        post = infer.run(
+        # the case's fields were screened by their case-file names when it was loaded
+        post = screened(infer.run)(
             model, inputs, items_from_case(case), n=n, seed=seed, threads=getattr(args, "threads", None), warn=False, **kw
         )
     except InputError as exc:

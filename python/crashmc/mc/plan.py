@@ -264,6 +264,10 @@ def make_plan(
             paired.add(k)
         if value.map_kind != "identity" and not (key[0][:1] == "A" and key[1][:1] == "B" and key[0][1:] == key[1][1:]):
             raise InputError(str(key), "a BarrierLine or EnergyLine sets a stiffness pair such as ('A1', 'B1')", show_value=False)
+        for part, marginal in zip(_marginal_fields(key, value), (value.first, value.second)):
+            rule = outside_rule(part, marginal)
+            if rule:
+                raise InputError(f"{key[0]},{key[1]}", f"{part.path if part else ''} marginal {rule}", show_value=False)
         checked_pairs.append((key, value))
     # m2 = inf: vehicle 2 is a rigid barrier (§2), at rest; in crash3 it needs no profile or stiffness
     barrier = isinstance(inputs.get("m2"), (int, float)) and inputs["m2"] == math.inf
@@ -306,6 +310,9 @@ def make_plan(
         elif name == "ratio":
             form = [f for f in RATIO_FORMS if f in inputs]
             scalars.append(as_distribution(form[0], inputs[form[0]]) if form else 1.0)
+            rule = support_rule(form[0], scalars[-1]) if form else None
+            if rule:
+                raise InputError(form[0], rule, show_value=False)
         else:
             raise InputError(name, f"is a required input of the {model} model and is missing", show_value=False)
     profiles = []
@@ -384,6 +391,15 @@ def profile_order_rule(p: Profile) -> Optional[str]:
         f"varies its points so much that up to {100 * min(share, 1.0):.3g} % of the draws would not increase along the face "
         f"(the smallest gap is {gaps.min():.4g} m): those samples would be invalid input; use a smaller sd or offset_sd"
     )
+
+
+def _marginal_fields(key: tuple, pair: Any) -> tuple:
+    """The fields of a pair's two marginals: the inputs themselves, or a stiffness line's
+    coefficients (b0, b1 of a barrier line; d0, d1 of an energy line) of that vehicle."""
+    if pair.map_kind == "identity":
+        return tuple(fields.api_field(k) for k in key)
+    names = ("b0", "b1") if pair.map_kind == "barrier" else ("d0", "d1")
+    return tuple(fields.field(f"vehicle{key[0][1:]}.stiffness.{n}") for n in names)
 
 
 def invalid_share(name: str, d: Any) -> float:
