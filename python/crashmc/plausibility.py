@@ -4,7 +4,9 @@ range real vehicles and crashes take, reported as :class:`crashmc.PlausibilityWa
 Besides each field's own range (mass, speeds, stiffness, restitution, drag), a case is held to
 the relations of one vehicle's numbers: the yaw radius of gyration against its length, the
 crush width against the damaged face, the crush depth against the vehicle's size across the
-face, and the contact point against the outline. docs/case_files.md lists the numbers.
+face, and the contact point against the outline and the crushed face. The Python API's scalar
+arguments, a study's inputs and a reconstruction's evidence are screened too (arrays are left to
+their statuses). docs/case_files.md lists the numbers.
 """
 
 from __future__ import annotations
@@ -24,7 +26,10 @@ from crashmc.errors import PlausibilityWarning
 __all__ = [
     "case_warnings",
     "check_arguments",
+    "check_evidence",
     "check_inputs",
+    "check_profiles",
+    "screen_plan",
     "screened",
     "warn_all",
     "K_RATIO",
