@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -131,3 +132,29 @@ REPORT: list[str] = []
 def pytest_terminal_summary(terminalreporter):
     for line in REPORT:
         terminalreporter.write_line(line)
+
+
+def replace_once(text: str, old: str, new: str) -> str:
+    """``text`` with its first ``old`` replaced (which must be there: a case edit that misses
+    its target would test nothing)."""
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+def case_refused(text: str, field: str, *words: str) -> str:
+    """The CaseError message of loading ``text`` as case.toml: it names file:line and
+    ``field`` and holds every one of ``words``."""
+    import warnings
+
+    import crashmc
+    from crashmc.case import CaseError, loads
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", crashmc.PlausibilityWarning)
+        with pytest.raises(CaseError) as exc:
+            loads(text, "case.toml")
+    msg = str(exc.value)
+    assert re.match(r"case\.toml:\d+: ", msg) and field in msg, msg
+    for w in words:
+        assert w in msg, msg
+    return msg

@@ -13,33 +13,15 @@ import pytest
 import crashmc
 from crashmc import mc, workflow
 from crashmc import units as u
-from crashmc.case import CaseError, loads
+from crashmc.case import loads
 from crashmc.cli.commands import _cases_dir
 from crashmc.mc.example import example_inputs
 
-from conftest import CRASH3_KW, PROFILE
+from conftest import CRASH3_KW, PROFILE, case_refused, replace_once
 
 CRASH3_CASE = (_cases_dir() / "illustrative_crash3.toml").read_text()
 BOTH_CASE = (_cases_dir() / "illustrative_both_methods.toml").read_text()
 RECON_CASE = (_cases_dir() / "illustrative_reconstruction.toml").read_text()
-
-
-def _replace(text: str, old: str, new: str) -> str:
-    assert old in text, old
-    return text.replace(old, new, 1)
-
-
-def _refused(text: str, field: str, *words: str) -> str:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", crashmc.PlausibilityWarning)
-        with pytest.raises(CaseError) as exc:
-            loads(text, "case.toml")
-    msg = str(exc.value)
-    assert field in msg, msg
-    for w in words:
-        assert w in msg, msg
-    assert re.match(r"case\.toml:\d+: ", msg), msg
-    return msg
 
 
 # ---- angles need an angle unit ----------------------------------------------------------------
@@ -64,18 +46,18 @@ def _refused(text: str, field: str, *words: str) -> str:
     ],
 )
 def test_finding1_unitless_angle_strings_are_refused(old, new, field):
-    _refused(_replace(CRASH3_CASE, old, new), field, "no angle unit")
+    case_refused(replace_once(CRASH3_CASE, old, new), field, "no angle unit")
 
 
 def test_finding1_unitless_angle_in_evidence_is_refused():
     m = re.search(r'direction = "([^"]+)"', RECON_CASE)
     assert m, "the reconstruction case has a run-out direction"
     number = m.group(1).split()[0]
-    _refused(_replace(RECON_CASE, m.group(0), f'direction = "{number}"'), "direction", "no angle unit")
+    case_refused(replace_once(RECON_CASE, m.group(0), f'direction = "{number}"'), "direction", "no angle unit")
 
 
 def test_finding1_an_angle_is_no_pure_number():
-    _refused(_replace(CRASH3_CASE, "e = 0.10", 'e = "5 deg"'), "collision.e", "is an angle")
+    case_refused(replace_once(CRASH3_CASE, "e = 0.10", 'e = "5 deg"'), "collision.e", "is an angle")
 
 
 # ---- no hidden physical defaults --------------------------------------------------------------
@@ -167,16 +149,16 @@ def test_finding3_barrier_studies_keep_the_barrier_at_rest():
 
 
 def test_finding4_uncertainty_mean_must_equal_the_case_value():
-    text = _replace(
+    text = replace_once(
         CRASH3_CASE,
         '"vehicle1.mass" = { dist = "normal", mean = "1650 kg", sd = "40 kg" }',
         '"vehicle1.mass" = { dist = "normal", mean = "2650 kg", sd = "40 kg" }',
     )
-    _refused(text, "uncertainty.vehicle1.mass.mean", "2650 kg", "1650 kg")
+    case_refused(text, "uncertainty.vehicle1.mass.mean", "2650 kg", "1650 kg")
 
 
 def test_finding4_uncertainty_mean_may_take_the_case_value():
-    text = _replace(
+    text = replace_once(
         CRASH3_CASE,
         '"vehicle1.mass" = { dist = "normal", mean = "1650 kg", sd = "40 kg" }',
         '"vehicle1.mass" = { dist = "normal", sd = "40 kg" }',
@@ -185,12 +167,12 @@ def test_finding4_uncertainty_mean_may_take_the_case_value():
 
 
 def test_finding4_a_range_must_contain_the_case_value():
-    text = _replace(
+    text = replace_once(
         CRASH3_CASE,
         '"vehicle2.mass" = { dist = "normal", mean = "1420 kg", sd = "35 kg" }',
         '"vehicle2.mass" = { dist = "uniform", lo = "1500 kg", hi = "1600 kg" }',
     )
-    _refused(text, "uncertainty.vehicle2.mass", "does not contain")
+    case_refused(text, "uncertainty.vehicle2.mass", "does not contain")
 
 
 # ---- the plausibility envelope ----------------------------------------------------------------
@@ -225,7 +207,7 @@ def test_finding4_a_range_must_contain_the_case_value():
 )
 def test_finding5_implausible_inputs_warn_naming_the_field(old, new, field):
     base = CRASH3_CASE if field.startswith("uncertainty.") else CRASH3_CASE.split("[uncertainty]")[0]
-    text = _replace(base, old, new)
+    text = replace_once(base, old, new)
     with pytest.warns(crashmc.PlausibilityWarning) as record:
         case = loads(text, "case.toml")
     messages = [str(w.message) for w in record if issubclass(w.category, crashmc.PlausibilityWarning)]
@@ -266,12 +248,12 @@ def test_finding5_monte_carlo_inputs_warn_and_the_result_carries_them():
 
 
 def test_finding6_a_distribution_leaving_the_valid_range_is_refused():
-    text = _replace(
+    text = replace_once(
         CRASH3_CASE,
         '"collision.e" = { dist = "truncnormal", mean = 0.10, sd = 0.05, lo = 0.0, hi = 0.3 }',
         '"collision.e" = { dist = "normal", mean = 0.10, sd = 0.5 }',
     )
-    _refused(text, "uncertainty.collision.e", "truncnormal", "outside the valid range")
+    case_refused(text, "uncertainty.collision.e", "truncnormal", "outside the valid range")
     with pytest.raises(crashmc.InputError, match=r"^e has 0\.4"):
         mc.run("crash3", dict(example_inputs(), e=mc.Normal(0.1, 0.5)), n=1000, seed=1)
 
@@ -301,12 +283,12 @@ def test_finding6_a_truncated_distribution_inside_the_range_is_accepted():
     ],
 )
 def test_finding10_refusals_in_the_users_terms(old, new, field, shown):
-    _refused(_replace(CRASH3_CASE, old, new), field, shown)
+    case_refused(replace_once(CRASH3_CASE, old, new), field, shown)
 
 
 def test_finding10_stiffness_b_in_us_units():
-    text = _replace(
-        _replace(
+    text = replace_once(
+        replace_once(
             CRASH3_CASE,
             'b0 = "2.2 m/s"\nb1 = "22 1/s"\ntest_mass = "1500 kg"\ntest_width = "1.7 m"',
             'A = "300 lbf/in"\nB = "-110 lbf/in^2"',
@@ -314,17 +296,17 @@ def test_finding10_stiffness_b_in_us_units():
         '"vehicle1.stiffness" = { b0 = { dist = "normal", mean = "2.2 m/s", sd = "0.3 m/s" }, b1 = { dist = "normal", mean = "22 1/s", sd = "2.5 1/s" }, rho = -0.3 }\n',
         "",
     )
-    _refused(text, "vehicle1.stiffness.B", "-110 lbf/in^2", "> 0 lbf/in^2")
+    case_refused(text, "vehicle1.stiffness.B", "-110 lbf/in^2", "> 0 lbf/in^2")
 
 
 def test_finding10_a_typo_in_an_evidence_name_suggests_the_output():
     m = re.search(r'^"?delta_v1"?\s*=', RECON_CASE, re.M)
     assert m, "the reconstruction case observes delta_v1"
-    _refused(_replace(RECON_CASE, m.group(0), '"deltav1" ='), "evidence.deltav1", "did you mean delta_v1")
+    case_refused(replace_once(RECON_CASE, m.group(0), '"deltav1" ='), "evidence.deltav1", "did you mean delta_v1")
 
 
 def test_finding10_a_typo_in_a_field_name_suggests_the_field():
-    _refused(_replace(CRASH3_CASE, 'k = "1.35 m"', 'kk = "1.35 m"'), "vehicle1.kk", "did you mean k")
+    case_refused(replace_once(CRASH3_CASE, 'k = "1.35 m"', 'kk = "1.35 m"'), "vehicle1.kk", "did you mean k")
 
 
 def test_quantities_with_units_enter_the_api_in_si():
@@ -342,7 +324,7 @@ def test_quantities_with_units_enter_the_api_in_si():
 def test_finding6_invalid_input_counts_name_the_inputs_responsible(tmp_path, capsys):
     from crashmc import cli
 
-    text = _replace(
+    text = replace_once(
         CRASH3_CASE,
         '"collision.e" = { dist = "truncnormal", mean = 0.10, sd = 0.05, lo = 0.0, hi = 0.3 }',
         '"collision.e" = { dist = "normal", mean = 0.10, sd = 0.032 }',  # 0.09 % below 0: accepted

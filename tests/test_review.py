@@ -11,32 +11,16 @@ import pytest
 
 import crashmc
 from crashmc import cli, infer, mc, workflow
-from crashmc.case import CaseError, loads
+from crashmc.case import loads
 from crashmc.cli.commands import _cases_dir, shipped_cases
 from crashmc.mc.example import example_inputs
 
-from conftest import CRASH3_KW, PROFILE
+from conftest import CRASH3_KW, PROFILE, case_refused, replace_once
 
 CRASH3_CASE = (_cases_dir() / "illustrative_crash3.toml").read_text()
 #: the crash3 case without its [uncertainty]: what solve reads
 BASE = CRASH3_CASE.split("[uncertainty]")[0]
 RECON_CASE = (_cases_dir() / "illustrative_reconstruction.toml").read_text()
-
-
-def _replace(text: str, old: str, new: str) -> str:
-    assert old in text, old
-    return text.replace(old, new, 1)
-
-
-def _refused(text: str, field: str, *words: str) -> None:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", crashmc.PlausibilityWarning)
-        with pytest.raises(CaseError) as exc:
-            loads(text, "case.toml")
-    msg = str(exc.value)
-    assert re.match(r"case\.toml:\d+: ", msg) and field in msg, msg
-    for w in words:
-        assert w in msg, msg
 
 
 def _warned(text: str, field: str, words: str, run=None) -> list[str]:
@@ -73,7 +57,7 @@ STIFF = '"vehicle1.stiffness" = { b0 = { dist = "normal", mean = "2.2 m/s", sd =
     ],
 )
 def test_review_malformed_fields_are_refused_not_internal_errors(text, field, words):
-    _refused(text, field, *words)
+    case_refused(text, field, *words)
 
 
 def test_review_a_lognormal_given_its_median_as_mu_is_refused():
@@ -83,9 +67,9 @@ def test_review_a_lognormal_given_its_median_as_mu_is_refused():
 
 
 def test_review_a_known_speed_the_crush_contradicts_warns():
-    slip = _replace(BASE, 'b = "2.70 m"', 'b = "2.70 m"\nv = "13 km/h"')  # meant 13 m/s
+    slip = replace_once(BASE, 'b = "2.70 m"', 'b = "2.70 m"\nv = "13 km/h"')  # meant 13 m/s
     _warned(slip, "vehicle1.v", "disagrees with", workflow.solve)
-    right = _replace(BASE, 'b = "2.70 m"', 'b = "2.70 m"\nv = "46 km/h"')
+    right = replace_once(BASE, 'b = "2.70 m"', 'b = "2.70 m"\nv = "46 km/h"')
     with warnings.catch_warnings():
         warnings.simplefilter("error", crashmc.PlausibilityWarning)
         workflow.solve(loads(right))
@@ -93,10 +77,10 @@ def test_review_a_known_speed_the_crush_contradicts_warns():
 
 def test_review_inputs_no_method_uses_are_said():
     published = (_cases_dir() / "published_4_1.toml").read_text()
-    text = _replace(published, 'theta_n = "6.141 deg"', 'theta_n = "6.141 deg"\nenergy = "1000 lbf*ft"')
+    text = replace_once(published, 'theta_n = "6.141 deg"', 'theta_n = "6.141 deg"\nenergy = "1000 lbf*ft"')
     messages = _warned(text, "collision.energy", "is not used", workflow.solve)
     assert all(issubclass(crashmc.UnusedInputWarning, crashmc.PlausibilityWarning) for _ in messages)
-    varied = _replace(
+    varied = replace_once(
         CRASH3_CASE,
         '"collision.theta" =',
         '"collision.theta_n" = { dist = "normal", mean = "10 deg", sd = "50 deg" }\n"collision.theta" =',
@@ -105,17 +89,19 @@ def test_review_inputs_no_method_uses_are_said():
 
 
 def test_review_a_contact_point_off_the_crushed_face_warns():
-    _warned(_replace(BASE, 'b = "2.70 m"', 'b = "2.70 m"\nx = "0 m"\ny = "-2.0 m"'), "vehicle1.x", "off the crushed front face")
+    _warned(
+        replace_once(BASE, 'b = "2.70 m"', 'b = "2.70 m"\nx = "0 m"\ny = "-2.0 m"'), "vehicle1.x", "off the crushed front face"
+    )
 
 
 def test_review_a_positions_spread_that_unorders_the_profile_is_refused():
-    text = _replace(
+    text = replace_once(
         CRASH3_CASE,
         '"vehicle1.crush.depths" = { sd = "0.03 m", offset_sd = "0.02 m" }',
         '"vehicle1.crush.positions" = { sd = "0.3 m" }',
     )
-    _refused(text, "uncertainty.vehicle1.crush.positions", "would not increase")
-    ok = _replace(
+    case_refused(text, "uncertainty.vehicle1.crush.positions", "would not increase")
+    ok = replace_once(
         CRASH3_CASE,
         '"vehicle1.crush.depths" = { sd = "0.03 m", offset_sd = "0.02 m" }',
         '"vehicle1.crush.positions" = { sd = "0.01 m", offset_sd = "0.05 m" }',
