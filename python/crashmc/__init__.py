@@ -11,6 +11,8 @@ the Rust core with the GIL released, and return frozen result records. US custom
 go through :mod:`crashmc.units`.
 """
 
+from importlib import metadata as _metadata
+
 from crashmc import mc, units
 from crashmc.crush import (
     FACES,
@@ -37,7 +39,9 @@ from crashmc.results import (
 )
 from crashmc.status import VALID_STATUSES, Status, is_valid
 
-__version__ = "0.2.0"
+#: the installed distribution's version: Cargo.toml's [workspace.package] version, which
+#: maturin writes into the package metadata
+__version__ = _metadata.version("crashmc")
 
 __all__ = [
     "Centroid",
