@@ -64,7 +64,7 @@ crashmc solve illustrative_crash3 --units metric --out figs/ --json
     "mc": """Runs a Monte Carlo study of the case's `[uncertainty]` table (see [Case files](case_files.md)).
 The model is crash3 when both vehicles have crush profiles and stiffness and the case gives
 `theta_e`, the energy method when it gives `theta_e` and an energy, and the momentum method
-otherwise. `--samples` (a whole number: `1000000` or `1e6`) and `--seed` override the case's
+otherwise. `--samples` (a positive whole number: `200000`, `2e5` or `2_000_000`) and `--seed` override the case's
 `[mc]` table (defaults 100 000 samples, seed 0); `--threads` above the machine's cores is
 warned about (the extra threads only take turns and slow the run). A study estimated to take
 over a minute says how long (from a short pilot) and asks; `--yes` runs it without asking. The status line counts

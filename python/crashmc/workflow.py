@@ -34,8 +34,9 @@ def stiffness_ab(case: Case, i: int) -> tuple[float, float]:
     return A, B
 
 
-def _crush(case: Case, i: int) -> dict[str, Any]:
-    """Vehicle i's crush table (face, depths, positions), which the caller needs."""
+def crush_table(case: Case, i: int) -> dict[str, Any]:
+    """Vehicle i's crush table (face, depths, positions); a case error naming
+    ``vehicle{i}.crush`` when the case has none."""
     crush = case.vehicles[i - 1].crush
     if crush is None:
         raise case.error(f"vehicle{i}.crush", "is required here")
@@ -44,7 +45,7 @@ def _crush(case: Case, i: int) -> dict[str, Any]:
 
 def crush_centroid_point(case: Case, i: int) -> tuple[float, float]:
     """Vehicle i's crush-area centroid in its body frame (§6)."""
-    v, crush = case.vehicles[i - 1], _crush(case, i)
+    v, crush = case.vehicles[i - 1], crush_table(case, i)
     cp = crashmc.contact_point(
         crush["depths"], crush["positions"], face=crush["face"], width=v.values["width"], a=v.values["a"], b=v.values["b"]
     )
@@ -159,7 +160,7 @@ def crash3_kwargs(case: Case) -> dict[str, Any]:
     """crashmc.crash3's arguments for the case (a rigid barrier has no vehicle 2 fields)."""
     wall = case.vehicles[1].barrier
     v1, v2 = (v.values for v in case.vehicles)
-    c1 = _crush(case, 1)
+    c1 = crush_table(case, 1)
     A1, B1 = stiffness_ab(case, 1)
     kw: dict[str, Any] = dict(
         depths1=c1["depths"],
@@ -183,7 +184,7 @@ def crash3_kwargs(case: Case) -> dict[str, Any]:
         **known_speed(case),
     )
     if not wall:
-        c2 = _crush(case, 2)
+        c2 = crush_table(case, 2)
         A2, B2 = stiffness_ab(case, 2)
         kw.update(depths2=c2["depths"], positions2=c2["positions"], face2=c2["face"], A2=A2, B2=B2)
         kw.update(width2=v2["width"], a2=v2["a"], b2=v2["b"])
@@ -474,7 +475,7 @@ def mc_inputs(case: Case) -> tuple[str, dict]:
     if model == "crash3":
         for k in ("energy", "theta_n", "mu_frac", "mu", "mu_max", "separation_vx", "separation_vy"):
             inputs.pop(k, None)
-        inputs["face1"] = _crush(case, 1)["face"]
+        inputs["face1"] = crush_table(case, 1)["face"]
         inputs["face2"] = case.vehicles[1].crush["face"] if case.vehicles[1].crush else "front"
     elif model == "energy":
         for k in ("theta_n", "mu_frac", "mu", "mu_max"):
@@ -491,7 +492,7 @@ def crush_inputs(case: Case, i: int) -> dict:
     out: dict[Any, Any] = {}
     for key in ("depths", "positions"):
         spread = case.uncertainty.get(f"vehicle{i}.crush.{key}")
-        vals = _crush(case, i)[key]
+        vals = crush_table(case, i)[key]
         out[f"{key}{i}"] = mc.Profile(vals, sd=spread["sd"], offset_sd=spread["offset_sd"]) if spread else vals
     out[(f"A{i}", f"B{i}")] = _stiffness_pair(case, i)
     return out

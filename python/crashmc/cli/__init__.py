@@ -31,7 +31,7 @@ import warnings
 from typing import Optional
 
 import crashmc
-from crashmc.cli import report
+from crashmc.cli import options, report
 from crashmc.cli.commands import (
     DEMO_CASE,
     EXIT_INPUT,
@@ -67,21 +67,13 @@ __all__ = [
 ]
 
 
-def _samples(text: str) -> int:
-    """A sample count: a whole number, also written as 1e6 or 1_000_000."""
-    try:
-        value = float(text.replace("_", ""))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if not value.is_integer():
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}")
-    return int(value)
-
-
 def _points(text: str) -> int:
-    """A sweep's number of angles: a whole number as :func:`_samples` reads it, from 2 to
+    """A sweep's number of angles: a whole number as :func:`options.count` reads it, from 2 to
     :data:`MAX_POINTS`."""
-    value = _samples(text)
+    try:
+        value = options.count(text)
+    except argparse.ArgumentTypeError:
+        value = 0
     if not 2 <= value <= MAX_POINTS:
         raise argparse.ArgumentTypeError(f"must be a whole number from 2 to {MAX_POINTS:,}, got {text!r}")
     return value
@@ -120,26 +112,16 @@ def build_parser() -> argparse.ArgumentParser:
     case_help = "case file (TOML) or the name of a shipped case (crashmc cases lists them)"
 
     def mc_options(sp):
-        sp.add_argument(
-            "--samples",
-            type=_samples,
-            default=None,
-            help="number of samples, e.g. 1000000 or 1e6 (default: the case's [mc] samples)",
+        options.add_run_options(
+            sp,
+            samples="number of samples",
+            samples_default="the case's [mc] samples, else 1e5",
+            seed="the case's [mc] seed, else 0",
+            engine="the samples",
+            checkpoint="group of sample blocks",
+            out="the report (summary.json, summary.csv, histograms)",
+            report=True,
         )
-        sp.add_argument("--seed", type=int, default=None, help="random seed (default: the case's [mc] seed)")
-        sp.add_argument("--threads", type=int, default=None, help="threads (default: all cores)")
-        sp.add_argument(
-            "--engine",
-            choices=("local", "dask"),
-            default="local",
-            help="where the samples run: this machine's cores or a Dask cluster (default: local)",
-        )
-        sp.add_argument("--scheduler", help="Dask scheduler address, with --engine dask")
-        sp.add_argument("--checkpoint", help="checkpoint file: resume from it, update it after every call")
-        sp.add_argument("--progress", action="store_true", help="show a progress bar")
-        sp.add_argument("--out", help="folder for the report (summary.json, summary.csv, histograms)")
-        sp.add_argument("--force", action="store_true", help="replace an existing report in --out")
-        sp.add_argument("--yes", action="store_true", help="run a study estimated to take over a minute without asking")
 
     d = sub.add_parser(
         "demo", parents=[shared], help="the physics check and the Monte Carlo study of the shipped illustrative case"

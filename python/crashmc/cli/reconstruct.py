@@ -18,27 +18,29 @@ except ModuleNotFoundError:  # Python 3.10
 
 def add_parser(subparsers, common_parent: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Register ``reconstruct`` on ``subparsers`` (with ``common_parent``'s global options)."""
-    from crashmc.cli import _samples
+    from crashmc.cli.options import add_run_options
 
     p = subparsers.add_parser(
         "reconstruct", parents=[common_parent], help="posterior pre-impact speeds from the case's [evidence] (§13)"
     )
     p.add_argument("case", help="case file (TOML) with an [evidence] section, or a shipped case's name")
-    p.add_argument("--samples", type=_samples, default=None, help="model evaluations to spend (default: [mc] samples, else 1e6)")
-    p.add_argument("--seed", type=int, default=None, help="random seed (default: [mc] seed, else 1)")
-    p.add_argument("--out", default=None, help="folder for the figures (PNG and SVG)")
-    p.add_argument("--threads", type=int, default=None, help="threads (default: all cores)")
-    p.add_argument("--engine", choices=("local", "dask"), default="local", help="where the Metropolis sweeps run")
-    p.add_argument("--scheduler", help="Dask scheduler address, with --engine dask")
-    p.add_argument("--checkpoint", help="checkpoint file: resume from it, update it after every tempering stage")
-    p.add_argument("--progress", action="store_true", help="show a progress bar")
+    add_run_options(
+        p,
+        samples="model evaluations to spend",
+        samples_default="the case's [mc] samples, else 1e6",
+        seed="the case's [mc] seed, else 1",
+        engine="the Metropolis sweeps",
+        checkpoint="tempering stage",
+        out="the figures (PNG and SVG)",
+        report=False,
+    )
     p.set_defaults(func=cmd_reconstruct)
     return p
 
 
 def items_from_case(case) -> list:
     from crashmc import infer
-    from crashmc.workflow import _crush, crush_inputs
+    from crashmc.workflow import crush_inputs, crush_table
 
     out: list[Any] = []
     for e in case.evidence:
@@ -55,8 +57,8 @@ def items_from_case(case) -> list:
                     c2["depths2"],
                     c2["positions2"],
                     {("A1", "B1"): c1[("A1", "B1")], ("A2", "B2"): c2[("A2", "B2")]},
-                    face1=_crush(case, 1)["face"],
-                    face2=_crush(case, 2)["face"],
+                    face1=crush_table(case, 1)["face"],
+                    face2=crush_table(case, 2)["face"],
                     rel_sd=e["rel_sd"],
                     label=e["label"],
                 )
@@ -149,7 +151,7 @@ def cmd_reconstruct(args) -> int:
     if not getattr(case, "evidence", None):
         raise InputError("case", "has no [evidence] section: nothing to reconstruct from", args.case)
     model, inputs = mc_inputs(case)
-    n = int(args.samples) if args.samples is not None else int(case.mc.get("samples", 10**6))
+    n = args.samples if args.samples is not None else int(case.mc.get("samples", 10**6))
     seed = args.seed if args.seed is not None else int(case.mc.get("seed", 1))
     from crashmc.cli.commands import engine_kwargs
     from crashmc.plausibility import screened
@@ -211,8 +213,8 @@ def cmd_reconstruct(args) -> int:
         print(f"{case.title or args.case}")
         print(post.format(display))
     if args.out:
-        from crashmc.infer import figures
-        from crashmc.plots import save
+        from crashmc.figures import infer as figures
+        from crashmc.figures import save
 
         for name, fig in (
             ("reconstruction_speeds", figures.speeds(post, display=display)),
