@@ -2,12 +2,12 @@
 //! of realistic samples and the illustrative crash3 Monte Carlo study.
 #![allow(dead_code)]
 
-use crashmc_core::batch::ProfileCol;
-use crashmc_core::crash3::{Crash3Input, ProfileCols};
-use crashmc_core::crush::Face;
-use crashmc_core::energy::EnergyInput;
+use crashmc_core::kernel::ProfileCol;
 use crashmc_core::mc::{Dist, Model, PairMap, PairSpec, ProfileSpec, Study};
-use crashmc_core::momentum::MomentumInput;
+use crashmc_core::physics::crash3::{Crash3Input, ProfileCols};
+use crashmc_core::physics::crush::Face;
+use crashmc_core::physics::energy::EnergyInput;
+use crashmc_core::physics::momentum::MomentumInput;
 use crashmc_core::Status;
 
 pub const POOL: usize = 1024;

@@ -7,11 +7,13 @@
 
 use std::hint::black_box;
 
-use crashmc_core::batch::{self, Col, Isa};
-use crashmc_core::crash3::{self, Crash3Input, Profiles};
-use crashmc_core::crush::{self, Face};
-use crashmc_core::energy::{self, Contact, EnergyInput, EnergyOutput};
-use crashmc_core::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
+use crashmc_core::batch;
+use crashmc_core::kernel::Col;
+use crashmc_core::physics::crash3::{self, Crash3Input, Profiles};
+use crashmc_core::physics::crush::{self, Face};
+use crashmc_core::physics::energy::{self, Contact, EnergyInput, EnergyOutput};
+use crashmc_core::physics::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
+use crashmc_core::simd::Isa;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
 #[path = "inputs.rs"]

@@ -12,17 +12,18 @@
 //! (the forward engine on its study).
 //! Prints a checksum so that the work cannot be optimized away.
 
-use crashmc_core::batch::{self, Col};
-use crashmc_core::crash3::{self, Crash3Input};
-use crashmc_core::energy::{self, Contact, EnergyInput};
-use crashmc_core::infer::stream::Stream;
+use crashmc_core::batch;
+use crashmc_core::infer::weighted::Stream;
 use crashmc_core::infer::{Column, Item, Problem, Smc};
-use crashmc_core::mc::accum::{Accumulator, BlockSums};
-use crashmc_core::mc::stream::{self, LaneRng};
-use crashmc_core::mc::weighted::{quantize_all, WeightedAccumulator, WeightedBlockSums};
+use crashmc_core::kernel::Col;
+use crashmc_core::mc::rng::{self, LaneRng};
 use crashmc_core::mc::{Dist, Model, Sampler, Study};
-use crashmc_core::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
-use crashmc_core::status::Status;
+use crashmc_core::physics::crash3::{self, Crash3Input};
+use crashmc_core::physics::energy::{self, Contact, EnergyInput};
+use crashmc_core::physics::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
+use crashmc_core::physics::status::Status;
+use crashmc_core::stats::accum::{Accumulator, BlockSums};
+use crashmc_core::stats::weighted::{quantize_all, WeightedAccumulator, WeightedBlockSums};
 
 #[path = "inputs.rs"]
 mod inputs;
@@ -135,7 +136,7 @@ fn main() {
             let mut z = vec![0.0; 128];
             let mut sum = 0.0;
             for _ in 0..n.div_ceil(z.len()) {
-                stream::fill_normals(&mut rng, &mut z);
+                rng::fill_normals(&mut rng, &mut z);
                 sum += z[0] + z[127]; // a serial sum of all 128 would cost more than drawing them
             }
             sum
@@ -150,7 +151,7 @@ fn main() {
             let accepted = vec![true; tile];
             for t in 0..n.div_ceil(tile) {
                 if t % 64 == 0 {
-                    stream::fill_normals(&mut rng, &mut z); // fresh values now and then
+                    rng::fill_normals(&mut rng, &mut z); // fresh values now and then
                 }
                 for (c, col) in z.chunks_exact(tile).enumerate() {
                     acc.push_tile(c, col, &accepted, &mut sums);
@@ -171,7 +172,7 @@ fn main() {
             quantize_all(&log_w, 0.0, &mut wq, &mut wf);
             for t in 0..n.div_ceil(tile) {
                 if t % 64 == 0 {
-                    stream::fill_normals(&mut rng, &mut z);
+                    rng::fill_normals(&mut rng, &mut z);
                 }
                 acc.push_weights(&wq, &wf, 0, &mut sums);
                 for (c, col) in z.chunks_exact(tile).enumerate() {

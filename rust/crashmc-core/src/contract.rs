@@ -8,13 +8,13 @@
 //! has every output finite, no output is ever infinite, and the validator agrees with the
 //! status (a sample it rejects is INVALID_INPUT).
 
-use crate::crash3::{self, Crash3Input, Profiles};
-use crate::crush::{self, Face};
-use crate::energy::{self, Contact, EnergyInput};
-use crate::mc::accum::Accumulator;
-use crate::momentum::{self, MomentumInput, RatioMode};
-use crate::nondim::{self, NondimInput};
-use crate::status::Status;
+use crate::physics::crash3::{self, Crash3Input, Profiles};
+use crate::physics::crush::{self, Face};
+use crate::physics::energy::{self, Contact, EnergyInput};
+use crate::physics::momentum::{self, MomentumInput, RatioMode};
+use crate::physics::nondim::{self, NondimInput};
+use crate::physics::status::Status;
+use crate::stats::accum::Accumulator;
 
 /// Reads little-endian values off the front of a byte string; past its end, zeros.
 struct Bytes<'a>(&'a [u8]);

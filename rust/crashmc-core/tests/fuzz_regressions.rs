@@ -54,7 +54,7 @@ fn fixed_byte_patterns_keep_the_contract() {
 
 #[test]
 fn an_encoded_accumulator_survives_the_accumulator_target() {
-    use crashmc_core::mc::accum::{Accumulator, BlockSums};
+    use crashmc_core::stats::accum::{Accumulator, BlockSums};
     let mut acc = Accumulator::new(vec![1.0], vec![(0.0, 2.0)], 16);
     let mut sums = BlockSums::new(1);
     acc.push_tile(0, &[0.5, 1.5, 3.0, -1.0], &[true; 4], &mut sums);

@@ -2,11 +2,13 @@
 //! exactly the scalar `solve` of each sample: outputs bit for bit and status, for ordinary
 //! samples and for every kind of odd one mixed into the same lane groups.
 
-use crashmc_core::batch::{self, Col, Isa, Kernel, PointCol, ProfileCol};
-use crashmc_core::crash3::{self, Crash3Input, ProfileCols};
-use crashmc_core::crush::Face;
-use crashmc_core::energy::{self, Contact, EnergyInput};
-use crashmc_core::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
+use crashmc_core::batch;
+use crashmc_core::kernel::{self, Col, Kernel, PointCol, ProfileCol};
+use crashmc_core::physics::crash3::{self, Crash3Input, ProfileCols};
+use crashmc_core::physics::crush::Face;
+use crashmc_core::physics::energy::{self, Contact, EnergyInput};
+use crashmc_core::physics::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
+use crashmc_core::simd::Isa;
 use crashmc_core::Status;
 
 struct Lcg(u64);
@@ -107,7 +109,7 @@ fn momentum_lanes_equal_scalar() {
             n,
             momentum::kernel(&refs, mode),
             |i| {
-                let (o, s) = momentum::solve(&MomentumInput::from_array(&batch::row(&refs, i)), mode);
+                let (o, s) = momentum::solve(&MomentumInput::from_array(&kernel::row(&refs, i)), mode);
                 (o.to_array(), s as u8)
             },
             &format!("momentum {mode:?}"),
@@ -147,7 +149,7 @@ fn energy_lanes_equal_scalar() {
             n,
             energy::kernel(&refs, contact),
             |i| {
-                let (o, s) = energy::solve(&EnergyInput::from_array(&batch::row(&refs, i)), contact);
+                let (o, s) = energy::solve(&EnergyInput::from_array(&kernel::row(&refs, i)), contact);
                 (o.to_array(), s as u8)
             },
             &format!("energy {contact:?}"),
@@ -225,7 +227,7 @@ fn crash3_lanes_equal_scalar() {
         };
         let kernel = crash3::kernel(&refs, &prof);
         let scalar = |i| {
-            let (o, s) = crash3::solve(&Crash3Input::from_array(&batch::row(&refs, i)), &prof.at(i));
+            let (o, s) = crash3::solve(&Crash3Input::from_array(&kernel::row(&refs, i)), &prof.at(i));
             (o, s as u8)
         };
         if pos2 == &bad_positions {
@@ -277,7 +279,7 @@ fn crash3_point_major_profiles_equal_row_major() {
             face2: Face::Right,
         };
         let scalar = |i| {
-            let (o, s) = crash3::solve(&Crash3Input::from_array(&batch::row(&refs, i)), &rows.at(i));
+            let (o, s) = crash3::solve(&Crash3Input::from_array(&kernel::row(&refs, i)), &rows.at(i));
             (o, s as u8)
         };
         check(n, crash3::kernel(&refs, &points), scalar, &format!("crash3 point-major, {width} points"));
@@ -312,8 +314,8 @@ fn empty_output_columns_are_skipped_and_change_nothing_else() {
 /// columns are 64-byte aligned; the bits are those of plain stores (misaligned columns), on
 /// every instruction set, odd samples (the scalar fallback between streamed groups) included.
 #[test]
-fn streamed_outputs_equal_stored_ones() {
-    let n = 200_003; // 21 columns of 8 bytes: 33.6 MB, above the streaming threshold
+fn non_temporal_outputs_equal_stored_ones() {
+    let n = 200_003; // 21 columns of 8 bytes: 33.6 MB, above the non-temporal threshold
     let cols = columns(n, &mut Lcg(5), momentum_row);
     let refs = col_refs::<{ MomentumInput::LEN }>(&cols);
     let kernel = momentum::kernel(&refs, RatioMode::FractionOfCritical);
@@ -345,7 +347,7 @@ fn streamed_outputs_equal_stored_ones() {
 /// whichever field holds the odd value.
 #[test]
 fn all_finite_is_every_field_finite() {
-    use crashmc_core::lanes::{F64x8, LANES};
+    use crashmc_core::simd::lanes::{F64x8, LANES};
     let mut rng = Lcg(13);
     for round in 0..4000 {
         let mut rows = [[0.0; EnergyInput::LEN]; LANES];

@@ -1,9 +1,9 @@
 //! The Monte Carlo engine's guarantees, without Python.
 
 use crashmc_core::batch;
-use crashmc_core::crash3::Crash3Input;
-use crashmc_core::crush::Face;
 use crashmc_core::mc::{Dist, Model, PairMap, PairSpec, ProfileSpec, Study};
+use crashmc_core::physics::crash3::Crash3Input;
+use crashmc_core::physics::crush::Face;
 use crashmc_core::Status;
 
 fn accept_ok() -> [bool; Status::ALL.len()] {

@@ -1,12 +1,13 @@
 //! cargo tests of the core without Python: the published tables (docs/model.md §11), conservation
 //! laws (§2), the §5 agreement of the two methods, crush integrals (§6) and the batch driver.
 
-use crashmc_core::batch::{self, Col};
-use crashmc_core::crash3::{self, Crash3Crush, Crash3Input, Profiles};
-use crashmc_core::crush::{self, Face};
-use crashmc_core::energy::{self, Contact, EnergyInput};
-use crashmc_core::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
-use crashmc_core::nondim::{self, NondimInput};
+use crashmc_core::batch;
+use crashmc_core::kernel::Col;
+use crashmc_core::physics::crash3::{self, Crash3Crush, Crash3Input, Profiles};
+use crashmc_core::physics::crush::{self, Face};
+use crashmc_core::physics::energy::{self, Contact, EnergyInput};
+use crashmc_core::physics::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
+use crashmc_core::physics::nondim::{self, NondimInput};
 use crashmc_core::Status;
 use serde_json::Value;
 

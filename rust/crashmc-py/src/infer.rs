@@ -5,10 +5,10 @@
 
 use std::collections::HashMap;
 
-use crashmc_core::infer::stream::Stream;
+use crashmc_core::infer::weighted::Stream;
 use crashmc_core::infer::{Column, Item, Mover, Problem, Smc, Sweep as CoreSweep};
-use crashmc_core::mc::weighted::{WeightedAccumulator as CoreWeighted, WeightedColumn};
 use crashmc_core::mc::{ProfileSpec, Sampler, Study, StudyError};
+use crashmc_core::stats::weighted::{WeightedAccumulator as CoreWeighted, WeightedColumn};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
@@ -411,7 +411,7 @@ impl InferRun {
     }
 }
 
-/// The weighted engine on one problem (see `crashmc_core::infer::stream`): `n` of the forward
+/// The weighted engine on one problem (see `crashmc_core::infer::weighted`): `n` of the forward
 /// engine's proposals in blocks of `block_size`, weighted by the evidence, the record columns
 /// of `columns` that vary followed in histograms of `bins`; the first `keep` proposals kept
 /// whole.
@@ -556,7 +556,7 @@ impl WeightedAccumulator {
 
     /// Σ w of column k's finite values.
     fn weight(&self, k: usize) -> PyResult<f64> {
-        Ok(self.column(k)?.total() as f64 * crashmc_core::mc::weighted::WEIGHT_UNIT)
+        Ok(self.column(k)?.total() as f64 * crashmc_core::stats::weighted::WEIGHT_UNIT)
     }
 
     fn mean(&self, k: usize) -> PyResult<f64> {
@@ -593,7 +593,7 @@ impl WeightedAccumulator {
     fn histogram<'py>(&self, py: Python<'py>, k: usize) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, f64)> {
         let c = self.column(k)?;
         let (lo, hi) = self.inner.ranges[k];
-        let w: Vec<f64> = c.hist().iter().map(|&v| v as f64 * crashmc_core::mc::weighted::WEIGHT_UNIT).collect();
+        let w: Vec<f64> = c.hist().iter().map(|&v| v as f64 * crashmc_core::stats::weighted::WEIGHT_UNIT).collect();
         Ok((w.into_pyarray(py), lo, hi))
     }
 }

@@ -11,14 +11,15 @@ mod mc;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use crashmc_core::batch::{self, Col, Kernel, ProfileCol};
-use crashmc_core::crash3::{self, Crash3Input, ProfileCols};
-use crashmc_core::crush::{self, Face};
-use crashmc_core::energy::{self, Contact, EnergyInput, EnergyOutput};
-use crashmc_core::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
-use crashmc_core::nondim::{self, NondimInput, NondimOutput};
-use crashmc_core::status::OVERFLOW_RULE;
-use crashmc_core::stiffness;
+use crashmc_core::batch;
+use crashmc_core::kernel::{self, Col, Kernel, ProfileCol};
+use crashmc_core::physics::crash3::{self, Crash3Input, ProfileCols};
+use crashmc_core::physics::crush::{self, Face};
+use crashmc_core::physics::energy::{self, Contact, EnergyInput, EnergyOutput};
+use crashmc_core::physics::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
+use crashmc_core::physics::nondim::{self, NondimInput, NondimOutput};
+use crashmc_core::physics::status::OVERFLOW_RULE;
+use crashmc_core::physics::stiffness;
 use crashmc_core::{Invalid, Status};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyUntypedArrayMethods};
 use pyo3::create_exception;
@@ -87,12 +88,12 @@ fn run_slabs<const O: usize, K: Kernel<O>>(
 ) -> PyResult<()> {
     let n = st.len();
     // Non-temporal stores or plain ones, by the size of the whole batch, not of a slab.
-    let stream = batch::streams(n, batch::stored(&cols));
+    let nt = batch::non_temporal(n, batch::stored(&cols));
     let mut start = 0;
     while start < n {
         let end = n.min(start + SLAB);
         let slab = cols.each_mut().map(|c| if c.is_empty() { &mut [][..] } else { &mut c[start..end] });
-        run_detached(py, threads, || batch::run_range_into_streamed(start, slab, &mut st[start..end], kernel, stream))?;
+        run_detached(py, threads, || batch::run_range_into_non_temporal(start, slab, &mut st[start..end], kernel, nt))?;
         py.check_signals()?;
         start = end;
     }
@@ -193,7 +194,7 @@ fn py_momentum<'py>(
         threads,
         MomentumOutput::NAMES,
         momentum::kernel(&cols, mode),
-        || momentum::validate(&MomentumInput::from_array(&batch::row(&cols, 0)), mode),
+        || momentum::validate(&MomentumInput::from_array(&kernel::row(&cols, 0)), mode),
         out,
         outputs,
     )
@@ -220,7 +221,7 @@ fn py_energy<'py>(
         threads,
         EnergyOutput::NAMES,
         energy::kernel(&cols, contact),
-        || energy::validate(&EnergyInput::from_array(&batch::row(&cols, 0)), contact),
+        || energy::validate(&EnergyInput::from_array(&kernel::row(&cols, 0)), contact),
         out,
         outputs,
     )
@@ -259,7 +260,7 @@ fn py_crash3<'py>(
         threads,
         crash3::output_names(),
         crash3::kernel(&cols, &prof),
-        || crash3::validate(&Crash3Input::from_array(&batch::row(&cols, 0)), &prof.at(0)),
+        || crash3::validate(&Crash3Input::from_array(&kernel::row(&cols, 0)), &prof.at(0)),
         out,
         outputs,
     )
@@ -283,7 +284,7 @@ fn py_nondimensional<'py>(
         threads,
         NondimOutput::NAMES,
         nondim::kernel(&cols),
-        || nondim::validate(&NondimInput::from_array(&batch::row(&cols, 0))),
+        || nondim::validate(&NondimInput::from_array(&kernel::row(&cols, 0))),
         out,
         outputs,
     )
@@ -309,7 +310,7 @@ fn py_crush_energy<'py>(
         ["energy"],
         crush::energy_kernel(d, p, &cols),
         || {
-            let [a, b, alpha] = batch::row(&cols, 0);
+            let [a, b, alpha] = kernel::row(&cols, 0);
             crush::validate_energy(d.at(0), p.at(0), a, b, alpha)
         },
         None,
@@ -362,7 +363,7 @@ fn py_contact_point<'py>(
         ["x", "y"],
         crush::contact_point_kernel(d, p, face, &cols),
         || {
-            let [w, a, b] = batch::row(&cols, 0);
+            let [w, a, b] = kernel::row(&cols, 0);
             crush::validate_dimensions(w, a, b).and_then(|_| crush::validate_profile("depths", "positions", d.at(0), p.at(0)))
         },
         None,
@@ -382,7 +383,7 @@ fn py_stiffness_from_barrier<'py>(py: Python<'py>, columns: Vec<PyReadonlyArray1
         ["A", "B", "G"],
         stiffness::barrier_kernel(&cols),
         || {
-            let [m, b0, b1, w] = batch::row(&cols, 0);
+            let [m, b0, b1, w] = kernel::row(&cols, 0);
             stiffness::from_barrier(m, b0, b1, w).map(|_| ())
         },
         None,
@@ -402,7 +403,7 @@ fn py_stiffness_from_energy_line<'py>(py: Python<'py>, columns: Vec<PyReadonlyAr
         ["A", "B", "G"],
         stiffness::energy_line_kernel(&cols),
         || {
-            let [d0, d1] = batch::row(&cols, 0);
+            let [d0, d1] = kernel::row(&cols, 0);
             stiffness::from_energy_line(d0, d1).map(|_| ())
         },
         None,
@@ -436,7 +437,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ENERGY_RTOL", momentum::ENERGY_RTOL)?;
     m.add("COS_ALPHA_MIN", crush::COS_ALPHA_MIN)?;
     m.add("CHUNK", batch::CHUNK)?;
-    m.add("ISA", batch::isa().name())?;
+    m.add("ISA", crashmc_core::simd::isa().name())?;
     m.add_function(wrap_pyfunction!(py_momentum, m)?)?;
     m.add_function(wrap_pyfunction!(py_energy, m)?)?;
     m.add_function(wrap_pyfunction!(py_crash3, m)?)?;

@@ -5,10 +5,10 @@
 
 use std::collections::HashMap;
 
-use crashmc_core::crush;
-use crashmc_core::energy;
 use crashmc_core::mc::{Accumulator, Dist, Model, PairMap, PairSpec, ProfileSpec, Study, StudyError};
-use crashmc_core::momentum;
+use crashmc_core::physics::crush;
+use crashmc_core::physics::energy;
+use crashmc_core::physics::momentum;
 use crashmc_core::Status;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
@@ -511,7 +511,7 @@ impl McAccumulator {
 }
 
 impl McAccumulator {
-    fn output(&self, k: usize) -> PyResult<&crashmc_core::mc::accum::OutputStats> {
+    fn output(&self, k: usize) -> PyResult<&crashmc_core::stats::accum::OutputStats> {
         self.inner.outputs.get(k).ok_or_else(|| PyValueError::new_err(format!("no tracked output {k}")))
     }
 }

@@ -1,9 +1,9 @@
 //! The drivers: run a [`Kernel`] over every sample, in parallel chunks on the current rayon
 //! pool or on the calling thread, into new or caller-owned output columns.
 
-use super::isa::{isa, Isa};
-use super::kernel::{BatchOutput, Group, Kernel};
-use crate::lanes::{F64x8, M64x8, Real, LANES};
+use crate::kernel::{BatchOutput, Group, Kernel};
+use crate::simd::isa::{isa, Isa};
+use crate::simd::lanes::{F64x8, M64x8, Real, LANES};
 use rayon::prelude::*;
 
 /// Samples per parallel task: large enough to amortize scheduling, small enough to balance.
@@ -30,32 +30,32 @@ pub fn run_into<const O: usize, K: Kernel<O>>(columns: [&mut [f64]; O], status: 
 /// column is an output the caller does not want: it is computed (the others need it) but
 /// never stored, which saves its memory traffic.
 ///
-/// Outputs that outgrow the caches ([`streams`]) are written with non-temporal stores where
+/// Outputs that outgrow the caches ([`non_temporal`]) are written with non-temporal stores where
 /// their columns are 64-byte aligned.
 ///
 /// # Panics
 /// If a column is neither empty nor of length `status.len()`.
 pub fn run_range_into<const O: usize, K: Kernel<O>>(start: usize, columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
-    let stream = streams(status.len(), stored(&columns));
-    run_range_into_streamed(start, columns, status, kernel, stream)
+    let nt = non_temporal(status.len(), stored(&columns));
+    run_range_into_non_temporal(start, columns, status, kernel, nt)
 }
 
 /// [`run_range_into`] with the kind of stores chosen by the caller: a caller that runs a large
-/// batch in slices passes [`streams`] of the whole batch.
-pub fn run_range_into_streamed<const O: usize, K: Kernel<O>>(
+/// batch in slices passes [`non_temporal`] of the whole batch.
+pub fn run_range_into_non_temporal<const O: usize, K: Kernel<O>>(
     start: usize,
     columns: [&mut [f64]; O],
     status: &mut [u8],
     kernel: &K,
-    stream: bool,
+    non_temporal_stores: bool,
 ) {
-    run_range_into_isa(isa(), start, columns, status, kernel, stream)
+    run_range_into_isa(isa(), start, columns, status, kernel, non_temporal_stores)
 }
 
 /// Whether a batch of `n` samples with `stored` output columns is written with non-temporal
-/// stores: from [`STREAM_BYTES`] of outputs.
-pub fn streams(n: usize, stored: usize) -> bool {
-    stored.saturating_mul(n).saturating_mul(size_of::<f64>()) >= STREAM_BYTES
+/// stores: from [`NON_TEMPORAL_BYTES`] of outputs.
+pub fn non_temporal(n: usize, stored: usize) -> bool {
+    stored.saturating_mul(n).saturating_mul(size_of::<f64>()) >= NON_TEMPORAL_BYTES
 }
 
 /// Number of output columns that are stored (not empty).
@@ -74,8 +74,8 @@ pub fn run_isa<const O: usize, K: Kernel<O>>(isa: Isa, n: usize, kernel: K) -> B
 
 /// [`run_into`] with the lane kernels compiled for `isa` (see [`run_isa`]).
 pub fn run_isa_into<const O: usize, K: Kernel<O>>(isa: Isa, columns: [&mut [f64]; O], status: &mut [u8], kernel: &K) {
-    let stream = streams(status.len(), stored(&columns));
-    run_range_into_isa(isa, 0, columns, status, kernel, stream)
+    let nt = non_temporal(status.len(), stored(&columns));
+    run_range_into_isa(isa, 0, columns, status, kernel, nt)
 }
 
 /// [`run_into`] on the calling thread only, for callers that parallelize at a coarser grain
@@ -91,12 +91,20 @@ fn check_columns<const O: usize>(columns: &[&mut [f64]; O], n: usize) {
 }
 
 /// Solves samples `first .. first + st.len()` into `cols` on this thread: lane groups for a
-/// kernel that has them, tiles of one-sample calls otherwise. With `stream`, lane groups go
-/// to 64-byte-aligned columns with non-temporal stores (see [`STREAM_BYTES`]).
-fn fill<const O: usize, K: Kernel<O>>(isa: Isa, kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8], stream: bool) {
+/// kernel that has them, tiles of one-sample calls otherwise. With `non_temporal_stores`, lane groups go
+/// to 64-byte-aligned columns with non-temporal stores (see [`NON_TEMPORAL_BYTES`]).
+fn fill<const O: usize, K: Kernel<O>>(
+    isa: Isa,
+    kernel: &K,
+    first: usize,
+    cols: &mut [&mut [f64]; O],
+    st: &mut [u8],
+    non_temporal_stores: bool,
+) {
     if K::LANES {
-        let stream = stream && cols.iter().filter(|c| !c.is_empty()).all(|c| (c.as_ptr() as usize).is_multiple_of(64));
-        fill_lanes(isa, kernel, first, cols, st, stream)
+        let non_temporal_stores =
+            non_temporal_stores && cols.iter().filter(|c| !c.is_empty()).all(|c| (c.as_ptr() as usize).is_multiple_of(64));
+        fill_lanes(isa, kernel, first, cols, st, non_temporal_stores)
     } else {
         fill_tiles(kernel, first, cols, st)
     }
@@ -108,19 +116,22 @@ fn run_range_into_isa<const O: usize, K: Kernel<O>>(
     columns: [&mut [f64]; O],
     status: &mut [u8],
     kernel: &K,
-    stream: bool,
+    non_temporal_stores: bool,
 ) {
     let isa = if isa.supported() { isa } else { Isa::Baseline };
     let n = status.len();
     check_columns(&columns, n);
     if n <= CHUNK {
         let mut cols = columns;
-        fill(isa, kernel, start, &mut cols, status, stream);
+        fill(isa, kernel, start, &mut cols, status, non_temporal_stores);
     } else {
         let mut col_chunks = columns.map(|c| c.chunks_mut(CHUNK));
         let tasks: Vec<([&mut [f64]; O], &mut [u8])> =
             status.chunks_mut(CHUNK).map(|st| (col_chunks.each_mut().map(|it| it.next().unwrap_or_default()), st)).collect();
-        tasks.into_par_iter().enumerate().for_each(|(c, (mut cols, st))| fill(isa, kernel, start + c * CHUNK, &mut cols, st, stream));
+        tasks
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(c, (mut cols, st))| fill(isa, kernel, start + c * CHUNK, &mut cols, st, non_temporal_stores));
     }
 }
 
@@ -129,7 +140,7 @@ fn run_range_into_isa<const O: usize, K: Kernel<O>>(
 /// writes. Measured with `bench_batch.py --sizes 1e7` (`out=`, 2 threads): crash3 15.4 -> 23.4
 /// and energy 26.3 -> 44.7 M samples/s, in alternating runs. Smaller batches (and the Monte
 /// Carlo tiles, reread at once) store as usual, leaving their results in cache.
-pub const STREAM_BYTES: usize = 32 << 20;
+pub const NON_TEMPORAL_BYTES: usize = 32 << 20;
 
 /// One-sample kernels: compute a tile of samples into a stack buffer, then write it out column
 /// by column: O contiguous bursts instead of O interleaved store streams, which the hardware
@@ -155,14 +166,21 @@ fn fill_tiles<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut
 }
 
 /// Lane kernels: groups of [`LANES`] samples, compiled for the [`isa`] of this CPU.
-fn fill_lanes<const O: usize, K: Kernel<O>>(isa: Isa, kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8], stream: bool) {
+fn fill_lanes<const O: usize, K: Kernel<O>>(
+    isa: Isa,
+    kernel: &K,
+    first: usize,
+    cols: &mut [&mut [f64]; O],
+    st: &mut [u8],
+    non_temporal_stores: bool,
+) {
     match isa {
         // SAFETY: the callers pass only `supported()` sets.
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { fill_lanes_avx512(kernel, first, cols, st, stream) },
+        Isa::Avx512 => unsafe { fill_lanes_avx512(kernel, first, cols, st, non_temporal_stores) },
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { fill_lanes_avx2(kernel, first, cols, st, stream) },
-        _ => fill_lanes_generic(kernel, first, cols, st, stream),
+        Isa::Avx2 => unsafe { fill_lanes_avx2(kernel, first, cols, st, non_temporal_stores) },
+        _ => fill_lanes_generic(kernel, first, cols, st, non_temporal_stores),
     }
 }
 
@@ -173,19 +191,31 @@ unsafe fn fill_lanes_avx512<const O: usize, K: Kernel<O>>(
     first: usize,
     cols: &mut [&mut [f64]; O],
     st: &mut [u8],
-    stream: bool,
+    non_temporal_stores: bool,
 ) {
-    fill_lanes_generic(kernel, first, cols, st, stream)
+    fill_lanes_generic(kernel, first, cols, st, non_temporal_stores)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,avx")]
-unsafe fn fill_lanes_avx2<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8], stream: bool) {
-    fill_lanes_generic(kernel, first, cols, st, stream)
+unsafe fn fill_lanes_avx2<const O: usize, K: Kernel<O>>(
+    kernel: &K,
+    first: usize,
+    cols: &mut [&mut [f64]; O],
+    st: &mut [u8],
+    non_temporal_stores: bool,
+) {
+    fill_lanes_generic(kernel, first, cols, st, non_temporal_stores)
 }
 
 #[inline(always)]
-fn fill_lanes_generic<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, cols: &mut [&mut [f64]; O], st: &mut [u8], stream: bool) {
+fn fill_lanes_generic<const O: usize, K: Kernel<O>>(
+    kernel: &K,
+    first: usize,
+    cols: &mut [&mut [f64]; O],
+    st: &mut [u8],
+    non_temporal_stores: bool,
+) {
     let len = st.len();
     let mut j = 0;
     let mut g = Group { out: [F64x8::splat(0.0); O], done: M64x8::splat(false), status: [0; LANES] };
@@ -199,8 +229,8 @@ fn fill_lanes_generic<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, co
             let mut m = stored;
             while m != 0 {
                 let k = m.trailing_zeros() as usize;
-                if stream {
-                    g.out[k].stream(&mut cols[k][j..]);
+                if non_temporal_stores {
+                    g.out[k].store_non_temporal(&mut cols[k][j..]);
                 } else {
                     g.out[k].store(&mut cols[k][j..]);
                 }
@@ -224,8 +254,8 @@ fn fill_lanes_generic<const O: usize, K: Kernel<O>>(kernel: &K, first: usize, co
     for r in j..len {
         write_sample(kernel, first + r, cols, st, r);
     }
-    if stream {
-        crate::lanes::stream_fence();
+    if non_temporal_stores {
+        crate::simd::lanes::non_temporal_fence();
     }
 }
 

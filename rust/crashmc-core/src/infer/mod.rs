@@ -24,16 +24,17 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use crate::batch::{isa, with_isa};
-use crate::crush::{self, Face};
-use crate::lanes::{F64x8, LaneBuf, Real, LANES};
 use crate::mc::dist::phi;
-use crate::mc::stream::{fill_normals, fill_uniforms, splitmix64, LaneRng};
+use crate::mc::rng::{fill_normals, fill_uniforms, splitmix64, LaneRng};
 use crate::mc::study::Scratch;
 use crate::mc::{Sampler, Study, StudyError, Tile, MAX_IN, TILE};
+use crate::physics::crush::{self, Face};
+use crate::simd::fastmath::FastTrig;
+use crate::simd::lanes::{F64x8, LaneBuf, Real, LANES};
+use crate::simd::{isa, with_isa};
 
-pub mod stream;
-use crate::status::Status;
+pub mod weighted;
+use crate::physics::status::Status;
 
 /// g (m/s²), §1.
 pub const G: f64 = 9.80665;
@@ -296,7 +297,7 @@ fn wrap(a: f64) -> f64 {
 /// for it)). The one source of the run-out factor (§13).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn runout_terms<T: Real>(
+fn runout_terms<T: FastTrig>(
     x: T,
     y: T,
     d: T,
@@ -1122,7 +1123,7 @@ pub fn ess_of_log(lw: &[f64]) -> f64 {
 mod tests {
     use super::*;
     use crate::mc::{Dist, Model};
-    use crate::momentum::{MomentumInput, MomentumOutput, RatioMode};
+    use crate::physics::momentum::{MomentumInput, MomentumOutput, RatioMode};
 
     /// Momentum with v1 ~ N(13, 3), v2 ~ N(11, 3), vehicle 2's run-out distance and drag
     /// uncertain; ΔV_1 observed as `dv1` ± `sd`, vehicle 2's run-out when `runout`.

@@ -1,8 +1,8 @@
 //! Input distributions for Monte Carlo studies: inverse CDFs and copula transforms (the
 //! draws they map come from [`super::stream`]).
 
-use crate::fastmath::ln_positive;
-use crate::lanes::LANES;
+use crate::simd::fastmath::ln_positive;
+use crate::simd::lanes::LANES;
 
 /// A scalar input's distribution. Parameters are checked by [`Dist::validate`].
 #[derive(Clone, Debug, PartialEq)]

@@ -7,10 +7,9 @@
 //!   random stream's draws and the designs of uniforms alike);
 //! * [`study`]: [`Study`], a validated study with its pilot, and how a tile is drawn and solved;
 //! * [`run`]: runs of blocks, designs of uniforms, raw samples;
-//! * [`exact`]: an exact (fixed-point) summation accumulator;
-//! * [`accum`]: mergeable streaming statistics (moments, min/max, fine histograms);
-//! * [`weighted`]: the same for weighted samples (quantized weights, weighted histograms);
-//! * [`stream`]: the random stream (eight xoshiro256++ lanes, ziggurat normals).
+//! * [`rng`]: the random-number generator (eight xoshiro256++ lanes, ziggurat normals).
+//!
+//! The statistics a run folds its samples into are [`crate::stats`]'.
 //!
 //! Dependencies point down: `run` → `study` → `sampling` → `spec` → `dist`.
 //!
@@ -18,19 +17,16 @@
 //! statistic merges exactly (integer histograms, exact sums, min/max), so the result of a
 //! study is bit-identical for any thread count, any chunking into calls and any engine.
 
-pub mod accum;
 pub mod dist;
 pub mod error;
-pub mod exact;
+pub mod rng;
 pub mod run;
 pub mod sampling;
 pub mod spec;
-pub mod stream;
 pub mod study;
-pub mod weighted;
 mod ziggurat_tables;
 
-pub use accum::Accumulator;
+pub use crate::stats::Accumulator;
 pub use dist::Dist;
 pub use error::StudyError;
 pub use run::{Samples, Solved};

@@ -7,10 +7,10 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use super::accum::{Accumulator, BlockSums};
 use super::error::StudyError;
 use super::sampling::TILE;
 use super::study::{Scratch, Study};
+use crate::stats::accum::{Accumulator, BlockSums};
 
 /// Raw samples of a study: inputs by column, profiles row-major, outputs by column.
 #[derive(Clone, Debug, Default)]
@@ -220,11 +220,11 @@ pub(crate) fn per_worker<A: Send, S: Send>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::energy::{Contact, EnergyInput};
     use crate::mc::dist::Dist;
     use crate::mc::spec::Model;
     use crate::mc::study::PILOT_KEEP_MAX;
-    use crate::status::Status;
+    use crate::physics::energy::{Contact, EnergyInput};
+    use crate::physics::status::Status;
 
     /// An energy-method study whose block 0 has a ragged last tile and rejected samples
     /// (negative energies are invalid inputs).

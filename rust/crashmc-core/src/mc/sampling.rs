@@ -14,7 +14,7 @@
 use super::dist::{phi_inv_in_place, Dist};
 use super::error::StudyError;
 use super::spec::{PairSpec, ProfileSpec, MAX_IN};
-use crate::lanes::LaneBuf;
+use crate::simd::lanes::LaneBuf;
 
 /// Samples per tile: the draws of a tile are a column of [`TILE`] values per random
 /// quantity, and the inputs a column of [`TILE`] values per input.
@@ -23,7 +23,7 @@ use crate::lanes::LaneBuf;
 /// samples/s on 2 threads (`crashmc.mc.run`, 10⁷ samples, ten alternating runs of each) and
 /// 2 % less time in `profile mc` runs paired on the two cores; 64 was 6 % slower. The tile
 /// size orders the draws, so it is part of the random stream: a change of it is a change of
-/// checkpoint format. A multiple of [`crate::lanes::LANES`], so that every draw column is
+/// checkpoint format. A multiple of [`crate::simd::lanes::LANES`], so that every draw column is
 /// whole lane groups.
 pub const TILE: usize = 256;
 

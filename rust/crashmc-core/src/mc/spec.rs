@@ -3,11 +3,11 @@
 
 use super::dist::Dist;
 use super::error::StudyError;
-use crate::crash3::{self, Crash3Input};
-use crate::crush::Face;
-use crate::energy::{Contact, EnergyInput, EnergyOutput};
-use crate::momentum::{MomentumInput, MomentumOutput, RatioMode};
-use crate::stiffness;
+use crate::physics::crash3::{self, Crash3Input};
+use crate::physics::crush::Face;
+use crate::physics::energy::{Contact, EnergyInput, EnergyOutput};
+use crate::physics::momentum::{MomentumInput, MomentumOutput, RatioMode};
+use crate::physics::stiffness;
 
 /// Largest input row (crash3) and output row (crash3 + derived BES) of any model.
 pub const MAX_IN: usize = Crash3Input::LEN;

@@ -2,18 +2,20 @@
 //! and histogram ranges fixed (the nominal solve and the pilot); and how a tile of samples is
 //! drawn and solved. Running blocks and designs is in [`super::run`].
 
-use super::accum::{Accumulator, BlockSums};
 use super::dist::Dist;
 use super::error::StudyError;
+use super::rng::{normals_into, splitmix64, uniforms_generic, LaneRng};
 use super::sampling::{Sampler, Tile, TILE};
 use super::spec::{bes, Model, PairSpec, ProfileSpec, MAX_IN, MAX_OUT};
-use super::stream::{normals_into, splitmix64, uniforms_generic, LaneRng};
-use crate::batch::{self, isa, with_isa, Col, Kernel, PointCol};
-use crate::crash3::{self, Crash3Input, ProfileCols, Profiles};
-use crate::energy::{self, EnergyInput, EnergyOutput};
-use crate::lanes::LaneBuf;
-use crate::momentum::{self, MomentumInput, MomentumOutput};
-use crate::status::Status;
+use crate::batch;
+use crate::kernel::{Col, Kernel, PointCol};
+use crate::physics::crash3::{self, Crash3Input, ProfileCols, Profiles};
+use crate::physics::energy::{self, EnergyInput, EnergyOutput};
+use crate::physics::momentum::{self, MomentumInput, MomentumOutput};
+use crate::physics::status::Status;
+use crate::simd::lanes::LaneBuf;
+use crate::simd::{isa, with_isa};
+use crate::stats::accum::{Accumulator, BlockSums};
 
 /// A Monte Carlo study: everything that fixes its result, seed and sample count included.
 #[derive(Clone, Debug)]

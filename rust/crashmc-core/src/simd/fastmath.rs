@@ -14,7 +14,7 @@
 // The constants are kept exactly as fdlibm prints them, digits beyond f64 included.
 #![allow(clippy::excessive_precision)]
 
-use crate::lanes::Real;
+use crate::simd::lanes::{F64x8, Real};
 use core::f64::consts::{FRAC_2_PI, FRAC_PI_2, FRAC_PI_4, PI};
 
 // π/2 in three parts of 33 significant bits each (fdlibm's pio2_1, pio2_2, pio2_3): k·part
@@ -218,6 +218,39 @@ pub fn atan2(y: f64, x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::simd::lanes::LANES;
+
+    #[test]
+    fn lanes_equal_scalar_math_bit_for_bit() {
+        let mut st = 3u64;
+        let special = [0.0, -0.0, 1e-310, -1e300, 1.0e7, f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 1.0, -1.0];
+        for round in 0..20_000 {
+            let mut x = [0.0; LANES];
+            let mut y = [0.0; LANES];
+            for i in 0..LANES {
+                x[i] = (lcg(&mut st) * 2.0 - 1.0) * [1.0, 10.0, 1e3, 1e-3, 2e6][(round + i) % 5];
+                y[i] = (lcg(&mut st) * 2.0 - 1.0) * [1.0, 1e-20, 1e20, 3.0][(round / 3 + i) % 4];
+                if lcg(&mut st) < 0.05 {
+                    x[i] = special[(round + i) % special.len()];
+                }
+                if lcg(&mut st) < 0.05 {
+                    y[i] = special[(round * 7 + i) % special.len()];
+                }
+            }
+            let (vx, vy) = (F64x8(x), F64x8(y));
+            let (s, c) = vx.sin_cos();
+            let a = vy.atan2(vx);
+            let q = (vx * vy + 1.5).sqrt() / vy - vx.abs().copysign(vy);
+            for i in 0..LANES {
+                let (s0, c0) = FastTrig::sin_cos(x[i]);
+                let a0 = FastTrig::atan2(y[i], x[i]);
+                let q0 = (x[i] * y[i] + 1.5).sqrt() / y[i] - x[i].abs().copysign(y[i]);
+                for (v, w) in [(s.0[i], s0), (c.0[i], c0), (a.0[i], a0), (q.0[i], q0)] {
+                    assert_eq!(v.to_bits(), w.to_bits(), "lane {i}: x {} y {}", x[i], y[i]);
+                }
+            }
+        }
+    }
 
     fn ulps(a: f64, b: f64) -> f64 {
         if a == b {
@@ -298,5 +331,48 @@ mod tests {
             let (a, b) = (atan2(y, x), y.atan2(x));
             assert!(a == b || (a.is_nan() && b.is_nan()) || ulps(a, b) <= 2.0, "atan2({y}, {x}) = {a} vs {b}");
         }
+    }
+}
+
+/// sin, cos and atan2 for kernels generic over [`Real`]: one sample ([`sin_cos`], [`atan2`])
+/// or a lane group (the lane forms, with the scalar functions for lanes outside their range),
+/// the same bits either way.
+pub trait FastTrig: Real {
+    /// (sin x, cos x).
+    fn sin_cos(self) -> (Self, Self);
+    /// atan2(self, x).
+    fn atan2(self, x: Self) -> Self;
+}
+
+impl FastTrig for f64 {
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        sin_cos(self)
+    }
+    #[inline(always)]
+    fn atan2(self, x: Self) -> Self {
+        atan2(self, x)
+    }
+}
+
+impl FastTrig for F64x8 {
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = sin_cos_reduced(self);
+        let ok = reducible(self);
+        if Self::all(ok) {
+            return (s, c);
+        }
+        // Huge or non-finite lanes: the scalar function's library answer.
+        (s.patch(ok, |i| self.0[i].sin_cos().0), c.patch(ok, |i| self.0[i].sin_cos().1))
+    }
+    #[inline(always)]
+    fn atan2(self, x: Self) -> Self {
+        let a = atan2_core(self, x);
+        let ok = atan2_in_core(self, x);
+        if Self::all(ok) {
+            return a;
+        }
+        a.patch(ok, |i| atan2(self.0[i], x.0[i]))
     }
 }

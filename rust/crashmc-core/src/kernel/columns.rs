@@ -1,7 +1,7 @@
 //! Input columns the kernels read: scalar columns ([`Col`], one value or one per sample) and
 //! crush-profile columns (row-major [`ProfileCol`], point-major [`PointCol`]).
 
-use crate::lanes::{F64x8, Real, LANES};
+use crate::simd::lanes::{F64x8, Real, LANES};
 
 /// One input column: one value for every sample (broadcast), or one value per sample.
 ///

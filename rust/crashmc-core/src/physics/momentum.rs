@@ -1,12 +1,13 @@
 //! Brach's planar impulse-momentum method (docs/model.md §3): pre-impact motion, geometry,
 //! restitution and an impulse ratio in; post-impact motion, ΔV, energy loss and PDOF out.
 
-use crate::batch::{self, Col, Group};
-use crate::geometry::{
+use crate::kernel::{self, Col, Group};
+use crate::physics::geometry::{
     barrier, collision_matrix, cross, finite_mass, from_direction, kinetic_energy, point_velocity, rotate, solve2, InverseMasses, Vec2,
 };
-use crate::lanes::{F64x8, Real};
-use crate::status::{self, check, Invalid, Status};
+use crate::physics::status::{self, check, Invalid, Status};
+use crate::simd::fastmath::FastTrig;
+use crate::simd::lanes::{F64x8, Real};
 use num_traits::Zero;
 
 /// Energy loss below `-ENERGY_RTOL * T_before` counts as energy created (§3); the slack
@@ -185,7 +186,7 @@ fn solve_unguarded(inp: &MomentumInput, mode: RatioMode) -> (MomentumOutput, Sta
 /// The arithmetic of §2-§3 for one sample or one lane group, every output computed whatever
 /// the sample's status; [`solve_unguarded`] and [`Kernel::group`] apply the status rules.
 #[inline(always)]
-fn physics<T: Real>(inp: &MomentumInput<T>, mode: RatioMode) -> (MomentumOutput<T>, Verdict<T>) {
+fn physics<T: FastTrig>(inp: &MomentumInput<T>, mode: RatioMode) -> (MomentumOutput<T>, Verdict<T>) {
     let (i1, i2) = (inp.m1 * inp.k1 * inp.k1, inp.m2 * inp.k2 * inp.k2);
     let (st, ct) = inp.theta.sin_cos();
     let r1 = Vec2::new(inp.x1, inp.y1);
@@ -268,18 +269,18 @@ pub struct Kernel<'a> {
     mode: RatioMode,
 }
 
-impl batch::Kernel<{ MomentumOutput::LEN }> for Kernel<'_> {
+impl kernel::Kernel<{ MomentumOutput::LEN }> for Kernel<'_> {
     const LANES: bool = true;
 
     #[inline(always)]
     fn sample(&self, i: usize) -> ([f64; MomentumOutput::LEN], Status) {
-        let (o, s) = solve(&MomentumInput::from_array(&batch::row(self.cols, i)), self.mode);
+        let (o, s) = solve(&MomentumInput::from_array(&kernel::row(self.cols, i)), self.mode);
         (o.to_array(), s)
     }
 
     #[inline(always)]
     fn group(&self, i: usize, g: &mut Group<{ MomentumOutput::LEN }>) {
-        let inp = MomentumInput::from_array(&batch::row_lanes(self.cols, i));
+        let inp = MomentumInput::from_array(&kernel::row_lanes(self.cols, i));
         let (out, v) = physics::<F64x8>(&inp, self.mode);
         // The status rules of `solve_unguarded`, lane by lane. Invalid inputs and overflowed
         // energies are left to the scalar `solve` (they need its error walk).
@@ -307,7 +308,7 @@ impl batch::Kernel<{ MomentumOutput::LEN }> for Kernel<'_> {
 }
 
 /// The batch kernel for `cols` in [`MomentumInput::NAMES`] order. Drive it with
-/// [`batch::run`] or [`batch::run_into`].
+/// [`crate::batch::run`] or [`crate::batch::run_into`].
 pub fn kernel<'a>(cols: &'a [Col<'a>; MomentumInput::LEN], mode: RatioMode) -> Kernel<'a> {
     Kernel { cols, mode }
 }

@@ -1,7 +1,7 @@
 //! Stiffness coefficients A, B, G (docs/model.md §7).
 
-use crate::batch::{self, Col};
-use crate::status::{check, Invalid, Status};
+use crate::kernel::{self, Col};
+use crate::physics::status::{check, Invalid, Status};
 
 record! {
     /// Campbell stiffness coefficients: A (N/m), B (N/m²), G (N).
@@ -46,7 +46,7 @@ pub fn energy_line_ab(d0: f64, d1: f64) -> (f64, f64) {
 #[inline(always)]
 fn sample(r: Result<Stiffness, Invalid>) -> ([f64; 3], Status) {
     match r {
-        Ok(s) => crate::status::overflow_guard(s.to_array(), Status::Ok),
+        Ok(s) => crate::physics::status::overflow_guard(s.to_array(), Status::Ok),
         Err(_) => ([f64::NAN; 3], Status::InvalidInput),
     }
 }
@@ -54,7 +54,7 @@ fn sample(r: Result<Stiffness, Invalid>) -> ([f64; 3], Status) {
 /// Batch kernel of [`from_barrier`]; `cols` = [mass, b0, b1, width]; outputs [A, B, G].
 pub fn barrier_kernel<'a>(cols: &'a [Col<'a>; 4]) -> impl Fn(usize) -> ([f64; 3], Status) + Sync + 'a {
     move |i| {
-        let [m, b0, b1, w] = batch::row(cols, i);
+        let [m, b0, b1, w] = kernel::row(cols, i);
         sample(from_barrier(m, b0, b1, w))
     }
 }
@@ -62,7 +62,7 @@ pub fn barrier_kernel<'a>(cols: &'a [Col<'a>; 4]) -> impl Fn(usize) -> ([f64; 3]
 /// Batch kernel of [`from_energy_line`]; `cols` = [d0, d1]; outputs [A, B, G].
 pub fn energy_line_kernel<'a>(cols: &'a [Col<'a>; 2]) -> impl Fn(usize) -> ([f64; 3], Status) + Sync + 'a {
     move |i| {
-        let [d0, d1] = batch::row(cols, i);
+        let [d0, d1] = kernel::row(cols, i);
         sample(from_energy_line(d0, d1))
     }
 }

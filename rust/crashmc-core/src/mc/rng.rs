@@ -16,8 +16,8 @@
 //! of `rand_xoshiro` (the test below checks it against that crate).
 
 use super::ziggurat_tables::{ZIG_LAYERS, ZIG_NORM_F, ZIG_NORM_R, ZIG_NORM_X};
-use crate::batch::{isa, with_isa, Isa};
-use crate::lanes::LANES;
+use crate::simd::lanes::LANES;
+use crate::simd::{isa, with_isa, Isa};
 
 /// The bits of 1.0: OR-ing 52 random bits into its significand gives [1, 2) exactly.
 const ONE_BITS: u64 = 0x3FF0_0000_0000_0000;

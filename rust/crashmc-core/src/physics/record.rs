@@ -1,6 +1,6 @@
 //! `record!` declares a plain struct of fields together with its field names, so that the
 //! batch drivers and the Python binding address fields by the one list of names defined here.
-//! A field is an `f64` by default, or any [`crate::lanes::Real`] (a lane group) for the
+//! A field is an `f64` by default, or any [`crate::simd::lanes::Real`] (a lane group) for the
 //! generic kernels.
 
 macro_rules! record {
@@ -50,7 +50,7 @@ macro_rules! record {
             }
         }
 
-        impl<T: crate::lanes::Real> $name<T> {
+        impl<T: crate::simd::lanes::Real> $name<T> {
             /// Where every field is finite, tested as Σ v·0 ≥ 0: v·0 is ±0 for a finite v and
             /// NaN for ±inf or NaN. Arithmetic, not a chain of `is_finite` tests: for lane
             /// groups LLVM rebuilt that chain's mask lane by lane (about 200 mask instructions
@@ -71,10 +71,10 @@ macro_rules! record {
             #[inline(always)]
             pub fn nan() -> Self { Self { $($field: f64::NAN),* } }
 
-            /// Applies [`crate::status::overflow_guard`] to this result.
+            /// Applies [`crate::physics::status::overflow_guard`] to this result.
             #[inline(always)]
             pub fn checked(self, status: crate::Status) -> (Self, crate::Status) {
-                let (a, s) = crate::status::overflow_guard(self.to_array(), status);
+                let (a, s) = crate::physics::status::overflow_guard(self.to_array(), status);
                 (Self::from_array(&a), s)
             }
         }

@@ -1,7 +1,12 @@
-//! The kernel trait: what a per-sample (or lane-group) solver offers the drivers.
+//! The kernel trait: what a per-sample (or lane-group) solver offers the drivers, and the
+//! input columns it reads ([`columns`]). The physics depends on this module only; the drivers
+//! in [`crate::batch`] and the engines above run what it describes.
 
-use crate::lanes::{F64x8, M64x8, LANES};
-use crate::status::Status;
+use crate::physics::status::Status;
+use crate::simd::lanes::{F64x8, M64x8, LANES};
+
+pub mod columns;
+pub use columns::{row, row_lanes, Col, PointCol, ProfileCol, ProfileColumn};
 
 /// Structure-of-arrays batch output.
 #[derive(Debug)]

@@ -65,7 +65,7 @@ pub fn isa() -> Isa {
 /// ```
 macro_rules! with_isa {
     ($isa:expr; $($arg:ident: $ty:ty = $val:expr),+ => $body:block) => {
-        $crate::batch::with_isa!($isa; $($arg: $ty = $val),+; () => $body)
+        $crate::simd::with_isa!($isa; $($arg: $ty = $val),+; () => $body)
     };
     ($isa:expr; $($arg:ident: $ty:ty = $val:expr),+; $ret:ty => $body:block) => {{
         #[cfg(target_arch = "x86_64")]
@@ -79,9 +79,9 @@ macro_rules! with_isa {
         match $isa {
             // SAFETY: the caller passes an instruction set this CPU supports.
             #[cfg(target_arch = "x86_64")]
-            $crate::batch::Isa::Avx512 => unsafe { avx512($($val),*) },
+            $crate::simd::isa::Isa::Avx512 => unsafe { avx512($($val),*) },
             #[cfg(target_arch = "x86_64")]
-            $crate::batch::Isa::Avx2 => unsafe { avx2($($val),*) },
+            $crate::simd::isa::Isa::Avx2 => unsafe { avx2($($val),*) },
             _ => baseline($($val),*),
         }
     }};

@@ -4,8 +4,8 @@
 //! non-dimensional velocity change, and sigma1 (vehicle 1's P velocity along f) places the
 //! branch energies.
 
-use crate::batch::{self, Col};
-use crate::status::{check, Invalid, Status};
+use crate::kernel::{self, Col};
+use crate::physics::status::{check, Invalid, Status};
 
 record! {
     /// Inputs of the non-dimensional model.
@@ -102,10 +102,10 @@ fn solve_unguarded(inp: &NondimInput) -> (NondimOutput, Status) {
 }
 
 /// The batch kernel: sample `i` of input columns in [`NondimInput::NAMES`] order, solved by
-/// [`solve`]. Drive it with [`batch::run`] or [`batch::run_into`].
+/// [`solve`]. Drive it with [`crate::batch::run`] or [`crate::batch::run_into`].
 pub fn kernel<'a>(cols: &'a [Col<'a>; NondimInput::LEN]) -> impl Fn(usize) -> ([f64; NondimOutput::LEN], Status) + Sync + 'a {
     move |i| {
-        let (o, s) = solve(&NondimInput::from_array(&batch::row(cols, i)));
+        let (o, s) = solve(&NondimInput::from_array(&kernel::row(cols, i)));
         (o.to_array(), s)
     }
 }

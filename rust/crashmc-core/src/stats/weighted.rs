@@ -1,5 +1,5 @@
 //! Mergeable statistics of weighted samples: what the weighted engine
-//! ([`crate::infer::stream`]) folds its proposals into.
+//! ([`crate::infer::weighted`]) folds its proposals into.
 //!
 //! A sample's weight is quantized once, to a whole multiple of 2^-[`WEIGHT_BITS`] of the
 //! reference likelihood ([`quantize`]), and that quantized weight is the sample's weight in
@@ -13,10 +13,10 @@
 
 use super::accum::{bin_slot, count_status_codes, hist_quantile};
 use super::exact::{take, ExactSum};
-use crate::batch::{isa, with_isa, Isa};
-use crate::fastmath::exp_clamped;
-use crate::lanes::LANES;
-use crate::status::Status;
+use crate::physics::status::Status;
+use crate::simd::fastmath::exp_clamped;
+use crate::simd::lanes::LANES;
+use crate::simd::{isa, with_isa, Isa};
 
 const MAGIC: &[u8; 8] = b"CMCWAC01";
 

@@ -1,6 +1,6 @@
 //! Per-sample status codes and input-validation errors (docs/model.md §10).
 
-use crate::lanes::{F64x8, M64x8, LANES};
+use crate::simd::lanes::{F64x8, M64x8, LANES};
 
 /// Outcome of one sample. Stored as `u8` in batch results.
 ///
@@ -29,14 +29,14 @@ pub enum Status {
     /// The force is (nearly) parallel to a crushed face: the tan² α correction explodes (§6).
     ForceParallelToFace = 7,
     /// The recovered speeds amplify closing-velocity errors by more than
-    /// [`crate::energy::AMPLIFICATION_MAX`] (near-collinear headings, §4): values kept, speeds
+    /// [`crate::physics::energy::AMPLIFICATION_MAX`] (near-collinear headings, §4): values kept, speeds
     /// not to be trusted; ΔV stays valid.
     IllConditioned = 8,
     /// The force on a crushed face comes from inside the vehicle (|α| > 90° from the face's
     /// normal, §6): the profile is on the wrong face or theta_e is wrong; energy-method
     /// outputs are NaN.
     ForceFromInside = 9,
-    /// A force angle beyond [`crate::crush::ALPHA_WARN`] (45°) from a face's normal, where the
+    /// A force angle beyond [`crate::physics::crush::ALPHA_WARN`] (45°) from a face's normal, where the
     /// tan² α correction is outside CRASH3's range (§6): values kept, flagged.
     SteepForceAngle = 10,
 }
@@ -88,7 +88,7 @@ impl Status {
 #[inline(always)]
 #[allow(clippy::eq_op)] // x - x is the point: 0 or NaN
 pub fn overflow_masks(out: &[F64x8]) -> (M64x8, M64x8) {
-    use crate::lanes::Real;
+    use crate::simd::lanes::Real;
     // x - x is +0 for finite x and NaN for ±inf and NaN, so running sums of it are NaN exactly
     // in the lanes with a non-finite output: two vector operations an output, on four
     // independent chains (a class test and two mask blends an output had been 10% of the
@@ -173,7 +173,7 @@ pub fn overflow_guard_nan_at<const O: usize>(mut out: [f64; O], status: Status, 
 /// [`overflow_masks`] for lane groups whose output `at` is NaN by design in full results.
 #[inline(always)]
 pub fn overflow_masks_nan_at(out: &mut [F64x8], at: usize) -> (M64x8, M64x8) {
-    use crate::lanes::Real;
+    use crate::simd::lanes::Real;
     let kept = out[at];
     out[at] = F64x8::select(kept.is_nan(), F64x8::splat(0.0), kept);
     let masks = overflow_masks(out);

@@ -4,7 +4,7 @@
 //! Block `b` of a stream with seed `s` draws the study's samples exactly as block `b` of the
 //! forward engine (`mc.run` with seed `s` and the same block size), tile by tile; the
 //! evidence inputs come from a second stream keyed by (s, b). Each sample's likelihood
-//! relative to the largest among the first `keep` proposals is its weight ([`crate::mc::weighted::quantize`]), and
+//! relative to the largest among the first `keep` proposals is its weight ([`crate::stats::weighted::quantize`]), and
 //! the tracked columns fold into a [`WeightedAccumulator`]: memory is one accumulator per
 //! worker, whatever n. The first `keep` proposals are also kept whole, a weighted sample for
 //! what the statistics do not cover (other quantities, joint draws, the evidence checks).
@@ -18,11 +18,11 @@ use core::ops::Range;
 use rayon::prelude::*;
 
 use super::{Buffers, Item, Problem};
+use crate::mc::rng::{splitmix64, LaneRng};
 use crate::mc::run::per_worker;
-use crate::mc::stream::{splitmix64, LaneRng};
 use crate::mc::study::{draw_tile, pilot_range};
-use crate::mc::weighted::{quantize_all, WeightedAccumulator, WeightedBlockSums};
 use crate::mc::{Study, StudyError, TILE};
+use crate::stats::weighted::{quantize_all, WeightedAccumulator, WeightedBlockSums};
 
 /// Salt of the evidence inputs' stream (distinct from every study block's).
 const AUX_STREAM: u64 = 0xA0C5_5EED_0000_0001;
@@ -229,10 +229,10 @@ mod tests {
     use super::*;
     use crate::infer::tests::problem;
     use crate::infer::{Column, Item};
-    use crate::mc::weighted::quantize;
     use crate::mc::Accumulator;
-    use crate::momentum::{MomentumInput, MomentumOutput};
-    use crate::status::Status;
+    use crate::physics::momentum::{MomentumInput, MomentumOutput};
+    use crate::physics::status::Status;
+    use crate::stats::weighted::quantize;
 
     fn stream(p: Problem, columns: Vec<usize>, n: u64, keep: usize) -> Stream {
         Stream::new(p, columns, 7, n, 1000, 512, keep).unwrap()
@@ -308,7 +308,7 @@ mod tests {
         assert_eq!(whole.n, 20_000);
         let ok = fwd.status_counts[Status::Ok as usize];
         assert_eq!(whole.positive, ok);
-        assert_eq!(whole.total, u128::from(ok) << crate::mc::weighted::WEIGHT_BITS);
+        assert_eq!(whole.total, u128::from(ok) << crate::stats::weighted::WEIGHT_BITS);
         assert!((whole.mean(1) - fwd.mean(0)).abs() < 1e-12 * fwd.mean(0).abs());
         let n = fwd.outputs[0].count as f64;
         let sd = fwd.std(0) * ((n - 1.0) / n).sqrt(); // the weighted std is the population one

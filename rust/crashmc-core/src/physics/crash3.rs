@@ -1,13 +1,13 @@
 //! The energy method driven from two measured crush profiles (docs/model.md §4 + §6): each
 //! vehicle's Campbell energy with its own force-angle correction, the crush centroids as the
-//! contact points, then [`crate::energy::solve`] on the total energy.
+//! contact points, then [`crate::physics::energy::solve`] on the total energy.
 
-use crate::batch::{self, Col, Group, ProfileCol, ProfileColumn};
-use crate::crush::{self, Face, Integrals, Points};
-use crate::energy::{self, Contact, EnergyInput, EnergyOutput, Trig};
-use crate::geometry::{barrier, finite_mass};
-use crate::lanes::{F64x8, M64x8, Real};
-use crate::status::{self, check, Invalid, Status};
+use crate::kernel::{self, Col, Group, ProfileCol, ProfileColumn};
+use crate::physics::crush::{self, Face, Integrals, Points};
+use crate::physics::energy::{self, Contact, EnergyInput, EnergyOutput, Trig};
+use crate::physics::geometry::{barrier, finite_mass};
+use crate::physics::status::{self, check, Invalid, Status};
+use crate::simd::lanes::{F64x8, M64x8, Real};
 use core::cell::Cell;
 use core::f64::consts::PI;
 use num_traits::Zero;
@@ -286,12 +286,12 @@ pub struct Kernel<'a, P> {
     prof: &'a ProfileCols<P>,
 }
 
-impl<P: ProfileColumn> batch::Kernel<OUTPUT_LEN> for Kernel<'_, P> {
+impl<P: ProfileColumn> kernel::Kernel<OUTPUT_LEN> for Kernel<'_, P> {
     const LANES: bool = true;
 
     #[inline(always)]
     fn sample(&self, i: usize) -> ([f64; OUTPUT_LEN], Status) {
-        let (inp, p) = (Crash3Input::from_array(&batch::row(self.cols, i)), self.prof);
+        let (inp, p) = (Crash3Input::from_array(&kernel::row(self.cols, i)), self.prof);
         p.depths1.with_row(i, |depths1| {
             p.positions1.with_row(i, |positions1| {
                 p.depths2.with_row(i, |depths2| {
@@ -306,7 +306,7 @@ impl<P: ProfileColumn> batch::Kernel<OUTPUT_LEN> for Kernel<'_, P> {
     #[inline(always)]
     fn group(&self, i: usize, g: &mut Group<OUTPUT_LEN>) {
         let p = self.prof;
-        let inp = Crash3Input::from_array(&batch::row_lanes(self.cols, i));
+        let inp = Crash3Input::from_array(&kernel::row_lanes(self.cols, i));
         let width = p.depths1.width();
         let (mut valid, same_width) =
             (scalars_obviously_valid(&inp), width >= 2 && [p.positions1.width(), p.depths2.width(), p.positions2.width()] == [width; 3]);
@@ -395,7 +395,7 @@ impl<'a, P: ProfileColumn> LanePoints<'a, P> {
 }
 
 /// The batch kernel for `cols` in [`Crash3Input::NAMES`] order and the profile columns.
-/// Drive it with [`batch::run`] or [`batch::run_into`].
+/// Drive it with [`crate::batch::run`] or [`crate::batch::run_into`].
 pub fn kernel<'a, P: ProfileColumn>(cols: &'a [Col<'a>; Crash3Input::LEN], prof: &'a ProfileCols<P>) -> Kernel<'a, P> {
     Kernel { cols, prof }
 }

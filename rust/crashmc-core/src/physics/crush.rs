@@ -3,10 +3,10 @@
 //! A profile is `n ≥ 2` depths `C_j ≥ 0` at strictly increasing positions `w_j` along the damaged
 //! face, linear between points. All routines work on slices of any length.
 
-use crate::batch::{self, Col, ProfileCol};
-use crate::fastmath;
-use crate::lanes::Real;
-use crate::status::{self, check, Invalid, Status};
+use crate::kernel::{self, Col, ProfileCol};
+use crate::physics::status::{self, check, Invalid, Status};
+use crate::simd::fastmath;
+use crate::simd::lanes::Real;
 
 /// |cos α| below this makes the 1 + tan² α correction explode: flagged, not computed (§6).
 pub const COS_ALPHA_MIN: f64 = 1e-6;
@@ -142,7 +142,7 @@ pub fn integrals(depths: &[f64], positions: &[f64]) -> Integrals {
 }
 
 /// The points of a profile: one sample's (depths, positions) slices, or the profiles of a
-/// lane group point by point ([`crate::crash3`]).
+/// lane group point by point ([`crate::physics::crash3`]).
 pub trait Points<T> {
     /// number of points
     fn count(&self) -> usize;
@@ -333,7 +333,7 @@ pub fn energy_kernel<'a>(
     cols: &'a [Col<'a>; 3],
 ) -> impl Fn(usize) -> ([f64; 1], Status) + Sync + 'a {
     move |i| {
-        let [a, b, alpha] = batch::row(cols, i);
+        let [a, b, alpha] = kernel::row(cols, i);
         energy_sample(depths.at(i), positions.at(i), a, b, alpha)
     }
 }
@@ -351,7 +351,7 @@ pub fn contact_point_kernel<'a>(
     cols: &'a [Col<'a>; 3],
 ) -> impl Fn(usize) -> ([f64; 2], Status) + Sync + 'a {
     move |i| {
-        let [width, a, b] = batch::row(cols, i);
+        let [width, a, b] = kernel::row(cols, i);
         contact_point_sample(depths.at(i), positions.at(i), face, width, a, b)
     }
 }

@@ -6,10 +6,10 @@
 //! partition of the blocks into calls, threads or machines gives the same bits.
 
 use super::exact::{take, ExactSum};
-use crate::batch::{isa, with_isa, Isa};
-use crate::fastmath::TO_INT;
-use crate::lanes::LANES;
-use crate::status::Status;
+use crate::physics::status::Status;
+use crate::simd::fastmath::TO_INT;
+use crate::simd::lanes::LANES;
+use crate::simd::{isa, with_isa, Isa};
 
 const MAGIC: &[u8; 8] = b"CMCACC01";
 
@@ -483,7 +483,7 @@ mod tests {
         }
         // In calls of odd lengths, so that tails are padded too: shorter than one span of
         // bins counted together, and several spans and a part.
-        for (isa, len) in crate::batch::Isa::ALL.into_iter().filter(|i| i.supported()).flat_map(|i| [(i, 125), (i, 517)]) {
+        for (isa, len) in crate::simd::Isa::ALL.into_iter().filter(|i| i.supported()).flat_map(|i| [(i, 125), (i, 517)]) {
             let mut acc = Accumulator::new(vec![0.0], vec![(lo, hi)], bins);
             let mut sums = BlockSums::new(1);
             for (v, a) in values.chunks(len).zip(accepted.chunks(len)) {

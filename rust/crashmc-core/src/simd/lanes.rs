@@ -58,10 +58,6 @@ pub trait Real:
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
     fn all(m: Self::Mask) -> bool;
     fn mask(v: bool) -> Self::Mask;
-    /// (sin x, cos x), as [`crate::fastmath::sin_cos`].
-    fn sin_cos(self) -> (Self, Self);
-    /// atan2(self, x), as [`crate::fastmath::atan2`].
-    fn atan2(self, x: Self) -> Self;
 
     /// `c - self` for a constant `c`.
     #[inline(always)]
@@ -137,14 +133,6 @@ impl Real for f64 {
     #[inline(always)]
     fn mask(v: bool) -> bool {
         v
-    }
-    #[inline(always)]
-    fn sin_cos(self) -> (Self, Self) {
-        crate::fastmath::sin_cos(self)
-    }
-    #[inline(always)]
-    fn atan2(self, x: Self) -> Self {
-        crate::fastmath::atan2(self, x)
     }
 }
 
@@ -283,9 +271,9 @@ impl F64x8 {
     }
 
     /// Writes the lanes to eight consecutive values, 64-byte aligned, with non-temporal stores
-    /// (a whole cache line, written without reading it first); [`stream_fence`] orders them.
+    /// (a whole cache line, written without reading it first); [`non_temporal_fence`] orders them.
     #[inline(always)]
-    pub fn stream(self, s: &mut [f64]) {
+    pub fn store_non_temporal(self, s: &mut [f64]) {
         let s = &mut s[..LANES];
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `s` holds 8 values; `_mm_stream_pd` needs 16-byte alignment, which the
@@ -315,10 +303,10 @@ impl F64x8 {
     }
 }
 
-/// Orders the non-temporal stores of [`F64x8::stream`] before the stores that follow it (the
+/// Orders the non-temporal stores of [`F64x8::store_non_temporal`] before the stores that follow it (the
 /// thread's hand-over of its results).
 #[inline(always)]
-pub fn stream_fence() {
+pub fn non_temporal_fence() {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: SSE is part of x86-64.
     unsafe {
@@ -429,67 +417,11 @@ impl Real for F64x8 {
     fn mask(v: bool) -> M64x8 {
         M64x8::splat(v)
     }
-    #[inline(always)]
-    fn sin_cos(self) -> (Self, Self) {
-        let (s, c) = crate::fastmath::sin_cos_reduced(self);
-        let ok = crate::fastmath::reducible(self);
-        if Self::all(ok) {
-            return (s, c);
-        }
-        // Huge or non-finite lanes: the scalar function's library answer.
-        (s.patch(ok, |i| self.0[i].sin_cos().0), c.patch(ok, |i| self.0[i].sin_cos().1))
-    }
-    #[inline(always)]
-    fn atan2(self, x: Self) -> Self {
-        let a = crate::fastmath::atan2_core(self, x);
-        let ok = crate::fastmath::atan2_in_core(self, x);
-        if Self::all(ok) {
-            return a;
-        }
-        a.patch(ok, |i| crate::fastmath::atan2(self.0[i], x.0[i]))
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (*state >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    #[test]
-    fn lanes_equal_scalar_math_bit_for_bit() {
-        let mut st = 3u64;
-        let special = [0.0, -0.0, 1e-310, -1e300, 1.0e7, f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 1.0, -1.0];
-        for round in 0..20_000 {
-            let mut x = [0.0; LANES];
-            let mut y = [0.0; LANES];
-            for i in 0..LANES {
-                x[i] = (lcg(&mut st) * 2.0 - 1.0) * [1.0, 10.0, 1e3, 1e-3, 2e6][(round + i) % 5];
-                y[i] = (lcg(&mut st) * 2.0 - 1.0) * [1.0, 1e-20, 1e20, 3.0][(round / 3 + i) % 4];
-                if lcg(&mut st) < 0.05 {
-                    x[i] = special[(round + i) % special.len()];
-                }
-                if lcg(&mut st) < 0.05 {
-                    y[i] = special[(round * 7 + i) % special.len()];
-                }
-            }
-            let (vx, vy) = (F64x8(x), F64x8(y));
-            let (s, c) = vx.sin_cos();
-            let a = vy.atan2(vx);
-            let q = (vx * vy + 1.5).sqrt() / vy - vx.abs().copysign(vy);
-            for i in 0..LANES {
-                let (s0, c0) = Real::sin_cos(x[i]);
-                let a0 = Real::atan2(y[i], x[i]);
-                let q0 = (x[i] * y[i] + 1.5).sqrt() / y[i] - x[i].abs().copysign(y[i]);
-                for (v, w) in [(s.0[i], s0), (c.0[i], c0), (a.0[i], a0), (q.0[i], q0)] {
-                    assert_eq!(v.to_bits(), w.to_bits(), "lane {i}: x {} y {}", x[i], y[i]);
-                }
-            }
-        }
-    }
 
     #[test]
     fn select_and_masks() {

@@ -1,10 +1,11 @@
 //! The generalized CRASH3 energy method (docs/model.md §4): dissipated energy and force direction
 //! in; ΔV, impulse and (given the approach angle) pre- and post-impact speeds out.
 
-use crate::batch::{self, Col, Group};
-use crate::geometry::{barrier, collision_matrix, cross, finite_mass, from_direction, perp, rotate, InverseMasses, Vec2};
-use crate::lanes::{F64x8, Real};
-use crate::status::{self, check, Invalid, Status};
+use crate::kernel::{self, Col, Group};
+use crate::physics::geometry::{barrier, collision_matrix, cross, finite_mass, from_direction, perp, rotate, InverseMasses, Vec2};
+use crate::physics::status::{self, check, Invalid, Status};
+use crate::simd::fastmath::FastTrig;
+use crate::simd::lanes::{F64x8, Real};
 use num_traits::Zero;
 
 /// |sin theta| below this leaves the pre-impact speeds undetermined (§4, §10); with one known
@@ -130,7 +131,7 @@ pub struct Trig<T = f64> {
     pub ce: T,
 }
 
-impl<T: Real> Trig<T> {
+impl<T: FastTrig> Trig<T> {
     #[inline(always)]
     pub fn new(theta: T, theta_e: T) -> Self {
         let (st, ct) = theta.sin_cos();
@@ -323,18 +324,18 @@ pub struct Kernel<'a> {
     contact: Contact,
 }
 
-impl batch::Kernel<{ EnergyOutput::LEN }> for Kernel<'_> {
+impl kernel::Kernel<{ EnergyOutput::LEN }> for Kernel<'_> {
     const LANES: bool = true;
 
     #[inline(always)]
     fn sample(&self, i: usize) -> ([f64; EnergyOutput::LEN], Status) {
-        let (o, s) = solve(&EnergyInput::from_array(&batch::row(self.cols, i)), self.contact);
+        let (o, s) = solve(&EnergyInput::from_array(&kernel::row(self.cols, i)), self.contact);
         (o.to_array(), s)
     }
 
     #[inline(always)]
     fn group(&self, i: usize, g: &mut Group<{ EnergyOutput::LEN }>) {
-        let inp = EnergyInput::from_array(&batch::row_lanes(self.cols, i));
+        let inp = EnergyInput::from_array(&kernel::row_lanes(self.cols, i));
         let trig = Trig::new(inp.theta, inp.theta_e);
         // The status rules of `solve_valid`, lane by lane; invalid lanes go to `solve`.
         let valid = obviously_valid(&inp, self.contact);
@@ -354,8 +355,8 @@ impl batch::Kernel<{ EnergyOutput::LEN }> for Kernel<'_> {
     }
 }
 
-/// The batch kernel for `cols` in [`EnergyInput::NAMES`] order. Drive it with [`batch::run`]
-/// or [`batch::run_into`].
+/// The batch kernel for `cols` in [`EnergyInput::NAMES`] order. Drive it with [`crate::batch::run`]
+/// or [`crate::batch::run_into`].
 pub fn kernel<'a>(cols: &'a [Col<'a>; EnergyInput::LEN], contact: Contact) -> Kernel<'a> {
     Kernel { cols, contact }
 }

@@ -1,7 +1,7 @@
 //! Planar vector helpers and the collision matrix (docs/model.md §1-§2), generic over [`Real`] so
 //! that one source serves one sample and a lane group.
 
-use crate::lanes::Real;
+use crate::simd::lanes::Real;
 use nalgebra::{Matrix2, Vector2};
 
 pub type Vec2<T = f64> = Vector2<T>;

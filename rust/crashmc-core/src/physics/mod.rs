@@ -1,0 +1,25 @@
+//! The impact-phase physics (docs/model.md §1–§8, §10), one sample or eight lanes at a time.
+//!
+//! * [`momentum`]: Brach's planar impulse-momentum method (§3);
+//! * [`energy`]: the generalized CRASH3 energy method (§4);
+//! * [`crush`]: Campbell crush energy and the crush centroid (§6);
+//! * [`stiffness`]: A, B, G from barrier or energy lines (§7);
+//! * [`crash3`]: the energy method driven from two crush profiles (§4 + §6);
+//! * [`nondim`]: the non-dimensional model and energy partition (§8);
+//! * [`geometry`]: frames, faces and the contact geometry;
+//! * [`status`]: per-sample status codes and input-validation errors (§10).
+//!
+//! Each model offers its kernel through [`crate::kernel::Kernel`]; nothing here knows the
+//! drivers that run it.
+
+#[macro_use]
+pub(crate) mod record;
+
+pub mod crash3;
+pub mod crush;
+pub mod energy;
+pub mod geometry;
+pub mod momentum;
+pub mod nondim;
+pub mod status;
+pub mod stiffness;
