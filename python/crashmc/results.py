@@ -3,7 +3,9 @@
 Every field is in SI units (m/s, rad, rad/s, J, kg, m, N s). ``status`` holds
 :class:`crashmc.Status` codes; fields that a sample's status makes meaningless are NaN.
 Fields left out by a call's ``outputs=`` selection are None.
-The field lists equal the Rust core's output columns (checked by the test suite).
+The core owns the column layout: :func:`columns` reads a model result's names and order from
+it; the fields are written out here for static types and completion, and the test suite checks
+that they are the core's names.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from typing import Any, Union
 
 import numpy as np
 
+from crashmc import _core
 from crashmc.status import is_valid
 
 Array = Union[np.ndarray, float]
@@ -20,7 +23,11 @@ Array = Union[np.ndarray, float]
 
 def columns(cls: type) -> list[str]:
     """The output fields of a result type, in the core's order, ``status`` last (its
-    ``warnings`` are no column)."""
+    ``warnings`` are no column): a model result's from the core's output names, another's
+    from its fields."""
+    core = CORE_OUTPUTS.get(cls)
+    if core is not None:
+        return [*core, "status"]
     return [f.name for f in fields(cls) if f.name != "warnings"]
 
 
@@ -218,3 +225,12 @@ class Stiffness(_Result):
     def __iter__(self):
         """Unpacks as ``A, B, G = stiffness_from_...(...)``."""
         return iter((self.A, self.B, self.G))
+
+
+#: each model result's output columns as the core names and orders them
+CORE_OUTPUTS: dict[type, tuple[str, ...]] = {
+    MomentumResult: tuple(_core.MOMENTUM_OUTPUTS),
+    EnergyResult: tuple(_core.ENERGY_OUTPUTS),
+    Crash3Result: tuple(_core.CRASH3_OUTPUTS),
+    NondimResult: tuple(_core.NONDIM_OUTPUTS),
+}

@@ -54,8 +54,8 @@ def load_case(name: str) -> Case:
 
 # ---- solve ------------------------------------------------------------------------------------
 
-#: the energy method's outputs that its speed recovery determines (§4)
-SPEED_ROWS = ("v1", "v2", "v1x_after", "v1y_after", "v2x_after", "v2y_after")
+#: the rows of the energy method's outputs that its speed recovery determines (§4)
+SPEED_ROWS = tuple(f for f in SOLVE_ROWS if f in crashmc._core.SPEED_OUTPUTS)
 
 
 def _solve_rows(case: Case, out: dict) -> list[tuple[str, str, str, Any, Any]]:

@@ -52,26 +52,9 @@ FIELDS = {
 }
 #: parts of a reconstruction's derived run-out values ("runout2.speed"), by unit kind
 RUNOUT_PARTS = {"speed": "speed", "model_speed": "speed", "model_direction": "angle"}
-SOLVE_ROWS = (
-    "v1",
-    "v2",
-    "v1x_after",
-    "v1y_after",
-    "v2x_after",
-    "v2y_after",
-    "omega1_after",
-    "omega2_after",
-    "delta_v1",
-    "delta_v2",
-    "energy_loss",
-    "pdof_x",
-    "closing_speed_before",
-    "closing_speed_after",
-    "closing_vx",
-    "closing_vy",
-    "separation_vx",
-    "separation_vy",
-)
+#: the rows of ``crashmc solve``: the pre-impact speeds (the energy method's outputs, the
+#: momentum method's inputs), then the outputs both methods give, in the core's momentum order
+SOLVE_ROWS = ("v1", "v2", *(o for o in crashmc._core.MOMENTUM_OUTPUTS if o in crashmc._core.ENERGY_OUTPUTS))
 
 
 def show(value: float, kind: str, system: str) -> float:

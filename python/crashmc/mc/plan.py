@@ -26,42 +26,21 @@ from crashmc.status import Status
 
 MODELS = ("crash3", "energy", "momentum")
 PROFILE_INPUTS = ("depths1", "positions1", "depths2", "positions2")
-DEFAULT_OUTPUTS = {
-    "crash3": (
-        "delta_v1",
-        "delta_v2",
-        "v1",
-        "v2",
-        "energy",
-        "energy1",
-        "energy2",
-        "bes1",
-        "bes2",
-        "closing_speed_before",
-        "omega1_after",
-        "omega2_after",
-    ),
-    "energy": ("delta_v1", "delta_v2", "v1", "v2", "closing_speed_before", "omega1_after", "omega2_after"),
-    "momentum": (
-        "delta_v1",
-        "delta_v2",
-        "energy_loss",
-        "pdof_x",
-        "v1x_after",
-        "v1y_after",
-        "v2x_after",
-        "v2y_after",
-        "omega1_after",
-        "omega2_after",
-    ),
-}
 #: Outputs a reconstruction reports (the Posterior's summary): what the weighted engine of
 #: crashmc.infer follows over every proposal by default, beside the uncertain inputs and the
-#: outputs the evidence reads.
+#: outputs the evidence reads. Names of the core's output columns (Plan.core_model().output_names).
 RECONSTRUCTION_OUTPUTS = {
     "crash3": ("delta_v1", "delta_v2", "v1", "v2", "energy", "energy1", "energy2", "bes1", "bes2"),
     "energy": ("delta_v1", "delta_v2", "v1", "v2", "closing_speed_before"),
     "momentum": ("delta_v1", "delta_v2", "energy_loss", "pdof_x"),
+}
+#: the post-impact yaw rates, which every model gives
+_YAW_AFTER = ("omega1_after", "omega2_after")
+#: Outputs mc.run tracks by default: the reconstruction's, then the post-impact motion.
+DEFAULT_OUTPUTS = {
+    "crash3": RECONSTRUCTION_OUTPUTS["crash3"] + ("closing_speed_before", *_YAW_AFTER),
+    "energy": RECONSTRUCTION_OUTPUTS["energy"] + _YAW_AFTER,
+    "momentum": RECONSTRUCTION_OUTPUTS["momentum"] + ("v1x_after", "v1y_after", "v2x_after", "v2y_after", *_YAW_AFTER),
 }
 # inputs that may be left out, with their defaults (none changes the answer unannounced: no
 # pre-impact yaw, no sideswipe, no known speed)
@@ -141,11 +120,7 @@ class Plan:
 
     def core_model(self) -> _core.Model:
         """The core's model."""
-        if self.model == "crash3":
-            return _core.Model.crash3(*(getattr(_core.Face, f.upper()) for f in self.faces))
-        if self.model == "energy":
-            return _core.Model.energy(_core.Contact.SIDESWIPE if self.mode == "sideswipe" else _core.Contact.PINNED)
-        return _core.Model.momentum(getattr(_core.RatioMode, self.mode.upper()))
+        return core_model(self.model, self.mode, self.faces)
 
     def core_parts(self) -> tuple:
         """The core's model, scalar inputs by name (those not in a pair), pairs and profiles:
@@ -332,7 +307,7 @@ def make_plan(
                 profiles[PROFILE_INPUTS.index("positions" + i)].mean
             ):
                 raise InputError("depths" + i, "must have as many points as positions" + i, show_value=False)
-    all_out = _output_names(model, mode)
+    all_out = core_model(model, mode, faces).output_names
     if outputs is None:
         outputs = DEFAULT_OUTPUTS[model]
     elif outputs == "all":
@@ -453,7 +428,12 @@ def _model_inputs(model: str, inputs: dict) -> tuple[str, tuple[str, ...], list[
     return (forms[0] if forms else "mu_frac"), (), list(_core.MOMENTUM_INPUTS)
 
 
-def _output_names(model: str, mode: str) -> list[str]:
+def core_model(model: str, mode: str, faces: Sequence[str] = ("front", "front")) -> _core.Model:
+    """The core's model: ``mode`` is the momentum method's ratio form or the energy method's
+    contact, ``faces`` crash3's crushed faces. Its ``output_names`` are the study's output
+    columns (crash3's with the derived BES)."""
     if model == "crash3":
-        return list(_core.CRASH3_OUTPUTS) + ["bes1", "bes2"]
-    return list(_core.ENERGY_OUTPUTS if model == "energy" else _core.MOMENTUM_OUTPUTS)
+        return _core.Model.crash3(*(getattr(_core.Face, f.upper()) for f in faces))
+    if model == "energy":
+        return _core.Model.energy(_core.Contact.SIDESWIPE if mode == "sideswipe" else _core.Contact.PINNED)
+    return _core.Model.momentum(getattr(_core.RatioMode, mode.upper()))
