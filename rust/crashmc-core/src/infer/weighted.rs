@@ -17,7 +17,8 @@ use core::ops::Range;
 
 use rayon::prelude::*;
 
-use super::{Buffers, Item, Problem};
+use crate::infer::evidence::Item;
+use crate::infer::problem::{Buffers, Problem};
 use crate::mc::rng::{splitmix64, LaneRng};
 use crate::mc::run::per_worker;
 use crate::mc::study::{draw_tile, pilot_range};

@@ -12,6 +12,9 @@
 //! Each model offers its kernel through [`crate::kernel::Kernel`]; nothing here knows the
 //! drivers that run it.
 
+/// Standard gravity g (m/s²), §1: the one value the core and, through the binding, Python use.
+pub const G: f64 = 9.80665;
+
 #[macro_use]
 pub(crate) mod record;
 

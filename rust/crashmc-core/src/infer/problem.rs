@@ -1,0 +1,196 @@
+//! A reconstruction problem: the prior's study, the evidence's own inputs and items, and the
+//! particle record they are evaluated into ([`RecordLayout`]).
+
+use rayon::prelude::*;
+
+use crate::infer::evidence::{Dims, Item};
+use crate::mc::dist::phi;
+use crate::mc::study::Scratch;
+use crate::mc::{Sampler, Study, StudyError, Tile, MAX_IN, TILE};
+use crate::simd::lanes::LaneBuf;
+use crate::Status;
+
+/// Slots per evidence item in a particle's record: log L_k, two predictive CDF values
+/// (NaN when unused), three derived values (NaN when unused). While the particles move, the
+/// CDF slots hold the standardized residuals r they are Φ(−r) of ([`Smc::records`] applies
+/// Φ): only the records handed out need them.
+pub const ITEM_SLOTS: usize = 6;
+
+/// A reconstruction problem: the study (model and prior), the evidence's own inputs, the
+/// items, and the statuses whose samples the posterior admits.
+#[derive(Clone, Debug)]
+pub struct Problem {
+    pub study: Study,
+    pub aux: Sampler,
+    pub items: Vec<Item>,
+    pub accept: [bool; Status::ALL.len()],
+    n_inputs: usize,
+    n_outputs: usize,
+}
+
+impl Problem {
+    /// Checks every item's columns against the model and the evidence inputs, and its
+    /// parameters; errors name the item (`evidence[k]`) and the rule.
+    pub fn new(study: Study, aux: Sampler, items: Vec<Item>, accept: [bool; Status::ALL.len()]) -> Result<Problem, StudyError> {
+        let (n_inputs, n_outputs) = (study.model.input_names().len(), study.model.output_names().len());
+        let (n_aux, n_profiles) = (aux.scalars.len(), aux.profiles.len());
+        if n_aux > MAX_IN {
+            return Err(StudyError::option(
+                "evidence",
+                format!("has {n_aux} evidence inputs; at most {MAX_IN} (a run-out has 2, a crush-energy item 4)"),
+            ));
+        }
+        let dims = Dims { n_inputs, n_outputs, n_aux, n_profiles };
+        for (k, item) in items.iter().enumerate() {
+            item.check(k, dims)?;
+        }
+        Ok(Problem { study, aux, items, accept, n_inputs, n_outputs })
+    }
+
+    /// Latent coordinates of a particle: the study's normals, its uniforms, the evidence
+    /// inputs' normals and uniforms.
+    pub fn dim(&self) -> usize {
+        let s = &self.study.sampler;
+        s.normals() + s.uniforms() + self.aux.normals() + self.aux.uniforms()
+    }
+
+    pub fn n_inputs(&self) -> usize {
+        self.n_inputs
+    }
+
+    pub fn n_outputs(&self) -> usize {
+        self.n_outputs
+    }
+
+    pub fn n_aux(&self) -> usize {
+        self.aux.scalars.len()
+    }
+
+    /// Values per particle record: inputs, outputs, evidence inputs, then log L, the status
+    /// and [`ITEM_SLOTS`] per item.
+    pub fn record_len(&self) -> usize {
+        self.n_inputs + self.n_outputs + self.n_aux() + 2 + ITEM_SLOTS * self.items.len()
+    }
+
+    /// Offset of log L in a record.
+    pub fn ll_at(&self) -> usize {
+        self.n_inputs + self.n_outputs + self.n_aux()
+    }
+}
+
+/// Per-thread buffers of an evaluation: the tile's draws, inputs and outputs, the evidence
+/// inputs, and per particle log L and its items' slots ([`ITEM_SLOTS`] each; item-major
+/// columns of [`TILE`]: slot j of item k at (k · ITEM_SLOTS + j) · TILE).
+pub(crate) struct Buffers {
+    pub(crate) sc: Scratch,
+    pub(crate) aux: Tile,
+    pub(crate) az: LaneBuf,
+    pub(crate) au: LaneBuf,
+    pub(crate) ll: Vec<f64>,
+    pub(crate) slots: Vec<f64>,
+    /// a crush profile's depths and positions for one particle
+    pub(crate) points: (Vec<f64>, Vec<f64>),
+}
+
+impl Problem {
+    pub(crate) fn buffers(&self) -> Buffers {
+        let (az, au) = self.aux.latent_buffers();
+        Buffers {
+            sc: self.study.scratch(),
+            aux: self.aux.tile(),
+            az,
+            au,
+            ll: vec![0.0; TILE],
+            slots: vec![f64::NAN; TILE * ITEM_SLOTS * self.items.len()],
+            points: (Vec::new(), Vec::new()),
+        }
+    }
+
+    /// Evaluates `m` ≤ [`TILE`] particles, `z` row-major (`dim` a row): the tile's inputs and
+    /// outputs, and each particle's log L and item slots, into `b`.
+    pub(crate) fn evaluate_tile(&self, z: &[f64], m: usize, b: &mut Buffers) {
+        let d = self.dim();
+        let s = &self.study.sampler;
+        let (nz, nu, anz, anu) = (s.normals(), s.uniforms(), self.aux.normals(), self.aux.uniforms());
+        // transpose into the samplers' latent columns; lanes past m: z = 0 (the median)
+        let col = |buf: &mut [f64], c: usize, off: usize, uniform: bool| {
+            let out = &mut buf[c * TILE..(c + 1) * TILE];
+            for (i, x) in out.iter_mut().enumerate() {
+                let v = if i < m { z[i * d + off] } else { 0.0 };
+                *x = if uniform { phi(v) } else { v };
+            }
+        };
+        for c in 0..nz {
+            col(&mut b.sc.z, c, c, false);
+        }
+        for c in 0..nu {
+            col(&mut b.sc.u, c, nz + c, true);
+        }
+        for c in 0..anz {
+            col(&mut b.az, c, nz + nu + c, false);
+        }
+        for c in 0..anu {
+            col(&mut b.au, c, nz + nu + anz + c, true);
+        }
+        s.fill(&b.sc.z, &b.sc.u, &mut b.sc.tile);
+        self.study.solve_tile(m, &mut b.sc, true);
+        self.aux.fill(&b.az, &b.au, &mut b.aux);
+        self.evaluate_items(m, b, true);
+    }
+
+    /// Writes particle `i` of the evaluated tile in `b` as a record.
+    pub(crate) fn write_record(&self, b: &Buffers, i: usize, row: &mut [f64]) {
+        let (ni, no, na) = (self.n_inputs, self.n_outputs, self.n_aux());
+        for (k, x) in row[..ni].iter_mut().enumerate() {
+            *x = b.sc.tile.inputs[k * TILE + i];
+        }
+        for (k, x) in row[ni..ni + no].iter_mut().enumerate() {
+            *x = b.sc.outputs[k * TILE + i];
+        }
+        for (k, x) in row[ni + no..ni + no + na].iter_mut().enumerate() {
+            *x = b.aux.inputs[k * TILE + i];
+        }
+        let at = ni + no + na;
+        row[at] = b.ll[i];
+        row[at + 1] = f64::from(b.sc.status[i]);
+        let w = ITEM_SLOTS * self.items.len();
+        for (j, x) in row[at + 2..at + 2 + w].iter_mut().enumerate() {
+            *x = b.slots[j * TILE + i];
+        }
+    }
+
+    /// Evaluates particles `z` (row-major) into `rec` on the current rayon pool, a tile per
+    /// task.
+    pub fn evaluate(&self, z: &[f64], rec: &mut [f64]) {
+        let (d, r) = (self.dim(), self.record_len());
+        let n = rec.len() / r;
+        debug_assert_eq!(z.len(), n * d);
+        rec.par_chunks_mut(TILE * r).enumerate().for_each_init(
+            || self.buffers(),
+            |b, (t, chunk)| {
+                let m = chunk.len() / r;
+                let zt = if d == 0 { &[][..] } else { &z[t * TILE * d..(t * TILE + m) * d] };
+                self.evaluate_tile(zt, m, b);
+                for (i, row) in chunk.chunks_exact_mut(r).enumerate() {
+                    self.write_record(b, i, row);
+                }
+            },
+        );
+    }
+
+    /// `rec` with Φ(−r) in place of each residual r ([`ITEM_SLOTS`]).
+    pub fn finish_records(&self, rec: &mut [f64]) {
+        let (r, at) = (self.record_len(), self.ll_at());
+        let which: Vec<[bool; 2]> = self.items.iter().map(Item::residual_slots).collect();
+        rec.par_chunks_mut(r).for_each(|row| {
+            for (k, w) in which.iter().enumerate() {
+                let slot = at + 2 + k * ITEM_SLOTS;
+                for j in 0..2 {
+                    if w[j] {
+                        row[slot + 1 + j] = phi(-row[slot + 1 + j]);
+                    }
+                }
+            }
+        });
+    }
+}
