@@ -296,16 +296,16 @@ def test_finding13_differences_of_angles_wrap_and_of_zeros_use_their_kind():
 
 
 def _scene_figures(capsys, monkeypatch, tmp_path, name, units):
-    from crashmc import plots
+    from crashmc import figures
 
     figs = {}
-    real = plots.save
+    real = figures.save
 
     def keep(fig, folder, fname, **kw):
         figs[fname] = fig
         return real(fig, folder, fname, **kw)
 
-    monkeypatch.setattr(plots, "save", keep)
+    monkeypatch.setattr(figures, "save", keep)
     code, _, err = run(capsys, "solve", name, "--units", units, "--out", tmp_path / name, "--force")
     assert code == 0, err
     return figs["scene"]

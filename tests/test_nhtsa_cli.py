@@ -164,16 +164,16 @@ def test_finding12_nhtsa_json_agrees_with_the_text(capsys):
 
 def test_finding12_nhtsa_figures_plot_what_the_json_says(capsys, tmp_path, monkeypatch):
     pytest.importorskip("matplotlib")
-    from crashmc import plots
+    from crashmc.figures import nhtsa as nhtsa_figures
 
     saved = {}
-    real = plots.save
+    real = nhtsa_figures.save
 
     def keep(fig, folder, name, **kw):
         saved[name] = fig
         return real(fig, folder, name, **kw)
 
-    monkeypatch.setattr(plots, "save", keep)
+    monkeypatch.setattr(nhtsa_figures, "save", keep)
     code, out, _ = _run(capsys, "nhtsa", "7292", "--units", "us", "--json", "--out", str(tmp_path))
     assert code == 0
     payload = json.loads(out)

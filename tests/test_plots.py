@@ -17,7 +17,8 @@ matplotlib = pytest.importorskip("matplotlib")
 matplotlib.use("Agg")
 
 import crashmc  # noqa: E402
-from crashmc import mc, plots, units  # noqa: E402
+from crashmc import figures, mc, units  # noqa: E402
+from crashmc.impact import partition_scale  # noqa: E402
 from crashmc.mc.example import example_inputs  # noqa: E402
 from crashmc.pdof import heading  # noqa: E402
 
@@ -120,7 +121,7 @@ def test_figures_are_saved_with_provenance(tmp_path):
     v = crashmc.__version__
     r = mc.run("crash3", example_inputs(), n=20_000, seed=2)
     _check(
-        plots.save(plots.mc_histograms(r), tmp_path, "hist", version=v, case="ill", seed=2, samples=r.n),
+        figures.save(figures.mc_histograms(r), tmp_path, "hist", version=v, case="ill", seed=2, samples=r.n),
         "case ill",
         "seed 2",
         "20,000 samples",
@@ -129,7 +130,9 @@ def test_figures_are_saved_with_provenance(tmp_path):
     g = dict(x1=float(c3.x1), y1=float(c3.y1), x2=float(c3.x2), y2=float(c3.y2), theta=ILL["theta"])
     dims = [(ILL["width1"], ILL["a1"], ILL["b1"]), (ILL["width2"], ILL["a2"], ILL["b2"])]
     prof = [(ILL["depths1"], ILL["positions1"], "front"), (ILL["depths2"], ILL["positions2"], "front")]
-    _check(plots.save(plots.scene(g, c3, dims=dims, profiles=prof, system="metric"), tmp_path, "scene", version=v, case="ill"))
+    _check(
+        figures.save(figures.scene(g, c3, dims=dims, profiles=prof, system="metric"), tmp_path, "scene", version=v, case="ill")
+    )
     idx = mc.sobol_indices(
         "energy",
         dict(GEO, energy=mc.Uniform(4e4, 1.2e5), theta_e=mc.Normal(-0.6, 0.05), e=0.1),
@@ -137,9 +140,9 @@ def test_figures_are_saved_with_provenance(tmp_path):
         seed=1,
         outputs=("delta_v1",),
     )
-    fig = plots.sensitivity(idx, "delta_v1")
+    fig = figures.sensitivity(idx, "delta_v1")
     assert fig.axes[0].get_title() == "what drives delta_v1"
-    plots.save(fig, tmp_path, "sobol", version=v, case="sens")
+    figures.save(fig, tmp_path, "sobol", version=v, case="sens")
     assert not list(tmp_path.glob(".*tmp*"))
 
 
@@ -151,7 +154,7 @@ def test_mc_histograms_of_a_momentum_study():
     the ones it tracks (this used to raise KeyError 'v1')."""
     r = mc.run("momentum", dict(LINEAR, v1=mc.Normal(15, 1), e=mc.Uniform(0.0, 0.3)), n=2000, seed=1)
     assert "v1" not in r.outputs
-    fig = plots.mc_histograms(r, system="metric")
+    fig = figures.mc_histograms(r, system="metric")
     titles = [ax.get_title() for ax in fig.axes]
     assert len(titles) == 2 and titles[0].startswith("ΔV") and "energy dissipated" in titles[1]
     assert all(f"{r.count('delta_v1'):,} of 2,000 samples" in t for t in titles)
@@ -160,14 +163,14 @@ def test_mc_histograms_of_a_momentum_study():
     med = r.quantile("delta_v1", 0.5) / units.KPH
     assert legend[0].startswith(f"vehicle 1: median {med:,.1f}") and legend[0].endswith("km/h")
     with pytest.raises(KeyError, match="v1"):
-        plots.mc_histograms(r, outputs=[("v1", "v2")])
+        figures.mc_histograms(r, outputs=[("v1", "v2")])
 
 
 def test_mc_histograms_of_constant_inputs_draw_a_line_not_a_histogram():
     """A study without uncertainty (e.g. `crashmc mc published_4_1`): every sample is the same."""
     geo, r0, _, (v1, v2), theta_n = _published_momentum()
     r = mc.run("momentum", dict(geo, v1=v1, v2=v2, theta_n=theta_n, e=0.0, mu_frac=1.0), n=500, seed=0)
-    fig = plots.mc_histograms(r)
+    fig = figures.mc_histograms(r)
     legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert legend[0] == f"vehicle 1: every sample {float(r0.delta_v1) / units.MPH:.1f} mph (no spread)"
     lo, hi = fig.axes[0].get_xlim()
@@ -178,7 +181,7 @@ def test_mc_histograms_say_how_many_samples_and_which_were_flagged():
     r = mc.run("crash3", example_inputs(), n=20_000, seed=2)
     flagged = {k: v for k, v in r.status_counts.items() if v and k != "ok"}
     assert flagged, "the illustrative study has flagged samples"
-    fig = plots.mc_histograms(r, system="us")
+    fig = figures.mc_histograms(r, system="us")
     sup = fig._suptitle.get_text()
     for name, count in flagged.items():
         assert f"{name} {count:,} (left out of the histograms)" in sup
@@ -201,7 +204,7 @@ def test_mc_histograms_of_ill_conditioned_speeds():
     )
     n_ill = r.status_counts["ill_conditioned"]
     assert n_ill > 0
-    fig = plots.mc_histograms(r)
+    fig = figures.mc_histograms(r)
     assert f"ill_conditioned {n_ill:,} (in the ΔV histograms, left out of the speed statistics)" in fig._suptitle.get_text()
     assert r.count("v1") < r.count("delta_v1")
     assert f"{r.count('v1'):,} of 4,000" in fig.axes[1].get_title()
@@ -234,7 +237,7 @@ def test_sweep_over_theta_marks_the_ill_conditioned_band():
     r = crashmc.energy(**dict(geo, theta=grid), energy=energy, theta_e=theta_e, e=e)
     ill = np.isin(r.status, [crashmc.Status.ILL_CONDITIONED, crashmc.Status.SINGULAR_HEADING])
     assert ill.any()
-    fig = plots.sweep(grid, r, theta_e=theta_e, over="theta", marker=geo["theta"], system="si")
+    fig = figures.sweep(grid, r, theta_e=theta_e, over="theta", marker=geo["theta"], system="si")
     a, b, c = fig.axes[:3]
     hatched = _bands(b, hatch="///")
     assert hatched, "the ill-conditioned band is drawn"
@@ -253,7 +256,7 @@ def test_sweep_over_theta_marks_the_ill_conditioned_band():
 def test_sweep_over_theta_e_shades_the_physical_band_and_plots_post_impact_headings():
     geo, energy, theta_e, e = _published_energy()
     grid, r = crashmc.sweep_theta_e(**geo, energy=energy, e=e, points=361)
-    fig = plots.sweep(grid, r, theta_e=theta_e, system="metric")
+    fig = figures.sweep(grid, r, theta_e=theta_e, system="metric")
     a, b, c = fig.axes[:3]
     assert a.get_ylabel() == b.get_ylabel() == "speed (km/h)"
     assert not _bands(b, hatch="///")  # theta = -150°: well conditioned everywhere
@@ -273,7 +276,7 @@ def test_sweep_over_theta_e_shades_the_physical_band_and_plots_post_impact_headi
 def test_sweep_of_crash3_clips_and_marks_the_tan2_alpha_poles():
     grid = np.linspace(0.0, 2 * math.pi, 361)
     r = _crash3(grid)
-    fig = plots.sweep(grid, r, theta_e=ILL["theta_e"], system="us")
+    fig = figures.sweep(grid, r, theta_e=ILL["theta_e"], system="us")
     a, b = fig.axes[:2]
     labels = [t for t in a.texts if t.get_text() == "force parallel to a face"]
     xs = sorted(t.xy[0] for t in labels)
@@ -295,7 +298,7 @@ def test_sweep_rejects_an_unknown_axis():
     geo, energy, theta_e, e = _published_energy()
     grid, r = crashmc.sweep_theta_e(**geo, energy=energy, e=e, points=19)
     with pytest.raises(ValueError, match="over"):
-        plots.sweep(grid, r, over="pdof")
+        figures.sweep(grid, r, over="pdof")
 
 
 # ---- scene, crush profile, stiffness ------------------------------------------------------------
@@ -303,7 +306,7 @@ def test_sweep_rejects_an_unknown_axis():
 
 def test_scene_of_a_momentum_result_labels_speeds_axes_and_the_impulse():
     geo, r, dims, speeds, theta_n = _published_momentum()
-    fig = plots.scene(geo, r, dims=dims, theta_n=theta_n, speeds=speeds, system="us")
+    fig = figures.scene(geo, r, dims=dims, theta_n=theta_n, speeds=speeds, system="us")
     ax = fig.axes[0]
     texts = _texts(fig)
     for want in ("20.0 mph before", "40.0 mph before", "n", "t", "20 mph"):
@@ -314,14 +317,14 @@ def test_scene_of_a_momentum_result_labels_speeds_axes_and_the_impulse():
     assert any("PDOF_x -82.9°" in t for t in texts)  # published table 4-2: PDOF_x = -82.933°
     assert any("theta_n 6.1°" in t for t in texts)
     # without the speeds a momentum scene says what is missing instead of failing
-    fig = plots.scene(geo, r, dims=dims, system="si")
+    fig = figures.scene(geo, r, dims=dims, system="si")
     assert any("speeds=(v1, v2)" in t for t in _texts(fig))
     assert fig.axes[0].get_xlabel().startswith("x (m)")
 
 
 def test_scene_scale_bar_matches_the_arrows():
     geo, r, dims, speeds, theta_n = _published_momentum()
-    fig = plots.scene(geo, r, dims=dims, speeds=speeds, system="us")
+    fig = figures.scene(geo, r, dims=dims, speeds=speeds, system="us")
     ax = fig.axes[0]
     bar = [ln for ln in ax.get_lines() if ln.get_linewidth() == 3][0]
     bar_len = np.ptp(bar.get_xdata())
@@ -334,7 +337,7 @@ def test_scene_scale_bar_matches_the_arrows():
 
 def test_crush_profile_marks_the_centroid_and_warns_beyond_45_degrees():
     d, w = ILL["depths1"], ILL["positions1"]
-    fig = plots.crush_profile(d, w, "front", width=ILL["width1"], a=ILL["a1"], b=ILL["b1"], alpha=math.radians(20), system="si")
+    fig = figures.crush_profile(d, w, "front", width=ILL["width1"], a=ILL["a1"], b=ILL["b1"], alpha=math.radians(20), system="si")
     ax = fig.axes[0]
     star = [ln for ln in ax.get_lines() if ln.get_label().startswith("crush-area centroid")][0]
     cen = crashmc.contact_point(d, w, face="front", width=ILL["width1"], a=ILL["a1"], b=ILL["b1"])
@@ -342,7 +345,7 @@ def test_crush_profile_marks_the_centroid_and_warns_beyond_45_degrees():
     texts = _texts(fig)
     assert "α = 20.0°" in texts and not any("beyond 45°" in t for t in texts)
     assert "C1 = 0.12 m" in texts  # depths in the crush unit of SI: m
-    fig = plots.crush_profile(
+    fig = figures.crush_profile(
         d, w, "right", width=1.75, a=1.75, b=2.55, alpha=math.radians(55), contact=(0.7, 0.5), system="metric"
     )
     texts = _texts(fig)
@@ -355,7 +358,7 @@ def test_figures_take_the_clis_arguments():
     """The calls of `crashmc solve` for a crush case: crash3's body-frame centroid, an explicit
     contact point (or None), a title; stiffness given as a barrier line, an energy line or A, B."""
     r = _crash3()
-    fig = plots.crush_profile(
+    fig = figures.crush_profile(
         ILL["depths2"],
         ILL["positions2"],
         "front",
@@ -380,16 +383,16 @@ def test_figures_take_the_clis_arguments():
         dict(kind="ab"),
         dict(kind="ab", mass=1500.0, width=1.7),
     ):
-        fig = plots.stiffness(A=A, B=B, system="si", title="vehicle 2: stiffness", **kw)
+        fig = figures.stiffness(A=A, B=B, system="si", title="vehicle 2: stiffness", **kw)
         box = [t.get_text() for t in fig.axes[0].texts if "A = " in t.get_text()][0]
         assert f"A = {A:,.4g} N/m" in box and f"G = A²/2B = {G:,.4g} N" in box, kw
     with pytest.raises(ValueError, match="kind"):
-        plots.stiffness(kind="spring", A=A, B=B)
+        figures.stiffness(kind="spring", A=A, B=B)
 
 
 def test_stiffness_lines_annotate_A_B_G_in_the_chosen_units():
     A, B, G = (float(v) for v in crashmc.stiffness_from_barrier(1500.0, 2.2, 22.0, 1.7))
-    fig = plots.stiffness(kind="barrier", A=A, B=B, mass=1500.0, width=1.7, points=[(0.5, 13.4)], system="us")
+    fig = figures.stiffness(kind="barrier", A=A, B=B, mass=1500.0, width=1.7, points=[(0.5, 13.4)], system="us")
     ax = fig.axes[0]
     box = [t.get_text() for t in ax.texts if "A = " in t.get_text()][0]
     assert f"A = {A / units.LBF_PER_IN:,.4g} lbf/in" in box and f"B = {B / units.LBF_PER_IN2:,.4g} lbf/in²" in box
@@ -398,7 +401,7 @@ def test_stiffness_lines_annotate_A_B_G_in_the_chosen_units():
     assert ax.get_xlabel() == "residual crush (in)" and ax.get_ylabel() == "impact speed (mph)"
     line = [ln for ln in ax.get_lines() if ln.get_label() == "stiffness line"][0]
     assert line.get_ydata()[0] == pytest.approx(2.2 / units.MPH)
-    fig = plots.stiffness(kind="energy", A=A, B=B, system="metric")
+    fig = figures.stiffness(kind="energy", A=A, B=B, system="metric")
     ax = fig.axes[0]
     assert ax.get_xlabel() == "residual crush (cm)" and ax.get_ylabel() == "√(2E/L) (√N)"
     box = [t.get_text() for t in ax.texts if "A = " in t.get_text()][0]
@@ -418,14 +421,14 @@ def test_energy_partition_thesis_example_normalization():
     """The thesis's example (identical 3500 lb vehicles, k = h = 4 ft, E_R = 10,000 lbf·ft):
     the dissipated line is E_R, and every branch is crashmc.nondimensional's value (units of
     m1 s_before²) times E_R / (½ M̄eff (1 - e²)) = 8 E_R (M̄eff = 1/4, e = 0)."""
-    fig = plots.energy_partition_thesis_example(system="us")
+    fig = figures.energy_partition_thesis_example(system="us")
     lines = _partition_lines(fig)
     s, loss = lines["dissipated (sum of the P branches)"]
     assert s.min() == -2.0 and s.max() == 1.0 and fig.axes[0].get_xlim() == (-2.0, 1.0)
     np.testing.assert_allclose(loss, 10_000.0, rtol=1e-12)
     assert "lbf·ft" in fig.axes[0].get_ylabel()
     nd = crashmc.nondimensional(1.0, 1.0, 1.0, 0.0, s)
-    assert plots.partition_scale(1.0, 1.0, 1.0, 0.0) == pytest.approx(1 / 8)
+    assert partition_scale(1.0, 1.0, 1.0, 0.0) == pytest.approx(1 / 8)
     for name, label in (
         ("energy1p", "vehicle 1, point P"),
         ("energy2p", "vehicle 2, point P"),
@@ -438,14 +441,14 @@ def test_energy_partition_thesis_example_normalization():
     k = int(np.argmin(np.abs(s + 0.5)))
     assert lines["vehicle 1, point P"][1][k] == pytest.approx(5_000.0, rel=1e-9)
     # the same figure in kJ
-    lines = _partition_lines(plots.energy_partition_thesis_example(system="metric"))
+    lines = _partition_lines(figures.energy_partition_thesis_example(system="metric"))
     np.testing.assert_allclose(lines["dissipated (sum of the P branches)"][1], 10_000.0 * units.LBF_FT / 1000.0, rtol=1e-12)
 
 
 def test_energy_partition_is_in_units_of_the_dissipated_energy():
     m2, h1, h2, e = 1.2, 0.4, 0.9, 0.2
     sig = np.linspace(-1, 0, 11)
-    fig = plots.energy_partition(m2, h1, h2, e, sigma1=sig)
+    fig = figures.energy_partition(m2, h1, h2, e, sigma1=sig)
     lines = _partition_lines(fig)
     np.testing.assert_allclose(
         lines["vehicle 1, point P"][1] + lines["vehicle 2, point P"][1],
@@ -455,11 +458,11 @@ def test_energy_partition_is_in_units_of_the_dissipated_energy():
     np.testing.assert_allclose(lines["dissipated (sum of the P branches)"][1], 1.0, rtol=1e-12)
     nd = crashmc.nondimensional(m2, h1, h2, e, sig)
     scale = 0.5 * float(np.asarray(nd.m_eff).reshape(-1)[0]) * (1 - e * e)  # ½ M̄eff (1 - e²)
-    assert plots.partition_scale(m2, h1, h2, e) == pytest.approx(scale, rel=1e-12)
+    assert partition_scale(m2, h1, h2, e) == pytest.approx(scale, rel=1e-12)
     np.testing.assert_allclose(lines["vehicle 2, translation"][1], np.asarray(nd.energy2) / scale, rtol=1e-12)
     assert "dissipated energy E_R" in fig.axes[0].get_ylabel()
     # e = 1 dissipates nothing: the figure falls back to units of m1 s_before²
-    fig = plots.energy_partition(m2, h1, h2, 1.0, sigma1=sig)
+    fig = figures.energy_partition(m2, h1, h2, 1.0, sigma1=sig)
     assert "m1 s_before²" in fig.axes[0].get_ylabel() and "E_R" not in fig.axes[0].get_ylabel()
 
 

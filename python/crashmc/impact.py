@@ -16,7 +16,7 @@ from crashmc._arrays import ArrayLike, as_float_array, barrier_speeds, prepare, 
 from crashmc.errors import InputError
 from crashmc.results import EnergyResult, MomentumResult, NondimResult
 
-__all__ = ["momentum", "energy", "nondimensional"]
+__all__ = ["momentum", "energy", "nondimensional", "partition_scale"]
 
 
 def momentum(
@@ -210,3 +210,13 @@ def nondimensional(
     return solve(
         NondimResult, prep, out, outputs, lambda b, sel: _core.nondimensional(prep.columns, prep.n, threads_arg(threads), b, sel)
     )
+
+
+def partition_scale(m2_over_m1: float, hbar1: float, hbar2: float, e: float) -> float:
+    """E_R / (m1 s_before²): the non-dimensional dissipated energy of §8, ½ M̄eff (1 - e²).
+
+    A branch energy in units of the dissipated energy is ΔĒ / partition_scale, where ΔĒ is
+    :func:`nondimensional`'s value (units of m1 s_before²)."""
+    g1, g2 = 1.0 / (1.0 + hbar1), 1.0 / (1.0 + hbar2)
+    m_eff = g1 * m2_over_m1 * g2 / (g1 + m2_over_m1 * g2)
+    return 0.5 * m_eff * (1.0 - e * e)

@@ -521,7 +521,7 @@ def atomic_write(path: Path, text: str) -> None:
 
 def figures(d: Path, make: dict, **provenance) -> list[Path]:
     """Render each figure (PNG and SVG); without matplotlib, say so and skip them."""
-    from crashmc import plots
+    from crashmc import figures as plots
 
     try:
         plots._plt()

@@ -1,23 +1,18 @@
-"""Figures of a reconstruction: prior and posterior densities of the pre-impact speeds, a
-corner plot of the main quantities, and the evidence checks."""
+"""Figures of a reconstruction (:mod:`crashmc.infer`): prior and posterior densities of the
+pre-impact speeds, a corner plot of the main quantities, and the evidence checks."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from crashmc.figures._common import _plt
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+__all__ = ["checks", "corner", "keep_footer_strip", "speeds"]
 
 
 def keep_footer_strip(fig) -> None:
     """Keeps the bottom strip of a constrained-layout figure free for the provenance footer
-    that ``crashmc.plots.save`` writes."""
+    that :func:`crashmc.figures.save` writes."""
     engine = fig.get_layout_engine()
     if engine is not None:
         engine.set(rect=(0, 0.035, 1, 0.965))
