@@ -5,12 +5,19 @@ from __future__ import annotations
 import json
 import math
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from crashmc import units as u
+
+#: the repository's tools/: scripts kept outside the package (calibration, the both-methods
+#: example, the validation report) that tests import to check them
+TOOLS = Path(__file__).resolve().parents[1] / "tools"
+if str(TOOLS) not in sys.path:
+    sys.path.append(str(TOOLS))
 
 DATA = Path(__file__).parent / "data" / "published_cases.json"
 #: the fingerprint (size, SHA-256) of DATA's original, which is not shipped with the project

@@ -245,7 +245,7 @@ def calibration(n_truths: int, seed: int, *, n: int = 30_000):
     """Draws crashes from the crash3 prior, simulates a recorder's ΔV_1 (± 0.35 m/s) and ΔV_2
     (± 0.5 m/s) from each truth, reconstructs, and returns the posterior CDF of the truth for
     v1 and v2 (uniform when calibrated)."""
-    from crashmc.infer.calibration import run_calibration
+    from calibration import run_calibration
 
     return run_calibration(n_truths, seed, n=n)
 
@@ -357,7 +357,7 @@ def test_evidence_section_errors_name_the_line():
 
 
 def test_crush_energy_and_runout_together_are_narrower_than_either():
-    from crashmc.infer import example
+    import infer_example as example
 
     t = example.truth()
     ev = example.evidence(t)
@@ -374,9 +374,10 @@ BOTH = CASE.parent / "illustrative_both_methods.toml"
 
 
 def test_crush_energy_evidence_in_a_case_file_is_the_python_examples_reconstruction():
+    import infer_example as example
+
     from crashmc.case import load
     from crashmc.cli.reconstruct import items_from_case
-    from crashmc.infer import example
     from crashmc.workflow import mc_inputs
 
     case = load(str(BOTH))

@@ -78,7 +78,7 @@ def test_finding7_no_false_alarm_on_well_specified_reconstructions():
     """Crashes drawn from the illustrative crash3 prior with simulated recorder ΔVs (the
     calibration's machinery): the simulated-evidence test's p-values are near uniform and at
     most 2 of 40 runs flag (each flag's chance is 0.5 % by construction)."""
-    from crashmc.infer.calibration import SD1, SD2, draw_truths
+    from calibration import SD1, SD2, draw_truths
 
     k, seed = 40, 7
     truths = draw_truths(k, seed)

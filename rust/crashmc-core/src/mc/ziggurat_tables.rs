@@ -1,5 +1,5 @@
 //! The standard normal's ziggurat: 1024 layers of equal area (Marsaglia and Tsang 2000),
-//! written by `ziggurat_tables.py` beside this file (mpmath at 50 digits, printed as the
+//! written by `tools/ziggurat_tables.py` (mpmath at 50 digits, printed as the
 //! nearest doubles). `ZIG_NORM_X[i]` is the right edge of layer `i` (`ZIG_NORM_X[0] = V /
 //! f(R)`, the base's virtual width; `ZIG_NORM_X[1024] = 0`), `ZIG_NORM_F[i]` is `exp(-x²/2)`
 //! there, and every layer's area is `ZIG_NORM_V`.

@@ -5,7 +5,7 @@ ILLUSTRATIVE ONLY: the vehicles, profiles and stiffness are those of the illustr
 study (``crashmc.mc.example``); the run-out evidence is simulated from a chosen "true" crash
 whose energy loss equals the profiles' nominal crush energy. No real collision.
 
-    python -m crashmc.infer.example [--samples 1000000] [--seed 1] [--out DIR]
+    python tools/infer_example.py [--samples 1000000] [--seed 1] [--out DIR]
 
 prints prior and posterior of v1, v2 under crush energy alone, run-out alone and both, and
 writes the side-by-side density figure.
@@ -167,14 +167,14 @@ def figure(t, posts):
         ax.set_title(f"pre-impact speed {name}")
     axes[0].legend(fontsize=7, loc="upper left")
     fig.suptitle("crush energy (energy method) and run-out (momentum) together — illustrative", fontsize=10)
-    from crashmc.infer.figures import keep_footer_strip
+    from crashmc.figures import keep_footer_strip
 
     keep_footer_strip(fig)
     return fig
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m crashmc.infer.example", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python tools/infer_example.py", description=__doc__.split("\n\n")[0])
     p.add_argument("--samples", type=int, default=1_000_000)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--out", default=None)
@@ -195,14 +195,14 @@ def main(argv=None) -> int:
             )
     if a.out:
         from crashmc import __version__
-        from crashmc.plots import save
+        from crashmc.figures import save
 
         for path in save(
             figure(t, posts),
             a.out,
             "both_methods",
             version=__version__,
-            case="illustrative (crashmc.infer.example)",
+            case="illustrative (tools/infer_example.py)",
             seed=a.seed,
             samples=a.samples,
         ):

@@ -1,6 +1,6 @@
 """Simulation-based calibration of crashmc.infer (docs/model.md §13, docs/reconstruction.md).
 
-    python -m crashmc.infer.calibration [--truths 500] [--samples 200000] [--seed 11] [--out DIR]
+    python tools/calibration.py [--truths 500] [--samples 200000] [--seed 11] [--out DIR]
                                         [--evidence dv|runout]
 
 Draws crashes from the illustrative crash3 prior (``crashmc.mc.example``), simulates an event
@@ -119,14 +119,14 @@ def rank_figure(ranks: dict, bins: int = 20):
         ax.set_ylabel("synthetic crashes")
         ax.set_title(f"rank histogram, {name} ({k} crashes)")
         ax.legend(loc="upper right", fontsize=7)
-    from crashmc.infer.figures import keep_footer_strip
+    from crashmc.figures import keep_footer_strip
 
     keep_footer_strip(fig)
     return fig
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m crashmc.infer.calibration", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python tools/calibration.py", description=__doc__.split("\n\n")[0])
     p.add_argument("--truths", type=int, default=500)
     p.add_argument("--samples", type=int, default=200_000, help="model evaluations per reconstruction")
     p.add_argument("--seed", type=int, default=11)
@@ -148,7 +148,7 @@ def main(argv=None) -> int:
         print(f"{name:<6}{level:>10.0%}{inside:>10.3f}{sd:>13.3f}{abs(inside - level) / sd:>10.2f}")
     if a.out:
         from crashmc import __version__
-        from crashmc.plots import save
+        from crashmc.figures import save
 
         fig = rank_figure(ranks)
         for path in save(fig, a.out, "calibration_ranks", version=__version__, case="illustrative crash3 prior", seed=a.seed):

@@ -1,8 +1,8 @@
-"""Writes ziggurat_tables.rs: the standard normal's ziggurat of N layers of equal area
-(Marsaglia and Tsang 2000, "The Ziggurat Method for Generating Random Variables"), solved
-with mpmath at 50 digits and printed as the nearest doubles.
+"""Writes rust/crashmc-core/src/mc/ziggurat_tables.rs: the standard normal's ziggurat of N
+layers of equal area (Marsaglia and Tsang 2000, "The Ziggurat Method for Generating Random
+Variables"), solved with mpmath at 50 digits and printed as the nearest doubles.
 
-    pip install mpmath && python ziggurat_tables.py > ziggurat_tables.rs
+    pip install mpmath && python tools/ziggurat_tables.py > rust/crashmc-core/src/mc/ziggurat_tables.rs
 
 (a maintainer's script: the build and the tests read only the .rs file it writes).
 
@@ -49,7 +49,7 @@ def table(name, values):
 
 
 print(f"""//! The standard normal's ziggurat: {N} layers of equal area (Marsaglia and Tsang 2000),
-//! written by `ziggurat_tables.py` beside this file (mpmath at 50 digits, printed as the
+//! written by `tools/ziggurat_tables.py` (mpmath at 50 digits, printed as the
 //! nearest doubles). `ZIG_NORM_X[i]` is the right edge of layer `i` (`ZIG_NORM_X[0] = V /
 //! f(R)`, the base's virtual width; `ZIG_NORM_X[{N}] = 0`), `ZIG_NORM_F[i]` is `exp(-x²/2)`
 //! there, and every layer's area is `ZIG_NORM_V`.
