@@ -39,6 +39,7 @@ nav:
   - Validation: validation.md
   - Performance: performance.md
   - API reference: api.md
+  - Contributing: contributing.md
 
 validation:
   nav:
