@@ -277,7 +277,7 @@ def test_cli_case_path_that_is_a_folder(capsys, tmp_path):
     "argv, message",
     [
         (["--samples", str(10**15)], "n must be a whole number in [1, 1e+12]"),
-        (["--samples", "-5"], "n must be a whole number"),
+        (["--samples", "-5"], "argument --samples: must be a positive whole number"),
         (["--seed", "-1"], "seed must be a whole number"),
         (["--threads", "100000"], "threads must be in [0, 1024]"),
     ],
