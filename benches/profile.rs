@@ -15,13 +15,13 @@
 use crashmc_core::batch;
 use crashmc_core::infer::weighted::Stream;
 use crashmc_core::infer::{Column, Item, Problem, Smc};
+use crashmc_core::kernel::status::Status;
 use crashmc_core::kernel::Col;
 use crashmc_core::mc::rng::{self, LaneRng};
 use crashmc_core::mc::{Dist, Model, Sampler, Study};
 use crashmc_core::physics::crash3::{self, Crash3Input};
 use crashmc_core::physics::energy::{self, Contact, EnergyInput};
 use crashmc_core::physics::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
-use crashmc_core::physics::status::Status;
 use crashmc_core::stats::accum::{Accumulator, BlockSums};
 use crashmc_core::stats::weighted::{quantize_all, WeightedAccumulator, WeightedBlockSums};
 

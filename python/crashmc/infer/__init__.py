@@ -33,7 +33,7 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
-from crashmc import plausibility
+from crashmc import _core, plausibility
 from crashmc._arrays import threads_arg
 from crashmc.errors import InputError
 from crashmc.infer.engine import (
@@ -73,7 +73,6 @@ __all__ = [
 
 #: Bounds whose prior probability is below this are flagged (the prior barely reaches them).
 BOUNDS_PRIOR_MIN = 1e-3
-ITEM_SLOTS = 6
 
 
 class ReconstructionWarning(UserWarning):
@@ -233,16 +232,16 @@ def _posterior(spec, rec, w, island_w, prior, info, *, seed, r=None, system_w=No
     plan, compiled, codes = spec
     model, input_names, output_names = plan.model, list(plan.input_names), list(plan.outputs)
     ni, no, na = len(input_names), len(output_names), len(compiled.aux_names)
-    at = ni + no + na
     k_items = len(compiled.items)
+    layout = _core.RecordLayout(ni, no, na, k_items)
     names = input_names + output_names + list(compiled.aux_names)
-    cols = list(range(at))
+    cols = [layout.input(i) for i in range(ni)] + [layout.output(i) for i in range(no)] + [layout.aux(i) for i in range(na)]
     for k, derived in enumerate(compiled.derived):
         for j, name in enumerate(derived):
             names.append(name)
-            cols.append(at + 2 + k * ITEM_SLOTS + 3 + j)
+            cols.append(layout.item_derived(k, j))
     values = rec[:, cols]
-    admitted = np.isin(prior[:, at + 1].astype(int), codes) & np.isfinite(prior[:, at])
+    admitted = np.isin(prior[:, layout.status].astype(int), codes) & np.isfinite(prior[:, layout.log_likelihood])
     if stream is not None:
         # the weighted engine's kept proposals are prior and posterior draws at once: the
         # rows not admitted weigh 0 in the posterior, so one array serves both
@@ -251,7 +250,7 @@ def _posterior(spec, rec, w, island_w, prior, info, *, seed, r=None, system_w=No
     else:
         prior_values = prior[:, cols]
         prior_values[~admitted] = np.nan
-    ll0 = prior[:, at]
+    ll0 = prior[:, layout.log_likelihood]
     lw = np.where(np.isfinite(ll0), ll0, -np.inf)
     if np.isfinite(lw).any():
         e = np.exp(lw - lw.max())
@@ -261,13 +260,11 @@ def _posterior(spec, rec, w, island_w, prior, info, *, seed, r=None, system_w=No
     checks = []
     n_admit = max(1, int(admitted.sum()))
     for k in range(k_items):
-        slot = at + 2 + k * ITEM_SLOTS
-        kind = compiled.items[k][0]
         for j, quantity in enumerate(compiled.checks[k]):
-            c_post = rec[:, slot + 1 + j]
-            c_prior = prior[:, slot + 1 + j]
-            if kind == "bounds":
-                p_in = float(np.sum(np.exp(prior[admitted, slot])) / n_admit)
+            c_post = rec[:, layout.item_check(k, j)]
+            c_prior = prior[:, layout.item_check(k, j)]
+            if compiled.sources[k].check_kind == "inside":
+                p_in = float(np.sum(np.exp(prior[admitted, layout.item_log_likelihood(k)])) / n_admit)
                 checks.append(Check(compiled.labels[k], "P_prior(in bounds)", p_in, p_in, p_in < BOUNDS_PRIOR_MIN))
                 continue
             ok = np.isfinite(c_post)
@@ -303,9 +300,7 @@ def _posterior(spec, rec, w, island_w, prior, info, *, seed, r=None, system_w=No
             compiled,
             prior,
             admitted,
-            ni=ni,
-            no=no,
-            slots=ITEM_SLOTS,
+            layout=layout,
             seed=seed,
             distributions={k: v for k, v in dists.items() if k in post.names},
             median=lambda name: float(post.quantile(name, 0.5)),

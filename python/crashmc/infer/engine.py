@@ -15,10 +15,7 @@ after every stage; both give the same bits as an undisturbed local run.
 from __future__ import annotations
 
 import hashlib
-import json
-import math
 import pickle
-import struct
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -34,14 +31,11 @@ from crashmc.mc.distributions import core_dist
 from crashmc.mc.engine import atomic_write, deferred_interrupt, run_dask, run_local
 from crashmc.mc.plan import DEFAULT_BLOCK_SIZE
 
-#: Target ESS fraction of each tempering step (of the incremental weights within an island).
-TARGET_ESS = 0.5
+#: Target ESS fraction of each tempering step (the core's schedule keeps it).
+TARGET_ESS = _core.TARGET_ESS
 #: Largest particle system: the memory of a run, whatever n.
 MAX_PARTICLES = 1 << 16
 MIN_PARTICLES = 512
-#: Metropolis sweeps per stage: enough for the chain of each particle to forget its
-#: duplicate's start (probability of never moving 0.1 at the last acceptance rate), in bounds.
-MIN_MOVES, MAX_MOVES = 3, 30
 
 
 def default_particles(n: int) -> int:
@@ -56,27 +50,6 @@ def default_islands(particles: int) -> int:
         if particles % g == 0 and particles // g >= 128:
             return g
     return 1
-
-
-def _evidence(item) -> _core.Evidence:
-    """The core's item of a compiled one (kind, indices, parameters, faces)."""
-    kind, idx, par, faces = item
-    if kind in ("observe", "bounds"):
-        col = (_core.Column.output if idx[0] == 1 else _core.Column.input)(idx[1])
-        return (_core.Evidence.observe if kind == "observe" else _core.Evidence.bounds)(col, par[0], par[1])
-    if kind == "runout":
-        return _core.Evidence.runout(*idx, direction=par[0], direction_sd=par[1], speed_sd=par[2])
-    face = {f.lower(): getattr(_core.Face, f) for f in ("FRONT", "RIGHT", "REAR", "LEFT")}
-    return _core.Evidence.crush_energy(
-        idx[0],
-        idx[1],
-        idx[2],
-        faces=(face[faces[0]], face[faces[1]]),
-        a=[idx[3], idx[5]],
-        b=[idx[4], idx[6]],
-        profiles=list(idx[7:11]),
-        rel_sd=par[0],
-    )
 
 
 def core_problem(plan, compiled, accept) -> _core.InferProblem:
@@ -95,7 +68,7 @@ def core_problem(plan, compiled, accept) -> _core.InferProblem:
         [p.core(a, b) for (a, b), p in compiled.aux_pairs],
         list(compiled.aux_profile_names),
         [p.core(clip) for p, clip in compiled.aux_profiles],
-        [_evidence(it) for it in compiled.items],
+        list(compiled.items),
         [int(c) for c in accept],
     )
 
@@ -107,8 +80,8 @@ def build(problem: _core.InferProblem, *, particles: int, islands: int, seed: in
 
 # ---- sweeps: local or on a Dask cluster --------------------------------------------------------
 
-#: Particles per tile of the core (TILE): the unit a sweep can be split at.
-TILE = 256
+#: Particles per tile of the core: the unit a sweep can be split at.
+TILE = _core.TILE
 
 #: problems built on a Dask worker, by the digest of their arguments
 _WORKER_PROBLEMS: dict = {}
@@ -230,10 +203,11 @@ def rejuvenate(
 
 # ---- checkpoints --------------------------------------------------------------------------------
 
-# The number changes with what the fingerprint covers: a format-1 file's fingerprint also
-# held the evaluations of a discarded first system.
-CHECKPOINT_MAGIC = b"CRASHMC-INFER-CHECKPOINT-2\n"
-OLDER_CHECKPOINT_MAGICS = (b"CRASHMC-INFER-CHECKPOINT-1\n",)
+# The number changes with what the fingerprint covers or the state's layout: format 2 held the
+# schedule beside the core's state, format 1's fingerprint also the evaluations of a
+# discarded first system.
+CHECKPOINT_MAGIC = b"CRASHMC-INFER-CHECKPOINT-3\n"
+OLDER_CHECKPOINT_MAGICS = (b"CRASHMC-INFER-CHECKPOINT-1\n", b"CRASHMC-INFER-CHECKPOINT-2\n")
 
 
 def fingerprint(spec: tuple, *, n: int, particles: int, islands: int, seed: int) -> str:
@@ -241,14 +215,13 @@ def fingerprint(spec: tuple, *, n: int, particles: int, islands: int, seed: int)
     return hashlib.sha256(pickle.dumps((problem_digest(spec), n, particles, islands, seed))).hexdigest()
 
 
-def _save(path: Path, fp: str, run, info: dict, acc: float) -> None:
-    meta = json.dumps({"info": info, "acc": acc}).encode()
-    body = struct.pack("<Q", len(meta)) + meta + run.state_bytes()
+def _save(path: Path, fp: str, run) -> None:
+    body = run.state_bytes()
     atomic_write(path, CHECKPOINT_MAGIC + fp.encode() + hashlib.sha256(body).digest() + body)
 
 
-def _load(path: Path, fp: str, run) -> tuple[dict, float]:
-    """Restores ``run`` from the checkpoint and returns the schedule so far; a checkpoint of
+def _load(path: Path, fp: str, run) -> None:
+    """Restores ``run`` (its particles and schedule) from the checkpoint; a checkpoint of
     another reconstruction or a damaged one is refused with InputError."""
     try:
         data = path.read_bytes()
@@ -263,17 +236,13 @@ def _load(path: Path, fp: str, run) -> tuple[dict, float]:
         raise InputError(
             "checkpoint", "belongs to a different reconstruction (model, inputs, evidence, seed or n differ)", str(path)
         )
-    corrupt = InputError("checkpoint", "is damaged (truncated or altered); delete it to start over", str(path))
     digest, rest = body[64:96], body[96:]
-    if hashlib.sha256(rest).digest() != digest:
-        raise corrupt
     try:
-        (k,) = struct.unpack("<Q", rest[:8])
-        meta = json.loads(rest[8 : 8 + k])
-        run.restore(rest[8 + k :])
-        return meta["info"], float(meta["acc"])
-    except (struct.error, ValueError, KeyError, TypeError):
-        raise corrupt from None
+        if hashlib.sha256(rest).digest() != digest:
+            raise ValueError
+        run.restore(rest)
+    except ValueError:
+        raise InputError("checkpoint", "is damaged (truncated or altered); delete it to start over", str(path)) from None
 
 
 def temper(
@@ -285,14 +254,15 @@ def temper(
     checkpoint: Optional[Path] = None,
     fp: str = "",
 ) -> dict:
-    """Tempers ``run`` from β = 0 to 1 within about ``n`` model evaluations, a sweep at a time
-    through ``sweep``; with ``checkpoint``, the state after every stage is saved there and a
-    run that finds one continues from it. Returns the schedule's diagnostics."""
-    info: dict[str, Any] = {"betas": [0.0], "acceptance": [], "moves": [], "budget_exhausted": False}
-    acc = 0.3
+    """Tempers ``run`` from β = 0 to 1 within about ``n`` model evaluations. The core's
+    schedule chooses each stage's temperature and sweeps (``begin_stage``); they run here, a
+    sweep at a time through ``sweep``, so that Ctrl-C and checkpoints act between calls. With
+    ``checkpoint``, the state after every stage is saved there and a run that finds one
+    continues from it. Returns the schedule's diagnostics."""
+    resumed = None
     if checkpoint is not None and checkpoint.exists():
-        info, acc = _load(checkpoint, fp, run)
-        info["resumed_at_stage"] = len(info["betas"]) - 1
+        _load(checkpoint, fp, run)
+        resumed = len(run.schedule["betas"]) - 1
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -303,24 +273,9 @@ def temper(
             while run.beta < 1.0:
                 if interrupted["hit"]:
                     raise KeyboardInterrupt
-                beta = run.next_beta(TARGET_ESS)
-                if acc >= 0.9:
-                    k = MIN_MOVES
-                elif acc <= 0.0:  # no move accepted (every proposal invalid): as many sweeps as allowed
-                    k = MAX_MOVES
-                else:
-                    k = int(min(MAX_MOVES, max(MIN_MOVES, math.ceil(math.log(0.1) / math.log(max(1e-9, 1.0 - acc))))))
-                remaining = n - run.evals
-                if beta < 1.0 and remaining < k * run.particles:
-                    k = remaining // run.particles
-                    if k < 1:
-                        beta = 1.0
-                        info["budget_exhausted"] = True
-                run.reweight(beta)
-                info["betas"].append(beta)
-                if beta >= 1.0:
+                k = run.begin_stage(n)
+                if run.beta >= 1.0:
                     break
-                run.resample()
                 rates = []
                 for _ in range(k):
                     if interrupted["hit"]:
@@ -328,14 +283,15 @@ def temper(
                     rates.append(sweep(run))
                     if bar is not None:
                         bar.update(run.particles)
-                acc = sum(rates) / len(rates)
-                info["acceptance"].append(acc)
-                info["moves"].append(k)
+                run.end_stage(rates)
                 if checkpoint is not None:
-                    _save(checkpoint, fp, run, info, acc)
+                    _save(checkpoint, fp, run)
     finally:
         if bar is not None:
             bar.close()
+    info: dict[str, Any] = dict(run.schedule)
+    if resumed is not None:
+        info["resumed_at_stage"] = resumed
     return info
 
 

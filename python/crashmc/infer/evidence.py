@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Optional, Union
 
+from crashmc import _core
 from crashmc.crush import FACES
 from crashmc.errors import InputError
 from crashmc.mc.distributions import (
@@ -102,6 +103,13 @@ class Observe:
     sd: float
     label: Optional[str] = None
 
+    #: the item's check is a predictive CDF value (Φ of a residual)
+    check_kind = "cdf"
+
+    def terms(self, k: int, rows, layout, read: int) -> list:
+        """The item's Gaussian terms on records ``rows``: (values, mean, sd, is_angle)."""
+        return [(rows[:, read], float(self.value), float(self.sd), False)]
+
 
 @dataclass(frozen=True)
 class Bounds:
@@ -111,6 +119,13 @@ class Bounds:
     lo: float
     hi: float
     label: Optional[str] = None
+
+    #: the item's check is the prior's share inside the bounds
+    check_kind = "inside"
+
+    def terms(self, k: int, rows, layout, read: int) -> list:
+        """No Gaussian term: the bounds hold as they are in the replicates."""
+        return []
 
 
 @dataclass(frozen=True)
@@ -130,6 +145,17 @@ class RunOut:
     speed_sd: Optional[float] = None
     direction_sd: Optional[float] = None
     label: Optional[str] = None
+
+    check_kind = "cdf"
+
+    def terms(self, k: int, rows, layout, read: int) -> list:
+        """The speed residual against 0 and, with a direction, the model direction."""
+        speed, model_speed, model_dir = (rows[:, layout.item_derived(k, j)] for j in range(3))
+        # compile_evidence has checked speed_sd and, with a direction, direction_sd
+        out = [(model_speed - speed, 0.0, float(self.speed_sd or 0.0), False)]
+        if self.direction is not None:
+            out.append((model_dir, float(self.direction), float(self.direction_sd or 0.0), True))
+        return out
 
 
 @dataclass(frozen=True)
@@ -152,6 +178,16 @@ class CrushEnergy:
     face2: str = "front"
     rel_sd: float = 0.1
     label: Optional[str] = None
+
+    check_kind = "cdf"
+
+    def terms(self, k: int, rows, layout, read: int) -> list:
+        """(energy loss - crush energy) / crush energy against 0 with sd rel_sd."""
+        import numpy as np
+
+        energy = rows[:, layout.item_derived(k, 0)]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return [((rows[:, read] - energy) / energy, 0.0, float(self.rel_sd), False)]
 
 
 Item = Union[Observe, Bounds, RunOut, CrushEnergy]
@@ -180,10 +216,22 @@ class Compiled:
     aux_pairs: list = field(default_factory=list)  # ((a, b), Correlated)
     aux_profile_names: list = field(default_factory=list)
     aux_profiles: list = field(default_factory=list)  # (Profile, clip_zero)
-    items: list = field(default_factory=list)  # (kind, indices, params, faces)
+    #: the core's items (crashmc._core.Evidence), built directly from the dataclasses
+    items: list = field(default_factory=list)
+    #: the user's items, one per core item (what the checks and the tension test ask)
+    sources: list = field(default_factory=list)
+    #: per item, the record column its terms read (an observed input or output, a crush
+    #: item's energy loss; -1 for none)
+    reads: list = field(default_factory=list)
     labels: list = field(default_factory=list)
     derived: list = field(default_factory=list)  # per item: names of its derived values (up to 3)
     checks: list = field(default_factory=list)  # per item: names of its check quantities (up to 2)
+    #: what compiled it: (model, input names, output names, evidence)
+    args: tuple = ()
+
+    def __reduce__(self):
+        # the core's items are not picklable; the evidence compiles to the same items again
+        return (compile_evidence, self.args)
 
 
 def compile_evidence(model: str, input_names, output_names, evidence) -> Compiled:
@@ -197,15 +245,20 @@ def compile_evidence(model: str, input_names, output_names, evidence) -> Compile
         raise InputError("evidence", "must be a list of infer.Observe, Bounds, RunOut or CrushEnergy items", evidence) from None
     if not evidence:
         raise InputError("evidence", "needs at least one item", show_value=False)
-    c = Compiled()
     input_names, output_names = list(input_names), list(output_names)
+    c = Compiled(args=(model, input_names, output_names, evidence))
     labels = set()
+    # inputs and outputs come first in a record, so their columns do not depend on the rest
+    base = _core.RecordLayout(len(input_names), len(output_names), 0, 0)
 
     def column(item_name: str, name):
+        """The core's column of an output or input, and its record column."""
         if name in output_names:
-            return [1, output_names.index(name)]
+            k = output_names.index(name)
+            return _core.Column.output(k), base.output(k)
         if name in input_names:
-            return [0, input_names.index(name)]
+            k = input_names.index(name)
+            return _core.Column.input(k), base.input(k)
         raise InputError(f"{item_name}.output", unknown_name_rule(name, model, output_names + input_names), show_value=False)
 
     def aux(item_name: str, name: str, v) -> int:
@@ -226,22 +279,25 @@ def compile_evidence(model: str, input_names, output_names, evidence) -> Compile
             label = f"{label} ({k})"
         labels.add(label)
         c.labels.append(label)
+        c.sources.append(item)
         name = f"evidence[{k}] ({label})"
         if isinstance(item, Observe):
-            col = column(name, item.output)
+            col, read = column(name, item.output)
             value = _finite(name, "value", item.value)
             sd = _finite(name, "sd", item.sd)
             if not sd > 0:
                 raise InputError(f"{name}.sd", "must be > 0 (a Gaussian error needs a positive sd)", item.sd)
-            c.items.append(("observe", col, [value, sd], []))
+            c.items.append(_core.Evidence.observe(col, value, sd))
+            c.reads.append(read)
             c.derived.append([])
             c.checks.append([item.output])
         elif isinstance(item, Bounds):
-            col = column(name, item.output)
+            col, read = column(name, item.output)
             lo, hi = _finite(name, "lo", item.lo), _finite(name, "hi", item.hi)
             if not lo < hi:
                 raise InputError(f"{name}.lo", f"must be below hi ({hi})", lo)
-            c.items.append(("bounds", col, [lo, hi], []))
+            c.items.append(_core.Evidence.bounds(col, lo, hi))
+            c.reads.append(read)
             c.derived.append([])
             c.checks.append([item.output])
         elif isinstance(item, RunOut):
@@ -285,7 +341,18 @@ def compile_evidence(model: str, input_names, output_names, evidence) -> Compile
             tag = f"runout{i}" if label == f"runout{i}" else label.replace(" ", "_")
             kd = aux(name, f"{tag}.distance", item.distance)
             kf = aux(name, f"{tag}.drag", item.drag)
-            c.items.append(("runout", [output_names.index(vx), output_names.index(vy), kd, kf], [direction, dsd, speed_sd], []))
+            c.items.append(
+                _core.Evidence.runout(
+                    output_names.index(vx),
+                    output_names.index(vy),
+                    kd,
+                    kf,
+                    direction=direction,
+                    direction_sd=dsd,
+                    speed_sd=speed_sd,
+                )
+            )
+            c.reads.append(-1)
             c.derived.append([f"{tag}.speed", f"{tag}.model_speed", f"{tag}.model_direction"])
             c.checks.append([f"{tag} speed"] + ([f"{tag} direction"] if item.direction is not None else []))
         else:  # CrushEnergy
@@ -347,17 +414,19 @@ def compile_evidence(model: str, input_names, output_names, evidence) -> Compile
             missing = [s for s in ("A1", "B1", "A2", "B2") if s not in ab]
             if missing:
                 raise InputError(f"{name}.stiffness", f"is missing {', '.join(missing)}", show_value=False)
-            idx = [
-                output_names.index("energy_loss"),
-                output_names.index("pdof_x"),
-                input_names.index("theta"),
-                ab["A1"],
-                ab["B1"],
-                ab["A2"],
-                ab["B2"],
-                *prof_idx,
-            ]
-            c.items.append(("crush_energy", idx, [rel], faces))
+            c.items.append(
+                _core.Evidence.crush_energy(
+                    output_names.index("energy_loss"),
+                    output_names.index("pdof_x"),
+                    input_names.index("theta"),
+                    faces=tuple(getattr(_core.Face, f.upper()) for f in faces),
+                    a=[ab["A1"], ab["A2"]],
+                    b=[ab["B1"], ab["B2"]],
+                    profiles=prof_idx,
+                    rel_sd=rel,
+                )
+            )
+            c.reads.append(base.output(output_names.index("energy_loss")))
             c.derived.append(["crush_energy", "crush_energy1", "crush_energy2"])
             c.checks.append(["energy_loss vs crush"])
     return c

@@ -151,31 +151,17 @@ class Tension:
         }
 
 
-def quantities(compiled, prior: np.ndarray, *, ni: int, no: int, slots: int) -> tuple[list, np.ndarray]:
-    """The Gaussian terms of every item on the records ``prior`` and the rows that satisfy
-    every bounds item (the bounds are kept as they are in the replicates)."""
-    na = len(compiled.aux_names)
-    at = ni + no + na
+def quantities(compiled, prior: np.ndarray, *, layout) -> tuple[list, np.ndarray]:
+    """The Gaussian terms of every item on the records ``prior`` (each item's ``terms``) and
+    the rows that satisfy every bounds-like item (those are kept as they are in the
+    replicates)."""
     inside = np.ones(len(prior), dtype=bool)
     qs: list[Quantity] = []
-    for k, (kind, idx, par, _faces) in enumerate(compiled.items):
-        slot = at + 2 + k * slots
-        if kind == "bounds":
-            inside &= np.isfinite(prior[:, slot])
-            continue
-        if kind == "observe":
-            col = idx[1] if idx[0] == 0 else ni + idx[1]
-            qs.append(Quantity(k, prior[:, col], float(par[0]), float(par[1])))
-        elif kind == "runout":
-            speed, model_speed, model_dir = (prior[:, slot + 3 + j] for j in range(3))
-            qs.append(Quantity(k, model_speed - speed, 0.0, float(par[2])))
-            if math.isfinite(par[0]):
-                qs.append(Quantity(k, model_dir, float(par[0]), float(par[1]), angle=True))
-        else:  # crush energy: (loss - E) / E against 0 with sd rel_sd
-            energy = prior[:, slot + 3]
-            loss = prior[:, ni + idx[0]]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                qs.append(Quantity(k, (loss - energy) / energy, 0.0, float(par[0])))
+    for k, (item, read) in enumerate(zip(compiled.sources, compiled.reads)):
+        if item.check_kind == "inside":
+            inside &= np.isfinite(prior[:, layout.item_log_likelihood(k)])
+        for values, mean, sd, angle in item.terms(k, prior, layout, read):
+            qs.append(Quantity(k, values, mean, sd, angle=angle))
     return qs, inside
 
 
@@ -220,9 +206,7 @@ def assess(
     prior: np.ndarray,
     admitted: np.ndarray,
     *,
-    ni: int,
-    no: int,
-    slots: int,
+    layout,
     seed: int,
     distributions: dict,
     median: Callable[[str], float],
@@ -246,7 +230,7 @@ def assess(
         elif math.isfinite(b[1]) and 1.0 - u < AT_BOUND_TAIL:
             near.append((name, "upper", 1.0 - u))
     pressed = [p for p in near if p[2] < PRESSED_TAIL]
-    qs, inside = quantities(compiled, prior, ni=ni, no=no, slots=slots)
+    qs, inside = quantities(compiled, prior, layout=layout)
     valid = admitted & inside
     for q in qs:
         valid &= np.isfinite(q.m) & np.isfinite(q.sd)

@@ -8,12 +8,12 @@
 //! has every output finite, no output is ever infinite, and the validator agrees with the
 //! status (a sample it rejects is INVALID_INPUT).
 
+use crate::kernel::status::Status;
 use crate::physics::crash3::{self, Crash3Input, Profiles};
 use crate::physics::crush::{self, Face};
 use crate::physics::energy::{self, Contact, EnergyInput};
 use crate::physics::momentum::{self, MomentumInput, RatioMode};
 use crate::physics::nondim::{self, NondimInput};
-use crate::physics::status::Status;
 use crate::stats::accum::Accumulator;
 
 /// Reads little-endian values off the front of a byte string; past its end, zeros.

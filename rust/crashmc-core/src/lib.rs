@@ -4,9 +4,10 @@
 //! on the layers below them:
 //!
 //! * [`simd`]: vector lanes, fast transcendental functions, instruction-set dispatch;
-//! * [`kernel`]: the [`kernel::Kernel`] trait and the input columns kernels read;
+//! * [`kernel`]: the [`kernel::Kernel`] trait, the input columns kernels read and the
+//!   per-sample [`Status`];
 //! * [`physics`]: the models (momentum, energy, crush, stiffness, crash3, nondim), each a
-//!   kernel, and the per-sample [`Status`];
+//!   kernel;
 //! * [`batch`]: rayon drivers that run any kernel over columns of samples;
 //! * [`stats`]: exact mergeable statistics, unweighted and weighted;
 //! * [`mc`]: the fused Monte Carlo engine (the prior, sampling, solving and reduction in one
@@ -35,4 +36,4 @@ pub mod infer;
 pub mod mc;
 pub mod stats;
 
-pub use physics::status::{Invalid, Status};
+pub use kernel::status::{Invalid, Status};

@@ -6,7 +6,7 @@
 use std::collections::HashMap;
 
 use crashmc_core::infer::weighted::Stream;
-use crashmc_core::infer::{Column, Item, Mover, Problem, Smc, Sweep as CoreSweep};
+use crashmc_core::infer::{Column, Item, Mover, Problem, RecordLayout as CoreLayout, Smc, Sweep as CoreSweep};
 use crashmc_core::mc::{ProfileSpec, Sampler, Study, StudyError};
 use crashmc_core::stats::weighted::{WeightedAccumulator as CoreWeighted, WeightedColumn};
 use numpy::ndarray::Array2;
@@ -114,6 +114,80 @@ impl PyEvidence {
     }
 }
 
+/// Where each value of a particle record lives (`crashmc_core::infer::RecordLayout`): Python
+/// reads every offset from it.
+#[pyclass(frozen, name = "RecordLayout", module = "crashmc._core")]
+pub struct PyRecordLayout {
+    inner: CoreLayout,
+}
+
+#[pymethods]
+impl PyRecordLayout {
+    #[new]
+    fn new(n_inputs: usize, n_outputs: usize, n_aux: usize, n_items: usize) -> Self {
+        PyRecordLayout { inner: CoreLayout { n_inputs, n_outputs, n_aux, n_items } }
+    }
+    /// Check values per item.
+    #[classattr]
+    const CHECKS: usize = CoreLayout::CHECKS;
+    /// Derived values per item.
+    #[classattr]
+    const DERIVED: usize = CoreLayout::DERIVED;
+    /// Values per record.
+    #[getter]
+    fn width(&self) -> usize {
+        self.inner.width()
+    }
+    #[getter]
+    fn log_likelihood(&self) -> usize {
+        self.inner.log_likelihood()
+    }
+    #[getter]
+    fn status(&self) -> usize {
+        self.inner.status()
+    }
+    fn input(&self, k: usize) -> usize {
+        self.inner.input(k)
+    }
+    fn output(&self, k: usize) -> usize {
+        self.inner.output(k)
+    }
+    fn aux(&self, k: usize) -> usize {
+        self.inner.aux(k)
+    }
+    fn item_log_likelihood(&self, k: usize) -> PyResult<usize> {
+        self.item(k)?;
+        Ok(self.inner.item_log_likelihood(k))
+    }
+    fn item_check(&self, k: usize, j: usize) -> PyResult<usize> {
+        self.item(k)?;
+        if j >= CoreLayout::CHECKS {
+            return Err(PyValueError::new_err(format!("an item has {} check values", CoreLayout::CHECKS)));
+        }
+        Ok(self.inner.item_check(k, j))
+    }
+    fn item_derived(&self, k: usize, j: usize) -> PyResult<usize> {
+        self.item(k)?;
+        if j >= CoreLayout::DERIVED {
+            return Err(PyValueError::new_err(format!("an item has {} derived values", CoreLayout::DERIVED)));
+        }
+        Ok(self.inner.item_derived(k, j))
+    }
+    fn __repr__(&self) -> String {
+        let l = self.inner;
+        format!("RecordLayout(n_inputs={}, n_outputs={}, n_aux={}, n_items={})", l.n_inputs, l.n_outputs, l.n_aux, l.n_items)
+    }
+}
+
+impl PyRecordLayout {
+    fn item(&self, k: usize) -> PyResult<()> {
+        if k >= self.inner.n_items {
+            return Err(PyValueError::new_err(format!("item {k} of {}", self.inner.n_items)));
+        }
+        Ok(())
+    }
+}
+
 /// A validated reconstruction problem (study, evidence inputs, items): what a particle system
 /// is built on, and what a worker of a distributed sweep moves particles with.
 #[pyclass(module = "crashmc._core")]
@@ -174,6 +248,12 @@ impl InferProblem {
     #[getter]
     fn record_len(&self) -> usize {
         self.inner.problem.record_len()
+    }
+
+    /// The particle record's layout.
+    #[getter]
+    fn layout(&self) -> PyRecordLayout {
+        PyRecordLayout { inner: self.inner.problem.layout() }
     }
 
     /// The model outputs the evidence reads (indices, sorted, each once).
@@ -279,7 +359,30 @@ impl InferRun {
 
     /// Restores a state written by `state_bytes` of the same system; ValueError otherwise.
     fn restore(&mut self, state: &[u8]) -> PyResult<()> {
-        self.inner.restore(state).map_err(pyo3::exceptions::PyValueError::new_err)
+        self.inner.restore(state).map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    /// Starts the next tempering stage of a run of about `n` model evaluations (temperature,
+    /// reweighting, resampling): returns the sweeps to make, 0 once β = 1.
+    fn begin_stage(&mut self, n: u64) -> usize {
+        self.inner.begin_stage(n)
+    }
+
+    /// Books the stage's sweeps by their acceptance rates, in order.
+    fn end_stage(&mut self, rates: Vec<f64>) {
+        self.inner.end_stage(&rates)
+    }
+
+    /// The schedule so far: {"betas", "acceptance", "moves", "budget_exhausted"}.
+    #[getter]
+    fn schedule<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let s = &self.inner.schedule;
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("betas", s.betas.clone())?;
+        d.set_item("acceptance", s.acceptance.clone())?;
+        d.set_item("moves", s.moves.clone())?;
+        d.set_item("budget_exhausted", s.budget_exhausted)?;
+        Ok(d)
     }
 
     /// The next sweep's parameters (draws its key, computes the cloud's Cholesky factor).
@@ -607,6 +710,9 @@ impl WeightedAccumulator {
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyColumn>()?;
     m.add_class::<PyEvidence>()?;
+    m.add_class::<PyRecordLayout>()?;
+    m.add("TILE", crashmc_core::mc::TILE)?;
+    m.add("TARGET_ESS", crashmc_core::infer::temper::TARGET_ESS)?;
     m.add_class::<InferProblem>()?;
     m.add_class::<Sweep>()?;
     m.add_class::<InferRun>()?;

@@ -12,13 +12,13 @@ mod mc;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use crashmc_core::batch;
+use crashmc_core::kernel::status::OVERFLOW_RULE;
 use crashmc_core::kernel::{self, Col, Kernel, ProfileCol};
 use crashmc_core::physics::crash3::{self, Crash3Input, ProfileCols};
 use crashmc_core::physics::crush::{self, Face};
 use crashmc_core::physics::energy::{self, Contact, EnergyInput, EnergyOutput};
 use crashmc_core::physics::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
 use crashmc_core::physics::nondim::{self, NondimInput, NondimOutput};
-use crashmc_core::physics::status::OVERFLOW_RULE;
 use crashmc_core::physics::stiffness;
 use crashmc_core::{Invalid, Status};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyUntypedArrayMethods};
@@ -437,6 +437,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ENERGY_RTOL", momentum::ENERGY_RTOL)?;
     m.add("COS_ALPHA_MIN", crush::COS_ALPHA_MIN)?;
     m.add("CHUNK", batch::CHUNK)?;
+    m.add("G", crashmc_core::physics::G)?;
     m.add("ISA", crashmc_core::simd::isa().name())?;
     m.add_function(wrap_pyfunction!(py_momentum, m)?)?;
     m.add_function(wrap_pyfunction!(py_energy, m)?)?;

@@ -24,7 +24,8 @@
 //! * [`problem`]: [`Problem`] (the prior's study, the evidence inputs and items) and the
 //!   particle record;
 //! * [`sweep`]: Metropolis sweeps ([`Sweep`], [`Mover`]);
-//! * [`smc`]: the tempered system [`Smc`]; [`state`]: its bytes;
+//! * [`smc`]: the tempered system [`Smc`]; [`temper`]: its schedule (stages, sweeps, budget);
+//!   [`state`]: its bytes;
 //! * [`weighted`]: the weighted engine (proposals from the prior, folded into weighted
 //!   statistics).
 //!
@@ -35,12 +36,14 @@ pub mod problem;
 pub mod smc;
 pub mod state;
 pub mod sweep;
+pub mod temper;
 pub mod weighted;
 
 #[cfg(test)]
 mod tests;
 
 pub use evidence::{Column, Item};
-pub use problem::{Problem, ITEM_SLOTS};
+pub use problem::{Problem, RecordLayout, ITEM_SLOTS};
 pub use smc::{ess_of_log, log_sum_exp, Smc};
 pub use sweep::{Mover, Sweep};
+pub use temper::Schedule;

@@ -16,6 +16,61 @@ use crate::Status;
 /// Φ): only the records handed out need them.
 pub const ITEM_SLOTS: usize = 6;
 
+/// Where each value of a particle record lives: inputs, outputs, evidence inputs, log L, the
+/// status, then [`ITEM_SLOTS`] per item (log L_k, two check values, three derived values).
+/// The one description of the record: the binding exports it, and Python reads every offset
+/// from it by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RecordLayout {
+    pub n_inputs: usize,
+    pub n_outputs: usize,
+    pub n_aux: usize,
+    pub n_items: usize,
+}
+
+impl RecordLayout {
+    /// Check values per item (predictive CDF values, or an indicator for bounds).
+    pub const CHECKS: usize = 2;
+    /// Derived values per item (e.g. a run-out's speed, model speed and direction).
+    pub const DERIVED: usize = 3;
+
+    /// Values per record.
+    pub fn width(&self) -> usize {
+        self.log_likelihood() + 2 + ITEM_SLOTS * self.n_items
+    }
+    pub fn input(&self, k: usize) -> usize {
+        k
+    }
+    pub fn output(&self, k: usize) -> usize {
+        self.n_inputs + k
+    }
+    pub fn aux(&self, k: usize) -> usize {
+        self.n_inputs + self.n_outputs + k
+    }
+    /// log L of all items.
+    pub fn log_likelihood(&self) -> usize {
+        self.n_inputs + self.n_outputs + self.n_aux
+    }
+    /// The sample's status code.
+    pub fn status(&self) -> usize {
+        self.log_likelihood() + 1
+    }
+    /// log L_k of item `k`.
+    pub fn item_log_likelihood(&self, k: usize) -> usize {
+        self.log_likelihood() + 2 + k * ITEM_SLOTS
+    }
+    /// Check value `j` (< [`Self::CHECKS`]) of item `k`.
+    pub fn item_check(&self, k: usize, j: usize) -> usize {
+        debug_assert!(j < Self::CHECKS);
+        self.item_log_likelihood(k) + 1 + j
+    }
+    /// Derived value `j` (< [`Self::DERIVED`]) of item `k`.
+    pub fn item_derived(&self, k: usize, j: usize) -> usize {
+        debug_assert!(j < Self::DERIVED);
+        self.item_log_likelihood(k) + 1 + Self::CHECKS + j
+    }
+}
+
 /// A reconstruction problem: the study (model and prior), the evidence's own inputs, the
 /// items, and the statuses whose samples the posterior admits.
 #[derive(Clone, Debug)]
@@ -66,15 +121,19 @@ impl Problem {
         self.aux.scalars.len()
     }
 
-    /// Values per particle record: inputs, outputs, evidence inputs, then log L, the status
-    /// and [`ITEM_SLOTS`] per item.
-    pub fn record_len(&self) -> usize {
-        self.n_inputs + self.n_outputs + self.n_aux() + 2 + ITEM_SLOTS * self.items.len()
+    /// The particle record's layout.
+    pub fn layout(&self) -> RecordLayout {
+        RecordLayout { n_inputs: self.n_inputs, n_outputs: self.n_outputs, n_aux: self.n_aux(), n_items: self.items.len() }
     }
 
-    /// Offset of log L in a record.
+    /// Values per particle record ([`RecordLayout::width`]).
+    pub fn record_len(&self) -> usize {
+        self.layout().width()
+    }
+
+    /// Offset of log L in a record ([`RecordLayout::log_likelihood`]).
     pub fn ll_at(&self) -> usize {
-        self.n_inputs + self.n_outputs + self.n_aux()
+        self.layout().log_likelihood()
     }
 }
 
@@ -180,14 +239,14 @@ impl Problem {
 
     /// `rec` with Φ(−r) in place of each residual r ([`ITEM_SLOTS`]).
     pub fn finish_records(&self, rec: &mut [f64]) {
-        let (r, at) = (self.record_len(), self.ll_at());
+        let (r, layout) = (self.record_len(), self.layout());
         let which: Vec<[bool; 2]> = self.items.iter().map(Item::residual_slots).collect();
         rec.par_chunks_mut(r).for_each(|row| {
             for (k, w) in which.iter().enumerate() {
-                let slot = at + 2 + k * ITEM_SLOTS;
-                for j in 0..2 {
-                    if w[j] {
-                        row[slot + 1 + j] = phi(-row[slot + 1 + j]);
+                for (j, &residual) in w.iter().enumerate() {
+                    if residual {
+                        let c = layout.item_check(k, j);
+                        row[c] = phi(-row[c]);
                     }
                 }
             }

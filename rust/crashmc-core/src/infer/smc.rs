@@ -6,6 +6,7 @@ use rayon::prelude::*;
 
 use crate::infer::problem::Problem;
 use crate::infer::sweep::{Pool, Sweep};
+use crate::infer::temper::Schedule;
 use crate::mc::rng::{fill_normals, fill_uniforms, splitmix64, LaneRng};
 use crate::mc::TILE;
 
@@ -44,6 +45,8 @@ pub struct Smc {
     /// random-walk scale (a multiple of the cloud's covariance Cholesky factor)
     pub scale: f64,
     pub stages: u32,
+    /// the tempering schedule so far ([`crate::infer::temper`])
+    pub schedule: Schedule,
     /// buffers kept across calls: per-thread work, and the resampling's targets
     pool: Pool,
     spare_z: Vec<f64>,
@@ -71,6 +74,7 @@ impl Smc {
             calls: 0,
             scale: 2.38 / (d.max(1) as f64).sqrt(),
             stages: 0,
+            schedule: Schedule::default(),
             problem,
             pool: Pool::default(),
             spare_z: Vec::new(),

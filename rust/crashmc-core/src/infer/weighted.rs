@@ -230,9 +230,9 @@ mod tests {
     use super::*;
     use crate::infer::tests::problem;
     use crate::infer::{Column, Item};
+    use crate::kernel::status::Status;
     use crate::mc::Accumulator;
     use crate::physics::momentum::{MomentumInput, MomentumOutput};
-    use crate::physics::status::Status;
     use crate::stats::weighted::quantize;
 
     fn stream(p: Problem, columns: Vec<usize>, n: u64, keep: usize) -> Stream {

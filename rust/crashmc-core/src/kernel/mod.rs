@@ -1,11 +1,13 @@
 //! The kernel trait: what a per-sample (or lane-group) solver offers the drivers, and the
-//! input columns it reads ([`columns`]). The physics depends on this module only; the drivers
+//! input columns it reads ([`columns`]) and the status code it returns per sample ([`status`],
+//! docs/model.md §10). The physics depends on this module only; the drivers
 //! in [`crate::batch`] and the engines above run what it describes.
 
-use crate::physics::status::Status;
 use crate::simd::lanes::{F64x8, M64x8, LANES};
+use status::Status;
 
 pub mod columns;
+pub mod status;
 pub use columns::{row, row_lanes, Col, PointCol, ProfileCol, ProfileColumn};
 
 /// Structure-of-arrays batch output.

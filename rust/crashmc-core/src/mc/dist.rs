@@ -1,5 +1,5 @@
 //! Input distributions for Monte Carlo studies: inverse CDFs and copula transforms (the
-//! draws they map come from [`super::stream`]).
+//! draws they map come from [`super::rng`]).
 
 use crate::simd::fastmath::ln_positive;
 use crate::simd::lanes::LANES;

@@ -220,11 +220,11 @@ pub(crate) fn per_worker<A: Send, S: Send>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kernel::status::Status;
     use crate::mc::dist::Dist;
     use crate::mc::spec::Model;
     use crate::mc::study::PILOT_KEEP_MAX;
     use crate::physics::energy::{Contact, EnergyInput};
-    use crate::physics::status::Status;
 
     /// An energy-method study whose block 0 has a ragged last tile and rejected samples
     /// (negative energies are invalid inputs).

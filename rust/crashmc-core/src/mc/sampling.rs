@@ -2,7 +2,7 @@
 //! random quantity, become the inputs of a tile of samples (inverse CDFs, the Gaussian copula
 //! of the pairs and their §7 stiffness maps, the crush profiles).
 //!
-//! The fused engine feeds it the random stream's draws ([`super::stream`]); a design of
+//! The fused engine feeds it the random stream's draws ([`super::rng`]); a design of
 //! uniforms in (0, 1) (a quasi-Monte Carlo design, a sensitivity design) is first turned into
 //! the same latent columns by [`Sampler::latent_from_uniforms`] (Φ⁻¹ for the quantities drawn
 //! as normals). Both go through [`Sampler::fill`], so there is one sampling implementation.

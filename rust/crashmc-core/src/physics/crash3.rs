@@ -2,11 +2,11 @@
 //! vehicle's Campbell energy with its own force-angle correction, the crush centroids as the
 //! contact points, then [`crate::physics::energy::solve`] on the total energy.
 
+use crate::kernel::status::{self, check, Invalid, Status};
 use crate::kernel::{self, Col, Group, ProfileCol, ProfileColumn};
 use crate::physics::crush::{self, Face, Integrals, Points};
 use crate::physics::energy::{self, Contact, EnergyInput, EnergyOutput, Trig};
 use crate::physics::geometry::{barrier, finite_mass};
-use crate::physics::status::{self, check, Invalid, Status};
 use crate::simd::lanes::{F64x8, M64x8, Real};
 use core::cell::Cell;
 use core::f64::consts::PI;

@@ -3,8 +3,8 @@
 //! A profile is `n ≥ 2` depths `C_j ≥ 0` at strictly increasing positions `w_j` along the damaged
 //! face, linear between points. All routines work on slices of any length.
 
+use crate::kernel::status::{self, check, Invalid, Status};
 use crate::kernel::{self, Col, ProfileCol};
-use crate::physics::status::{self, check, Invalid, Status};
 use crate::simd::fastmath;
 use crate::simd::lanes::Real;
 

@@ -1,9 +1,9 @@
 //! The generalized CRASH3 energy method (docs/model.md §4): dissipated energy and force direction
 //! in; ΔV, impulse and (given the approach angle) pre- and post-impact speeds out.
 
+use crate::kernel::status::{self, check, Invalid, Status};
 use crate::kernel::{self, Col, Group};
 use crate::physics::geometry::{barrier, collision_matrix, cross, finite_mass, from_direction, perp, rotate, InverseMasses, Vec2};
-use crate::physics::status::{self, check, Invalid, Status};
 use crate::simd::fastmath::FastTrig;
 use crate::simd::lanes::{F64x8, Real};
 use num_traits::Zero;

@@ -6,8 +6,9 @@
 //! * [`stiffness`]: A, B, G from barrier or energy lines (§7);
 //! * [`crash3`]: the energy method driven from two crush profiles (§4 + §6);
 //! * [`nondim`]: the non-dimensional model and energy partition (§8);
-//! * [`geometry`]: frames, faces and the contact geometry;
-//! * [`status`]: per-sample status codes and input-validation errors (§10).
+//! * [`geometry`]: frames, faces and the contact geometry.
+//!
+//! Each sample's status (§10) is [`crate::kernel::status`].
 //!
 //! Each model offers its kernel through [`crate::kernel::Kernel`]; nothing here knows the
 //! drivers that run it.
@@ -24,5 +25,4 @@ pub mod energy;
 pub mod geometry;
 pub mod momentum;
 pub mod nondim;
-pub mod status;
 pub mod stiffness;

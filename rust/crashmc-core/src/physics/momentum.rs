@@ -1,11 +1,11 @@
 //! Brach's planar impulse-momentum method (docs/model.md §3): pre-impact motion, geometry,
 //! restitution and an impulse ratio in; post-impact motion, ΔV, energy loss and PDOF out.
 
+use crate::kernel::status::{self, check, Invalid, Status};
 use crate::kernel::{self, Col, Group};
 use crate::physics::geometry::{
     barrier, collision_matrix, cross, finite_mass, from_direction, kinetic_energy, point_velocity, rotate, solve2, InverseMasses, Vec2,
 };
-use crate::physics::status::{self, check, Invalid, Status};
 use crate::simd::fastmath::FastTrig;
 use crate::simd::lanes::{F64x8, Real};
 use num_traits::Zero;

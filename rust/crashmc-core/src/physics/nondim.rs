@@ -4,8 +4,8 @@
 //! non-dimensional velocity change, and sigma1 (vehicle 1's P velocity along f) places the
 //! branch energies.
 
+use crate::kernel::status::{check, Invalid, Status};
 use crate::kernel::{self, Col};
-use crate::physics::status::{check, Invalid, Status};
 
 record! {
     /// Inputs of the non-dimensional model.

@@ -71,10 +71,10 @@ macro_rules! record {
             #[inline(always)]
             pub fn nan() -> Self { Self { $($field: f64::NAN),* } }
 
-            /// Applies [`crate::physics::status::overflow_guard`] to this result.
+            /// Applies [`crate::kernel::status::overflow_guard`] to this result.
             #[inline(always)]
             pub fn checked(self, status: crate::Status) -> (Self, crate::Status) {
-                let (a, s) = crate::physics::status::overflow_guard(self.to_array(), status);
+                let (a, s) = crate::kernel::status::overflow_guard(self.to_array(), status);
                 (Self::from_array(&a), s)
             }
         }

@@ -1,7 +1,7 @@
 //! Stiffness coefficients A, B, G (docs/model.md §7).
 
+use crate::kernel::status::{check, Invalid, Status};
 use crate::kernel::{self, Col};
-use crate::physics::status::{check, Invalid, Status};
 
 record! {
     /// Campbell stiffness coefficients: A (N/m), B (N/m²), G (N).
@@ -46,7 +46,7 @@ pub fn energy_line_ab(d0: f64, d1: f64) -> (f64, f64) {
 #[inline(always)]
 fn sample(r: Result<Stiffness, Invalid>) -> ([f64; 3], Status) {
     match r {
-        Ok(s) => crate::physics::status::overflow_guard(s.to_array(), Status::Ok),
+        Ok(s) => crate::kernel::status::overflow_guard(s.to_array(), Status::Ok),
         Err(_) => ([f64::NAN; 3], Status::InvalidInput),
     }
 }

@@ -215,6 +215,49 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     atan2_core(y, x)
 }
 
+/// sin, cos and atan2 for kernels generic over [`Real`]: one sample ([`sin_cos`], [`atan2`])
+/// or a lane group (the lane forms, with the scalar functions for lanes outside their range),
+/// the same bits either way.
+pub trait FastTrig: Real {
+    /// (sin x, cos x).
+    fn sin_cos(self) -> (Self, Self);
+    /// atan2(self, x).
+    fn atan2(self, x: Self) -> Self;
+}
+
+impl FastTrig for f64 {
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        sin_cos(self)
+    }
+    #[inline(always)]
+    fn atan2(self, x: Self) -> Self {
+        atan2(self, x)
+    }
+}
+
+impl FastTrig for F64x8 {
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = sin_cos_reduced(self);
+        let ok = reducible(self);
+        if Self::all(ok) {
+            return (s, c);
+        }
+        // Huge or non-finite lanes: the scalar function's library answer.
+        (s.patch(ok, |i| self.0[i].sin_cos().0), c.patch(ok, |i| self.0[i].sin_cos().1))
+    }
+    #[inline(always)]
+    fn atan2(self, x: Self) -> Self {
+        let a = atan2_core(self, x);
+        let ok = atan2_in_core(self, x);
+        if Self::all(ok) {
+            return a;
+        }
+        a.patch(ok, |i| atan2(self.0[i], x.0[i]))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -331,48 +374,5 @@ mod tests {
             let (a, b) = (atan2(y, x), y.atan2(x));
             assert!(a == b || (a.is_nan() && b.is_nan()) || ulps(a, b) <= 2.0, "atan2({y}, {x}) = {a} vs {b}");
         }
-    }
-}
-
-/// sin, cos and atan2 for kernels generic over [`Real`]: one sample ([`sin_cos`], [`atan2`])
-/// or a lane group (the lane forms, with the scalar functions for lanes outside their range),
-/// the same bits either way.
-pub trait FastTrig: Real {
-    /// (sin x, cos x).
-    fn sin_cos(self) -> (Self, Self);
-    /// atan2(self, x).
-    fn atan2(self, x: Self) -> Self;
-}
-
-impl FastTrig for f64 {
-    #[inline(always)]
-    fn sin_cos(self) -> (Self, Self) {
-        sin_cos(self)
-    }
-    #[inline(always)]
-    fn atan2(self, x: Self) -> Self {
-        atan2(self, x)
-    }
-}
-
-impl FastTrig for F64x8 {
-    #[inline(always)]
-    fn sin_cos(self) -> (Self, Self) {
-        let (s, c) = sin_cos_reduced(self);
-        let ok = reducible(self);
-        if Self::all(ok) {
-            return (s, c);
-        }
-        // Huge or non-finite lanes: the scalar function's library answer.
-        (s.patch(ok, |i| self.0[i].sin_cos().0), c.patch(ok, |i| self.0[i].sin_cos().1))
-    }
-    #[inline(always)]
-    fn atan2(self, x: Self) -> Self {
-        let a = atan2_core(self, x);
-        let ok = atan2_in_core(self, x);
-        if Self::all(ok) {
-            return a;
-        }
-        a.patch(ok, |i| atan2(self.0[i], x.0[i]))
     }
 }

@@ -6,7 +6,7 @@
 //! partition of the blocks into calls, threads or machines gives the same bits.
 
 use super::exact::{take, ExactSum};
-use crate::physics::status::Status;
+use crate::kernel::status::Status;
 use crate::simd::fastmath::TO_INT;
 use crate::simd::lanes::LANES;
 use crate::simd::{isa, with_isa, Isa};

@@ -13,7 +13,7 @@
 
 use super::accum::{bin_slot, count_status_codes, hist_quantile};
 use super::exact::{take, ExactSum};
-use crate::physics::status::Status;
+use crate::kernel::status::Status;
 use crate::simd::fastmath::exp_clamped;
 use crate::simd::lanes::LANES;
 use crate::simd::{isa, with_isa, Isa};
