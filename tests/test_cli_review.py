@@ -18,8 +18,8 @@ import crashmc
 from crashmc import nhtsa, units
 from crashmc.case import load
 from crashmc.cli import main
+from crashmc.cli import nhtsa as nhtsa_cli
 from crashmc.cli.commands import EXIT_INPUT, EXIT_OK
-from crashmc.nhtsa import cli as nhtsa_cli
 from crashmc.nhtsa.analysis import vtv_theta
 
 pytestmark = pytest.mark.filterwarnings("ignore::crashmc.nhtsa.ExcludedChannelWarning")

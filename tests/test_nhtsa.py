@@ -515,7 +515,7 @@ def test_barrier_equivalent_speed():
 
 
 def _parser():
-    from crashmc.nhtsa.cli import add_parser
+    from crashmc.cli.nhtsa import add_parser
 
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--units", choices=("us", "si", "metric"), default="us")
@@ -565,7 +565,7 @@ def test_cli_barrier_text_figures_and_case(capsys, tmp_path):
 
 
 def test_cli_bad_input(tmp_path):
-    from crashmc.nhtsa.cli import cmd_nhtsa
+    from crashmc.cli.nhtsa import cmd_nhtsa
 
     with pytest.raises(InputError):
         cmd_nhtsa(

@@ -168,7 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
             f"--{name}", type=float, metavar="DEG", help=f"{what}, deg CCW from vehicle 1's heading (warned beyond one turn)"
         )
     f.set_defaults(func=cmd_find_pdof)
-    from crashmc.nhtsa.cli import add_parser as add_nhtsa
+    from crashmc.cli.nhtsa import add_parser as add_nhtsa
 
     add_nhtsa(sub, shared)
     from crashmc.cli.reconstruct import add_parser as add_reconstruct

@@ -1,6 +1,8 @@
 """``crashmc nhtsa FILE``: a crash test's summary, measured ΔV, barrier figures and stiffness (§12).
 
-Registered by :func:`add_parser`; :func:`cmd_nhtsa` runs it. Options: ``--b0`` (no-damage
+The command line over :mod:`crashmc.nhtsa` (the reader, signals, stiffness, analysis and case
+export, which import nothing of :mod:`crashmc.cli`). Registered by :func:`add_parser`;
+:func:`cmd_nhtsa` runs it. Options: ``--b0`` (no-damage
 speeds of the stiffness table, in mph; repeatable), ``--sill-spacing`` (m), ``--out DIR``
 (figures, PNG and SVG), ``--case OUT.toml`` (a case file of the test), and from the common
 parent ``--units us|si|metric`` (text, figures and JSON alike) and ``--json``. FILE may also
@@ -20,24 +22,21 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import re
 import sys
-import tempfile
-import textwrap
 import warnings
-from pathlib import Path
 from typing import Optional
 
 import numpy as np
 
 import crashmc
 from crashmc import fields, units
+from crashmc.cli.report import emit_json
 from crashmc.errors import InputError, PlausibilityWarning
 from crashmc.figures.nhtsa import crash_test_figures as figures
-from crashmc.nhtsa.analysis import analyze, frame_text, public, vtv_theta, yaw_radius
+from crashmc.nhtsa.analysis import analyze, public
 from crashmc.nhtsa.case_export import _LD, DISPLAY, _case_target, crush_warning, write_case
-from crashmc.nhtsa.reader import CrashTest, read_test, sae_to_model
+from crashmc.nhtsa.reader import CrashTest, read_test
 from crashmc.nhtsa.shipped import resolve
 
 __all__ = ["add_parser", "cmd_nhtsa", "write_case", "crush_warning", "figures", "DISPLAY", "SILL_SPACING_PLAUSIBLE"]
@@ -342,8 +341,6 @@ def cmd_nhtsa(args) -> int:
         p = write_case(test, res, case_path, system=system)
         print(f"wrote {p}", file=log)
     if getattr(args, "json", False):
-        from crashmc.cli.report import emit_json
-
         emit_json(json.loads(json.dumps(_json_payload(res, system), default=_default, allow_nan=True)))
     else:
         _print(res, system)
