@@ -1,5 +1,7 @@
 """The ``[evidence]`` tables of case files: reconstruction evidence (docs/model.md §13,
-crashmc.infer) parsed and checked against crashmc.fields, in the user's units."""
+crashmc.infer) parsed and checked against crashmc.fields, in the user's units.
+
+Built on :mod:`crashmc.case_base`; :func:`crashmc.case.loads` calls :func:`evidence`."""
 
 from __future__ import annotations
 
@@ -8,32 +10,11 @@ import re
 from typing import Any
 
 from crashmc import fields as ft
-from crashmc.case import Case, CaseError, _distribution, _line_of, parse_quantity, valid_rule
+from crashmc.case_base import Case, CaseError, _distribution, _line_of, parse_quantity, valid_rule
 from crashmc.fields import suggest
 
-
-#: Unit kinds of observable outputs and inputs, by name (others are dimensionless).
-def _evidence_kind(name: str) -> str:
-    """The unit kind of an observable name: an input's from crashmc.fields, an output's by the
-    quantity it is (docs/model.md §3-§4)."""
-    f = ft.api_field({"known_v1": "v1", "known_v2": "v2"}.get(name, name))
-    if f is not None and f.kind is not None:
-        return f.kind
-    if name.startswith(("omega",)):
-        return "yaw_rate"
-    if name.startswith(("energy",)):
-        return "energy"
-    if name.startswith("impulse"):
-        return "impulse"
-    if name in ("pdof_x", "alpha1", "alpha2"):
-        return "angle"
-    if name.startswith(("v1", "v2", "delta_v", "closing_", "separation_", "bes", "speed_consistency")):
-        return "speed"
-    if name in ("h1", "h2"):
-        return "length"
-    if name == "m_eff":
-        return "mass"
-    return "dimensionless"
+#: the unit kind of an observable name (crashmc.fields.observable_kind)
+_evidence_kind = ft.observable_kind
 
 
 def observable_names() -> set[str]:

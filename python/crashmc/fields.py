@@ -22,7 +22,17 @@ from typing import Optional
 
 from crashmc import units
 
-__all__ = ["Field", "Range", "FIELDS", "field", "api_field", "case_path", "suggest", "PLAUSIBLE_SPEED"]
+__all__ = [
+    "Field",
+    "Range",
+    "FIELDS",
+    "field",
+    "api_field",
+    "case_path",
+    "observable_kind",
+    "suggest",
+    "PLAUSIBLE_SPEED",
+]
 
 INF = math.inf
 
@@ -422,6 +432,30 @@ def api_field(arg: str) -> Optional[Field]:
     """The field of a Python API argument (``m2``, ``theta_e``), or None."""
     t, _ = _template(arg)
     return _BY_API.get(t) or _BY_API.get(arg)
+
+
+def observable_kind(name: str) -> str:
+    """The unit kind of an observable name (an ``[evidence]`` observation, an
+    :mod:`crashmc.infer` evidence item): an input's from its field, an output's by the quantity
+    it is (docs/model.md §3-§4); ``dimensionless`` for the rest."""
+    f = api_field({"known_v1": "v1", "known_v2": "v2"}.get(name, name))
+    if f is not None and f.kind is not None:
+        return f.kind
+    if name.startswith(("omega",)):
+        return "yaw_rate"
+    if name.startswith(("energy",)):
+        return "energy"
+    if name.startswith("impulse"):
+        return "impulse"
+    if name in ("pdof_x", "alpha1", "alpha2"):
+        return "angle"
+    if name.startswith(("v1", "v2", "delta_v", "closing_", "separation_", "bes", "speed_consistency")):
+        return "speed"
+    if name in ("h1", "h2"):
+        return "length"
+    if name == "m_eff":
+        return "mass"
+    return "dimensionless"
 
 
 def case_path(arg: str) -> str:

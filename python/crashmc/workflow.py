@@ -354,7 +354,7 @@ def _two_equation_amplification(case: Case) -> float:
 
 
 def _where(case: Case, path: str) -> str:
-    from crashmc.case import _line_of, _uncertainty_line
+    from crashmc.case_base import _line_of, _uncertainty_line
 
     line = _uncertainty_line(case.text, path.removeprefix("uncertainty.")) if path.startswith("uncertainty.") else None
     line = line or _line_of(case.text, path)
@@ -403,7 +403,7 @@ def unused_inputs(case: Case, ran: set, uncertainty: dict, *, fed: bool = False)
 
 def _uncertainty_text(case: Case, key: str) -> str:
     """The [uncertainty] entry of collision.``key`` as written (its line's value)."""
-    from crashmc.case import _uncertainty_line
+    from crashmc.case_base import _uncertainty_line
 
     line = _uncertainty_line(case.text, f"collision.{key}")
     text = case.text.splitlines()[line - 1] if line else ""
