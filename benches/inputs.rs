@@ -3,7 +3,7 @@
 #![allow(dead_code)]
 
 use crashmc_core::kernel::ProfileCol;
-use crashmc_core::mc::{Dist, Model, PairMap, PairSpec, ProfileSpec, Study};
+use crashmc_core::mc::{Blocks, Dist, Model, PairMap, PairSpec, Prior, ProfileSpec, Study};
 use crashmc_core::physics::crash3::{Crash3Input, ProfileCols};
 use crashmc_core::physics::crush::Face;
 use crashmc_core::physics::energy::EnergyInput;
@@ -136,20 +136,8 @@ pub fn example_study(n: u64) -> Study {
     .collect();
     let mut accept = [false; Status::ALL.len()];
     accept[Status::Ok as usize] = true;
-    Study::new(
-        model,
-        scalars,
-        vec![barrier("A1", "B1", 22.0), barrier("A2", "B2", 24.0)],
-        profiles,
-        tracked,
-        accept,
-        accept,
-        1,
-        n,
-        16384,
-        8192,
-    )
-    .expect("a valid study")
+    let prior = Prior::new(model, scalars, vec![barrier("A1", "B1", 22.0), barrier("A2", "B2", 24.0)], profiles).expect("a valid prior");
+    Study::new(prior, Blocks::new(1, n, 16384).expect("blocks"), tracked, accept, accept, 8192).expect("a valid study")
 }
 
 /// The crash3 inputs of the benchmarks, from an energy-pool sample.

@@ -13,12 +13,12 @@
 //! Prints a checksum so that the work cannot be optimized away.
 
 use crashmc_core::batch;
-use crashmc_core::infer::weighted::Stream;
+use crashmc_core::infer::weighted::WeightedRun;
 use crashmc_core::infer::{Column, Item, Problem, Smc};
 use crashmc_core::kernel::status::Status;
 use crashmc_core::kernel::Col;
 use crashmc_core::mc::rng::{self, LaneRng};
-use crashmc_core::mc::{Dist, Model, Sampler, Study};
+use crashmc_core::mc::{Blocks, Dist, Model, Prior, Sampler, Study};
 use crashmc_core::physics::crash3::{self, Crash3Input};
 use crashmc_core::physics::energy::{self, Contact, EnergyInput};
 use crashmc_core::physics::momentum::{self, MomentumInput, MomentumOutput, RatioMode};
@@ -80,7 +80,7 @@ fn infer_problem(particles: usize) -> Smc {
         a[Status::Ok as usize] = true;
         a
     };
-    let study = Study::new(model, scalars, vec![], vec![], vec![], ok, ok, 0, 1, 1, 16).expect("a study");
+    let prior = Prior::new(model, scalars, vec![], vec![]).expect("a prior");
     let aux = Sampler::new(&["distance", "drag"], &[], vec![nrm(3.4, 0.3), nrm(0.7, 0.05)], vec![], vec![]).expect("a sampler");
     let out = |n: &str| MomentumOutput::NAMES.iter().position(|x| *x == n).expect("an output");
     let items = vec![
@@ -95,7 +95,7 @@ fn infer_problem(particles: usize) -> Smc {
             speed_sd: 0.3,
         },
     ];
-    let mut smc = Smc::new(Problem::new(study, aux, items, ok).expect("a problem"), particles, 16, 7).expect("particles");
+    let mut smc = Smc::new(Problem::new(prior, aux, items, ok).expect("a problem"), particles, 16, 7).expect("particles");
     smc.reweight(1.0);
     smc
 }
@@ -200,7 +200,7 @@ fn main() {
             let followed = ["delta_v1", "delta_v2", "energy_loss", "pdof_x", "v2x_after", "v2y_after"];
             let mut columns = inputs;
             columns.extend(followed.iter().map(|o| ni + MomentumOutput::NAMES.iter().position(|x| x == o).expect("an output")));
-            let s = Stream::new(problem, columns, 7, n as u64, 4096, 8192, 256).expect("a stream");
+            let s = WeightedRun::new(problem, columns, 7, n as u64, 4096, 8192, 256).expect("a stream");
             let acc = s.run(0..s.n_blocks());
             acc.mean(0)
         }
@@ -209,10 +209,8 @@ fn main() {
             // measured against
             let p = infer_problem(256).problem;
             let tracked = default_outputs();
-            let st = &p.study;
-            let study =
-                Study::new(st.model, st.sampler.scalars.clone(), vec![], vec![], tracked, p.accept, p.accept, 7, n as u64, 4096, 8192)
-                    .expect("a study");
+            let blocks = Blocks::new(7, n as u64, 4096).expect("blocks");
+            let study = Study::new(p.prior.clone(), blocks, tracked, p.accept, p.accept, 8192).expect("a study");
             study.run(0..study.n_blocks()).mean(0)
         }
         "infer" => {

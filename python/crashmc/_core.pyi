@@ -14,7 +14,19 @@ import numpy.typing as npt
 _F64 = npt.NDArray[np.float64]
 _Result = tuple[dict[str, _F64], npt.NDArray[np.uint8], Optional[tuple[str, str]]]
 
-class InternalError(RuntimeError): ...
+class InternalError(RuntimeError):
+    """A failure inside crashmc's Rust core (a bug: please report it)."""
+
+class InputError(ValueError):
+    """An argument breaks a rule of docs/model.md §10 (scalar calls) or has an unusable form.
+
+    ``arg`` names the argument and ``rule`` states the rule it breaks.
+    """
+
+    arg: str
+    rule: str
+    value: object
+    def __init__(self, arg: str, rule: str, value: object = None, *, show_value: bool = True) -> None: ...
 
 # out=: the caller's buffers, one float64 array per output column and the uint8 status array
 _Out = tuple[list[_F64], np.ndarray]
@@ -272,7 +284,7 @@ class RecordLayout:
     def item_derived(self, k: int, j: int) -> int: ...
 
 class InferProblem:
-    """A validated reconstruction problem (study, evidence inputs, items): what an InferRun is
+    """A validated reconstruction problem (study, evidence inputs, items): what an TemperedRun is
     built on, and what a worker of a distributed sweep moves particles with. Errors are
     crashmc.InputError."""
 
@@ -320,7 +332,7 @@ class Sweep:
     @property
     def chol(self) -> list[float]: ...
 
-class InferRun:
+class TemperedRun:
     """A tempered particle system for one reconstruction (``crashmc.infer``, §13), driven a
     call at a time. Errors are crashmc.InputError."""
 
@@ -404,7 +416,7 @@ class WeightedAccumulator:
     def cdf(self, k: int, x: float) -> float: ...
     def histogram(self, k: int) -> tuple[_F64, float, float]: ...
 
-class WeightedStream:
+class WeightedRun:
     """The weighted engine on one problem: the forward engine's proposals weighted in place by
     the evidence (``crashmc.infer`` with weak evidence). Errors are crashmc.InputError."""
 

@@ -1,26 +1,15 @@
-"""Exceptions raised by crashmc."""
+"""Exceptions raised by crashmc.
+
+``InputError`` (an argument breaks a rule; ``arg`` names it, ``rule`` states the rule) and
+``InternalError`` (a failure inside the Rust core) are defined in the binding, which raises
+them; the warnings are Python's.
+"""
 
 from __future__ import annotations
 
-from crashmc._core import InternalError
+from crashmc._core import InputError, InternalError
 
 __all__ = ["InputError", "InternalError", "PlausibilityWarning", "UnusedInputWarning"]
-
-
-class InputError(ValueError):
-    """An argument breaks a rule of docs/model.md §10 (scalar calls) or has an unusable form.
-
-    ``arg`` names the argument and ``rule`` states the rule it breaks.
-    """
-
-    def __init__(self, arg: str, rule: str, value: object = None, *, show_value: bool = True):
-        self.arg = arg
-        self.rule = rule
-        self.value = value
-        message = f"{arg} {rule}"
-        if show_value:
-            message += f", got {value!r}"
-        super().__init__(message)
 
 
 class PlausibilityWarning(UserWarning):

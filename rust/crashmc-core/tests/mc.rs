@@ -1,7 +1,7 @@
 //! The Monte Carlo engine's guarantees, without Python.
 
 use crashmc_core::batch;
-use crashmc_core::mc::{Dist, Model, PairMap, PairSpec, ProfileSpec, Study};
+use crashmc_core::mc::{Blocks, Dist, Model, PairMap, PairSpec, Prior, ProfileSpec, Study};
 use crashmc_core::physics::crash3::Crash3Input;
 use crashmc_core::physics::crush::Face;
 use crashmc_core::Status;
@@ -60,7 +60,15 @@ fn study(n: u64, sd_scale: f64) -> Study {
     let model = Model::Crash3 { face1: Face::Front, face2: Face::Front };
     let out = model.output_names();
     let tracked = ["delta_v1", "delta_v2", "v1", "v2", "energy", "bes1"].iter().map(|n| out.iter().position(|o| o == n).unwrap()).collect();
-    Study::new(model, scalars, pairs, profiles, tracked, accept_ok(), accept_ok(), 2026, n, 4096, 4096).unwrap()
+    Study::new(
+        Prior::new(model, scalars, pairs, profiles).unwrap(),
+        Blocks::new(2026, n, 4096).unwrap(),
+        tracked,
+        accept_ok(),
+        accept_ok(),
+        4096,
+    )
+    .unwrap()
 }
 
 #[test]
@@ -104,7 +112,7 @@ fn zero_variance_study_equals_the_deterministic_solve() {
     let s = study(20_000, 0.0);
     let acc = s.run(0..s.n_blocks());
     let raw = s.samples(1);
-    let out_names = s.model.output_names();
+    let out_names = s.prior.model.output_names();
     for (j, &t) in s.tracked.iter().enumerate() {
         let v = raw.outputs[t][0];
         assert_eq!(acc.mean(j), v, "{}", out_names[t]);
@@ -118,22 +126,10 @@ fn zero_variance_study_equals_the_deterministic_solve() {
 fn an_empty_randomly_offset_profile_is_invalid_samples_not_a_panic() {
     // Python refuses such a profile; the core must still not panic on one.
     let s = study(3000, 1.0);
-    let mut profiles = s.sampler.profiles.clone();
+    let mut profiles = s.prior.sampler.profiles.clone();
     profiles[0] = ProfileSpec { mean: vec![], sd: vec![], offset_sd: 0.1, clip_zero: true };
-    let empty = Study::new(
-        s.model,
-        s.sampler.scalars.clone(),
-        s.sampler.pairs.clone(),
-        profiles,
-        s.tracked.clone(),
-        s.accept,
-        s.accept_speeds,
-        s.seed,
-        s.n,
-        s.block_size,
-        s.bins,
-    )
-    .unwrap();
+    let prior = Prior::new(s.prior.model, s.prior.sampler.scalars.clone(), s.prior.sampler.pairs.clone(), profiles).unwrap();
+    let empty = Study::new(prior, s.blocks, s.tracked.clone(), s.accept, s.accept_speeds, s.bins).unwrap();
     let acc = empty.run(0..empty.n_blocks());
     assert_eq!(acc.n, 3000);
     assert_eq!(acc.status_counts[Status::InvalidInput as usize], 3000);

@@ -1,22 +1,22 @@
-//! Bindings of the reconstruction engine (`crashmc_core::infer`, §13): `InferRun`, a tempered
+//! Bindings of the reconstruction engine (`crashmc_core::infer`, §13): `TemperedRun`, a tempered
 //! particle system built from plain descriptions of the study, the evidence inputs and the
 //! items (checked by `crashmc.infer`), driven a call at a time by the Python layer so that
 //! Ctrl-C acts between calls.
 
 use std::collections::HashMap;
 
-use crashmc_core::infer::weighted::Stream;
+use crashmc_core::infer::weighted::WeightedRun as CoreWeightedRun;
 use crashmc_core::infer::{Column, Item, Mover, Problem, RecordLayout as CoreLayout, Smc, Sweep as CoreSweep};
-use crashmc_core::mc::{ProfileSpec, Sampler, Study, StudyError};
-use crashmc_core::stats::weighted::{WeightedAccumulator as CoreWeighted, WeightedColumn};
+use crashmc_core::mc::{Prior, ProfileSpec, Sampler, StudyError};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyBytes;
 
-use crate::mc::{sampled, status_table, study_error, Face, PyDist, PyModel, PyPair, PyProfileSpec};
+use crate::errors::ToPyErr;
+use crate::mc::{sampled, status_table, Face, PyDist, PyModel, PyPair, PyProfileSpec};
 use crate::run_detached;
+use crate::stats::WeightedAccumulator;
 
 fn rows<'py>(py: Python<'py>, data: &[f64], width: usize, start: usize, end: usize, n: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
     if start > end || end > n {
@@ -223,7 +223,7 @@ impl InferProblem {
             let (scalars, study_pairs) =
                 sampled(m.input_names(), |name| m.input_index(name), inputs, &pairs, "is a required input of the model and is missing")?;
             let profiles: Vec<ProfileSpec> = profiles.iter().map(|p| p.inner.clone()).collect();
-            let study = Study::new(m, scalars, study_pairs, profiles, vec![], acc, acc, 0, 1, 1, 16)?;
+            let prior = Prior::new(m, scalars, study_pairs, profiles)?;
             let an: Vec<&str> = aux_names.iter().map(|s| s.as_str()).collect();
             let apn: Vec<&str> = aux_profile_names.iter().map(|s| s.as_str()).collect();
             let aux_index = |name: &str| {
@@ -232,9 +232,9 @@ impl InferProblem {
             let (aux_scalars, aux_pairs) = sampled(&an, aux_index, aux_inputs, &aux_pairs, "is an evidence input without a distribution")?;
             let aux_profiles: Vec<ProfileSpec> = aux_profiles.iter().map(|p| p.inner.clone()).collect();
             let aux = Sampler::new(&an, &apn, aux_scalars, aux_pairs, aux_profiles)?;
-            Problem::new(study, aux, items.iter().map(|i| i.inner.clone()).collect(), acc)
+            Problem::new(prior, aux, items.iter().map(|i| i.inner.clone()).collect(), acc)
         })();
-        let problem = built.map_err(|e| study_error(py, e))?;
+        let problem = built.map_err(|e| e.to_py_err(py))?;
         Ok(InferProblem { inner: Mover::new(problem) })
     }
 
@@ -287,7 +287,7 @@ impl InferProblem {
         let z = z.as_slice_mut().map_err(|_| bad("arrays must be C-contiguous"))?;
         let rec = rec.as_slice_mut().map_err(|_| bad("arrays must be C-contiguous"))?;
         let (mover, sw) = (&mut self.inner, sweep.inner.clone());
-        run_detached(py, threads, move || mover.sweep(&sw, first_tile, z, rec))?.map_err(pyo3::exceptions::PyValueError::new_err)
+        run_detached(py, threads, move || mover.sweep(&sw, first_tile, z, rec))?.map_err(|e| e.to_py_err(py))
     }
 }
 
@@ -336,20 +336,20 @@ impl Sweep {
 
 /// A tempered particle system for one reconstruction (see `crashmc.infer`).
 #[pyclass(module = "crashmc._core")]
-pub struct InferRun {
+pub struct TemperedRun {
     inner: Smc,
 }
 
 #[pymethods]
-impl InferRun {
+impl TemperedRun {
     /// Draws and evaluates `particles` from the prior of `problem` (GIL released).
     #[new]
     #[pyo3(signature = (problem, *, particles, islands, seed, threads=None))]
     fn new(py: Python<'_>, problem: &InferProblem, particles: usize, islands: usize, seed: u64, threads: Option<usize>) -> PyResult<Self> {
         let problem = problem.inner.problem.clone();
         let smc = run_detached(py, threads, move || Smc::new(problem, particles, islands, seed))?;
-        let inner = smc.map_err(|e| study_error(py, StudyError::option("particles", e)))?;
-        Ok(InferRun { inner })
+        let inner = smc.map_err(|e| e.to_py_err(py))?;
+        Ok(TemperedRun { inner })
     }
 
     /// The system's state as bytes (for a checkpoint).
@@ -519,12 +519,12 @@ impl InferRun {
 /// of `columns` that vary followed in histograms of `bins`; the first `keep` proposals kept
 /// whole.
 #[pyclass(module = "crashmc._core", frozen)]
-pub struct WeightedStream {
-    inner: Stream,
+pub struct WeightedRun {
+    inner: CoreWeightedRun,
 }
 
 #[pymethods]
-impl WeightedStream {
+impl WeightedRun {
     /// Draws and evaluates the kept proposals (GIL released); errors are crashmc.InputError.
     #[new]
     #[pyo3(signature = (problem, columns, *, seed, n, block_size, bins, keep, threads=None))]
@@ -541,8 +541,8 @@ impl WeightedStream {
         threads: Option<usize>,
     ) -> PyResult<Self> {
         let problem = problem.inner.problem.clone();
-        let built = run_detached(py, threads, move || Stream::new(problem, columns, seed, n, block_size, bins, keep))?;
-        Ok(WeightedStream { inner: built.map_err(|e| study_error(py, e))? })
+        let built = run_detached(py, threads, move || CoreWeightedRun::new(problem, columns, seed, n, block_size, bins, keep))?;
+        Ok(WeightedRun { inner: built.map_err(|e| e.to_py_err(py))? })
     }
 
     #[getter]
@@ -570,8 +570,8 @@ impl WeightedStream {
     /// Runs blocks [start, end) with the GIL released; returns their statistics.
     #[pyo3(signature = (start, end, threads=None))]
     fn run(&self, py: Python<'_>, start: u64, end: u64, threads: Option<usize>) -> PyResult<WeightedAccumulator> {
-        let stream = &self.inner;
-        Ok(WeightedAccumulator { inner: run_detached(py, threads, || stream.run(start..end))? })
+        let run = &self.inner;
+        Ok(WeightedAccumulator { inner: run_detached(py, threads, || run.run(start..end))? })
     }
 
     fn empty(&self) -> WeightedAccumulator {
@@ -588,125 +588,6 @@ impl WeightedStream {
     }
 }
 
-/// Mergeable statistics of a weighted stream's blocks.
-#[pyclass(module = "crashmc._core")]
-pub struct WeightedAccumulator {
-    inner: CoreWeighted,
-}
-
-#[pymethods]
-impl WeightedAccumulator {
-    fn merge(&mut self, other: PyRef<'_, WeightedAccumulator>) -> PyResult<()> {
-        self.inner.merge(&other.inner).map_err(PyValueError::new_err)
-    }
-
-    fn to_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
-        PyBytes::new(py, &self.inner.to_bytes())
-    }
-
-    #[staticmethod]
-    fn from_bytes(data: &[u8]) -> PyResult<Self> {
-        CoreWeighted::from_bytes(data).map(|inner| WeightedAccumulator { inner }).map_err(PyValueError::new_err)
-    }
-
-    #[getter]
-    fn n(&self) -> u64 {
-        self.inner.n
-    }
-
-    #[getter]
-    fn status_counts(&self) -> Vec<u64> {
-        self.inner.status_counts.to_vec()
-    }
-
-    /// Σ w over all proposals (w relative to the reference likelihood).
-    #[getter]
-    fn weight_sum(&self) -> f64 {
-        self.inner.weight_sum()
-    }
-
-    #[getter]
-    fn weight_sum_sq(&self) -> f64 {
-        self.inner.weight_sum_sq()
-    }
-
-    /// The largest single weight over Σ w (NaN without weight).
-    #[getter]
-    fn largest_fraction(&self) -> f64 {
-        if self.inner.total == 0 {
-            f64::NAN
-        } else {
-            self.inner.largest as f64 / self.inner.total as f64
-        }
-    }
-
-    /// Proposals of positive weight.
-    #[getter]
-    fn positive(&self) -> u64 {
-        self.inner.positive
-    }
-
-    /// Proposals whose weight was clamped (a likelihood far above the reference).
-    #[getter]
-    fn saturated(&self) -> u64 {
-        self.inner.saturated
-    }
-
-    #[getter]
-    fn ess(&self) -> f64 {
-        self.inner.ess()
-    }
-
-    /// Σ w of column k's finite values.
-    fn weight(&self, k: usize) -> PyResult<f64> {
-        Ok(self.column(k)?.total() as f64 * crashmc_core::stats::weighted::WEIGHT_UNIT)
-    }
-
-    fn mean(&self, k: usize) -> PyResult<f64> {
-        self.column(k)?;
-        Ok(self.inner.mean(k))
-    }
-
-    fn std(&self, k: usize) -> PyResult<f64> {
-        self.column(k)?;
-        Ok(self.inner.std(k))
-    }
-
-    fn min(&self, k: usize) -> PyResult<f64> {
-        let c = self.column(k)?;
-        Ok(if c.total() == 0 { f64::NAN } else { c.min })
-    }
-
-    fn max(&self, k: usize) -> PyResult<f64> {
-        let c = self.column(k)?;
-        Ok(if c.total() == 0 { f64::NAN } else { c.max })
-    }
-
-    fn quantile(&self, k: usize, q: f64) -> PyResult<f64> {
-        self.column(k)?;
-        Ok(self.inner.quantile(k, q))
-    }
-
-    fn cdf(&self, k: usize, x: f64) -> PyResult<f64> {
-        self.column(k)?;
-        Ok(self.inner.cdf(k, x))
-    }
-
-    /// (weights, lo, hi) of column k's histogram: Σ w per bin.
-    fn histogram<'py>(&self, py: Python<'py>, k: usize) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, f64)> {
-        let c = self.column(k)?;
-        let (lo, hi) = self.inner.ranges[k];
-        let w: Vec<f64> = c.hist().iter().map(|&v| v as f64 * crashmc_core::stats::weighted::WEIGHT_UNIT).collect();
-        Ok((w.into_pyarray(py), lo, hi))
-    }
-}
-
-impl WeightedAccumulator {
-    fn column(&self, k: usize) -> PyResult<&WeightedColumn> {
-        self.inner.columns.get(k).ok_or_else(|| PyValueError::new_err(format!("no followed column {k}")))
-    }
-}
-
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyColumn>()?;
     m.add_class::<PyEvidence>()?;
@@ -715,7 +596,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("TARGET_ESS", crashmc_core::infer::temper::TARGET_ESS)?;
     m.add_class::<InferProblem>()?;
     m.add_class::<Sweep>()?;
-    m.add_class::<InferRun>()?;
-    m.add_class::<WeightedStream>()?;
-    m.add_class::<WeightedAccumulator>()
+    m.add_class::<TemperedRun>()?;
+    m.add_class::<WeightedRun>()
 }

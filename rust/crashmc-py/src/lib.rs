@@ -6,8 +6,10 @@
 //! rules live in the core.
 
 mod columns;
+mod errors;
 mod infer;
 mod mc;
+mod stats;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -22,12 +24,11 @@ use crashmc_core::physics::nondim::{self, NondimInput, NondimOutput};
 use crashmc_core::physics::stiffness;
 use crashmc_core::{Invalid, Status};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyUntypedArrayMethods};
-use pyo3::create_exception;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 
-create_exception!(_core, InternalError, PyRuntimeError, "A failure inside crashmc's Rust core (a bug: please report it).");
+use crate::errors::{InternalError, ToPyErr};
+use pyo3::types::PyDict;
 
 /// (dict of output columns, status array, reason) where reason names the broken rule of an
 /// invalid single-sample call, for the Python layer's scalar error messages.
@@ -70,7 +71,7 @@ pub(crate) fn run_detached<T: Send>(py: Python<'_>, threads: Option<usize>, f: i
             let msg = p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned());
             InternalError::new_err(format!("crashmc core panicked: {}", msg.unwrap_or_default()))
         })?
-        .map_err(InternalError::new_err)
+        .map_err(|e| e.to_py_err(py))
 }
 
 /// Samples per GIL-free stretch of a batch: between slabs the binding takes the GIL back to
@@ -420,7 +421,7 @@ fn py_thread_count(threads: Option<usize>) -> usize {
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add("InternalError", m.py().get_type::<InternalError>())?;
+    errors::register(m)?;
     m.add("MOMENTUM_INPUTS", MomentumInput::NAMES.to_vec())?;
     m.add("MOMENTUM_OUTPUTS", MomentumOutput::NAMES.to_vec())?;
     m.add("ENERGY_INPUTS", EnergyInput::NAMES.to_vec())?;
@@ -453,5 +454,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<columns::ColumnBuffer>()?;
     mc::register(m)?;
     infer::register(m)?;
+    stats::register(m)?;
     Ok(())
 }

@@ -1,11 +1,10 @@
 //! Bindings of the Monte Carlo engine: the typed pieces of a study (`Dist`, `Pair`,
 //! `ProfileSpec`, `Model` with `Face`, `Contact`, `RatioMode`), `McStudy` (a validated study)
-//! and `McAccumulator` (its mergeable statistics). The core's [`StudyError`] becomes
-//! `crashmc.InputError(arg, rule)` in [`study_error`], the one place it crosses.
+//! whose runs give `McAccumulator`s (crate::stats). Errors cross in crate::errors.
 
 use std::collections::HashMap;
 
-use crashmc_core::mc::{Accumulator, Dist, Model, PairMap, PairSpec, ProfileSpec, Study, StudyError};
+use crashmc_core::mc::{Blocks, Dist, Model, PairMap, PairSpec, Prior, ProfileSpec, Study, StudyError};
 use crashmc_core::physics::crush;
 use crashmc_core::physics::energy;
 use crashmc_core::physics::momentum;
@@ -14,20 +13,10 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict};
 
+use crate::errors::ToPyErr;
 use crate::run_detached;
-
-/// `crashmc.InputError(arg, rule)` of a refused study: the one conversion of [`StudyError`].
-pub(crate) fn study_error(py: Python<'_>, e: StudyError) -> PyErr {
-    let make = || -> PyResult<PyErr> {
-        let cls = py.import("crashmc.errors")?.getattr("InputError")?;
-        let kwargs = PyDict::new(py);
-        kwargs.set_item("show_value", false)?;
-        Ok(PyErr::from_value(cls.call((e.arg(), e.rule()), Some(&kwargs))?))
-    };
-    make().unwrap_or_else(|err| err)
-}
+use crate::stats::McAccumulator;
 
 /// A damaged face of a vehicle (crash3).
 #[pyclass(eq, eq_int, frozen, from_py_object, module = "crashmc._core")]
@@ -252,8 +241,6 @@ pub struct McStudy {
 type StudySpec = (Vec<Dist>, Vec<PairSpec>, Vec<usize>);
 /// Output columns and the statuses of solved design rows.
 type SolvedColumns<'py> = (Vec<Bound<'py, PyArray1<f64>>>, Bound<'py, PyArray1<u8>>);
-/// A histogram: counts, range (lo, hi), under- and overflow counts.
-type Histogram<'py> = (Bound<'py, PyArray1<u64>>, f64, f64, u64, u64);
 
 /// The core's spec of a study from its typed parts: scalars in the model's input order (the
 /// inputs of a pair hold placeholders), pairs and tracked outputs resolved by name.
@@ -314,7 +301,7 @@ pub(crate) fn status_table(codes: &[u8], option: &'static str) -> Result<[bool; 
 
 /// A design's rows as one row-major slice, checked against the study's coordinates.
 fn design<'a>(study: &Study, u: &'a PyReadonlyArray2<'_, f64>) -> Result<&'a [f64], StudyError> {
-    let d = study.sampler.dimension_count();
+    let d = study.prior.sampler.dimension_count();
     if u.shape()[1] != d && u.shape()[0] > 0 {
         return Err(StudyError::option("u", format!("must have {d} columns (the study's dimensions), got {}", u.shape()[1])));
     }
@@ -350,10 +337,11 @@ impl McStudy {
             let (scalars, pairs, tracked) = spec(model, inputs, &pairs, &outputs)?;
             Ok::<_, StudyError>((scalars, pairs, tracked, status_table(&accept, "accept")?, status_table(&accept_speeds, "accept")?))
         })();
-        let (scalars, pairs, tracked, acc, acc_speeds) = built.map_err(|e| study_error(py, e))?;
-        let inner =
-            run_detached(py, None, || Study::new(model, scalars, pairs, profiles, tracked, acc, acc_speeds, seed, n, block_size, bins))?
-                .map_err(|e| study_error(py, e))?;
+        let (scalars, pairs, tracked, acc, acc_speeds) = built.map_err(|e| e.to_py_err(py))?;
+        let inner = run_detached(py, None, || {
+            Study::new(Prior::new(model, scalars, pairs, profiles)?, Blocks::new(seed, n, block_size)?, tracked, acc, acc_speeds, bins)
+        })?
+        .map_err(|e| e.to_py_err(py))?;
         Ok(McStudy { inner })
     }
 
@@ -364,12 +352,12 @@ impl McStudy {
 
     #[getter]
     fn input_names(&self) -> Vec<&'static str> {
-        self.inner.model.input_names().to_vec()
+        self.inner.prior.model.input_names().to_vec()
     }
 
     #[getter]
     fn output_names(&self) -> Vec<&'static str> {
-        self.inner.model.output_names()
+        self.inner.prior.model.output_names()
     }
 
     /// (group, part) of each coordinate of a design, in the order `run_uniforms` reads them.
@@ -396,8 +384,8 @@ impl McStudy {
     #[pyo3(signature = (u, threads=None))]
     fn run_uniforms(&self, py: Python<'_>, u: PyReadonlyArray2<'_, f64>, threads: Option<usize>) -> PyResult<McAccumulator> {
         let study = &self.inner;
-        let u = design(study, &u).map_err(|e| study_error(py, e))?;
-        let acc = run_detached(py, threads, || study.run_uniforms(u))?.map_err(|e| study_error(py, e))?;
+        let u = design(study, &u).map_err(|e| e.to_py_err(py))?;
+        let acc = run_detached(py, threads, || study.run_uniforms(u))?.map_err(|e| e.to_py_err(py))?;
         Ok(McAccumulator { inner: acc })
     }
 
@@ -406,8 +394,8 @@ impl McStudy {
     #[pyo3(signature = (u, threads=None))]
     fn solve_uniforms<'py>(&self, py: Python<'py>, u: PyReadonlyArray2<'py, f64>, threads: Option<usize>) -> PyResult<SolvedColumns<'py>> {
         let study = &self.inner;
-        let u = design(study, &u).map_err(|e| study_error(py, e))?;
-        let s = run_detached(py, threads, || study.solve_uniforms(u))?.map_err(|e| study_error(py, e))?;
+        let u = design(study, &u).map_err(|e| e.to_py_err(py))?;
+        let s = run_detached(py, threads, || study.solve_uniforms(u))?.map_err(|e| e.to_py_err(py))?;
         Ok((s.outputs.into_iter().map(|c| c.into_pyarray(py)).collect(), s.status.into_pyarray(py)))
     }
 
@@ -442,80 +430,6 @@ impl McStudy {
     }
 }
 
-/// Mergeable statistics of a study's blocks.
-#[pyclass(module = "crashmc._core")]
-pub struct McAccumulator {
-    inner: Accumulator,
-}
-
-#[pymethods]
-impl McAccumulator {
-    fn merge(&mut self, other: PyRef<'_, McAccumulator>) -> PyResult<()> {
-        self.inner.merge(&other.inner).map_err(PyValueError::new_err)
-    }
-
-    fn to_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
-        PyBytes::new(py, &self.inner.to_bytes())
-    }
-
-    #[staticmethod]
-    fn from_bytes(data: &[u8]) -> PyResult<Self> {
-        Accumulator::from_bytes(data).map(|inner| McAccumulator { inner }).map_err(PyValueError::new_err)
-    }
-
-    #[getter]
-    fn n(&self) -> u64 {
-        self.inner.n
-    }
-
-    #[getter]
-    fn status_counts(&self) -> Vec<u64> {
-        self.inner.status_counts.to_vec()
-    }
-
-    fn count(&self, k: usize) -> PyResult<u64> {
-        Ok(self.output(k)?.count)
-    }
-
-    fn mean(&self, k: usize) -> PyResult<f64> {
-        self.output(k)?;
-        Ok(self.inner.mean(k))
-    }
-
-    fn std(&self, k: usize) -> PyResult<f64> {
-        self.output(k)?;
-        Ok(self.inner.std(k))
-    }
-
-    fn min(&self, k: usize) -> PyResult<f64> {
-        let o = self.output(k)?;
-        Ok(if o.count == 0 { f64::NAN } else { o.min })
-    }
-
-    fn max(&self, k: usize) -> PyResult<f64> {
-        let o = self.output(k)?;
-        Ok(if o.count == 0 { f64::NAN } else { o.max })
-    }
-
-    fn quantile(&self, k: usize, q: f64) -> PyResult<f64> {
-        self.output(k)?;
-        Ok(self.inner.quantile(k, q))
-    }
-
-    /// (counts, lo, hi, under, over) of output k's histogram.
-    fn histogram<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Histogram<'py>> {
-        let o = self.output(k)?;
-        let (lo, hi) = self.inner.ranges[k];
-        Ok((o.hist().to_vec().into_pyarray(py), lo, hi, o.under(), o.over()))
-    }
-}
-
-impl McAccumulator {
-    fn output(&self, k: usize) -> PyResult<&crashmc_core::stats::accum::OutputStats> {
-        self.inner.outputs.get(k).ok_or_else(|| PyValueError::new_err(format!("no tracked output {k}")))
-    }
-}
-
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Face>()?;
     m.add_class::<Contact>()?;
@@ -525,6 +439,5 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPair>()?;
     m.add_class::<PyProfileSpec>()?;
     m.add_class::<McStudy>()?;
-    m.add_class::<McAccumulator>()?;
     Ok(())
 }

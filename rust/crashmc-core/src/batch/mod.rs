@@ -20,4 +20,4 @@ pub use driver::{
     non_temporal, run, run_into, run_isa, run_isa_into, run_range_into, run_range_into_non_temporal, run_serial_into, stored, CHUNK,
     NON_TEMPORAL_BYTES,
 };
-pub use pool::{current_threads, install};
+pub use pool::{current_threads, install, PoolError};

@@ -3,9 +3,24 @@
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
+/// A thread pool that could not be started.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PoolError {
+    pub threads: usize,
+    pub reason: String,
+}
+
+impl std::fmt::Display for PoolError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot start {} threads: {}", self.threads, self.reason)
+    }
+}
+
+impl std::error::Error for PoolError {}
+
 /// Runs `f` on a rayon pool of `threads` threads (`None` or 0: the global pool, which has one
 /// thread per core unless RAYON_NUM_THREADS says otherwise). Pools are built once per size.
-pub fn install<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Send) -> Result<R, String> {
+pub fn install<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Send) -> Result<R, PoolError> {
     match threads {
         // The current pool (the global one, outside any pool) when it has that many threads:
         // handing `f` to another pool's thread and waiting for it costs about 30 µs, as much
@@ -16,7 +31,7 @@ pub fn install<R: Send>(threads: Option<usize>, f: impl FnOnce() -> R + Send) ->
     }
 }
 
-fn pool(threads: usize) -> Result<Arc<rayon::ThreadPool>, String> {
+fn pool(threads: usize) -> Result<Arc<rayon::ThreadPool>, PoolError> {
     static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
     let mut pools = POOLS.get_or_init(Default::default).lock().unwrap_or_else(|p| p.into_inner());
     if let Some(p) = pools.get(&threads) {
@@ -27,7 +42,7 @@ fn pool(threads: usize) -> Result<Arc<rayon::ThreadPool>, String> {
             .num_threads(threads)
             .thread_name(|i| format!("crashmc-{i}"))
             .build()
-            .map_err(|e| format!("cannot start {threads} threads: {e}"))?,
+            .map_err(|e| PoolError { threads, reason: e.to_string() })?,
     );
     pools.insert(threads, p.clone());
     Ok(p)

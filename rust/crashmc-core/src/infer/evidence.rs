@@ -8,7 +8,7 @@
 //! places that know it (docs/contributing.md).
 
 use crate::infer::problem::{Buffers, Problem, ITEM_SLOTS};
-use crate::mc::study::Scratch;
+use crate::mc::Scratch;
 use crate::mc::{StudyError, Tile, TILE};
 use crate::physics::crush::{self, Face};
 use crate::physics::G;

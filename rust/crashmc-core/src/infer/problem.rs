@@ -5,8 +5,9 @@ use rayon::prelude::*;
 
 use crate::infer::evidence::{Dims, Item};
 use crate::mc::dist::phi;
-use crate::mc::study::Scratch;
-use crate::mc::{Sampler, Study, StudyError, Tile, MAX_IN, TILE};
+use crate::mc::Prior;
+use crate::mc::Scratch;
+use crate::mc::{Sampler, StudyError, Tile, MAX_IN, TILE};
 use crate::simd::lanes::LaneBuf;
 use crate::Status;
 
@@ -71,11 +72,11 @@ impl RecordLayout {
     }
 }
 
-/// A reconstruction problem: the study (model and prior), the evidence's own inputs, the
-/// items, and the statuses whose samples the posterior admits.
+/// A reconstruction problem: the prior (model and input distributions), the evidence's own
+/// inputs, the items, and the statuses whose samples the posterior admits.
 #[derive(Clone, Debug)]
 pub struct Problem {
-    pub study: Study,
+    pub prior: Prior,
     pub aux: Sampler,
     pub items: Vec<Item>,
     pub accept: [bool; Status::ALL.len()],
@@ -86,8 +87,8 @@ pub struct Problem {
 impl Problem {
     /// Checks every item's columns against the model and the evidence inputs, and its
     /// parameters; errors name the item (`evidence[k]`) and the rule.
-    pub fn new(study: Study, aux: Sampler, items: Vec<Item>, accept: [bool; Status::ALL.len()]) -> Result<Problem, StudyError> {
-        let (n_inputs, n_outputs) = (study.model.input_names().len(), study.model.output_names().len());
+    pub fn new(prior: Prior, aux: Sampler, items: Vec<Item>, accept: [bool; Status::ALL.len()]) -> Result<Problem, StudyError> {
+        let (n_inputs, n_outputs) = (prior.model.input_names().len(), prior.model.output_names().len());
         let (n_aux, n_profiles) = (aux.scalars.len(), aux.profiles.len());
         if n_aux > MAX_IN {
             return Err(StudyError::option(
@@ -99,13 +100,13 @@ impl Problem {
         for (k, item) in items.iter().enumerate() {
             item.check(k, dims)?;
         }
-        Ok(Problem { study, aux, items, accept, n_inputs, n_outputs })
+        Ok(Problem { prior, aux, items, accept, n_inputs, n_outputs })
     }
 
     /// Latent coordinates of a particle: the study's normals, its uniforms, the evidence
     /// inputs' normals and uniforms.
     pub fn dim(&self) -> usize {
-        let s = &self.study.sampler;
+        let s = &self.prior.sampler;
         s.normals() + s.uniforms() + self.aux.normals() + self.aux.uniforms()
     }
 
@@ -155,7 +156,7 @@ impl Problem {
     pub(crate) fn buffers(&self) -> Buffers {
         let (az, au) = self.aux.latent_buffers();
         Buffers {
-            sc: self.study.scratch(),
+            sc: self.prior.scratch(0),
             aux: self.aux.tile(),
             az,
             au,
@@ -169,7 +170,7 @@ impl Problem {
     /// outputs, and each particle's log L and item slots, into `b`.
     pub(crate) fn evaluate_tile(&self, z: &[f64], m: usize, b: &mut Buffers) {
         let d = self.dim();
-        let s = &self.study.sampler;
+        let s = &self.prior.sampler;
         let (nz, nu, anz, anu) = (s.normals(), s.uniforms(), self.aux.normals(), self.aux.uniforms());
         // transpose into the samplers' latent columns; lanes past m: z = 0 (the median)
         let col = |buf: &mut [f64], c: usize, off: usize, uniform: bool| {
@@ -192,7 +193,7 @@ impl Problem {
             col(&mut b.au, c, nz + nu + anz + c, true);
         }
         s.fill(&b.sc.z, &b.sc.u, &mut b.sc.tile);
-        self.study.solve_tile(m, &mut b.sc, true);
+        self.prior.solve_tile(m, &mut b.sc, |_| true);
         self.aux.fill(&b.az, &b.au, &mut b.aux);
         self.evaluate_items(m, b, true);
     }

@@ -8,7 +8,7 @@ use crate::infer::problem::Problem;
 use crate::infer::sweep::{Pool, Sweep};
 use crate::infer::temper::Schedule;
 use crate::mc::rng::{fill_normals, fill_uniforms, splitmix64, LaneRng};
-use crate::mc::TILE;
+use crate::mc::{StudyError, TILE};
 
 /// A sum over one island's (weights, latent rows) into an accumulator.
 type IslandSum<'a> = dyn Fn(&[f64], &[f64], &mut [f64]) + Sync + 'a;
@@ -55,9 +55,13 @@ pub struct Smc {
 
 impl Smc {
     /// Draws `particles` (a multiple of `islands`) from the prior and evaluates them.
-    pub fn new(problem: Problem, particles: usize, islands: usize, seed: u64) -> Result<Smc, String> {
-        if islands == 0 || particles == 0 || !particles.is_multiple_of(islands) {
-            return Err(format!("particles ({particles}) must be a positive multiple of islands ({islands})"));
+    /// Errors name the argument that breaks the rule.
+    pub fn new(problem: Problem, particles: usize, islands: usize, seed: u64) -> Result<Smc, StudyError> {
+        if particles == 0 {
+            return Err(StudyError::option("particles", "must be > 0"));
+        }
+        if islands == 0 || !particles.is_multiple_of(islands) {
+            return Err(StudyError::option("islands", format!("must divide particles ({particles}) into equal islands, got {islands}")));
         }
         let d = problem.dim();
         let r = problem.record_len();

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 
 use crate::infer::problem::{Buffers, Problem};
 use crate::mc::rng::{fill_normals, fill_uniforms, splitmix64, LaneRng};
-use crate::mc::TILE;
+use crate::mc::{StudyError, TILE};
 
 /// A move's buffers: the evaluation's, and the proposals, their normals and uniforms.
 pub(crate) struct Work {
@@ -137,16 +137,16 @@ impl Mover {
     /// current rayon pool. `z` and `rec` must hold whole tiles but for the system's last; a
     /// sweep of another dimension or with β outside [0, 1] or a scale that is not positive is
     /// refused.
-    pub fn sweep(&mut self, sweep: &Sweep, first_tile: usize, z: &mut [f64], rec: &mut [f64]) -> Result<usize, String> {
+    pub fn sweep(&mut self, sweep: &Sweep, first_tile: usize, z: &mut [f64], rec: &mut [f64]) -> Result<usize, StudyError> {
         let (d, r) = (self.problem.dim(), self.problem.record_len());
         if sweep.chol.len() != d * d || !sweep.chol.iter().all(|v| v.is_finite()) {
-            return Err(format!("the sweep's Cholesky factor must hold {d} x {d} finite values"));
+            return Err(StudyError::option("sweep", format!("its Cholesky factor must hold {d} x {d} finite values")));
         }
         if !((0.0..=1.0).contains(&sweep.beta) && sweep.scale.is_finite() && sweep.scale > 0.0) {
-            return Err("the sweep needs beta in [0, 1] and a finite scale > 0".into());
+            return Err(StudyError::option("sweep", "needs beta in [0, 1] and a finite scale > 0"));
         }
         if d == 0 || !z.len().is_multiple_of(d) || !rec.len().is_multiple_of(r) || z.len() / d != rec.len() / r {
-            return Err("z and rec must hold the same particles".into());
+            return Err(StudyError::option("rec", "must hold the same particles as z"));
         }
         self.pool.fit();
         Ok(self.problem.sweep_tiles(sweep, first_tile, z, rec, &self.pool))

@@ -4,7 +4,7 @@ use super::state::STATE_MAGIC;
 use super::*;
 use crate::mc::rng::{fill_normals, LaneRng};
 use crate::mc::{Dist, Model};
-use crate::mc::{Sampler, Study, TILE};
+use crate::mc::{Prior, Sampler, TILE};
 use crate::physics::momentum::{MomentumInput, MomentumOutput, RatioMode};
 use crate::Status;
 
@@ -33,7 +33,7 @@ pub(crate) fn problem(dv1: f64, sd: f64, runout: bool) -> Problem {
         .collect();
     let mut ok = [false; Status::ALL.len()];
     ok[Status::Ok as usize] = true;
-    let study = Study::new(model, scalars, vec![], vec![], vec![], ok, ok, 0, 1, 1, 16).unwrap();
+    let prior = Prior::new(model, scalars, vec![], vec![]).unwrap();
     let nrm = |mean: f64, sd: f64| Dist::Normal { mean, sd };
     let aux = Sampler::new(&["distance", "drag"], &[], vec![nrm(3.4, 0.3), nrm(0.7, 0.05)], vec![], vec![]).unwrap();
     let out = |n: &str| MomentumOutput::NAMES.iter().position(|x| *x == n).unwrap();
@@ -42,7 +42,7 @@ pub(crate) fn problem(dv1: f64, sd: f64, runout: bool) -> Problem {
         let (vx, vy) = (out("v2x_after"), out("v2y_after"));
         items.push(Item::RunOut { vx, vy, distance: 0, drag: 1, direction: -0.6, direction_sd: 0.1, speed_sd: 0.5 });
     }
-    Problem::new(study, aux, items, ok).unwrap()
+    Problem::new(prior, aux, items, ok).unwrap()
 }
 
 fn tempered(threads: usize) -> Smc {

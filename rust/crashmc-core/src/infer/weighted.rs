@@ -1,7 +1,7 @@
 //! The weighted engine (§13, docs/reconstruction.md): the forward engine's proposals weighted
 //! in place by the evidence, for evidence weak enough that the prior's own draws carry it.
 //!
-//! Block `b` of a stream with seed `s` draws the study's samples exactly as block `b` of the
+//! Block `b` of a weighted run with seed `s` draws the study's samples exactly as block `b` of the
 //! forward engine (`mc.run` with seed `s` and the same block size), tile by tile; the
 //! evidence inputs come from a second stream keyed by (s, b). Each sample's likelihood
 //! relative to the largest among the first `keep` proposals is its weight ([`crate::stats::weighted::quantize`]), and
@@ -10,7 +10,7 @@
 //! what the statistics do not cover (other quantities, joint draws, the evidence checks).
 //!
 //! Reproducibility: every block's draws depend on (seed, block) only and the accumulators
-//! merge exactly, so a stream gives the same bits for any thread count, split into calls or
+//! merge exactly, so a run gives the same bits for any thread count, split into calls or
 //! engine.
 
 use core::ops::Range;
@@ -19,22 +19,26 @@ use rayon::prelude::*;
 
 use crate::infer::evidence::Item;
 use crate::infer::problem::{Buffers, Problem};
+use crate::mc::prior::draw_tile;
 use crate::mc::rng::{splitmix64, LaneRng};
 use crate::mc::run::per_worker;
-use crate::mc::study::{draw_tile, pilot_range};
-use crate::mc::{Study, StudyError, TILE};
+use crate::mc::study::pilot_range;
+use crate::mc::{Blocks, StudyError, TILE};
 use crate::stats::weighted::{quantize_all, WeightedAccumulator, WeightedBlockSums};
 
 /// Salt of the evidence inputs' stream (distinct from every study block's).
 const AUX_STREAM: u64 = 0xA0C5_5EED_0000_0001;
 
-/// A validated weighted stream: the problem, the record columns it follows, its size, and
+/// A validated weighted run: the problem, the record columns it follows, its size, and
 /// what its first `keep` proposals fixed (the reference likelihood, histogram ranges, shifts).
 #[derive(Clone, Debug)]
-pub struct Stream {
+pub struct WeightedRun {
     pub problem: Problem,
-    /// the problem's study with this stream's seed, size and block size
-    study: Study,
+    /// the run's seed, proposals and blocks (block b draws the prior's samples as block b of
+    /// a forward study with the same seed and block size)
+    blocks: Blocks,
+    /// the output columns a tile solve writes: those the followed columns and the items read
+    stored: Vec<bool>,
     /// record columns ([`Problem::record_len`] layout: inputs, outputs, evidence inputs)
     /// followed: those asked for that vary over the kept proposals
     pub columns: Vec<usize>,
@@ -47,15 +51,15 @@ pub struct Stream {
     bins: usize,
 }
 
-/// Per-thread buffers of a stream's blocks.
-pub struct StreamScratch {
+/// Per-thread buffers of a run's blocks.
+pub struct WeightedScratch {
     b: Buffers,
     sums: WeightedBlockSums,
     wq: Vec<u64>,
     wf: Vec<f64>,
 }
 
-impl Stream {
+impl WeightedRun {
     /// `n` proposals of `problem` with `seed` in blocks of `block_size`, following those of
     /// record columns `columns` that vary, in histograms of `bins`; the first `keep` (at most
     /// n) are kept whole and fix the reference likelihood, the followed columns and the
@@ -68,27 +72,24 @@ impl Stream {
         block_size: usize,
         bins: usize,
         keep: usize,
-    ) -> Result<Stream, StudyError> {
+    ) -> Result<WeightedRun, StudyError> {
         let width = problem.ll_at();
         if let Some(c) = columns.iter().find(|&&c| c >= width) {
             return Err(StudyError::option("columns", format!("column {c} is not an input, output or evidence input")));
         }
-        if block_size == 0 {
-            return Err(StudyError::option("block_size", "must be > 0"));
-        }
+        let blocks = Blocks::new(seed, n, block_size)?;
         if bins == 0 || bins > 1 << 24 {
             return Err(StudyError::option("bins", "must be in [1, 2^24]"));
         }
         if n == 0 || keep == 0 || keep as u64 > n {
             return Err(StudyError::option("keep", "must be in [1, n] with n >= 1"));
         }
-        let mut study = problem.study.clone();
-        (study.seed, study.n, study.block_size) = (seed, n, block_size);
         // the blocks store only the outputs the columns and the items read
         let (ni, no) = (problem.n_inputs(), problem.n_outputs());
-        study.store_outputs(columns.iter().filter(|&&c| c >= ni && c < ni + no).map(|&c| c - ni));
-        study.store_outputs(problem.items.iter().flat_map(Item::outputs));
-        let mut s = Stream { problem, study, columns, ll_ref: 0.0, kept: Vec::new(), shifts: Vec::new(), ranges: Vec::new(), bins };
+        let read = columns.iter().filter(|&&c| c >= ni && c < ni + no).map(|&c| c - ni);
+        let stored = problem.prior.stored(read.chain(problem.items.iter().flat_map(Item::outputs)));
+        let mut s =
+            WeightedRun { problem, blocks, stored, columns, ll_ref: 0.0, kept: Vec::new(), shifts: Vec::new(), ranges: Vec::new(), bins };
         s.kept = s.first_records(keep);
         let (r, at) = (s.problem.record_len(), s.problem.ll_at());
         // columns constant over the kept proposals are constants of the prior: not followed
@@ -119,11 +120,11 @@ impl Stream {
     }
 
     pub fn n(&self) -> u64 {
-        self.study.n
+        self.blocks.n
     }
 
     pub fn n_blocks(&self) -> u64 {
-        self.study.n_blocks()
+        self.blocks.n_blocks()
     }
 
     pub fn empty(&self) -> WeightedAccumulator {
@@ -135,8 +136,8 @@ impl Stream {
         &self.kept
     }
 
-    fn scratch(&self) -> StreamScratch {
-        StreamScratch {
+    fn scratch(&self) -> WeightedScratch {
+        WeightedScratch {
             b: self.problem.buffers(),
             sums: WeightedBlockSums::new(self.columns.len()),
             wq: vec![0; TILE],
@@ -145,18 +146,19 @@ impl Stream {
     }
 
     /// Draws, solves and evaluates block `b` a tile at a time, handing each tile (its first
-    /// `m` proposals in `buf`) to `f`: the one place a stream's proposals come from.
-    /// With `all` false only the outputs the stream reads are stored (the records need all).
+    /// `m` proposals in `buf`) to `f`: the one place a run's proposals come from.
+    /// With `all` false only the outputs the run reads are stored (the records need all).
     fn tiles(&self, b: u64, buf: &mut Buffers, all: bool, mut f: impl FnMut(&Buffers, usize)) {
-        let mut rng = self.study.block_stream(b);
-        let mut aux_rng = LaneRng::new(splitmix64(splitmix64(splitmix64(splitmix64(self.study.seed) ^ b) ^ AUX_STREAM)));
-        let len = self.study.block_len(b);
+        let mut rng = self.blocks.stream(b);
+        let mut aux_rng = LaneRng::new(splitmix64(splitmix64(splitmix64(splitmix64(self.blocks.seed) ^ b) ^ AUX_STREAM)));
+        let len = self.blocks.block_len(b);
         let mut start = 0;
         while start < len {
             let m = TILE.min(len - start);
-            self.study.sample_tile(&mut rng, &mut buf.sc);
+            self.problem.prior.sample_tile(&mut rng, &mut buf.sc);
             draw_tile(&self.problem.aux, &mut aux_rng, &mut buf.az, &mut buf.au, &mut buf.aux);
-            self.study.solve_tile(m, &mut buf.sc, all);
+            let stored = &self.stored;
+            self.problem.prior.solve_tile(m, &mut buf.sc, |k| all || stored[k]);
             self.problem.evaluate_items(m, buf, all);
             f(buf, m);
             start += m;
@@ -165,7 +167,7 @@ impl Stream {
 
     /// Raw records of the first `k` proposals (blocks in parallel).
     fn first_records(&self, k: usize) -> Vec<f64> {
-        let (r, bs) = (self.problem.record_len(), self.study.block_size);
+        let (r, bs) = (self.problem.record_len(), self.blocks.block_size);
         let mut out = vec![f64::NAN; k * r];
         out.par_chunks_mut(bs * r).enumerate().for_each_init(
             || self.problem.buffers(),
@@ -196,8 +198,8 @@ impl Stream {
         &data[k * TILE..k * TILE + m]
     }
 
-    fn run_block(&self, b: u64, acc: &mut WeightedAccumulator, sc: &mut StreamScratch) {
-        let StreamScratch { b: buf, sums, wq, wf } = sc;
+    fn run_block(&self, b: u64, acc: &mut WeightedAccumulator, sc: &mut WeightedScratch) {
+        let WeightedScratch { b: buf, sums, wq, wf } = sc;
         self.tiles(b, buf, false, |buf, m| {
             acc.count_statuses(&buf.sc.status[..m]);
             let saturated = quantize_all(&buf.ll[..m], self.ll_ref, &mut wq[..m], &mut wf[..m]);
@@ -206,11 +208,11 @@ impl Stream {
                 acc.push_column(k, self.column(buf, c, m), &wq[..m], &wf[..m], sums);
             }
         });
-        acc.n += self.study.block_len(b) as u64;
+        acc.n += self.blocks.block_len(b) as u64;
         acc.end_block(sums);
     }
 
-    /// Runs blocks `blocks` (clipped to the stream) on the current rayon pool.
+    /// Runs blocks `blocks` (clipped to the run) on the current rayon pool.
     pub fn run(&self, blocks: Range<u64>) -> WeightedAccumulator {
         let blocks = blocks.start.min(self.n_blocks())..blocks.end.min(self.n_blocks());
         per_worker(
@@ -218,7 +220,7 @@ impl Stream {
             || (self.empty(), self.scratch()),
             |b, acc, sc| self.run_block(b, acc, sc),
             |acc, a| {
-                let _ = acc.merge(a); // same stream, so merge cannot fail
+                let _ = acc.merge(a); // same run, so merge cannot fail
             },
         )
         .unwrap_or_else(|| self.empty())
@@ -232,11 +234,12 @@ mod tests {
     use crate::infer::{Column, Item};
     use crate::kernel::status::Status;
     use crate::mc::Accumulator;
+    use crate::mc::Study;
     use crate::physics::momentum::{MomentumInput, MomentumOutput};
     use crate::stats::weighted::quantize;
 
-    fn stream(p: Problem, columns: Vec<usize>, n: u64, keep: usize) -> Stream {
-        Stream::new(p, columns, 7, n, 1000, 512, keep).unwrap()
+    fn weighted_run(p: Problem, columns: Vec<usize>, n: u64, keep: usize) -> WeightedRun {
+        WeightedRun::new(p, columns, 7, n, 1000, 512, keep).unwrap()
     }
 
     /// The proposals are the forward engine's samples: the kept records' inputs and outputs
@@ -244,9 +247,8 @@ mod tests {
     #[test]
     fn the_proposals_are_the_forward_engines_samples() {
         let p = problem(6.5, 0.5, true);
-        let s = stream(p.clone(), vec![], 5000, 2500);
-        let mut study = p.study.clone();
-        (study.seed, study.n, study.block_size) = (7, 5000, 1000);
+        let s = weighted_run(p.clone(), vec![], 5000, 2500);
+        let study = Study::new(p.prior.clone(), Blocks::new(7, 5000, 1000).unwrap(), vec![], p.accept, p.accept, 512).unwrap();
         let forward = study.samples(2500);
         let (r, ni, no) = (p.record_len(), p.n_inputs(), p.n_outputs());
         for (j, row) in s.kept().chunks_exact(r).enumerate() {
@@ -268,7 +270,7 @@ mod tests {
         let p = problem(6.5, 0.5, true);
         let (ni, r, at) = (p.n_inputs(), p.record_len(), p.ll_at());
         let dv1 = ni + MomentumOutput::NAMES.iter().position(|x| *x == "delta_v1").unwrap();
-        let s = stream(p, vec![dv1], 6000, 6000);
+        let s = weighted_run(p, vec![dv1], 6000, 6000);
         let acc = s.run(0..s.n_blocks());
         let rows: Vec<&[f64]> = s.kept().chunks_exact(r).collect();
         let w: Vec<(u64, f64)> = rows.iter().map(|row| quantize(row[at] - s.ll_ref)).map(|(q, f, _)| (q, f)).collect();
@@ -283,13 +285,13 @@ mod tests {
     /// evidence that every admitted sample meets, the weighted statistics are the forward
     /// engine's (counts as weights), within rounding of the different shifts.
     #[test]
-    fn streams_merge_exactly_and_uniform_weights_give_the_forward_statistics() {
+    fn runs_merge_exactly_and_uniform_weights_give_the_forward_statistics() {
         let mut p = problem(6.5, 0.5, false);
         let dv1 = MomentumOutput::NAMES.iter().position(|x| *x == "delta_v1").unwrap();
         let v1 = MomentumInput::NAMES.iter().position(|x| *x == "v1").unwrap();
         p.items = vec![Item::Bounds { col: Column::Input(v1), lo: -1e9, hi: 1e9 }];
         let ni = p.n_inputs();
-        let s = stream(p.clone(), vec![v1, ni + dv1], 20_000, 3000);
+        let s = weighted_run(p.clone(), vec![v1, ni + dv1], 20_000, 3000);
         let run = |threads: usize, splits: &[u64]| {
             crate::batch::install(Some(threads), || {
                 let mut acc = s.empty();
@@ -303,8 +305,7 @@ mod tests {
         let whole = run(1, &[0, 20]);
         assert_eq!(whole.to_bytes(), run(2, &[0, 20]).to_bytes());
         assert_eq!(whole.to_bytes(), run(2, &[0, 3, 4, 11, 20]).to_bytes());
-        let scalars = p.study.sampler.scalars.clone();
-        let study = Study::new(p.study.model, scalars, vec![], vec![], vec![dv1], p.accept, p.accept, 7, 20_000, 1000, 512).unwrap();
+        let study = Study::new(p.prior.clone(), Blocks::new(7, 20_000, 1000).unwrap(), vec![dv1], p.accept, p.accept, 512).unwrap();
         let fwd: Accumulator = study.run(0..20);
         assert_eq!(whole.n, 20_000);
         let ok = fwd.status_counts[Status::Ok as usize];

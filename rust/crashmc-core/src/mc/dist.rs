@@ -1,6 +1,7 @@
 //! Input distributions for Monte Carlo studies: inverse CDFs and copula transforms (the
 //! draws they map come from [`super::rng`]).
 
+use super::error::StudyError;
 use crate::simd::fastmath::ln_positive;
 use crate::simd::lanes::LANES;
 
@@ -70,7 +71,13 @@ fn finite(name: &str, v: f64) -> Result<(), String> {
 }
 
 impl Dist {
-    pub fn validate(&self) -> Result<(), String> {
+    /// Checks the distribution; errors name `input`.
+    pub fn validate(&self, input: &str) -> Result<(), StudyError> {
+        self.rule().map_err(|rule| StudyError::input(input, rule))
+    }
+
+    /// The rule the distribution breaks, if any.
+    fn rule(&self) -> Result<(), String> {
         match self {
             Dist::Const(v) => finite("value", *v),
             Dist::Normal { mean, sd } | Dist::LogNormal { mu: mean, sigma: sd } => {
@@ -441,7 +448,7 @@ mod tests {
     #[test]
     fn truncated_normal_stays_in_its_window_even_far_in_the_tail() {
         let d = Dist::truncated_normal(0.0, 1.0, 8.0, 9.0);
-        d.validate().unwrap();
+        d.validate("x").unwrap();
         for &u in &[0.0, 0.1, 0.5, 0.9, 0.999999] {
             let x = d.quantile(u);
             assert!((8.0..=9.0).contains(&x), "{x}");

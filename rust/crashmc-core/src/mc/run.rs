@@ -8,8 +8,9 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 
 use super::error::StudyError;
+use super::prior::Scratch;
 use super::sampling::TILE;
-use super::study::{Scratch, Study};
+use super::study::Study;
 use crate::stats::accum::{Accumulator, BlockSums};
 
 /// Raw samples of a study: inputs by column, profiles row-major, outputs by column.
@@ -87,9 +88,9 @@ impl Study {
     /// at a time, as the engine folds its blocks; blocks run in parallel on the current rayon
     /// pool. Memory is the design and one accumulator per worker.
     pub fn run_uniforms(&self, design: &[f64]) -> Result<Accumulator, StudyError> {
-        let rows = self.sampler.check_design(design)?;
-        let d = self.sampler.dimension_count();
-        let bs = self.block_size;
+        let rows = self.prior.sampler.check_design(design)?;
+        let d = self.prior.sampler.dimension_count();
+        let bs = self.blocks.block_size;
         let blocks = rows.div_ceil(bs) as u64;
         let acc = self.per_worker(0..blocks, |b, acc, sc| {
             let start = b as usize * bs;
@@ -113,8 +114,8 @@ impl Study {
     /// outputs and status, in row order: for the sensitivity designs, whose estimators need
     /// every sample. Tiles run in parallel on the current rayon pool.
     pub fn solve_uniforms(&self, design: &[f64]) -> Result<Solved, StudyError> {
-        let rows = self.sampler.check_design(design)?;
-        let d = self.sampler.dimension_count();
+        let rows = self.prior.sampler.check_design(design)?;
+        let d = self.prior.sampler.dimension_count();
         // 16 tiles a task: few enough scratch buffers, enough tasks to balance
         const TASK: usize = 16 * TILE;
         let parts: Vec<Solved> = design
@@ -149,9 +150,9 @@ impl Study {
 
     /// The first `k` samples of the study (the same draws the run makes), inputs and outputs.
     pub fn samples(&self, k: usize) -> Samples {
-        let k = k.min(self.n as usize);
-        let n_in = self.model.input_names().len();
-        let n_out = self.model.output_names().len();
+        let k = k.min(self.blocks.n as usize);
+        let n_in = self.prior.model.input_names().len();
+        let n_out = self.prior.model.output_names().len();
         let specs = self.profiles();
         let mut s = Samples {
             inputs: vec![Vec::with_capacity(k); n_in],
@@ -224,6 +225,7 @@ mod tests {
     use crate::mc::dist::Dist;
     use crate::mc::spec::Model;
     use crate::mc::study::PILOT_KEEP_MAX;
+    use crate::mc::{Blocks, Prior};
     use crate::physics::energy::{Contact, EnergyInput};
 
     /// An energy-method study whose block 0 has a ragged last tile and rejected samples
@@ -248,7 +250,8 @@ mod tests {
         let mut accept = [false; Status::ALL.len()];
         accept[Status::Ok as usize] = true;
         let tracked = (0..6).collect();
-        Study::new(Model::Energy(Contact::Pinned), scalars, vec![], vec![], tracked, accept, accept, 7, n, block_size, 512).unwrap()
+        let prior = Prior::new(Model::Energy(Contact::Pinned), scalars, vec![], vec![]).unwrap();
+        Study::new(prior, Blocks::new(7, n, block_size).unwrap(), tracked, accept, accept, 512).unwrap()
     }
 
     /// The statistics the pilot's solves give block 0 are those a run would compute: the same

@@ -100,7 +100,7 @@ impl Sampler {
             let unknown_speed = name.starts_with("known_v") && matches!(d, Dist::Const(v) if v.is_nan());
             let barrier = *name == "m2" && matches!(d, Dist::Const(v) if *v == f64::INFINITY);
             if !(unknown_speed || barrier) {
-                d.validate().map_err(|e| StudyError::input(*name, e))?;
+                d.validate(name)?;
             }
         }
         for p in &pairs {
@@ -110,7 +110,7 @@ impl Sampler {
             return Err(StudyError::option("profiles", format!("expected {} profiles, got {}", profile_names.len(), profiles.len())));
         }
         for (p, name) in profiles.iter().zip(profile_names) {
-            p.validate().map_err(|e| StudyError::input(*name, e))?;
+            p.validate(name)?;
         }
         let random_scalars: Vec<usize> = (0..scalars.len()).filter(|&k| !scalars[k].is_const()).collect();
         let (mut zi, mut ui) = (0, 0);

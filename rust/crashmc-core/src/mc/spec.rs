@@ -139,8 +139,8 @@ impl PairSpec {
             return Err(StudyError::option("pairs", "a pair must name two different inputs"));
         }
         let (a, b) = (names[self.a], names[self.b]);
-        self.first.validate().map_err(|e| StudyError::input(a, e))?;
-        self.second.validate().map_err(|e| StudyError::input(b, e))?;
+        self.first.validate(a)?;
+        self.second.validate(b)?;
         if !(-1.0..=1.0).contains(&self.rho) {
             return Err(StudyError::input(format!("({a}, {b})"), format!("correlation must be in [-1, 1], got {}", self.rho)));
         }
@@ -167,8 +167,12 @@ pub struct ProfileSpec {
 }
 
 impl ProfileSpec {
-    /// Checks the profile; the rule broken, for an error naming the profile input.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Checks the profile; errors name `input`.
+    pub fn validate(&self, input: &str) -> Result<(), StudyError> {
+        self.rule().map_err(|rule| StudyError::input(input, rule))
+    }
+
+    fn rule(&self) -> Result<(), String> {
         if self.mean.len() != self.sd.len() {
             return Err("profile mean and sd must have the same length".into());
         }

@@ -1,28 +1,24 @@
-//! Studies: a model with distributions on its inputs, validated, with the statistics' shifts
-//! and histogram ranges fixed (the nominal solve and the pilot); and how a tile of samples is
-//! drawn and solved. Running blocks and designs is in [`super::run`].
+//! Studies: a prior run in blocks, with the statistics' shifts and histogram ranges fixed (the
+//! nominal solve and the pilot). Running blocks and designs is in [`super::run`]; drawing and
+//! solving a tile is the prior's ([`super::prior`]).
 
-use super::dist::Dist;
 use super::error::StudyError;
-use super::rng::{normals_into, splitmix64, uniforms_generic, LaneRng};
-use super::sampling::{Sampler, Tile, TILE};
-use super::spec::{bes, Model, PairSpec, ProfileSpec, MAX_IN, MAX_OUT};
-use crate::batch;
+use super::prior::{Blocks, Prior, Scratch};
+use super::rng::LaneRng;
+use super::sampling::{Sampler, TILE};
+use super::spec::{ProfileSpec, MAX_OUT};
 use crate::kernel::status::Status;
-use crate::kernel::{Col, Kernel, PointCol};
-use crate::physics::crash3::{self, Crash3Input, ProfileCols, Profiles};
-use crate::physics::energy::{self, EnergyInput, EnergyOutput};
-use crate::physics::momentum::{self, MomentumInput, MomentumOutput};
-use crate::simd::lanes::LaneBuf;
+use crate::physics::energy;
 use crate::simd::{isa, with_isa};
 use crate::stats::accum::{Accumulator, BlockSums};
 
 /// A Monte Carlo study: everything that fixes its result, seed and sample count included.
 #[derive(Clone, Debug)]
 pub struct Study {
-    pub model: Model,
-    /// the sampled inputs: distributions, pairs, profiles, and the map from draws to inputs
-    pub sampler: Sampler,
+    /// the model and its inputs' distributions
+    pub prior: Prior,
+    /// the run's seed, samples and blocks
+    pub blocks: Blocks,
     /// indices into [`Model::output_names`] of the tracked outputs
     pub tracked: Vec<usize>,
     /// statuses whose samples enter the statistics
@@ -33,9 +29,6 @@ pub struct Study {
     pub accept_speeds: [bool; Status::ALL.len()],
     /// per tracked output, whether it is one of [`energy::SPEED_OUTPUTS`]
     pub(super) speed_tracked: Vec<bool>,
-    pub seed: u64,
-    pub n: u64,
-    pub block_size: usize,
     pub bins: usize,
     pub(super) shifts: Vec<f64>,
     pub(super) ranges: Vec<(f64, f64)>,
@@ -50,36 +43,10 @@ pub struct Study {
 /// (16 MiB); a larger block is solved again instead.
 pub(super) const PILOT_KEEP_MAX: usize = 1 << 21;
 
-/// Reusable per-thread buffers.
-pub struct Scratch {
-    pub(super) sums: BlockSums,
-    /// a tile's inputs and profiles
-    pub tile: Tile,
-    /// a tile's outputs, output-major (`TILE` values each)
-    pub outputs: LaneBuf,
-    pub status: [u8; TILE],
-    /// the tile's latent draws: [`TILE`] standard normals (uniforms) per column, one column
-    /// per draw of a sample in [`Sampler::fill`]'s order
-    pub z: LaneBuf,
-    pub u: LaneBuf,
-}
-
 /// Block 0 as the pilot solved it: statuses, and per tile the tracked outputs output-major.
 struct Pilot {
     status: Vec<u8>,
     outputs: Vec<f64>,
-}
-
-/// Draws a whole tile of `sampler`'s inputs from `rng`: all its normals into `z`, then all its
-/// uniforms into `u`, mapped to inputs by [`Sampler::fill`].
-pub(crate) fn draw_tile(sampler: &Sampler, rng: &mut LaneRng, z: &mut LaneBuf, u: &mut LaneBuf, tile: &mut Tile) {
-    let isa = isa();
-    normals_into(isa, rng, z);
-    with_isa!(isa; sampler: &Sampler = sampler, rng: &mut LaneRng = rng, z: &LaneBuf = z, u: &mut LaneBuf = u, tile: &mut Tile = tile => {
-        // this body is compiled for the ISA: the fill inlines into it
-        uniforms_generic(rng, u);
-        sampler.fill(z, u, tile)
-    })
 }
 
 /// A histogram range from a pilot's [min, max]: widened by half its span on either side.
@@ -96,51 +63,31 @@ impl Study {
     /// Validates the study, then fixes the statistics' shifts (the nominal solve) and
     /// histogram ranges (a pilot over block 0, widened by half its span on each side); the
     /// pilot's solves also give block 0's statistics, which [`Self::run`] merges.
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
-        model: Model,
-        scalars: Vec<Dist>,
-        pairs: Vec<PairSpec>,
-        profiles: Vec<ProfileSpec>,
+        prior: Prior,
+        blocks: Blocks,
         tracked: Vec<usize>,
         accept: [bool; Status::ALL.len()],
         accept_speeds: [bool; Status::ALL.len()],
-        seed: u64,
-        n: u64,
-        block_size: usize,
         bins: usize,
     ) -> Result<Study, StudyError> {
-        let sampler = Sampler::new(model.input_names(), model.profile_names(), scalars, pairs, profiles)?;
-        let names_out = model.output_names();
-        let n_out = names_out.len();
-        if tracked.iter().any(|&k| k >= n_out) {
+        let names_out = prior.model.output_names();
+        if tracked.iter().any(|&k| k >= names_out.len()) {
             return Err(StudyError::option("outputs", "tracked output index out of range"));
-        }
-        if block_size == 0 {
-            return Err(StudyError::option("block_size", "must be > 0"));
         }
         if bins == 0 || bins > 1 << 24 {
             return Err(StudyError::option("bins", "must be in [1, 2^24]"));
         }
-        let mut stored = vec![false; n_out];
-        for &k in &tracked {
-            stored[k] = true;
-        }
-        if let Model::Crash3 { .. } = model {
-            (stored[0], stored[1]) = (true, true); // energy1, energy2
-        }
+        let stored = prior.stored(tracked.iter().copied());
         let speed_tracked = tracked.iter().map(|&k| energy::SPEED_OUTPUTS.contains(&names_out[k])).collect();
         let mut study = Study {
             stored,
             speed_tracked,
             accept_speeds,
-            model,
-            sampler,
+            prior,
+            blocks,
             tracked,
             accept,
-            seed,
-            n,
-            block_size,
             bins,
             shifts: Vec::new(),
             ranges: Vec::new(),
@@ -153,61 +100,36 @@ impl Study {
         Ok(study)
     }
 
-    /// Stores `outputs` too (indices into [`Model::output_names`]) when a tile is solved with
-    /// `all` false, beside those the statistics read.
-    pub(crate) fn store_outputs(&mut self, outputs: impl IntoIterator<Item = usize>) {
-        for k in outputs {
-            if let Some(s) = self.stored.get_mut(k) {
-                *s = true;
-            }
-        }
-    }
-
     /// The crush profiles' specs (crash3), in [`crate::mc::spec::PROFILE_NAMES`] order.
     pub fn profiles(&self) -> &[ProfileSpec] {
-        &self.sampler.profiles
+        &self.prior.sampler.profiles
     }
 
     /// (group, part) of each coordinate of a design ([`Sampler::dimensions`]).
     pub fn dimensions(&self) -> Vec<(String, String)> {
-        self.sampler.dimensions(self.model.input_names(), self.model.profile_names())
+        self.prior.sampler.dimensions(self.prior.model.input_names(), self.prior.model.profile_names())
     }
 
     pub fn n_blocks(&self) -> u64 {
-        self.n.div_ceil(self.block_size as u64)
+        self.blocks.n_blocks()
     }
 
     pub(crate) fn block_len(&self, b: u64) -> usize {
-        let start = b * self.block_size as u64;
-        (self.n.saturating_sub(start)).min(self.block_size as u64) as usize
-    }
-
-    /// The random stream of block `b`: a function of (seed, b) only.
-    pub fn block_stream(&self, b: u64) -> LaneRng {
-        LaneRng::new(splitmix64(splitmix64(self.seed) ^ b))
+        self.blocks.block_len(b)
     }
 
     pub fn scratch(&self) -> Scratch {
-        let (z, u) = self.sampler.latent_buffers();
-        Scratch {
-            sums: BlockSums::new(self.tracked.len()),
-            tile: self.sampler.tile(),
-            outputs: LaneBuf::filled(f64::NAN, MAX_OUT * TILE),
-            status: [0; TILE],
-            z,
-            u,
-        }
+        self.prior.scratch(self.tracked.len())
     }
 
-    /// Draws a whole tile from the block's stream: all its normals, then all its uniforms,
-    /// mapped to inputs by [`Sampler::fill`].
+    /// Draws a whole tile from the block's stream ([`Prior::sample_tile`]).
     pub(crate) fn sample_tile(&self, rng: &mut LaneRng, sc: &mut Scratch) {
-        draw_tile(&self.sampler, rng, &mut sc.z, &mut sc.u, &mut sc.tile)
+        self.prior.sample_tile(rng, sc)
     }
 
     /// Maps up to [`TILE`] rows of a design into the tile's inputs ([`Sampler::map_uniforms`]).
     pub(super) fn design_tile(&self, design: &[f64], sc: &mut Scratch) {
-        with_isa!(isa(); sampler: &Sampler = &self.sampler, design: &[f64] = design, sc: &mut Scratch = sc => {
+        with_isa!(isa(); sampler: &Sampler = &self.prior.sampler, design: &[f64] = design, sc: &mut Scratch = sc => {
             sampler.map_uniforms(design, &mut sc.z, &mut sc.u, &mut sc.tile)
         })
     }
@@ -218,7 +140,7 @@ impl Study {
     /// With `all_outputs` false only the tracked outputs are stored (the others are solved
     /// but not written).
     pub(super) fn run_tiles(&self, b: u64, sc: &mut Scratch, all_outputs: bool, mut f: impl FnMut(&Scratch, usize)) {
-        let mut rng = self.block_stream(b);
+        let mut rng = self.blocks.stream(b);
         let len = self.block_len(b);
         let mut start = 0;
         while start < len {
@@ -230,116 +152,18 @@ impl Study {
         }
     }
 
-    /// Input columns of the first `m` samples of a tile. Constants too are full columns
-    /// (filled by [`Sampler::tile`]): one kind of column, so the lane kernels load every input
-    /// the same way, with no branch per column on its kind.
-    fn tile_columns<'a, const N: usize>(&'a self, inputs: &'a [f64], m: usize) -> [Col<'a>; N] {
-        core::array::from_fn(|k| Col::per_sample(&inputs[k * TILE..k * TILE + m]))
-    }
-
-    /// Solves the first `m` samples of a tile into `sc.outputs` and `sc.status` (what
-    /// [`Self::solve`] gives sample by sample, bit for bit): every output column, or with
-    /// `all` false only those the statistics read.
+    /// Solves the first `m` samples of a tile into `sc.outputs` and `sc.status`: every output
+    /// column, or with `all` false only those the statistics read ([`Prior::solve_tile`]).
     pub fn solve_tile(&self, m: usize, sc: &mut Scratch, all: bool) {
-        let stored = |k: usize| all || self.stored.get(k).copied().unwrap_or(false);
-        fn run<const O: usize, K: Kernel<O>>(kernel: K, m: usize, outputs: &mut [f64], status: &mut [u8], stored: impl Fn(usize) -> bool) {
-            let mut it = outputs.chunks_exact_mut(TILE).enumerate();
-            // An empty column is skipped by the driver.
-            let cols: [&mut [f64]; O] =
-                core::array::from_fn(|_| it.next().map_or(&mut [][..], |(k, c)| if stored(k) { &mut c[..m] } else { &mut [][..] }));
-            batch::run_serial_into(cols, &mut status[..m], &kernel);
-        }
-        let (inputs, outputs, status) = (&sc.tile.inputs, &mut sc.outputs, &mut sc.status);
-        match self.model {
-            Model::Momentum(mode) => {
-                let cols = self.tile_columns::<{ MomentumInput::LEN }>(inputs, m);
-                run(momentum::kernel(&cols, mode), m, outputs, status, stored);
-            }
-            Model::Energy(contact) => {
-                let cols = self.tile_columns::<{ EnergyInput::LEN }>(inputs, m);
-                run(energy::kernel(&cols, contact), m, outputs, status, stored);
-            }
-            Model::Crash3 { face1, face2 } => {
-                let cols = self.tile_columns::<{ Crash3Input::LEN }>(inputs, m);
-                let p = &sc.tile.profiles;
-                let specs = &self.sampler.profiles;
-                let prof_col = |k: usize| {
-                    let width = specs[k].mean.len();
-                    if specs[k].is_const() {
-                        PointCol::Const(&p[k])
-                    } else {
-                        PointCol::Points { data: &p[k], width, stride: TILE }
-                    }
-                };
-                let prof = ProfileCols {
-                    depths1: prof_col(0),
-                    positions1: prof_col(1),
-                    face1,
-                    depths2: prof_col(2),
-                    positions2: prof_col(3),
-                    face2,
-                };
-                run(crash3::kernel(&cols, &prof), m, outputs, status, stored);
-                // barrier equivalent speeds from each vehicle's own crush energy, as `solve`:
-                // energy1, energy2 are the first outputs, m1, m2 the first inputs
-                let (e, speeds) = outputs.split_at_mut(crash3::OUTPUT_LEN * TILE);
-                // in vector lanes (a divide and a square root each; baseline code ran them two
-                // at a time, 4.5% of a study in `perf`)
-                with_isa!(isa(); e: &[f64] = e, inputs: &[f64] = inputs, speeds: &mut [f64] = speeds, m: usize = m => {
-                    for v in 0..2 {
-                        let (energy, mass) = (&e[v * TILE..v * TILE + m], &inputs[v * TILE..v * TILE + m]);
-                        for ((b, &e), &m) in speeds[v * TILE..].iter_mut().zip(energy).zip(mass) {
-                            *b = bes(e, m);
-                        }
-                    }
-                });
-            }
-        }
-    }
-
-    /// Solves one sample into `out` (all output columns of the model).
-    #[inline]
-    fn solve(&self, row: &[f64; MAX_IN], profiles: &[Vec<f64>], out: &mut [f64; MAX_OUT]) -> Status {
-        match self.model {
-            Model::Momentum(mode) => {
-                let mut a = [0.0; MomentumInput::LEN];
-                a.copy_from_slice(&row[..MomentumInput::LEN]);
-                let (o, s) = momentum::solve(&MomentumInput::from_array(&a), mode);
-                out[..MomentumOutput::LEN].copy_from_slice(&o.to_array());
-                s
-            }
-            Model::Energy(contact) => {
-                let mut a = [0.0; EnergyInput::LEN];
-                a.copy_from_slice(&row[..EnergyInput::LEN]);
-                let (o, s) = energy::solve(&EnergyInput::from_array(&a), contact);
-                out[..EnergyOutput::LEN].copy_from_slice(&o.to_array());
-                s
-            }
-            Model::Crash3 { face1, face2 } => {
-                let inp = Crash3Input::from_array(row);
-                let prof = Profiles {
-                    depths1: &profiles[0],
-                    positions1: &profiles[1],
-                    face1,
-                    depths2: &profiles[2],
-                    positions2: &profiles[3],
-                    face2,
-                };
-                let (o, s) = crash3::solve(&inp, &prof);
-                out[..crash3::OUTPUT_LEN].copy_from_slice(&o);
-                // barrier equivalent speeds from each vehicle's own crush energy
-                out[crash3::OUTPUT_LEN] = bes(o[0], inp.m1);
-                out[crash3::OUTPUT_LEN + 1] = bes(o[1], inp.m2);
-                s
-            }
-        }
+        let stored = &self.stored;
+        self.prior.solve_tile(m, sc, |k| all || stored.get(k).copied().unwrap_or(false));
     }
 
     /// The nominal solve (every input at its centre) gives each tracked output's shift.
     fn nominal(&self) -> Vec<f64> {
-        let (row, profiles) = self.sampler.nominal();
+        let (row, profiles) = self.prior.sampler.nominal();
         let mut out = [f64::NAN; MAX_OUT];
-        self.solve(&row, &profiles, &mut out);
+        self.prior.solve(&row, &profiles, &mut out);
         self.tracked.iter().map(|&k| if out[k].is_finite() { out[k] } else { 0.0 }).collect()
     }
 

@@ -10,6 +10,7 @@ use crate::kernel::status::Status;
 use crate::simd::fastmath::TO_INT;
 use crate::simd::lanes::LANES;
 use crate::simd::{isa, with_isa, Isa};
+use crate::stats::StatsError;
 
 const MAGIC: &[u8; 8] = b"CMCACC01";
 
@@ -304,13 +305,13 @@ impl Accumulator {
     }
 
     /// Adds another accumulator of the same study (exact: the order of merges is irrelevant).
-    pub fn merge(&mut self, other: &Accumulator) -> Result<(), String> {
+    pub fn merge(&mut self, other: &Accumulator) -> Result<(), StatsError> {
         if self.shifts != other.shifts || self.ranges != other.ranges || self.bins != other.bins {
-            return Err("accumulators of different studies cannot be merged".into());
+            return Err(StatsError::Mismatch);
         }
         // Every count is at most n, so n not overflowing means no count does.
         if self.n.checked_add(other.n).is_none() {
-            return Err("merged accumulators would count more than 2^64 samples".into());
+            return Err(StatsError::Overflow);
         }
         self.n += other.n;
         for (a, b) in self.status_counts.iter_mut().zip(other.status_counts) {
@@ -397,8 +398,8 @@ impl Accumulator {
         out
     }
 
-    pub fn from_bytes(mut bytes: &[u8]) -> Result<Accumulator, String> {
-        let bad = || "not a crashmc accumulator (corrupt or from another version)".to_string();
+    pub fn from_bytes(mut bytes: &[u8]) -> Result<Accumulator, StatsError> {
+        let bad = || StatsError::Unreadable;
         let b = &mut bytes;
         if take(b, 8) != Some(MAGIC.as_slice()) {
             return Err(bad());

@@ -11,3 +11,26 @@ pub mod exact;
 pub mod weighted;
 
 pub use accum::Accumulator;
+
+/// Why statistics could not be merged or read back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StatsError {
+    /// accumulators of different studies (or weighted runs) cannot be merged
+    Mismatch,
+    /// merged accumulators would count more than 2^64 samples
+    Overflow,
+    /// bytes that are no accumulator of this version (corrupt, or from another version)
+    Unreadable,
+}
+
+impl std::fmt::Display for StatsError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            StatsError::Mismatch => "accumulators of different studies cannot be merged",
+            StatsError::Overflow => "merged accumulators would count more than 2^64 samples",
+            StatsError::Unreadable => "not a crashmc accumulator (corrupt or from another version)",
+        })
+    }
+}
+
+impl std::error::Error for StatsError {}

@@ -17,6 +17,7 @@ use crate::kernel::status::Status;
 use crate::simd::fastmath::exp_clamped;
 use crate::simd::lanes::LANES;
 use crate::simd::{isa, with_isa, Isa};
+use crate::stats::StatsError;
 
 const MAGIC: &[u8; 8] = b"CMCWAC01";
 
@@ -119,7 +120,7 @@ impl WeightedColumn {
     }
 }
 
-/// Statistics of a weighted stream.
+/// Statistics of a weighted run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WeightedAccumulator {
     /// samples drawn
@@ -345,13 +346,13 @@ impl WeightedAccumulator {
         }
     }
 
-    /// Adds another accumulator of the same stream (exact: the order of merges is irrelevant).
-    pub fn merge(&mut self, other: &WeightedAccumulator) -> Result<(), String> {
+    /// Adds another accumulator of the same run (exact: the order of merges is irrelevant).
+    pub fn merge(&mut self, other: &WeightedAccumulator) -> Result<(), StatsError> {
         if self.shifts != other.shifts || self.ranges != other.ranges || self.bins != other.bins {
-            return Err("accumulators of different streams cannot be merged".into());
+            return Err(StatsError::Mismatch);
         }
         if self.n.checked_add(other.n).is_none() {
-            return Err("merged accumulators would count more than 2^64 samples".into());
+            return Err(StatsError::Overflow);
         }
         self.n += other.n;
         for (a, b) in self.status_counts.iter_mut().zip(other.status_counts) {
@@ -518,8 +519,8 @@ impl WeightedAccumulator {
         out
     }
 
-    pub fn from_bytes(mut bytes: &[u8]) -> Result<WeightedAccumulator, String> {
-        let bad = || "not a crashmc weighted accumulator (corrupt or from another version)".to_string();
+    pub fn from_bytes(mut bytes: &[u8]) -> Result<WeightedAccumulator, StatsError> {
+        let bad = || StatsError::Unreadable;
         let b = &mut bytes;
         if take(b, 8) != Some(MAGIC.as_slice()) {
             return Err(bad());
