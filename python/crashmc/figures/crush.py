@@ -10,6 +10,7 @@ import numpy as np
 
 from crashmc.crush import FACES, crush_centroid
 from crashmc.figures._common import _f, _outline, _plt, _unit
+from crashmc.figures._geometry import face_point
 
 __all__ = ["crush_profile"]
 
@@ -40,8 +41,6 @@ def crush_profile(
 
     ``width`` W_L, ``a``, ``b`` (m) as in :func:`crashmc.contact_point`; depths and positions
     in m."""
-    from crashmc.reference import contact_point
-
     plt = _plt()
     lfac, llab = _unit("length", system)
     cfac, clab = _unit("crush", system)
@@ -52,8 +51,8 @@ def crush_profile(
     ax.plot(body[:, 0] / lfac, body[:, 1] / lfac, color="k", lw=1.5, label="undeformed outline")
     ax.plot(0, 0, "ko", ms=6)
     ax.annotate("CG", (0, 0), xytext=(5, -10), textcoords="offset points", fontsize=8)
-    pts = np.array([contact_point(w, c, face, width, a, b) for w, c in zip(positions, depths)])
-    base = np.array([contact_point(w, 0.0, face, width, a, b) for w in positions])
+    pts = np.array([face_point(w, c, face, width, a, b) for w, c in zip(positions, depths)])
+    base = np.array([face_point(w, 0.0, face, width, a, b) for w in positions])
     poly = np.vstack([base, pts[::-1]])
     ax.fill(poly[:, 0] / lfac, poly[:, 1] / lfac, color="tab:red", alpha=0.25, label="crushed area")
     ax.plot(pts[:, 0] / lfac, pts[:, 1] / lfac, "-o", color="tab:red", ms=4, label="crush profile")
@@ -79,7 +78,7 @@ def crush_profile(
         )
     if centroid is None:
         cen = crush_centroid(depths, positions)
-        cpt = np.array(contact_point(_f(cen.w), _f(cen.c), face, width, a, b))
+        cpt = np.array(face_point(_f(cen.w), _f(cen.c), face, width, a, b))
     else:
         cpt = np.asarray(centroid, dtype=float)
     ax.plot(*(cpt / lfac), "k*", ms=12, label=f"crush-area centroid (x {cpt[0] / lfac:.3g}, y {cpt[1] / lfac:.3g} {llab})")

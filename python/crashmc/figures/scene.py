@@ -11,6 +11,7 @@ import numpy as np
 
 from crashmc import units
 from crashmc.figures._common import COLORS, _f, _outline, _plt, _unit
+from crashmc.figures._geometry import face_point
 
 __all__ = ["scene"]
 
@@ -50,8 +51,6 @@ def scene(
     (scalar or one-element); a momentum result has no pre-impact speeds: pass
     ``speeds=(v1, v2)`` (m/s, signed along the headings). ``labels`` names the vehicles.
     """
-    from crashmc.reference import contact_point
-
     plt = _plt()
     factor, label = _unit("speed", system)
     lfac, llab = _unit("length", system)
@@ -76,7 +75,7 @@ def scene(
         )
         if profiles is not None and profiles[i] is not None:
             depths, positions, face = profiles[i]
-            pts = np.array([contact_point(wp, cc, face, w, a, b) for wp, cc in zip(positions, depths)])
+            pts = np.array([face_point(wp, cc, face, w, a, b) for wp, cc in zip(positions, depths)])
             world = pts @ rots[i].T + cg[i]
             ax.plot(
                 world[:, 0] / lfac,

@@ -7,7 +7,8 @@ from typing import Optional
 
 import numpy as np
 
-from crashmc.figures._common import _plt, _unit
+from crashmc.crush import stiffness_from_barrier, stiffness_from_energy_line
+from crashmc.figures._common import _f, _plt, _unit
 
 __all__ = ["stiffness"]
 
@@ -39,8 +40,6 @@ def stiffness(
 
     ``A`` (N/m), ``B`` (N/m²) may be None when the line's parameters are given. ``points``:
     test points (crush m, speed m/s) or (crush m, sqrt(2E/L) √N), drawn as markers."""
-    from crashmc import reference as ref
-
     if kind == "energy_line":
         kind = "energy"
     elif kind == "ab":
@@ -52,6 +51,7 @@ def stiffness(
     afac, alab = _unit("stiffness_a", system)
     bfac, blab = _unit("stiffness_b", system)
     gfac, glab = _unit("stiffness_g", system)
+    G: Optional[float]
     if kind == "barrier":
         if b0 is None or b1 is None:
             if A is None or B is None or mass is None or width is None:
@@ -59,7 +59,7 @@ def stiffness(
             b1 = math.sqrt(B * width / mass)
             b0 = A * width / (mass * b1)
         if mass is not None and width is not None:
-            A, B, G = ref.stiffness_from_barrier(mass, b0, b1, width)
+            A, B, G = (_f(x) for x in stiffness_from_barrier(mass, b0, b1, width))
         else:  # the line alone: A and B as given (they need the test's mass and width)
             G = A * A / (2 * B) if A is not None and B is not None else None
         p0, p1 = b0, b1
@@ -72,7 +72,7 @@ def stiffness(
                 raise ValueError("an energy line needs d0 and d1, or A and B")
             d1 = math.sqrt(B)
             d0 = A / d1
-        A, B, G = ref.stiffness_from_energy_line(d0, d1)
+        A, B, G = (_f(x) for x in stiffness_from_energy_line(d0, d1))
         p0, p1 = d0, d1
         yfac, ylab = _unit("energy_line_d0", system)
         d1fac, d1lab = _unit("energy_line_d1", system)
@@ -94,7 +94,7 @@ def stiffness(
     )
     if pts.size:
         ax.plot(pts[:, 0] / cfac, pts[:, 1] / yfac, "s", color="tab:red", ms=7, label="test points")
-    if A is not None and B is not None:
+    if A is not None and B is not None and G is not None:
         text = f"{eq}\nA = {A / afac:,.4g} {alab}\nB = {B / bfac:,.4g} {blab}\nG = A²/2B = {G / gfac:,.4g} {glab}"
     else:
         text = f"{eq}\n(A, B need the test mass and crush width)"
