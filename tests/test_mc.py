@@ -272,15 +272,11 @@ def test_bad_distribution_parameters_raise_before_any_work(bad, arg):
         (dict(depths1=[0.1, 0.2, 0.3]), "depths1"),
         (dict(wheelbase=2.7), "wheelbase"),
         (dict(face1="roof"), "face1"),
-        (dict(m1="heavy"), None),
+        (dict(m1="heavy"), "m1"),  # not a number: an InputError, as infer's evidence reports it
     ],
 )
 def test_bad_study_inputs_name_the_input(change, arg):
     inputs = dict(example_inputs(), **change)
-    if arg is None:
-        with pytest.raises(TypeError, match="m1"):
-            mc.run("crash3", inputs, n=10, seed=1)
-        return
     with pytest.raises(crashmc.InputError) as exc:
         mc.run("crash3", inputs, n=10, seed=1)
     assert exc.value.arg == arg

@@ -37,13 +37,23 @@ __all__ = [
 
 
 def _finite(name: str, v: Any) -> float:
+    """``v`` as a finite float; anything else is an :class:`crashmc.InputError` naming ``name``."""
     try:
         f = float(v)
     except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real number, got {type(v).__name__}") from None
+        raise InputError(name, "must be a real number", v) from None
     if not math.isfinite(f):
         raise InputError(name, "must be finite", v)
     return f
+
+
+def _reals(name: str, v: Any) -> np.ndarray:
+    """``v`` as a float array; a value that is not real numbers (text, a ragged list) is an
+    :class:`crashmc.InputError` naming ``name``."""
+    try:
+        return np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(name, "must be real numbers (a rectangular list of them)", v) from None
 
 
 class Distribution:
@@ -276,7 +286,7 @@ class Empirical(Distribution):
     data: tuple = field()
 
     def __init__(self, data):
-        arr = np.asarray(data, dtype=float).ravel()
+        arr = _reals("data", data).ravel()
         if arr.size == 0:
             raise InputError("data", "must not be empty", list(arr))
         if not np.isfinite(arr).all():
@@ -306,11 +316,12 @@ Value = Union[float, int, Distribution]
 
 
 def as_distribution(name: str, v) -> Distribution | float:
-    """A constant (float) or a Distribution; anything else is a TypeError naming the input."""
+    """A constant (float) or a Distribution; anything else is an :class:`crashmc.InputError`
+    naming the input (as :mod:`crashmc.infer` evidence reports it)."""
     if isinstance(v, Distribution):
         return v
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a number or a crashmc.mc distribution, got {type(v).__name__}")
+        raise InputError(name, "must be a number or a crashmc.mc distribution", v)
     return _finite(name, v)
 
 
@@ -401,14 +412,12 @@ class Profile:
     offset_sd: float = 0.0
 
     def __post_init__(self):
-        mean = np.asarray(self.mean, dtype=float)
+        mean = _reals("mean", self.mean)
         if mean.ndim != 1 or mean.size < 2:
             raise InputError("mean", "must be a 1-D profile of at least 2 points", self.mean)
-        sd = (
-            np.broadcast_to(np.asarray(self.sd, dtype=float), mean.shape)
-            if np.ndim(self.sd) == 0
-            else np.asarray(self.sd, dtype=float)
-        )
+        sd = _reals("sd", self.sd)
+        if sd.ndim == 0:
+            sd = np.broadcast_to(sd, mean.shape)
         if sd.shape != mean.shape:
             raise InputError("sd", f"must be a scalar or have {mean.size} points like mean", self.sd)
         if not (np.isfinite(mean).all() and np.isfinite(sd).all()):
