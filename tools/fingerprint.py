@@ -26,8 +26,7 @@ import numpy as np
 import crashmc
 from crashmc import infer, mc
 from crashmc.mc.example import example_inputs
-
-G = 9.80665
+from crashmc.units import G
 
 
 def digest(*parts) -> str:
@@ -63,16 +62,36 @@ def posterior(p) -> str:
 
 def momentum_prior() -> dict:
     return dict(
-        m1=1500.0, m2=mc.Normal(1300.0, 30.0), k1=1.2, k2=1.1, x1=1.0, y1=0.4, x2=-1.2, y2=0.3,
-        theta=mc.Normal(1.2, 0.05), v1=mc.Normal(13.0, 3.0), v2=mc.Normal(11.0, 3.0),
-        theta_n=mc.Normal(0.3, 0.1), e=mc.Uniform(0.0, 0.3),
+        m1=1500.0,
+        m2=mc.Normal(1300.0, 30.0),
+        k1=1.2,
+        k2=1.1,
+        x1=1.0,
+        y1=0.4,
+        x2=-1.2,
+        y2=0.3,
+        theta=mc.Normal(1.2, 0.05),
+        v1=mc.Normal(13.0, 3.0),
+        v2=mc.Normal(11.0, 3.0),
+        theta_n=mc.Normal(0.3, 0.1),
+        e=mc.Uniform(0.0, 0.3),
     )
 
 
 def energy_prior() -> dict:
     return dict(
-        m1=mc.Normal(1500.0, 30.0), m2=1300.0, k1=1.2, k2=1.1, x1=1.0, y1=0.4, x2=-1.2, y2=0.3,
-        theta=1.2, energy=mc.Normal(90e3, 9e3), theta_e=mc.Normal(0.5, 0.1), e=mc.Uniform(0.0, 0.2),
+        m1=mc.Normal(1500.0, 30.0),
+        m2=1300.0,
+        k1=1.2,
+        k2=1.1,
+        x1=1.0,
+        y1=0.4,
+        x2=-1.2,
+        y2=0.3,
+        theta=1.2,
+        energy=mc.Normal(90e3, 9e3),
+        theta_e=mc.Normal(0.5, 0.1),
+        e=mc.Uniform(0.0, 0.2),
     )
 
 
@@ -94,8 +113,12 @@ def tight_items(ev):
     return [
         infer.Observe("delta_v1", ev["dv1"], 0.25),
         infer.RunOut(
-            2, distance=mc.TruncatedNormal(ev["d"], 0.3, 0.0, math.inf), drag=mc.Normal(0.7, 0.05),
-            direction=ev["phi"], direction_sd=0.05, speed_sd=0.3,
+            2,
+            distance=mc.TruncatedNormal(ev["d"], 0.3, 0.0, math.inf),
+            drag=mc.Normal(0.7, 0.05),
+            direction=ev["phi"],
+            direction_sd=0.05,
+            speed_sd=0.3,
         ),
     ]
 
@@ -119,12 +142,28 @@ def reconstructions() -> dict:
     }
     ex = example_inputs()
     crush = infer.CrushEnergy(
-        ex["depths1"], ex["positions1"], ex["depths2"], ex["positions2"],
-        {("A1", "B1"): ex[("A1", "B1")], ("A2", "B2"): ex[("A2", "B2")]}, rel_sd=0.10,
+        ex["depths1"],
+        ex["positions1"],
+        ex["depths2"],
+        ex["positions2"],
+        {("A1", "B1"): ex[("A1", "B1")], ("A2", "B2"): ex[("A2", "B2")]},
+        rel_sd=0.10,
     )
     cprior = dict(
-        m1=ex["m1"], m2=ex["m2"], k1=ex["k1"], k2=ex["k2"], x1=0.0, y1=1.6, x2=0.1, y2=1.5, theta=ex["theta"],
-        v1=mc.Uniform(2.0, 30.0), v2=mc.Uniform(2.0, 30.0), theta_n=mc.Normal(0.4, 0.1), e=ex["e"], omega2=ex["omega2"],
+        m1=ex["m1"],
+        m2=ex["m2"],
+        k1=ex["k1"],
+        k2=ex["k2"],
+        x1=0.0,
+        y1=1.6,
+        x2=0.1,
+        y2=1.5,
+        theta=ex["theta"],
+        v1=mc.Uniform(2.0, 30.0),
+        v2=mc.Uniform(2.0, 30.0),
+        theta_n=mc.Normal(0.4, 0.1),
+        e=ex["e"],
+        omega2=ex["omega2"],
     )
     out["crush_energy"] = posterior(infer.run("momentum", cprior, [crush], n=400_000, seed=24, warn=False))
     return out
@@ -135,7 +174,9 @@ def batch() -> dict:
     n = 4096
     v1, v2, tn = rng.uniform(5, 25, n), rng.uniform(0, 20, n), rng.uniform(-1, 1, n)
     m = crashmc.momentum(1500.0, 1300.0, 1.2, 1.1, 1.0, 0.4, -1.2, 0.3, 1.2, v1, v2, theta_n=tn, e=0.2)
-    en = crashmc.energy(1500.0, 1300.0, 1.2, 1.1, 1.0, 0.4, -1.2, 0.3, 1.2, energy=rng.uniform(1e4, 2e5, n), theta_e=tn + 1.2, e=0.2)
+    en = crashmc.energy(
+        1500.0, 1300.0, 1.2, 1.1, 1.0, 0.4, -1.2, 0.3, 1.2, energy=rng.uniform(1e4, 2e5, n), theta_e=tn + 1.2, e=0.2
+    )
     res = {}
     for name, r in (("momentum", m), ("energy", en)):
         cols = {f.name: getattr(r, f.name) for f in dataclasses.fields(r)}
@@ -153,7 +194,8 @@ def cases() -> dict:
         out[name] = digest(p.returncode, p.stdout)
     p = subprocess.run(
         [sys.executable, "-m", "crashmc", "reconstruct", "illustrative_reconstruction", "--json", "--samples", "400000"],
-        capture_output=True, text=True,
+        capture_output=True,
+        text=True,
     )
     body = json.loads(p.stdout) if p.stdout.strip() else {}
     for k in ("elapsed", "seconds", "time"):

@@ -23,8 +23,8 @@ import numpy as np
 import crashmc
 from crashmc import mc
 from crashmc.mc.example import example_inputs
+from crashmc.units import G
 
-G = 9.80665
 DRAG = 0.70
 #: the true crash's speed ratio v2 / v1 (scaled so that its energy loss is the crush energy)
 RATIO = 0.8

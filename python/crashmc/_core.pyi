@@ -49,6 +49,8 @@ COS_ALPHA_MIN: float
 CHUNK: int
 #: standard gravity (m/s²), docs/model.md §1
 G: float
+#: each damaged face and the direction its normal force comes from (rad, CCW from heading)
+FACE_NORMAL_ANGLES: dict[str, float]
 #: samples per tile of the Monte Carlo and reconstruction engines (a sweep splits at tiles)
 TILE: int
 #: target ESS fraction of each tempering step

@@ -41,8 +41,9 @@ __all__ = [
     "crash3",
 ]
 
-#: Damaged faces and the direction their normal force comes from (rad, CCW from heading, §6).
-FACES = {"front": 0.0, "right": -0.5 * math.pi, "rear": math.pi, "left": 0.5 * math.pi}
+#: Damaged faces and the direction their normal force comes from (rad, CCW from heading, §6):
+#: the core's.
+FACES: dict[str, float] = dict(_core.FACE_NORMAL_ANGLES)
 
 
 def _profiles(depths_name: str, depths: ArrayLike, positions_name: str, positions: ArrayLike):

@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from crashmc import _core
+
 __all__ = [
     "LB",
     "FT",
@@ -55,8 +57,8 @@ LBF_FT = LBF * FT
 LBF_PER_IN = LBF / IN
 #: stiffness B in lbf/in², N/m²
 LBF_PER_IN2 = LBF / IN**2
-#: standard gravity, m/s²
-G = 9.80665
+#: standard gravity, m/s² (the core's)
+G: float = _core.G
 #: degree, rad
 DEG = math.pi / 180.0
 

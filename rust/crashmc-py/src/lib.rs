@@ -439,6 +439,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("COS_ALPHA_MIN", crush::COS_ALPHA_MIN)?;
     m.add("CHUNK", batch::CHUNK)?;
     m.add("G", crashmc_core::physics::G)?;
+    let faces = PyDict::new(m.py());
+    for f in crush::Face::ALL {
+        faces.set_item(f.name(), f.normal_angle())?;
+    }
+    m.add("FACE_NORMAL_ANGLES", faces)?;
     m.add("ISA", crashmc_core::simd::isa().name())?;
     m.add_function(wrap_pyfunction!(py_momentum, m)?)?;
     m.add_function(wrap_pyfunction!(py_energy, m)?)?;

@@ -25,15 +25,21 @@ pub enum Face {
 }
 
 impl Face {
+    pub const ALL: [Face; 4] = [Face::Front, Face::Right, Face::Rear, Face::Left];
+
+    /// "front", "right", "rear" or "left".
+    pub const fn name(self) -> &'static str {
+        match self {
+            Face::Front => "front",
+            Face::Right => "right",
+            Face::Rear => "rear",
+            Face::Left => "left",
+        }
+    }
+
     /// Parses "front" / "right" / "rear" / "left".
     pub fn parse(s: &str) -> Option<Face> {
-        match s {
-            "front" => Some(Face::Front),
-            "right" => Some(Face::Right),
-            "rear" => Some(Face::Rear),
-            "left" => Some(Face::Left),
-            _ => None,
-        }
+        Face::ALL.into_iter().find(|f| f.name() == s)
     }
 
     /// Direction the face's normal force comes from, CCW from the vehicle's heading (rad).

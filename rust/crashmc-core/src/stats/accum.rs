@@ -5,11 +5,12 @@
 //! a fine fixed-range histogram with under/overflow counts. Every part merges exactly, so any
 //! partition of the blocks into calls, threads or machines gives the same bits.
 
-use super::exact::{take, ExactSum};
+use super::exact::ExactSum;
 use crate::kernel::status::Status;
 use crate::simd::fastmath::TO_INT;
 use crate::simd::lanes::LANES;
 use crate::simd::{isa, with_isa, Isa};
+use crate::stats::codec::{DecodeError, Reader, Writer};
 use crate::stats::StatsError;
 
 const MAGIC: &[u8; 8] = b"CMCACC01";
@@ -374,71 +375,63 @@ impl Accumulator {
     }
 
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(64 + self.outputs.len() * (self.bins * 8 + 1200));
-        out.extend_from_slice(MAGIC);
-        for v in [self.n, self.bins as u64, self.outputs.len() as u64] {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-        for c in self.status_counts {
-            out.extend_from_slice(&c.to_le_bytes());
-        }
+        let mut w = Writer::new(MAGIC);
+        w.word(self.n).word(self.bins as u64).word(self.outputs.len() as u64);
+        self.status_counts.iter().for_each(|&c| {
+            w.word(c);
+        });
         for (k, o) in self.outputs.iter().enumerate() {
-            for v in [self.shifts[k], self.ranges[k].0, self.ranges[k].1, o.min, o.max] {
-                out.extend_from_slice(&v.to_le_bytes());
-            }
-            for v in [o.count, o.under(), o.over()] {
-                out.extend_from_slice(&v.to_le_bytes());
-            }
-            o.sum1.to_bytes(&mut out);
-            o.sum2.to_bytes(&mut out);
-            for c in o.hist() {
-                out.extend_from_slice(&c.to_le_bytes());
-            }
+            w.floats(&[self.shifts[k], self.ranges[k].0, self.ranges[k].1, o.min, o.max]);
+            w.word(o.count).word(o.under()).word(o.over());
+            o.sum1.to_bytes(&mut w);
+            o.sum2.to_bytes(&mut w);
+            o.hist().iter().for_each(|&c| {
+                w.word(c);
+            });
         }
-        out
+        w.0
     }
 
-    pub fn from_bytes(mut bytes: &[u8]) -> Result<Accumulator, StatsError> {
-        let bad = || StatsError::Unreadable;
-        let b = &mut bytes;
-        if take(b, 8) != Some(MAGIC.as_slice()) {
-            return Err(bad());
-        }
-        let u = |b: &mut &[u8]| take(b, 8).map(|s| u64::from_le_bytes(s.try_into().unwrap_or([0; 8])));
-        let f = |b: &mut &[u8]| take(b, 8).map(|s| f64::from_le_bytes(s.try_into().unwrap_or([0; 8])));
-        let (n, bins, k) = (u(b).ok_or_else(bad)?, u(b).ok_or_else(bad)? as usize, u(b).ok_or_else(bad)? as usize);
-        if bins == 0 || bins > 1 << 24 || k > 1 << 12 {
-            return Err(bad());
+    pub fn from_bytes(bytes: &[u8]) -> Result<Accumulator, StatsError> {
+        Self::decode(bytes).map_err(|_| StatsError::Unreadable)
+    }
+
+    fn decode(bytes: &[u8]) -> Result<Accumulator, DecodeError> {
+        let mut r = Reader::new(bytes, MAGIC)?;
+        let (n, bins, k) = (r.word()?, r.count(1 << 24)?, r.count(1 << 12)?);
+        if bins == 0 {
+            return Err(DecodeError::Damaged);
         }
         // Check the length before allocating: a corrupt header must not ask for gigabytes.
         let per_output = 8 * (8 + 2 * ExactSum::LIMBS + bins);
-        if b.len() != 8 * Status::ALL.len() + k * per_output {
-            return Err(bad());
+        if r.remaining() != 8 * Status::ALL.len() + k * per_output {
+            return Err(DecodeError::Damaged);
         }
         let mut acc = Accumulator::new(vec![0.0; k], vec![(0.0, 1.0); k], bins);
         acc.n = n;
         let mut ranges = vec![(0.0, 1.0); k];
         for c in acc.status_counts.iter_mut() {
-            *c = u(b).ok_or_else(bad)?;
+            *c = r.word()?;
         }
         for (i, range) in ranges.iter_mut().enumerate() {
-            acc.shifts[i] = f(b).ok_or_else(bad)?;
-            *range = (f(b).ok_or_else(bad)?, f(b).ok_or_else(bad)?);
+            acc.shifts[i] = r.float()?;
+            *range = (r.float()?, r.float()?);
             let o = &mut acc.outputs[i];
-            o.min = f(b).ok_or_else(bad)?;
-            o.max = f(b).ok_or_else(bad)?;
-            o.count = u(b).ok_or_else(bad)?;
-            let (under, over) = (u(b).ok_or_else(bad)?, u(b).ok_or_else(bad)?);
-            o.sum1 = ExactSum::from_bytes(b).ok_or_else(bad)?;
-            o.sum2 = ExactSum::from_bytes(b).ok_or_else(bad)?;
+            o.min = r.float()?;
+            o.max = r.float()?;
+            o.count = r.word()?;
+            let (under, over) = (r.word()?, r.word()?);
+            o.sum1 = ExactSum::from_bytes(&mut r)?;
+            o.sum2 = ExactSum::from_bytes(&mut r)?;
             let last = o.counts.len() - 1;
             (o.counts[0], o.counts[last]) = (under, over);
             for c in o.counts[1..last].iter_mut() {
-                *c = u(b).ok_or_else(bad)?;
+                *c = r.word()?;
             }
         }
-        if !b.is_empty() || !acc.consistent(&ranges) {
-            return Err(bad());
+        r.finish()?;
+        if !acc.consistent(&ranges) {
+            return Err(DecodeError::Damaged);
         }
         acc.scale = ranges.iter().map(|(lo, hi)| bins as f64 / (hi - lo)).collect();
         acc.ranges = ranges;

@@ -22,6 +22,14 @@ impl Writer {
         });
         self
     }
+    pub fn signed(&mut self, v: i64) -> &mut Self {
+        self.0.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+    pub fn wide(&mut self, v: u128) -> &mut Self {
+        self.0.extend_from_slice(&v.to_le_bytes());
+        self
+    }
 }
 
 /// Why bytes could not be read.
@@ -47,26 +55,34 @@ impl std::fmt::Display for DecodeError {
 
 /// Reads what a [`Writer`] wrote, in the same order.
 pub struct Reader<'a> {
-    body: &'a [u8],
-    at: usize,
+    rest: &'a [u8],
 }
 
 impl<'a> Reader<'a> {
     /// A reader past `magic`, or [`DecodeError::NotThisFormat`].
     pub fn new(bytes: &'a [u8], magic: &[u8]) -> Result<Reader<'a>, DecodeError> {
-        let body = bytes.strip_prefix(magic).ok_or(DecodeError::NotThisFormat)?;
-        Ok(Reader { body, at: 0 })
+        let rest = bytes.strip_prefix(magic).ok_or(DecodeError::NotThisFormat)?;
+        Ok(Reader { rest })
+    }
+    fn take<const N: usize>(&mut self) -> Result<[u8; N], DecodeError> {
+        let (head, tail) = self.rest.split_first_chunk::<N>().ok_or(DecodeError::Truncated)?;
+        self.rest = tail;
+        Ok(*head)
     }
     pub fn word(&mut self) -> Result<u64, DecodeError> {
-        let b = self.body.get(self.at..self.at + 8).ok_or(DecodeError::Truncated)?;
-        self.at += 8;
-        Ok(u64::from_le_bytes(b.try_into().map_err(|_| DecodeError::Truncated)?))
+        self.take().map(u64::from_le_bytes)
+    }
+    pub fn signed(&mut self) -> Result<i64, DecodeError> {
+        self.take().map(i64::from_le_bytes)
+    }
+    pub fn wide(&mut self) -> Result<u128, DecodeError> {
+        self.take().map(u128::from_le_bytes)
     }
     pub fn float(&mut self) -> Result<f64, DecodeError> {
-        self.word().map(f64::from_bits)
+        self.take().map(f64::from_le_bytes)
     }
     pub fn floats(&mut self, n: usize) -> Result<Vec<f64>, DecodeError> {
-        if self.body.len().saturating_sub(self.at) / 8 < n {
+        if self.rest.len() / 8 < n {
             return Err(DecodeError::Truncated);
         }
         (0..n).map(|_| self.float()).collect()
@@ -79,9 +95,13 @@ impl<'a> Reader<'a> {
         }
         Ok(n as usize)
     }
+    /// Bytes not read yet.
+    pub fn remaining(&self) -> usize {
+        self.rest.len()
+    }
     /// Every byte was read.
     pub fn finish(self) -> Result<(), DecodeError> {
-        if self.at == self.body.len() {
+        if self.rest.is_empty() {
             Ok(())
         } else {
             Err(DecodeError::Damaged)

@@ -4,6 +4,8 @@
 //! with 32-bit digits from 2^-1100 to 2^1044 holds every sum of them exactly. Addition is then
 //! associative and commutative: merging partial results in any order gives the same bits.
 
+use crate::stats::codec::{DecodeError, Reader, Writer};
+
 const DIGIT_BITS: u32 = 32;
 const LIMBS: usize = 67;
 /// Bit position (from the bottom of limb 0) of 2^0.
@@ -100,36 +102,30 @@ impl ExactSum {
         }
     }
 
-    pub fn to_bytes(&self, out: &mut Vec<u8>) {
+    pub fn to_bytes(&self, out: &mut Writer) {
         let mut s = self.clone();
         s.normalize();
         for l in s.limbs {
-            out.extend_from_slice(&l.to_le_bytes());
+            out.signed(l);
         }
     }
 
     /// Reads what [`Self::to_bytes`] wrote: normalized digits, so anything else is corrupt
     /// (and could overflow the arithmetic later).
-    pub fn from_bytes(bytes: &mut &[u8]) -> Option<ExactSum> {
+    pub fn from_bytes(r: &mut Reader<'_>) -> Result<ExactSum, DecodeError> {
         let mut s = ExactSum::default();
         for l in s.limbs.iter_mut() {
-            *l = i64::from_le_bytes(take(bytes, 8)?.try_into().ok()?);
+            *l = r.signed()?;
         }
         let digits_ok = s.limbs[..LIMBS - 1].iter().all(|&l| (0..1i64 << DIGIT_BITS).contains(&l));
         // Sums of up to 2^64 finite doubles stay far below 2^48 in the top digit.
         let top_ok = s.limbs[LIMBS - 1].unsigned_abs() < 1 << 48;
-        (digits_ok && top_ok).then_some(s)
+        if digits_ok && top_ok {
+            Ok(s)
+        } else {
+            Err(DecodeError::Damaged)
+        }
     }
-}
-
-/// Splits `n` bytes off the front of `bytes`.
-pub(crate) fn take<'a>(bytes: &mut &'a [u8], n: usize) -> Option<&'a [u8]> {
-    if bytes.len() < n {
-        return None;
-    }
-    let (head, tail) = bytes.split_at(n);
-    *bytes = tail;
-    Some(head)
 }
 
 #[cfg(test)]
@@ -159,9 +155,10 @@ mod tests {
         neg.add(-7.0);
         neg.add(2.0);
         assert_eq!(neg.value(), -5.0);
-        let mut bytes = Vec::new();
+        let mut bytes = Writer::new(b"");
         a.to_bytes(&mut bytes);
-        assert_eq!(ExactSum::from_bytes(&mut bytes.as_slice()).unwrap().value(), a.value());
+        let mut r = Reader::new(&bytes.0, b"").unwrap();
+        assert_eq!(ExactSum::from_bytes(&mut r).unwrap().value(), a.value());
     }
 
     #[test]

@@ -12,11 +12,12 @@
 //! gives the same bits.
 
 use super::accum::{bin_slot, count_status_codes, hist_quantile};
-use super::exact::{take, ExactSum};
+use super::exact::ExactSum;
 use crate::kernel::status::Status;
 use crate::simd::fastmath::exp_clamped;
 use crate::simd::lanes::LANES;
 use crate::simd::{isa, with_isa, Isa};
+use crate::stats::codec::{DecodeError, Reader, Writer};
 use crate::stats::StatsError;
 
 const MAGIC: &[u8; 8] = b"CMCWAC01";
@@ -496,73 +497,64 @@ impl WeightedAccumulator {
     }
 
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(128 + self.columns.len() * (self.bins * 16 + 1200));
-        out.extend_from_slice(MAGIC);
+        let mut w = Writer::new(MAGIC);
         for v in [self.n, self.bins as u64, self.columns.len() as u64, self.positive, self.largest, self.saturated] {
-            out.extend_from_slice(&v.to_le_bytes());
+            w.word(v);
         }
-        out.extend_from_slice(&self.total.to_le_bytes());
-        for c in self.status_counts {
-            out.extend_from_slice(&c.to_le_bytes());
-        }
-        self.sum_w2.to_bytes(&mut out);
+        w.wide(self.total);
+        self.status_counts.iter().for_each(|&c| {
+            w.word(c);
+        });
+        self.sum_w2.to_bytes(&mut w);
         for (k, c) in self.columns.iter().enumerate() {
-            for v in [self.shifts[k], self.ranges[k].0, self.ranges[k].1, c.min, c.max] {
-                out.extend_from_slice(&v.to_le_bytes());
-            }
-            c.sum1.to_bytes(&mut out);
-            c.sum2.to_bytes(&mut out);
-            for w in c.slots() {
-                out.extend_from_slice(&w.to_le_bytes());
-            }
+            w.floats(&[self.shifts[k], self.ranges[k].0, self.ranges[k].1, c.min, c.max]);
+            c.sum1.to_bytes(&mut w);
+            c.sum2.to_bytes(&mut w);
+            c.slots().iter().for_each(|&x| {
+                w.wide(x);
+            });
         }
-        out
+        w.0
     }
 
-    pub fn from_bytes(mut bytes: &[u8]) -> Result<WeightedAccumulator, StatsError> {
-        let bad = || StatsError::Unreadable;
-        let b = &mut bytes;
-        if take(b, 8) != Some(MAGIC.as_slice()) {
-            return Err(bad());
-        }
-        let u = |b: &mut &[u8]| take(b, 8).map(|s| u64::from_le_bytes(s.try_into().unwrap_or([0; 8])));
-        let f = |b: &mut &[u8]| take(b, 8).map(|s| f64::from_le_bytes(s.try_into().unwrap_or([0; 8])));
-        let w = |b: &mut &[u8]| take(b, 16).map(|s| u128::from_le_bytes(s.try_into().unwrap_or([0; 16])));
-        let mut head = [0u64; 6];
-        for h in head.iter_mut() {
-            *h = u(b).ok_or_else(bad)?;
-        }
-        let [n, bins, k, positive, largest, saturated] = head;
-        let (bins, k) = (bins as usize, k as usize);
-        if bins == 0 || bins > 1 << 24 || k > 1 << 12 {
-            return Err(bad());
+    pub fn from_bytes(bytes: &[u8]) -> Result<WeightedAccumulator, StatsError> {
+        Self::decode(bytes).map_err(|_| StatsError::Unreadable)
+    }
+
+    fn decode(bytes: &[u8]) -> Result<WeightedAccumulator, DecodeError> {
+        let mut r = Reader::new(bytes, MAGIC)?;
+        let (n, bins, k) = (r.word()?, r.count(1 << 24)?, r.count(1 << 12)?);
+        let (positive, largest, saturated) = (r.word()?, r.word()?, r.word()?);
+        if bins == 0 {
+            return Err(DecodeError::Damaged);
         }
         let per_column = 8 * (5 + 2 * ExactSum::LIMBS) + 16 * (bins + 2);
-        if b.len() != 16 + 8 * Status::ALL.len() + 8 * ExactSum::LIMBS + k * per_column {
-            return Err(bad());
+        if r.remaining() != 16 + 8 * Status::ALL.len() + 8 * ExactSum::LIMBS + k * per_column {
+            return Err(DecodeError::Damaged);
         }
         let mut acc = WeightedAccumulator::new(vec![0.0; k], vec![(0.0, 1.0); k], bins);
         (acc.n, acc.positive, acc.largest, acc.saturated) = (n, positive, largest, saturated);
-        acc.total = w(b).ok_or_else(bad)?;
+        acc.total = r.wide()?;
         for c in acc.status_counts.iter_mut() {
-            *c = u(b).ok_or_else(bad)?;
+            *c = r.word()?;
         }
-        acc.sum_w2 = ExactSum::from_bytes(b).ok_or_else(bad)?;
+        acc.sum_w2 = ExactSum::from_bytes(&mut r)?;
         for i in 0..k {
-            acc.shifts[i] = f(b).ok_or_else(bad)?;
-            acc.ranges[i] = (f(b).ok_or_else(bad)?, f(b).ok_or_else(bad)?);
+            acc.shifts[i] = r.float()?;
+            acc.ranges[i] = (r.float()?, r.float()?);
             let c = &mut acc.columns[i];
-            c.min = f(b).ok_or_else(bad)?;
-            c.max = f(b).ok_or_else(bad)?;
-            c.sum1 = ExactSum::from_bytes(b).ok_or_else(bad)?;
-            c.sum2 = ExactSum::from_bytes(b).ok_or_else(bad)?;
+            c.min = r.float()?;
+            c.max = r.float()?;
+            c.sum1 = ExactSum::from_bytes(&mut r)?;
+            c.sum2 = ExactSum::from_bytes(&mut r)?;
             c.flushed = vec![0; bins + 2];
             for x in c.flushed.iter_mut() {
-                *x = w(b).ok_or_else(bad)?;
+                *x = r.wide()?;
             }
         }
-        if !b.is_empty() || !acc.consistent() {
-            return Err(bad());
+        r.finish()?;
+        if !acc.consistent() {
+            return Err(DecodeError::Damaged);
         }
         acc.scale = acc.ranges.iter().map(|(lo, hi)| bins as f64 / (hi - lo)).collect();
         Ok(acc)
