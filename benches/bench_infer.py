@@ -199,9 +199,12 @@ def throughput(rounds: int, quick: bool = False) -> None:
     ratios): the engines alone (the core's runs of blocks, through the same local driver, after
     each has built its study), and whole calls (infer.run, its pilot system and kept proposals
     included, against mc.run). The tempered engine on the tight evidence is timed alongside."""
-    from crashmc.infer.engine import StreamPlan, core_problem, run_stream
+    from crashmc import _core
+    from crashmc._drivers import run_local
     from crashmc.infer.evidence import compile_evidence
-    from crashmc.mc.engine import run_local
+    from crashmc.infer.tempered import core_problem
+    from crashmc.infer.weighted import WeightedPlan, run_weighted
+    from crashmc.mc import FORWARD_CHECKPOINT
     from crashmc.mc.plan import DEFAULT_ACCEPT, RECONSTRUCTION_OUTPUTS, make_plan, status_codes
 
     plan = make_plan("momentum", prior(), n=1, seed=0, outputs="all")
@@ -214,16 +217,26 @@ def throughput(rounds: int, quick: bool = False) -> None:
     cols = (*range(ni), *(ni + k for k in sorted(read)))
     print(f"{'n':>12}{'weighted M/s':>14}{'forward M/s':>13}{'ratio best':>12}{'ratio median':>14}   (engines alone)")
     for n in (4 * 10**6,) if quick else (4 * 10**6, 4 * 10**7):
-        sp = StreamPlan(spec, cols, n=n, seed=1, keep=1 << 14)
-        stream, fplan = sp.study(), make_plan("momentum", prior(), n=n, seed=1)
+        wp = WeightedPlan(spec, cols, n=n, seed=1, keep=1 << 14)
+        weighted, fplan = wp.study(), make_plan("momentum", prior(), n=n, seed=1)
         study = fplan.study()
         tw, tf = [], []
         for _ in range(rounds):
             t = time.perf_counter()
-            run_stream(sp, stream, threads=None)
+            run_weighted(wp, weighted, threads=None)
             tw.append(time.perf_counter() - t)
             t = time.perf_counter()
-            run_local(fplan, study, threads=None, progress=False, checkpoint=None, blocks_per_call=None)
+            run_local(
+                fplan,
+                study,
+                threads=None,
+                progress=False,
+                checkpoint=None,
+                blocks_per_call=None,
+                decode=_core.McAccumulator.from_bytes,
+                kind=FORWARD_CHECKPOINT,
+                desc="",
+            )
             tf.append(time.perf_counter() - t)
         tw, tf = np.array(tw), np.array(tf)
         print(

@@ -71,12 +71,12 @@ def test_same_seed_same_bits_for_any_thread_count():
 def test_weak_evidence_runs_the_weighted_engine_on_the_whole_budget():
     n = 300_000
     post = infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", 6.0, 5.0)], n=n, seed=1)
-    assert post.engine == "weighted" and post.stream is not None
+    assert post.engine == "weighted" and post.weighted is not None
     # every evaluation is accounted for: the pilot system, the kept proposals, the stream
-    assert post.evals == n and post.stream.acc.n == post.info["proposals"] > 0.9 * n
-    assert post.ess > 0.5 * post.stream.acc.n and post.ok
+    assert post.evals == n and post.weighted.acc.n == post.info["proposals"] > 0.9 * n
+    assert post.ess > 0.5 * post.weighted.acc.n and post.ok
     # the followed quantities: the uncertain inputs and the default outputs, not the constants
-    assert {"v1", "v2", "delta_v1", "pdof_x"} <= set(post.stream.columns) and "m1" not in post.stream.columns
+    assert {"v1", "v2", "delta_v1", "pdof_x"} <= set(post.weighted.columns) and "m1" not in post.weighted.columns
     # histogram statistics agree with the kept draws' within the draws' Monte Carlo error
     w = post.weights / post.weights.sum()
     for name in ("v1", "delta_v2"):
@@ -87,7 +87,7 @@ def test_weak_evidence_runs_the_weighted_engine_on_the_whole_budget():
         q30 = post.quantile(name, 0.3)
         assert abs(post.cdf(name, q30) - 0.3) < 1e-6
     # a quantity the stream does not follow comes from the kept draws, with their error
-    assert "closing_speed_before" not in post.stream.columns
+    assert "closing_speed_before" not in post.weighted.columns
     x = post.samples(resample=False)["closing_speed_before"]
     assert post.quantile("closing_speed_before", 0.5) == weighted_quantile(x, post.weights, 0.5)
     assert 0 < post.mean_se("closing_speed_before") < post.std("closing_speed_before") / 50
@@ -98,7 +98,7 @@ def test_weak_evidence_runs_the_weighted_engine_on_the_whole_budget():
         post.quantile("v1", 1.5)
     # the outputs followed: the reconstruction's by default, every one on request
     everything = infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", 6.0, 5.0)], n=n, seed=1, outputs="all")
-    assert "closing_speed_before" in everything.stream.columns and everything.mean("v1") == post.mean("v1")
+    assert "closing_speed_before" in everything.weighted.columns and everything.mean("v1") == post.mean("v1")
     with pytest.raises(InputError, match="outputs"):
         infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", 6.0, 5.0)], n=n, seed=1, outputs=["v1_after"])
     with pytest.raises(InputError, match="outputs"):
@@ -108,7 +108,7 @@ def test_weak_evidence_runs_the_weighted_engine_on_the_whole_budget():
 def test_weighted_engine_matches_quadrature_within_monte_carlo_error():
     value, sd = 6.5, 3.0  # weak: the prior proposals keep most of their ESS
     post = infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", value, sd)], n=2_000_000, seed=4)
-    assert post.stream is not None and post.ok, post.warnings
+    assert post.weighted is not None and post.ok, post.warnings
     v1, v2, w = quadrature(value, sd)
     q = [0.05, 0.5, 0.95]
     for name, x in (("v1", v1), ("v2", v2)):
@@ -126,7 +126,7 @@ def test_weighted_engine_same_bits_for_any_thread_count():
     ev = [infer.Observe("delta_v1", 6.0, 4.0)]
     a = infer.run("momentum", momentum_inputs(), ev, n=400_000, seed=5, threads=1)
     b = infer.run("momentum", momentum_inputs(), ev, n=400_000, seed=5, threads=2)
-    assert a.stream is not None and a.stream.acc.to_bytes() == b.stream.acc.to_bytes()
+    assert a.weighted is not None and a.weighted.acc.to_bytes() == b.weighted.acc.to_bytes()
     assert a.quantile("v1", 0.5) == b.quantile("v1", 0.5) and a.log_evidence == b.log_evidence
     np.testing.assert_array_equal(a.weights, b.weights)
     c = infer.run("momentum", momentum_inputs(), ev, n=400_000, seed=6, threads=2)
@@ -139,8 +139,8 @@ def test_weighted_engine_proposals_are_mc_runs_samples():
     n = 200_000
     ev = [infer.Bounds("v1", -1e3, 1e3)]
     post = infer.run("momentum", momentum_inputs(), ev, n=n, seed=7)
-    assert post.stream is not None
-    res = mc.run("momentum", momentum_inputs(), n=post.stream.acc.n, seed=7)
+    assert post.weighted is not None
+    res = mc.run("momentum", momentum_inputs(), n=post.weighted.acc.n, seed=7)
     assert abs(post.mean("delta_v1") - res.mean("delta_v1")) < 1e-12 * abs(res.mean("delta_v1"))
     assert abs(post.quantile("delta_v1", 0.5) - res.quantile("delta_v1", 0.5)) < 1e-3
 
@@ -236,7 +236,7 @@ def test_bad_evidence_and_options():
             seed=1,
         )
     with pytest.raises(InputError, match="must be None or a dask.distributed.Client"):
-        infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", 6.0, 1.0)], n=10_000, seed=1, engine=object())
+        infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", 6.0, 1.0)], n=10_000, seed=1, client=object())
     with pytest.raises(InputError, match="at least one item"):
         infer.run("momentum", momentum_inputs(), [], n=10_000, seed=1)
 
@@ -462,3 +462,30 @@ def test_the_core_refuses_malformed_evidence_items_by_name():
         assert exc.value.arg == "evidence" and "item 0" in exc.value.rule
     with pytest.raises(InputError, match="is not an evidence input"):
         _core.InferProblem(model, inputs, pairs, profiles, ["d"], {"x": _core.Dist.const(1.0)}, [], [], [], [], [0])
+
+
+def test_the_deprecated_names_still_work_and_warn():
+    """engine= (a Dask client), Posterior.stream, StreamStats and MCResult.engine: the old names
+    of client=, Posterior.weighted, WeightedStats and MCResult.runner."""
+    from crashmc.infer.posterior import StreamStats, WeightedStats
+
+    ev = [infer.Observe("delta_v1", 6.0, 5.0)]
+    post = infer.run("momentum", momentum_inputs(), ev, n=100_000, seed=1)
+    with pytest.warns(DeprecationWarning, match="client="):
+        old = infer.run("momentum", momentum_inputs(), ev, n=100_000, seed=1, engine="local")
+    assert old.weighted.acc.to_bytes() == post.weighted.acc.to_bytes()
+    with pytest.warns(DeprecationWarning, match="Posterior.weighted"):
+        assert post.stream is post.weighted
+    assert StreamStats is WeightedStats
+    with pytest.raises(InputError, match="pass client= alone"):
+        infer.run("momentum", momentum_inputs(), ev, n=100_000, seed=1, engine="local", client="local")
+    with pytest.warns(DeprecationWarning, match="must be None|client="), pytest.raises(InputError, match="dask"):
+        infer.run("momentum", momentum_inputs(), ev, n=100_000, seed=1, engine=object())
+    r = mc.run("momentum", momentum_inputs(), n=10_000, seed=1)
+    with pytest.warns(DeprecationWarning, match="client="):
+        r_old = mc.run("momentum", momentum_inputs(), n=10_000, seed=1, engine="local")
+    assert r_old.mean("delta_v1") == r.mean("delta_v1")
+    with pytest.warns(DeprecationWarning, match="MCResult.runner"):
+        assert r.engine == r.runner == "local"
+    with pytest.raises(InputError, match="pass client= alone"):
+        mc.run("momentum", momentum_inputs(), n=10_000, seed=1, engine="local", client="local")

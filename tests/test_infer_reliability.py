@@ -1,4 +1,4 @@
-"""Reliability of the reconstruction engine: the Dask engine's bits, a Dask worker killed in the
+"""Reliability of the reconstruction engines: the bits on a Dask cluster, a Dask worker killed in the
 middle of `mc.run` and `infer.run`, checkpoints that survive SIGKILL and Ctrl-C, and damaged or
 foreign checkpoints refused.
 
@@ -17,7 +17,7 @@ import pytest
 
 from crashmc import infer, mc
 from crashmc.errors import InputError
-from crashmc.infer.engine import CHECKPOINT_MAGIC
+from crashmc.infer.tempered import TEMPERED_CHECKPOINT
 from crashmc.mc.example import example_inputs
 from test_mc import _fingerprint
 from test_reliability import _spawn, _wait_for_line
@@ -57,7 +57,7 @@ def cluster():
 
 def test_dask_reconstruction_is_bit_identical_to_local(cluster):
     local = infer.run("crash3", example_inputs(), evidence(), n=300_000, seed=5, warn=False)
-    dask = infer.run("crash3", example_inputs(), evidence(), n=300_000, seed=5, engine=cluster, warn=False)
+    dask = infer.run("crash3", example_inputs(), evidence(), n=300_000, seed=5, client=cluster, warn=False)
     assert len(local.info["betas"]) > 2  # tight evidence: tempered, with Metropolis sweeps
     assert bits(dask) == bits(local)
 
@@ -81,14 +81,14 @@ def test_a_dask_worker_killed_mid_run_changes_no_bit(cluster, what):
     if what == "mc":
         n = 40_000_000  # a few seconds on two one-thread workers
 
-        def job(engine):
-            return mc.run("crash3", example_inputs(), n=n, seed=12, engine=engine)
+        def job(client):
+            return mc.run("crash3", example_inputs(), n=n, seed=12, client=client)
 
         same = lambda a, b: _fingerprint(a) == _fingerprint(b)  # noqa: E731
     else:
 
-        def job(engine):
-            return infer.run("crash3", example_inputs(), evidence(), n=2_000_000, seed=6, engine=engine, warn=False)
+        def job(client):
+            return infer.run("crash3", example_inputs(), evidence(), n=2_000_000, seed=6, client=client, warn=False)
 
         same = lambda a, b: bits(a) == bits(b)  # noqa: E731
     reference = job(None)
@@ -146,7 +146,7 @@ def test_a_checkpointed_reconstruction_killed_with_sigkill_resumes_to_the_same_b
     ck = tmp_path / "rec.ckpt"
     code, out, err = _interrupt_after_first_stage(ck, signal.SIGKILL)
     assert code == -signal.SIGKILL, ("the run ended before it could be killed", out, err)
-    assert ck.read_bytes().startswith(CHECKPOINT_MAGIC)
+    assert ck.read_bytes().startswith(TEMPERED_CHECKPOINT.magic)
     resumed = infer.run("crash3", example_inputs(), evidence(), n=4_000_000, seed=8, checkpoint=ck, warn=False)
     assert resumed.info["resumed_at_stage"] >= 1 and "resumed_at_stage" not in uninterrupted.info
     assert bits(resumed) == bits(uninterrupted)
@@ -179,7 +179,7 @@ def test_foreign_and_damaged_reconstruction_checkpoints_are_refused(tmp_path):
         ck.write_bytes(damaged)
         with pytest.raises(InputError, match="checkpoint"):
             infer.run("crash3", inputs, ev, n=200_000, seed=1, checkpoint=ck, warn=False)
-    ck.write_bytes(b"CRASHMC-INFER-CHECKPOINT-1\n" + good[len(CHECKPOINT_MAGIC) :])
+    ck.write_bytes(b"CRASHMC-INFER-CHECKPOINT-1\n" + good[len(TEMPERED_CHECKPOINT.magic) :])
     with pytest.raises(InputError, match="older crashmc"):
         infer.run("crash3", inputs, ev, n=200_000, seed=1, checkpoint=ck, warn=False)
     ck.write_bytes(good)
@@ -197,7 +197,7 @@ def test_dask_workers_with_several_threads_give_the_same_bits():
         ) as c,
         distributed.Client(c) as client,
     ):
-        dask = infer.run("crash3", example_inputs(), evidence(), n=300_000, seed=5, engine=client, warn=False)
+        dask = infer.run("crash3", example_inputs(), evidence(), n=300_000, seed=5, client=client, warn=False)
     assert bits(dask) == bits(local)
 
 
@@ -206,7 +206,7 @@ def test_an_altered_checkpoint_of_the_right_length_is_refused(tmp_path):
     ev = [infer.Observe("delta_v1", 6.5, 0.25)]
     infer.run("crash3", example_inputs(), ev, n=200_000, seed=1, checkpoint=ck, warn=False)
     good = ck.read_bytes()
-    for at in (len(CHECKPOINT_MAGIC) + 64 + 40, len(good) // 2, len(good) - 3):
+    for at in (len(TEMPERED_CHECKPOINT.magic) + 64 + 40, len(good) // 2, len(good) - 3):
         bad = bytearray(good)
         bad[at] ^= 0x10
         ck.write_bytes(bytes(bad))
@@ -216,14 +216,14 @@ def test_an_altered_checkpoint_of_the_right_length_is_refused(tmp_path):
 
 def test_malformed_engine_calls_raise_instead_of_panicking():
     from crashmc import _core
-    from crashmc.infer.engine import core_problem
     from crashmc.infer.evidence import compile_evidence
+    from crashmc.infer.tempered import core_problem
     from crashmc.mc.plan import make_plan
 
     plan = make_plan("crash3", example_inputs(), n=1, seed=0, outputs="all")
     compiled = compile_evidence("crash3", plan.input_names, plan.outputs, evidence())
     problem = core_problem(plan, compiled, (0,))
-    run = _core.InferRun(problem, particles=512, islands=4, seed=1)
+    run = _core.TemperedRun(problem, particles=512, islands=4, seed=1)
     z, rec = run.latent_rows(0, 256), run.record_rows(0, 256)
     with pytest.raises(ValueError, match="out of range"):
         run.set_rows(2**64 - 1, z, rec)
@@ -249,19 +249,19 @@ def weak(**kw):
     return infer.run("crash3", example_inputs(), eval(WEAK, {"infer": infer}), warn=False, **kw)
 
 
-def stream_bits(post) -> tuple:
-    return (*bits(post), post.stream.acc.to_bytes())
+def weighted_bits(post) -> tuple:
+    return (*bits(post), post.weighted.acc.to_bytes())
 
 
 def test_weighted_engine_on_dask_is_bit_identical_to_local(cluster, tmp_path):
     local = weak(n=3_000_000, seed=2)
     assert local.engine == "weighted"
-    assert stream_bits(weak(n=3_000_000, seed=2, engine=cluster)) == stream_bits(local)
+    assert weighted_bits(weak(n=3_000_000, seed=2, client=cluster)) == weighted_bits(local)
     # and in rounds with a checkpoint, which a second run finds complete
     ck = tmp_path / "weak.ckpt"
-    assert stream_bits(weak(n=3_000_000, seed=2, engine=cluster, checkpoint=ck)) == stream_bits(local)
-    again = weak(n=3_000_000, seed=2, engine=cluster, checkpoint=ck)
-    assert again.info["resumed_at_block"] > 0 and stream_bits(again) == stream_bits(local)
+    assert weighted_bits(weak(n=3_000_000, seed=2, client=cluster, checkpoint=ck)) == weighted_bits(local)
+    again = weak(n=3_000_000, seed=2, client=cluster, checkpoint=ck)
+    assert again.info["resumed_at_block"] > 0 and weighted_bits(again) == weighted_bits(local)
 
 
 def test_a_dask_worker_killed_mid_weighted_run_changes_no_bit(cluster):
@@ -270,11 +270,11 @@ def test_a_dask_worker_killed_mid_weighted_run_changes_no_bit(cluster):
     killed: dict = {}
     killer = threading.Thread(target=_kill_a_busy_worker, args=(cluster, killed))
     killer.start()
-    disturbed = weak(n=30_000_000, seed=3, engine=cluster)
+    disturbed = weak(n=30_000_000, seed=3, client=cluster)
     done = time.monotonic()
     killer.join()
     assert "pid" in killed and killed["t"] < done, "no worker was killed during the run"
-    assert stream_bits(disturbed) == stream_bits(reference)
+    assert weighted_bits(disturbed) == weighted_bits(reference)
     cluster.wait_for_workers(2, timeout=60)
 
 
@@ -293,7 +293,7 @@ except KeyboardInterrupt:
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
 def test_a_checkpointed_weighted_run_stopped_midway_resumes_to_the_same_bits(tmp_path, sig):
-    from crashmc.infer.engine import STREAM_MAGIC
+    from crashmc.infer.weighted import WEIGHTED_CHECKPOINT
 
     ck = tmp_path / "weak.ckpt"
     code, out, err = _interrupt_after_first_stage(ck, sig, WEAK_CHECKPOINTED)
@@ -301,10 +301,10 @@ def test_a_checkpointed_weighted_run_stopped_midway_resumes_to_the_same_bits(tmp
         assert code == -signal.SIGKILL, ("the run ended before it could be killed", out, err)
     else:
         assert out.splitlines()[-1] == "interrupted", (out, err)
-    assert ck.read_bytes().startswith(STREAM_MAGIC)
+    assert ck.read_bytes().startswith(WEIGHTED_CHECKPOINT.magic)
     resumed = weak(n=20_000_000, seed=4, checkpoint=ck)
     assert resumed.info["resumed_at_block"] > 0
-    assert stream_bits(resumed) == stream_bits(weak(n=20_000_000, seed=4))
+    assert weighted_bits(resumed) == weighted_bits(weak(n=20_000_000, seed=4))
     # a tempered reconstruction's checkpoint is not a weighted one
     with pytest.raises(InputError, match="checkpoint"):
         infer.run("crash3", example_inputs(), evidence(), n=300_000, seed=4, checkpoint=ck, warn=False)

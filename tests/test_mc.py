@@ -332,7 +332,7 @@ def test_energy_and_momentum_models():
 def test_quasi_monte_carlo_designs_agree_with_random_sampling(reference_run):
     for sampler in ("sobol", "lhs"):
         q = mc.run("crash3", example_inputs(), n=2**14, seed=11, sampler=sampler)
-        assert q.engine == sampler and q.n == 2**14
+        assert q.runner == sampler and q.n == 2**14
         se = reference_run.std("delta_v1") / math.sqrt(q.count("delta_v1"))
         assert abs(q.mean("delta_v1") - reference_run.mean("delta_v1")) < 5 * se
         assert abs(q.std("delta_v1") / reference_run.std("delta_v1") - 1) < 0.05
@@ -356,7 +356,7 @@ def test_sobol_indices_find_the_input_that_drives_delta_v():
     assert "energy" in str(s)
 
 
-def test_dask_engine_is_bit_identical_to_local(reference_run):
+def test_a_run_on_dask_is_bit_identical_to_local(reference_run):
     distributed = pytest.importorskip("distributed")
     with (
         distributed.LocalCluster(
@@ -364,8 +364,8 @@ def test_dask_engine_is_bit_identical_to_local(reference_run):
         ) as cluster,
         distributed.Client(cluster) as client,
     ):
-        r = mc.run("crash3", example_inputs(), n=N, seed=11, engine=client)
-    assert r.engine == "dask"
+        r = mc.run("crash3", example_inputs(), n=N, seed=11, client=client)
+    assert r.runner == "dask" and r.to_dict()["runner"] == "dask"
     assert _fingerprint(r) == _fingerprint(reference_run)
 
 

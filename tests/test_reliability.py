@@ -22,7 +22,7 @@ import pytest
 
 import crashmc
 from crashmc import cli, mc
-from crashmc.mc.engine import CHECKPOINT_MAGIC, OLDER_CHECKPOINT_MAGICS
+from crashmc.mc import FORWARD_CHECKPOINT
 from crashmc.mc.example import example_inputs
 
 from conftest import CRASH3_VEHICLES
@@ -132,7 +132,7 @@ def test_a_checkpointed_run_killed_with_sigkill_resumes_to_the_uninterrupted_res
 
 
 @pytest.mark.parametrize(
-    "damage", ["truncate", "flip", "garbage", "empty", "next_block", *(f"older{i}" for i in range(len(OLDER_CHECKPOINT_MAGICS)))]
+    "damage", ["truncate", "flip", "garbage", "empty", "next_block", *(f"older{i}" for i in range(len(FORWARD_CHECKPOINT.older)))]
 )
 def test_damaged_checkpoints_are_refused_not_trusted(tmp_path, damage):
     ck = tmp_path / "study.ckpt"
@@ -140,24 +140,26 @@ def test_damaged_checkpoints_are_refused_not_trusted(tmp_path, damage):
     part = mc.run("momentum", _momentum_study(), n=n, seed=4, checkpoint=ck, block_size=4096)
     assert part.complete
     data = bytearray(ck.read_bytes())
+    magic = FORWARD_CHECKPOINT.magic
+    assert data.startswith(magic)
     if damage == "truncate":
         data = data[: len(data) // 2]
     elif damage == "flip":
         data[-9] ^= 0x40  # a histogram count
     elif damage == "garbage":
-        data[len(CHECKPOINT_MAGIC) :] = os.urandom(len(data) - len(CHECKPOINT_MAGIC))
+        data[len(magic) :] = os.urandom(len(data) - len(magic))
     elif damage == "empty":
         data = bytearray()
-    elif damage.startswith("older"):  # a file of another random stream: its blocks cannot be continued
-        data[: len(CHECKPOINT_MAGIC)] = OLDER_CHECKPOINT_MAGICS[int(damage[len("older") :])]
-    else:  # next_block no longer matches the samples merged
-        off = len(CHECKPOINT_MAGIC) + 64
+    elif damage.startswith("older"):  # a file of another random stream or layout: its blocks cannot be continued
+        data[: len(magic)] = FORWARD_CHECKPOINT.older[int(damage[len("older") :])]
+    else:  # next_block no longer matches the samples merged (after the fingerprint and the digest)
+        off = len(magic) + 64 + 32
         data[off : off + 8] = (3).to_bytes(8, "little")
     ck.write_bytes(bytes(data))
     with pytest.raises(crashmc.InputError, match="checkpoint") as exc:
         mc.run("momentum", _momentum_study(), n=n, seed=4, checkpoint=ck, block_size=4096)
     if damage.startswith("older"):
-        assert "older crashmc whose random stream differs" in str(exc.value)
+        assert "older crashmc (another random stream or file layout)" in str(exc.value)
     else:
         assert "damaged" in str(exc.value) or "not a crashmc checkpoint" in str(exc.value) or "different study" in str(exc.value)
 

@@ -35,12 +35,14 @@ import numpy as np
 
 from crashmc import _core, plausibility
 from crashmc._arrays import threads_arg
+from crashmc._drivers import client_arg
 from crashmc.errors import InputError
-from crashmc.infer.engine import (
+from crashmc.infer.draws import Draws, IslandDraws, WeightedDraws, WeightedStats
+from crashmc.infer.evidence import Bounds, CrushEnergy, Observe, RunOut, compile_evidence
+from crashmc.infer.posterior import CHECK_TAIL, Check, Posterior, weighted_quantile
+from crashmc.infer.tempered import (
     MAX_PARTICLES,
-    STREAM_KEEP,
     TARGET_ESS,
-    StreamPlan,
     build,
     core_problem,
     dask_sweeps,
@@ -50,12 +52,10 @@ from crashmc.infer.engine import (
     kept_sweeps,
     local_sweeps,
     rejuvenate,
-    run_stream,
     temper,
 )
-from crashmc.infer.evidence import Bounds, CrushEnergy, Observe, RunOut, compile_evidence
-from crashmc.infer.posterior import CHECK_TAIL, Check, Posterior, StreamStats, weighted_quantile
 from crashmc.infer.tension import Tension, assess
+from crashmc.infer.weighted import WEIGHTED_KEEP, WeightedPlan, run_weighted
 from crashmc.mc.plan import DEFAULT_ACCEPT, MODELS, RECONSTRUCTION_OUTPUTS, make_plan, status_codes
 
 __all__ = [
@@ -87,7 +87,7 @@ def run(
     n: int,
     seed: int,
     threads: Optional[int] = None,
-    engine: Any = None,
+    client: Any = None,
     progress: bool = False,
     checkpoint: Optional[Union[str, os.PathLike]] = None,
     particles: Optional[int] = None,
@@ -95,12 +95,14 @@ def run(
     accept=DEFAULT_ACCEPT,
     outputs=None,
     warn: bool = True,
+    engine: Any = None,
 ) -> Posterior:
     """The posterior of ``model`` with prior ``inputs`` (as :func:`crashmc.mc.run`) given
     ``evidence``, spending about ``n`` model evaluations.
 
     * ``seed`` fixes the result bit for bit, whatever ``threads``.
-    * ``engine``: None (this machine) or a ``dask.distributed.Client``: the Metropolis
+    * ``client``: None (this machine) or a ``dask.distributed.Client`` (``engine=`` is its
+      deprecated name): the Metropolis
       sweeps (nearly all of the model evaluations) run as tasks of whole tiles of particles on
       its workers, the prior draw, temperatures and resampling stay here; the weighted engine
       runs its blocks as tasks. The same bits as a local run, also when a worker dies and its
@@ -112,7 +114,7 @@ def run(
       of 256); ``islands``: independent particle systems it is split into (default 16), whose
       spread gives every Monte Carlo error. With weak evidence (the prior proposals keep half
       their ESS at the posterior) the rest of the budget goes to the weighted engine
-      (``Posterior.stream``); fixing ``particles`` keeps the tempered engine.
+      (``Posterior.weighted``); fixing ``particles`` keeps the tempered engine.
     * ``accept``: statuses admitted to the posterior (default as mc.run: ok, ill_conditioned).
     * ``outputs``: the outputs the weighted engine follows over every proposal, besides the
       uncertain inputs and the outputs the evidence reads (default
@@ -124,11 +126,7 @@ def run(
     """
     if model not in MODELS:
         raise InputError("model", f"must be one of {', '.join(MODELS)}", model)
-    client = None
-    if engine is not None and engine != "local":
-        if not (hasattr(engine, "submit") and hasattr(engine, "gather") and hasattr(engine, "scheduler_info")):
-            raise InputError("engine", "must be None or a dask.distributed.Client", type(engine).__name__)
-        client = engine
+    client = client_arg(client, engine)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1000 <= n <= 10**11:
         raise InputError("n", "must be a whole number of model evaluations in [1000, 1e11]", n)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
@@ -208,27 +206,28 @@ def _weighted(spec, problem, r, followed, *, n, seed, threads, client, progress,
     outputs = list(plan.outputs)
     read = set(problem.outputs_read) | {outputs.index(o) for o in followed}
     columns = list(range(ni)) + [ni + k for k in sorted(read)]
-    keep = int(min(STREAM_KEEP, (n - r.evals) // 2))
-    sp = StreamPlan(spec, tuple(columns), n=n - r.evals - keep, seed=seed, keep=keep)
-    stream = sp.study(problem, threads)
-    acc, resumed = run_stream(sp, stream, threads=threads, client=client, progress=progress, checkpoint=checkpoint)
-    kept = stream.kept()
+    keep = int(min(WEIGHTED_KEEP, (n - r.evals) // 2))
+    wp = WeightedPlan(spec, tuple(columns), n=n - r.evals - keep, seed=seed, keep=keep)
+    weighted = wp.study(problem, threads)
+    acc, resumed = run_weighted(wp, weighted, threads=threads, client=client, progress=progress, checkpoint=checkpoint)
+    kept = weighted.kept()
     ll = kept[:, ni + no + na]
-    w = np.where(np.isfinite(ll), np.exp(np.minimum(ll - stream.ll_ref, 700.0)), 0.0)
+    w = np.where(np.isfinite(ll), np.exp(np.minimum(ll - weighted.ll_ref, 700.0)), 0.0)
     info = {"betas": [0.0, 1.0], "acceptance": [], "moves": [], "budget_exhausted": False}
-    info.update(proposals=sp.n, kept=keep)
+    info.update(proposals=wp.n, kept=keep)
     if resumed is not None:
         info["resumed_at_block"] = resumed
     names = list(plan.input_names) + outputs + list(compiled.aux_names)
-    stats = StreamStats(acc, {names[c]: k for k, c in enumerate(stream.columns)}, stream.ll_ref)
-    evals = r.evals + keep + sp.n
-    return _posterior(spec, kept, w, w, kept, info, seed=seed, stream=stats, evals=evals)
+    stats = WeightedStats(acc, {names[c]: k for k, c in enumerate(weighted.columns)}, weighted.ll_ref)
+    evals = r.evals + keep + wp.n
+    return _posterior(spec, kept, w, w, kept, info, seed=seed, weighted=stats, evals=evals)
 
 
-def _posterior(spec, rec, w, island_w, prior, info, *, seed, r=None, system_w=None, stream=None, evals=None) -> Posterior:
-    """The Posterior of records ``rec`` with weights ``w`` (``island_w`` within each of ``r``'s
-    islands; one island without ``r``), ``prior`` the prior sample's records; ``stream``: the
-    weighted engine's statistics."""
+def _posterior(spec, rec, w, island_w, prior, info, *, seed, r=None, system_w=None, weighted=None, evals=None) -> Posterior:
+    """The Posterior of records ``rec`` with weights ``w``, ``prior`` the prior sample's
+    records: the tempered engine's (``island_w`` the weights within each of ``r``'s islands,
+    ``system_w`` the system's at β = 1 when ``rec`` holds kept sweeps) or, with ``weighted``
+    (its statistics), the weighted engine's kept proposals."""
     plan, compiled, codes = spec
     model, input_names, output_names = plan.model, list(plan.input_names), list(plan.outputs)
     ni, no, na = len(input_names), len(output_names), len(compiled.aux_names)
@@ -242,7 +241,7 @@ def _posterior(spec, rec, w, island_w, prior, info, *, seed, r=None, system_w=No
             cols.append(layout.item_derived(k, j))
     values = rec[:, cols]
     admitted = np.isin(prior[:, layout.status].astype(int), codes) & np.isfinite(prior[:, layout.log_likelihood])
-    if stream is not None:
+    if weighted is not None:
         # the weighted engine's kept proposals are prior and posterior draws at once: the
         # rows not admitted weigh 0 in the posterior, so one array serves both
         values[~admitted] = np.nan
@@ -272,26 +271,28 @@ def _posterior(spec, rec, w, island_w, prior, info, *, seed, r=None, system_w=No
             okp = admitted & np.isfinite(c_prior)
             qp = float(np.mean(c_prior[okp])) if okp.any() else float("nan")
             checks.append(Check(compiled.labels[k], quantity, q, qp, not CHECK_TAIL <= q <= 1 - CHECK_TAIL))
+    draws: Draws
+    if weighted is None:
+        assert r is not None
+        draws = IslandDraws(
+            names, values, w, island_weights=island_w, islands=r.islands, log_z=np.asarray(r.log_z), system_weights=system_w
+        )
+    else:
+        draws = WeightedDraws(names, values, w, stats=weighted)
+        prior_ess = draws.ess  # the proposals are the prior's: their ESS is the run's
     post = Posterior(
         model=model,
-        names=names,
-        values=values,
-        weights=w,
-        island_weights=island_w,
-        islands=1 if r is None else r.islands,
-        log_z=np.zeros(1) if r is None else np.asarray(r.log_z),
+        draws=draws,
+        particles=len(w) if r is None else r.particles,
+        prior_values=prior_values,
+        prior_ess=prior_ess,
         checks=checks,
         info=info,
-        prior_values=prior_values,
         evals=int(r.evals if evals is None else evals),
-        particles=len(w) if r is None else r.particles,
         seed=seed,
         labels=compiled.labels,
-        prior_ess=prior_ess,
         input_names=input_names,
         output_names=output_names,
-        system_weights=system_w,
-        stream=stream,
     )
     dists = dict(zip(input_names, plan.scalars))
     dists.update(zip(compiled.aux_names, compiled.aux_scalars))

@@ -1,17 +1,22 @@
-"""The posterior of a reconstruction: weighted particles, their Monte Carlo errors (from the
-independent islands), the log evidence and the evidence checks (docs/model.md §13)."""
+"""The posterior of a reconstruction: its draws (crashmc.infer.draws: weighted particles in
+islands, or the weighted engine's statistics and kept proposals), their Monte Carlo errors,
+the log evidence and the evidence checks (docs/model.md §13)."""
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Optional
 
 import numpy as np
 
 from crashmc.errors import InputError
+from crashmc.infer.draws import Draws, WeightedStats, weighted_quantile
 from crashmc.infer.tension import Tension
+
+__all__ = ["CHECK_TAIL", "MAX_WEIGHT", "MIN_ESS", "Check", "Posterior", "StreamStats", "WeightedStats", "weighted_quantile"]
 
 #: A check is flagged when the observed value falls outside this central posterior
 #: predictive probability (two-sided 1 % each side).
@@ -36,39 +41,8 @@ class Check:
     flagged: bool
 
 
-def weighted_quantile(x: np.ndarray, w: np.ndarray, q) -> np.ndarray:
-    """Quantiles of a weighted sample: the midpoint rule on the sorted values."""
-    keep = np.isfinite(x) & (w > 0)
-    x, w = x[keep], w[keep]
-    if x.size == 0:
-        return np.full(np.shape(q), np.nan)
-    order = np.argsort(x, kind="stable")
-    x, w = x[order], w[order]
-    c = np.cumsum(w)
-    c = (c - 0.5 * w) / c[-1]
-    return np.interp(q, c, x)
-
-
-class StreamStats:
-    """The weighted engine's statistics of every proposal: its accumulator
-    (``_core.WeightedAccumulator``), the names of the columns it follows (name -> column) and
-    the log likelihood its weights are relative to."""
-
-    def __init__(self, acc, columns: dict, ll_ref: float):
-        self.acc, self.columns, self.ll_ref = acc, dict(columns), float(ll_ref)
-
-    @property
-    def log_evidence(self) -> float:
-        """log of the mean likelihood over all proposals (rejected ones count as zero)."""
-        m = self.acc.weight_sum / self.acc.n
-        return self.ll_ref + math.log(m) if m > 0 else -math.inf
-
-    @property
-    def log_evidence_se(self) -> float:
-        """Delta method: sd(w) / (sqrt(n) mean(w))."""
-        n, m = self.acc.n, self.acc.weight_sum / self.acc.n
-        var = max(0.0, self.acc.weight_sum_sq / n - m * m)
-        return math.sqrt(var / n) / m if m > 0 else math.nan
+#: Deprecated name of :class:`WeightedStats`.
+StreamStats = WeightedStats
 
 
 class Posterior:
@@ -76,7 +50,7 @@ class Posterior:
 
     ``mean``, ``std``, ``quantile`` of any input, output, evidence input or derived value
     (``names``); ``mean_se``, ``quantile_se`` their Monte Carlo errors (from the islands of the
-    tempered engine, by the delta method for the weighted engine, ``stream``);
+    tempered engine, by the delta method for the weighted engine, ``weighted``);
     ``ess``, ``log_evidence`` (natural log, unnormalized Gaussian factors as in §13) and
     ``log_evidence_se``; ``checks``; ``ok`` and ``warnings`` report failure: ``flagged`` when a
     check or the simulated-evidence test (``tension``, :mod:`crashmc.infer.tension`) flags the
@@ -86,34 +60,25 @@ class Posterior:
         self,
         *,
         model: str,
-        names: Sequence[str],
-        values: np.ndarray,
-        weights: np.ndarray,
-        island_weights: np.ndarray,
-        islands: int,
-        log_z: np.ndarray,
+        draws: Draws,
+        particles: int,
+        prior_values: np.ndarray,
+        prior_ess: float,
         checks: list,
         info: dict,
-        prior_values: np.ndarray,
         evals: int,
-        particles: int,
         seed: int,
         labels: Sequence[str],
-        prior_ess: float,
         input_names: Sequence[str],
         output_names: Sequence[str],
-        system_weights: Optional[np.ndarray] = None,
-        stream: Optional[StreamStats] = None,
     ):
         self.model = model
-        self.names = tuple(names)
+        self._draws = draws
+        self.names = draws.names
         self._col = {n: k for k, n in enumerate(self.names)}
-        self._values = values
         self._prior = prior_values
-        self.weights = weights
-        self._island_w = island_weights
-        self.islands = islands
-        self._log_z = log_z
+        self.weights = draws.weights
+        self.islands = draws.islands
         self.checks = checks
         self.info = info
         self.evals = evals
@@ -124,33 +89,12 @@ class Posterior:
         self.input_names = tuple(input_names)
         self.output_names = tuple(output_names)
         #: records the estimates average over: the particles, or the states of the sweeps kept at β = 1
-        self.draws = len(weights)
-        # ESS and the largest weight are the tempered system's at β = 1 (kept sweeps are
-        # correlated draws: their gain shows in the islands' standard errors, not here)
-        sw = weights if system_weights is None else system_weights
-        s, s2 = sw.sum(), (sw**2).sum()
-        self.ess = float(s * s / s2) if s2 > 0 else 0.0
-        self.max_weight = float(sw.max() / s) if s > 0 else 1.0
-        g = log_z - np.max(log_z)
-        r = np.exp(g)
-        self.log_evidence = float(np.max(log_z) + math.log(r.mean())) if np.isfinite(log_z).any() else -math.inf
-        self.log_evidence_se = float(r.std(ddof=1) / math.sqrt(islands) / r.mean()) if islands > 1 and r.mean() > 0 else math.nan
-        #: the weighted engine's statistics of every proposal (None for a tempered run)
-        self.stream = stream
-        self.warnings = []
+        self.draws = len(self.weights)
+        self.ess, self.max_weight = draws.ess, draws.max_weight
+        self.log_evidence, self.log_evidence_se = draws.log_evidence, draws.log_evidence_se
+        self.warnings = draws.warnings()
         #: the plausibility warnings of the prior's inputs (crashmc.PlausibilityWarning)
         self.plausibility_warnings: list = []
-        if stream is not None:
-            acc = stream.acc
-            self.ess = float(acc.ess)
-            self.prior_ess = self.ess  # the proposals are the prior's: their ESS is the run's
-            self.max_weight = float(acc.largest_fraction) if acc.weight_sum > 0 else 1.0
-            self.log_evidence, self.log_evidence_se = stream.log_evidence, stream.log_evidence_se
-            if acc.saturated:
-                self.warnings.append(
-                    f"{acc.saturated:,} proposals' likelihood exceeded the reference (the best of the kept "
-                    "proposals) by more than a factor of 1024 (e^6.9) and their weights were clamped"
-                )
         if self.ess < MIN_ESS:
             self.warnings.append(f"low effective sample size: ESS = {self.ess:.0f} < {MIN_ESS}")
         if self.max_weight > MAX_WEIGHT:
@@ -160,7 +104,7 @@ class Posterior:
         acc = info.get("acceptance") or []
         if acc and acc[-1] < 0.02:
             self.warnings.append(f"the Metropolis moves barely mixed (acceptance {acc[-1]:.3f})")
-        if islands > 1 and self.log_evidence_se > 1.0:
+        if self.islands > 1 and self.log_evidence_se > 1.0:
             self.warnings.append(f"the islands disagree (log evidence se {self.log_evidence_se:.2f})")
         flagged = [c for c in checks if c.flagged]
         if flagged:
@@ -170,10 +114,7 @@ class Posterior:
             )
         #: True when the run is usable: enough effective samples, no dominant weight, budget met
         self.degenerate = (
-            self.ess < MIN_ESS
-            or self.max_weight > MAX_WEIGHT
-            or bool(info.get("budget_exhausted"))
-            or bool(stream is not None and stream.acc.saturated)
+            self.ess < MIN_ESS or self.max_weight > MAX_WEIGHT or bool(info.get("budget_exhausted")) or draws.degenerate()
         )
         self.contradiction = bool(flagged)
         #: the simulated-evidence test (crashmc.infer.tension), None when it does not apply
@@ -210,50 +151,33 @@ class Posterior:
     def engine(self) -> str:
         """ "tempered" (sequential Monte Carlo) or "weighted" (the forward engine's proposals
         weighted in place)."""
-        return "tempered" if self.stream is None else "weighted"
+        return self._draws.engine
+
+    @property
+    def weighted(self) -> Optional[WeightedStats]:
+        """The weighted engine's statistics of every proposal (None for a tempered run)."""
+        return self._draws.weighted
+
+    @property
+    def stream(self) -> Optional[WeightedStats]:
+        """Deprecated name of :attr:`weighted`."""
+        warnings.warn("Posterior.stream is deprecated: use Posterior.weighted", DeprecationWarning, stacklevel=2)
+        return self._draws.weighted
 
     # ---- statistics ------------------------------------------------------------------------
     def _column(self, name: str) -> np.ndarray:
-        try:
-            return self._values[:, self._col[name]]
-        except KeyError:
-            raise InputError("name", f"is not a quantity of this posterior ({', '.join(self.names)})", name) from None
-
-    def _streamed(self, name: str) -> Optional[tuple[Any, int]]:
-        """The weighted engine's statistics and column of ``name``, when it follows it."""
-        k = None if self.stream is None else self.stream.columns.get(name)
-        return None if self.stream is None or k is None else (self.stream.acc, k)
+        return self._draws.column(name)
 
     def mean(self, name: str) -> float:
-        streamed = self._streamed(name)
-        if streamed is not None:
-            acc, k = streamed
-            return float(acc.mean(k))
-        x = self._column(name)
-        ok = np.isfinite(x)
-        return float(np.sum(self.weights[ok] * x[ok]) / np.sum(self.weights[ok]))
+        return self._draws.mean(name)
 
     def std(self, name: str) -> float:
-        streamed = self._streamed(name)
-        if streamed is not None:
-            acc, k = streamed
-            return float(acc.std(k))
-        x = self._column(name)
-        ok = np.isfinite(x)
-        w = self.weights[ok] / np.sum(self.weights[ok])
-        m = np.sum(w * x[ok])
-        return float(math.sqrt(max(0.0, np.sum(w * (x[ok] - m) ** 2))))
+        return self._draws.std(name)
 
     def quantile(self, name: str, q):
         if not np.all((np.asarray(q) >= 0) & (np.asarray(q) <= 1)):
             raise InputError("q", "must be probabilities in [0, 1]", q)
-        streamed = self._streamed(name)
-        if streamed is not None:
-            acc, k = streamed
-            out = np.array([acc.quantile(k, float(v)) for v in np.atleast_1d(q)])
-            return float(out[0]) if np.ndim(q) == 0 else out
-        out = weighted_quantile(self._column(name), self.weights, q)
-        return float(out) if np.ndim(q) == 0 else out
+        return self._draws.quantile(name, q)
 
     def prior_quantile(self, name: str, q):
         x = self._prior[:, self._col[name]] if name in self._col else self._column(name)
@@ -264,90 +188,29 @@ class Posterior:
         x = self._prior[:, self._col[name]]
         return float(np.nanmean(x))
 
-    def _islands(self):
-        n = len(self.weights) // self.islands
-        for g in range(self.islands):
-            yield slice(g * n, (g + 1) * n)
-
-    def _delta_var(self, x: np.ndarray, h: np.ndarray, streamed: bool) -> float:
-        """The weighted engine's Monte Carlo variance of a self-normalized estimate whose
-        influence on proposal i is h_i (x_i - mean for a mean, 1[x_i <= x_q] - q for a
-        quantile's probability): Σ w² h² / (Σ w)² over the M proposals it averages, estimated
-        from the kept proposals (M of the stream for a quantity it follows, the kept K for
-        others)."""
-        ok = np.isfinite(x) & np.isfinite(h)
-        w = self.weights[ok]
-        sw = w.sum()
-        if not sw > 0:
-            return math.nan
-        k = len(self.weights)
-        m = self.stream.acc.n if self.stream is not None and streamed else k
-        return float(k * np.sum(w**2 * h[ok] ** 2) / (sw * sw) / m)
-
     def mean_se(self, name: str) -> float:
         """Monte Carlo standard error of the posterior mean: the spread of the islands' means
         (tempered engine), or the delta method (weighted engine)."""
-        if self.stream is not None:
-            x = self._column(name)
-            return math.sqrt(self._delta_var(x, x - self.mean(name), self._streamed(name) is not None))
-        x = self._column(name)
-        m = []
-        for s in self._islands():
-            w, xs = self._island_w[s], x[s]
-            ok = np.isfinite(xs) & (w > 0)
-            m.append(np.sum(w[ok] * xs[ok]) / np.sum(w[ok]))
-        return float(np.std(m, ddof=1) / math.sqrt(self.islands)) if self.islands > 1 else math.nan
+        return self._draws.mean_se(name)
 
     def quantile_se(self, name: str, q) -> np.ndarray | float:
         """Monte Carlo standard error of quantiles: the spread of the islands' estimates
         (tempered engine), or (weighted engine) the delta method's error of the probability
         below the quantile over the density there, from the quantiles at q ± δ
         (δ = min(0.02, q/2, (1 - q)/2)); NaN at q = 0 and 1 (the extremes)."""
-        if self.stream is not None:
-            x, streamed = self._column(name), self._streamed(name) is not None
-            qs = np.atleast_1d(np.asarray(q, dtype=float))
-            xq = np.atleast_1d(self.quantile(name, qs))
-            out = np.full(qs.shape, math.nan)
-            for j, (p, v) in enumerate(zip(qs, xq)):
-                d = min(0.02, p / 2, (1 - p) / 2)
-                if d > 0:
-                    spread = (self.quantile(name, p + d) - self.quantile(name, p - d)) / (2 * d)
-                    out[j] = math.sqrt(self._delta_var(x, (x <= v) - p, streamed)) * spread
-            return float(out[0]) if np.ndim(q) == 0 else out
-        x = self._column(name)
-        est = np.array([weighted_quantile(x[s], self._island_w[s], np.atleast_1d(q)) for s in self._islands()])
-        se = est.std(axis=0, ddof=1) / math.sqrt(self.islands) if self.islands > 1 else np.full(np.size(q), np.nan)
-        return float(se[0]) if np.ndim(q) == 0 else se
+        return self._draws.quantile_se(name, q)
 
     def cdf(self, name: str, value: float) -> float:
         """Posterior probability that ``name`` is below ``value`` (ties count half; for the
         weighted engine's quantities, from its histogram)."""
-        streamed = self._streamed(name)
-        if streamed is not None:
-            acc, k = streamed
-            return float(acc.cdf(k, float(value)))
-        x = self._column(name)
-        ok = np.isfinite(x)
-        w = self.weights[ok] / self.weights[ok].sum()
-        return float(np.sum(w * (x[ok] < value)) + 0.5 * np.sum(w * (x[ok] == value)))
+        return self._draws.cdf(name, value)
 
     # ---- samples and exports ---------------------------------------------------------------
     def samples(self, k: Optional[int] = None, *, resample: bool = True, seed: int = 0) -> dict:
         """``k`` posterior samples: equally weighted (systematic resampling with ``seed``), or with
         ``resample=False`` the weighted particles themselves (``k`` ignored) with a "weight"
         column."""
-        if not resample:
-            out = {n: self._values[:, j].copy() for n, j in self._col.items()}
-            out["weight"] = self.weights / self.weights.sum()
-            return out
-        k = self.particles if k is None else int(k)
-        if k < 1:
-            raise InputError("k", "must be >= 1", k)
-        rng = np.random.default_rng(seed)
-        c = np.cumsum(self.weights / self.weights.sum())
-        idx = np.minimum(np.searchsorted(c, (np.arange(k) + rng.random()) / k), len(c) - 1)
-        rng.shuffle(idx)
-        return {n: self._values[idx, j] for n, j in self._col.items()}
+        return self._draws.samples(self.particles if k is None else int(k), resample=resample, seed=seed)
 
     def to_pandas(self, k: Optional[int] = None, *, resample: bool = False, seed: int = 0):
         """The particles as a DataFrame (a "weight" column), or ``k`` resampled rows."""
@@ -389,14 +252,7 @@ class Posterior:
     def format(self, display: Optional[Callable[[str], tuple[str, Callable[[float], float]]]] = None) -> str:
         """The printed summary; ``display(name)`` gives a quantity's unit label and the map from
         its SI value to the displayed one (default: SI, no unit column)."""
-        if self.stream is None:
-            engine = f"{self.particles:,} particles in {self.islands} islands"
-            ess = f"ESS {self.ess:,.0f} (prior proposals alone: {self.prior_ess:,.1f})"
-            stages = f"; tempering stages {len(self.info.get('betas', [])) - 1}"
-        else:
-            engine = f"weighted engine: {self.stream.acc.n:,} proposals weighted in place, {self.particles:,} kept as draws"
-            ess = f"ESS {self.ess:,.0f} of {self.stream.acc.n:,} proposals"
-            stages = ""
+        engine, ess, stages = self._draws.describe(self.particles, self.prior_ess, self.info)
         names = self.summary_names()
         wn = max([16, *(len(n) + 2 for n in names)])
         lines = [

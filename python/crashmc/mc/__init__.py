@@ -14,15 +14,16 @@ crush profiles take a list or a :class:`Profile`.
 The fused Rust engine samples, solves and reduces blocks of samples in parallel with the GIL
 released, in memory that does not grow with n. Block b's random stream depends only on
 (seed, b) and all statistics merge exactly, so the same seed gives bit-identical results for
-any thread count, any chunking, a resumed checkpoint, and the Dask engine.
+any thread count, any chunking, a resumed checkpoint, and a run on a Dask cluster.
 """
 
 from __future__ import annotations
 
 from typing import Any, Mapping, Optional
 
-from crashmc import plausibility
+from crashmc import _core, plausibility
 from crashmc._arrays import threads_arg
+from crashmc._drivers import CheckpointKind, client_arg, run_dask, run_local
 from crashmc.errors import InputError
 from crashmc.mc.distributions import (
     BarrierLine,
@@ -37,8 +38,8 @@ from crashmc.mc.distributions import (
     TruncatedNormal,
     Uniform,
 )
-from crashmc.mc.engine import run_dask, run_local, run_qmc
 from crashmc.mc.plan import DEFAULT_ACCEPT, DEFAULT_BLOCK_SIZE, DEFAULT_OUTPUTS, SPEED_OUTPUTS, Plan, make_plan
+from crashmc.mc.qmc import run_qmc
 from crashmc.mc.result import MCResult
 from crashmc.mc.sensitivity import SobolIndices, sobol_indices
 
@@ -65,6 +66,18 @@ __all__ = [
     "sobol_indices",
 ]
 
+#: The forward engine's checkpoints. The number names the random stream and the layout, so an
+#: older file's blocks cannot be continued: format 1 held Box–Muller draws, 2 tiles of 128
+#: samples (the tile size orders the draws), 3 the ziggurat stream in tiles of 256 without a
+#: digest, 4 (current) the same stream in the digested container of crashmc._drivers.
+FORWARD_CHECKPOINT = CheckpointKind(
+    magic=b"CRASHMC-CHECKPOINT-4\n",
+    older=(b"CRASHMC-CHECKPOINT-1\n", b"CRASHMC-CHECKPOINT-2\n", b"CRASHMC-CHECKPOINT-3\n"),
+    run="study",
+    covers="model, inputs, seed, n or options",
+    older_why=" (another random stream or file layout)",
+)
+
 
 def run(
     model: str,
@@ -73,7 +86,7 @@ def run(
     n: int,
     seed: int,
     threads: Optional[int] = None,
-    engine: Any = None,
+    client: Any = None,
     progress: bool = False,
     checkpoint=None,
     keep: int = 0,
@@ -84,12 +97,14 @@ def run(
     block_size: int = DEFAULT_BLOCK_SIZE,
     bins: int = 8192,
     blocks_per_call: Optional[int] = None,
+    engine: Any = None,
 ) -> MCResult:
     """Run a Monte Carlo study of ``model`` ("crash3", "energy" or "momentum").
 
     * ``n`` samples, ``seed`` (0 ≤ seed < 2**64): together they fix the result bit for bit.
-    * ``threads``: rayon threads (None: all cores). ``engine``: None for this machine, or a
-      ``dask.distributed.Client`` to spread block ranges over its workers.
+    * ``threads``: rayon threads (None: all cores). ``client``: None for this machine, or a
+      ``dask.distributed.Client`` to spread block ranges over its workers (``engine=`` is
+      its deprecated name).
     * ``progress``: a tqdm progress bar. Ctrl-C stops between calls and returns the partial
       result with ``complete=False``. ``checkpoint``: a file updated atomically after every
       call; a run given an existing checkpoint of the same study resumes from it and ends with
@@ -105,6 +120,7 @@ def run(
     * ``block_size``, ``bins``: engine granularity and histogram resolution (they are part
       of the study: changing them changes the random streams or the quantile grid).
     """
+    client = client_arg(client, engine)
     threads = threads_arg(threads)
     plan = make_plan(
         model,
@@ -123,20 +139,28 @@ def run(
     plausibility.warn_all(doubtful)
     study = plan.study()
     if sampler != "random":
-        if engine is not None or checkpoint is not None:
+        if client is not None or checkpoint is not None:
             raise InputError("sampler", "quasi-Monte Carlo designs run locally without checkpoints", sampler)
-        acc, complete, label = run_qmc(plan, study, sampler=sampler, threads=threads), True, sampler
-    elif engine is None or engine == "local":
+        acc, complete, runner = run_qmc(plan, study, sampler=sampler, threads=threads), True, sampler
+    elif client is None:
         acc, complete, _ = run_local(
-            plan, study, threads=threads, progress=progress, checkpoint=checkpoint, blocks_per_call=blocks_per_call
+            plan,
+            study,
+            threads=threads,
+            progress=progress,
+            checkpoint=checkpoint,
+            blocks_per_call=blocks_per_call,
+            decode=_core.McAccumulator.from_bytes,
+            kind=FORWARD_CHECKPOINT,
+            desc=f"crashmc {plan.model}",
         )
-        label = "local"
+        runner = "local"
     else:
         if checkpoint is not None:
-            raise InputError("checkpoint", "is supported by the local engine only", checkpoint)
-        acc, complete, label = run_dask(plan, study, engine), True, "dask"
+            raise InputError("checkpoint", "is supported on this machine only (without client=)", checkpoint)
+        acc, complete, runner = run_dask(plan, study, client, decode=_core.McAccumulator.from_bytes), True, "dask"
     samples = _samples(plan, study, keep) if keep and sampler == "random" else None
-    result = MCResult(plan, acc, complete=complete, samples=samples, engine=label)
+    result = MCResult(plan, acc, complete=complete, samples=samples, runner=runner)
     result.plausibility_warnings = list(doubtful)
     return result
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from typing import Any, Optional
 
 import numpy as np
@@ -23,17 +24,25 @@ class MCResult:
     (:meth:`quantile_resolution`). Means and standard deviations are exact sums, rounded once.
     """
 
-    def __init__(self, plan, acc, *, complete: bool, samples: Optional[dict] = None, engine: str = "local"):
+    def __init__(self, plan, acc, *, complete: bool, samples: Optional[dict] = None, runner: str = "local"):
         self._plan = plan
         self._acc = acc
         self._index = {name: k for k, name in enumerate(plan.outputs)}
         self.complete = complete
         self.samples = samples
-        self.engine = engine
+        #: how the study ran: "local" (this machine), "dask" (a cluster's workers), or the
+        #: quasi-Monte Carlo design ("sobol", "lhs")
+        self.runner = runner
         #: the plausibility warnings of the study's inputs (crashmc.PlausibilityWarning)
         self.plausibility_warnings: list = []
 
     # ---- bookkeeping ---------------------------------------------------------------------
+    @property
+    def engine(self) -> str:
+        """Deprecated name of :attr:`runner` (how the study ran, not which engine)."""
+        warnings.warn("MCResult.engine is deprecated: use MCResult.runner", DeprecationWarning, stacklevel=2)
+        return self.runner
+
     @property
     def n(self) -> int:
         """Samples drawn (all statuses)."""
@@ -155,7 +164,7 @@ class MCResult:
             n_requested=self.n_requested,
             seed=self.seed,
             complete=self.complete,
-            engine=self.engine,
+            runner=self.runner,
             status_counts=self.status_counts,
             invalid_inputs=self.invalid_inputs,
             plausibility_warnings=[str(w) for w in self.plausibility_warnings],
