@@ -361,6 +361,9 @@ def test_finding13_points_out_of_range_is_refused(capsys, text, rule):
 
 
 def test_finding13_every_argument_of_every_subcommand_has_help():
+    """Every option has a help text, but a deprecated alias, which is read and hidden."""
+    from crashmc.cli.options import DEPRECATED_OPTIONS
+
     missing = []
 
     def walk(parser, path):
@@ -368,7 +371,7 @@ def test_finding13_every_argument_of_every_subcommand_has_help():
             if isinstance(action, argparse._SubParsersAction):
                 for name, sub in action.choices.items():
                     walk(sub, f"{path} {name}")
-            elif not action.help or action.help == argparse.SUPPRESS:
+            elif not action.help or (action.help == argparse.SUPPRESS and action.dest not in DEPRECATED_OPTIONS):
                 missing.append(f"{path}: {'/'.join(action.option_strings) or action.dest}")
 
     walk(cli.build_parser(), "crashmc")

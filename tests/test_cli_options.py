@@ -58,12 +58,31 @@ def test_the_run_options_are_the_same_in_every_sampling_command():
     assert demo == mc
     assert set(mc) - set(rec) == {"--force", "--yes"}  # reconstruct writes figures only and never asks
     assert {k: v for k, v in mc.items() if k in rec} == rec
-    assert mc["--engine"][0] == "local" and mc["--samples"][0] is None and mc["--seed"][0] is None
+    assert mc["--scheduler"][0] is None and mc["--samples"][0] is None and mc["--seed"][0] is None
 
 
 @pytest.mark.parametrize("command", ["mc", "reconstruct"])
-def test_dask_needs_a_scheduler(capsys, command):
+def test_the_scheduler_alone_selects_dask(capsys, command):
+    from crashmc.cli.options import dask_scheduler
+
+    args = parsed(command, "--scheduler", "tcp://10.0.0.1:8786")
+    assert dask_scheduler(args) == "tcp://10.0.0.1:8786"
+    assert dask_scheduler(parsed(command)) is None
+    # the deprecated --engine is read but not shown
+    sub = next(a for a in cli.build_parser()._actions if a.dest == "command").choices[command]
+    assert "--engine" not in sub.format_help() and "--scheduler ADDR" in sub.format_help()
+
+
+@pytest.mark.parametrize("command", ["mc", "reconstruct"])
+def test_the_deprecated_engine_option_still_works(capsys, command):
+    from crashmc.cli.options import dask_scheduler
+
     args = parsed(command, "--engine", "dask", "--scheduler", "tcp://10.0.0.1:8786")
-    assert (args.engine, args.scheduler) == ("dask", "tcp://10.0.0.1:8786")
+    assert "--engine is deprecated" in capsys.readouterr().err
+    assert (args.engine, dask_scheduler(args)) == ("dask", "tcp://10.0.0.1:8786")
+    assert dask_scheduler(parsed(command, "--engine", "local", "--scheduler", "tcp://10.0.0.1:8786")) is None
     code, out, err = run(capsys, *CASES[command], "--samples", "2e3", "--engine", "dask")
     assert code == EXIT_INPUT and "--scheduler is required with --engine dask" in err
+    assert "--engine is deprecated" in err
+    code, out, err = run(capsys, *CASES[command], "--samples", "2e3", "--engine", "local", "--json")
+    assert code in (EXIT_OK, EXIT_FLAGGED) and "--engine is deprecated" in err

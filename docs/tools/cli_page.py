@@ -78,7 +78,7 @@ and writes no report.
 
 ```bash
 crashmc mc my_case.toml --samples 1e6 --seed 1 --progress --checkpoint run.ckpt --out report/
-crashmc mc my_case.toml --engine dask --scheduler tcp://scheduler:8786
+crashmc mc my_case.toml --scheduler tcp://scheduler:8786
 ```""",
     "sweep": """Prints ΔV, the recovered speeds, the closing speeds and the speed amplification as `theta_e`
 goes from 0 to 360° (§9), or, with `--over theta`, as the approach angle theta does with

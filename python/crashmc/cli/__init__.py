@@ -117,7 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
             samples="number of samples",
             samples_default="the case's [mc] samples, else 1e5",
             seed="the case's [mc] seed, else 0",
-            engine="the samples",
+            runs="the samples",
             checkpoint="group of sample blocks",
             out="the report (summary.json, summary.csv, histograms)",
             report=True,

@@ -19,6 +19,7 @@ import crashmc
 from crashmc import units, workflow
 from crashmc.case import Case, CaseError, load, loads
 from crashmc.cli import report
+from crashmc.cli.options import dask_scheduler
 from crashmc.cli.report import FIELDS, SOLVE_ROWS, emit_json, fmt, show, status_name, unit
 from crashmc.errors import InputError, PlausibilityWarning
 
@@ -238,26 +239,25 @@ def _solve_figures(args, case: Case, out: dict) -> list:
 
 
 def _mc_kwargs(args) -> dict:
-    return dict(threads=args.threads, **engine_kwargs(args))
+    return dict(threads=args.threads, **run_kwargs(args))
 
 
-def engine_kwargs(args) -> dict:
-    """progress, checkpoint and engine (a Dask client for --engine dask) of mc.run and
+def run_kwargs(args) -> dict:
+    """progress, checkpoint and client (a Dask client with --scheduler) of mc.run and
     infer.run from the command line; warns when --threads asks for more threads than cores."""
-    _check_threads(getattr(args, "threads", None), getattr(args, "engine", "local"))
+    scheduler = dask_scheduler(args)
+    _check_threads(getattr(args, "threads", None), scheduler)
     kw: dict[str, Any] = dict(progress=args.progress, checkpoint=args.checkpoint)
-    if args.engine == "dask":
-        if not args.scheduler:
-            raise InputError("--scheduler", "is required with --engine dask", show_value=False)
+    if scheduler is not None:
         from dask.distributed import Client
 
-        kw["engine"] = Client(args.scheduler)
+        kw["client"] = Client(scheduler)
     return kw
 
 
-def _check_threads(threads: Optional[int], engine: str) -> None:
+def _check_threads(threads: Optional[int], scheduler: Optional[str]) -> None:
     cores = os.cpu_count()
-    if threads is None or cores is None or engine != "local" or threads <= cores:
+    if threads is None or cores is None or scheduler is not None or threads <= cores:
         return
     report.warn(
         f"--threads {threads} is more than the {cores} cores of this machine: the extra threads only take turns on "

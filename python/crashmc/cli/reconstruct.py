@@ -29,7 +29,7 @@ def add_parser(subparsers, common_parent: argparse.ArgumentParser) -> argparse.A
         samples="model evaluations to spend",
         samples_default="the case's [mc] samples, else 1e6",
         seed="the case's [mc] seed, else 1",
-        engine="the Metropolis sweeps",
+        runs="the Metropolis sweeps",
         checkpoint="tempering stage",
         out="the figures (PNG and SVG)",
         report=False,
@@ -153,10 +153,10 @@ def cmd_reconstruct(args) -> int:
     model, inputs = mc_inputs(case)
     n = args.samples if args.samples is not None else int(case.mc.get("samples", 10**6))
     seed = args.seed if args.seed is not None else int(case.mc.get("seed", 1))
-    from crashmc.cli.commands import engine_kwargs
+    from crashmc.cli.commands import run_kwargs
     from crashmc.plausibility import screened
 
-    kw = engine_kwargs(args)
+    kw = run_kwargs(args)
     try:
         # the case's fields were screened by their case-file names when it was loaded
         post = screened(infer.run)(
