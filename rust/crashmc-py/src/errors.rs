@@ -38,6 +38,22 @@ class InputError(ValueError):
         if show_value:
             message += f", got {value!r}"
         super().__init__(message)
+
+    def __reduce__(self):
+        # pickled by state, not by arguments: a subclass's __init__ takes others, and an
+        # error raised on a Dask worker is pickled back to the caller
+        return (InputError._rebuild, (type(self), self.args, self.__dict__))
+
+    @staticmethod
+    def _rebuild(cls, args, state):
+        error = cls.__new__(cls)
+        error.args = args
+        error.__dict__.update(state)
+        return error
+
+
+# the module that registers it, where pickle finds it
+InputError.__module__ = InputError._rebuild.__module__ = "crashmc._core"
 "#;
 
 static INPUT_ERROR_TYPE: PyOnceLock<Py<PyType>> = PyOnceLock::new();
@@ -47,7 +63,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     let body = PyModule::from_code(py, INPUT_ERROR, c"crashmc/_core/errors.py", c"crashmc._core._errors")?;
     let cls = body.getattr("InputError")?.cast_into::<PyType>()?;
-    cls.setattr("__module__", "crashmc._core")?;
     m.add("InputError", &cls)?;
     let _ = INPUT_ERROR_TYPE.set(py, cls.unbind());
     m.add("InternalError", py.get_type::<InternalError>())?;

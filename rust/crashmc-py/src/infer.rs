@@ -146,14 +146,17 @@ impl PyRecordLayout {
     fn status(&self) -> usize {
         self.inner.status()
     }
-    fn input(&self, k: usize) -> usize {
-        self.inner.input(k)
+    fn input(&self, k: usize) -> PyResult<usize> {
+        within(k, self.inner.n_inputs, "input")?;
+        Ok(self.inner.input(k))
     }
-    fn output(&self, k: usize) -> usize {
-        self.inner.output(k)
+    fn output(&self, k: usize) -> PyResult<usize> {
+        within(k, self.inner.n_outputs, "output")?;
+        Ok(self.inner.output(k))
     }
-    fn aux(&self, k: usize) -> usize {
-        self.inner.aux(k)
+    fn aux(&self, k: usize) -> PyResult<usize> {
+        within(k, self.inner.n_aux, "evidence input")?;
+        Ok(self.inner.aux(k))
     }
     fn item_log_likelihood(&self, k: usize) -> PyResult<usize> {
         self.item(k)?;
@@ -181,11 +184,16 @@ impl PyRecordLayout {
 
 impl PyRecordLayout {
     fn item(&self, k: usize) -> PyResult<()> {
-        if k >= self.inner.n_items {
-            return Err(PyValueError::new_err(format!("item {k} of {}", self.inner.n_items)));
-        }
-        Ok(())
+        within(k, self.inner.n_items, "item")
     }
+}
+
+/// IndexError unless `k` < `n` (of a record's `what`s).
+fn within(k: usize, n: usize, what: &str) -> PyResult<()> {
+    if k >= n {
+        return Err(pyo3::exceptions::PyIndexError::new_err(format!("{what} {k} of {n}")));
+    }
+    Ok(())
 }
 
 /// A validated reconstruction problem (study, evidence inputs, items): what a particle system
@@ -358,8 +366,8 @@ impl TemperedRun {
     }
 
     /// Restores a state written by `state_bytes` of the same system; ValueError otherwise.
-    fn restore(&mut self, state: &[u8]) -> PyResult<()> {
-        self.inner.restore(state).map_err(|e| PyValueError::new_err(e.to_string()))
+    fn restore(&mut self, py: Python<'_>, state: &[u8]) -> PyResult<()> {
+        self.inner.restore(state).map_err(|e| e.to_py_err(py))
     }
 
     /// Starts the next tempering stage of a run of about `n` model evaluations (temperature,

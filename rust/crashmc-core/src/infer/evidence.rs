@@ -3,19 +3,23 @@
 //! sample by sample.
 //!
 //! A kind of evidence is a variant of [`Item`] with its rule in [`Item::check`], its check
-//! slots in [`Item::residual_slots`] and its factor in `Problem::evaluate_items` and
-//! `Problem::item`; the binding's constructor and the Python dataclass are the only other
+//! slots in [`Item::residual_slots`] and its factor in `Evidence::evaluate_items` and
+//! `Evidence::item`; the binding's constructor and the Python dataclass are the only other
 //! places that know it (docs/contributing.md).
 
-use crate::infer::problem::{Buffers, Problem, ITEM_SLOTS};
-use crate::mc::Scratch;
-use crate::mc::{StudyError, Tile, TILE};
+use crate::mc::{Sampler, Scratch, StudyError, Tile, TILE};
 use crate::physics::crush::{self, Face};
 use crate::physics::G;
 use crate::simd::fastmath::FastTrig;
-use crate::simd::lanes::{F64x8, Real, LANES};
+use crate::simd::lanes::{F64x8, LaneBuf, Real, LANES};
 use crate::simd::{isa, with_isa};
 use crate::Status;
+
+/// Slots per evidence item in a particle's record: log L_k, two predictive CDF values
+/// (NaN when unused), three derived values (NaN when unused). While the particles move, the
+/// CDF slots hold the standardized residuals r they are Φ(−r) of (`Smc::records` applies
+/// Φ): only the records handed out need them.
+pub const ITEM_SLOTS: usize = 6;
 
 /// A value of a sample that evidence can refer to.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -194,7 +198,29 @@ fn wrap_lanes(a: F64x8) -> F64x8 {
     a.patch(inside, |i| wrap(a.0[i]))
 }
 
-impl Problem {
+/// Per-thread buffers of an evaluation: the tile's draws, inputs and outputs, the evidence
+/// inputs, and per particle log L and its items' slots ([`ITEM_SLOTS`] each; item-major
+/// columns of [`TILE`]: slot j of item k at (k · ITEM_SLOTS + j) · TILE).
+pub(crate) struct Buffers {
+    pub(crate) sc: Scratch,
+    pub(crate) aux: Tile,
+    pub(crate) az: LaneBuf,
+    pub(crate) au: LaneBuf,
+    pub(crate) ll: Vec<f64>,
+    pub(crate) slots: Vec<f64>,
+    /// a crush profile's depths and positions for one particle
+    pub(crate) points: (Vec<f64>, Vec<f64>),
+}
+
+/// What evaluating the items needs of a problem: its items, the statuses it admits and the
+/// evidence inputs' sampler (a crush-energy item's profiles).
+pub(crate) struct Evidence<'a> {
+    pub(crate) items: &'a [Item],
+    pub(crate) accept: &'a [bool; Status::ALL.len()],
+    pub(crate) aux: &'a Sampler,
+}
+
+impl Evidence<'_> {
     /// Each of the first `m` samples' log L and item slots, from the drawn and solved tile in
     /// `b`: item by item over the tile, in vector lanes for the observations, bounds and
     /// run-outs (the same bits as sample by sample: the lane arithmetic equals the scalar).
@@ -202,7 +228,7 @@ impl Problem {
     /// and its heading is computed only for a direction: the weighted engine's blocks write no
     /// records.
     pub(crate) fn evaluate_items(&self, m: usize, b: &mut Buffers, derived: bool) {
-        with_isa!(isa(); p: &Problem = self, m: usize = m, b: &mut Buffers = b, derived: bool = derived => {
+        with_isa!(isa(); p: &Evidence<'_> = self, m: usize = m, b: &mut Buffers = b, derived: bool = derived => {
             p.evaluate_items_body(m, b, derived)
         })
     }

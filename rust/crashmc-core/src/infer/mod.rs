@@ -29,7 +29,8 @@
 //! * [`weighted`]: the weighted engine (proposals from the prior, folded into weighted
 //!   statistics).
 //!
-//! Dependencies point down: `smc` → `sweep` → `problem` → `evidence`.
+//! Dependencies point down: `state` → `smc` → (`sweep`, `temper`) and `weighted` → `problem` →
+//! `evidence`; `temper` imports none of them.
 
 pub mod evidence;
 pub mod problem;
@@ -42,8 +43,9 @@ pub mod weighted;
 #[cfg(test)]
 mod tests;
 
+pub use evidence::ITEM_SLOTS;
 pub use evidence::{Column, Item};
-pub use problem::{Problem, RecordLayout, ITEM_SLOTS};
+pub use problem::{Problem, RecordLayout};
 pub use smc::{ess_of_log, log_sum_exp, Smc};
 pub use sweep::{Mover, Sweep};
 pub use temper::Schedule;

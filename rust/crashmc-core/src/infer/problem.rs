@@ -1,21 +1,12 @@
-//! A reconstruction problem: the prior's study, the evidence's own inputs and items, and the
-//! particle record they are evaluated into ([`RecordLayout`]).
+//! A reconstruction problem: the prior, the evidence's own inputs and items, and the particle
+//! record they are evaluated into ([`RecordLayout`]).
 
 use rayon::prelude::*;
 
-use crate::infer::evidence::{Dims, Item};
+use crate::infer::evidence::{Buffers, Dims, Evidence, Item, ITEM_SLOTS};
 use crate::mc::dist::phi;
-use crate::mc::Prior;
-use crate::mc::Scratch;
-use crate::mc::{Sampler, StudyError, Tile, MAX_IN, TILE};
-use crate::simd::lanes::LaneBuf;
+use crate::mc::{Prior, Sampler, StudyError, MAX_IN, TILE};
 use crate::Status;
-
-/// Slots per evidence item in a particle's record: log L_k, two predictive CDF values
-/// (NaN when unused), three derived values (NaN when unused). While the particles move, the
-/// CDF slots hold the standardized residuals r they are Φ(−r) of ([`Smc::records`] applies
-/// Φ): only the records handed out need them.
-pub const ITEM_SLOTS: usize = 6;
 
 /// Where each value of a particle record lives: inputs, outputs, evidence inputs, log L, the
 /// status, then [`ITEM_SLOTS`] per item (log L_k, two check values, three derived values).
@@ -138,21 +129,17 @@ impl Problem {
     }
 }
 
-/// Per-thread buffers of an evaluation: the tile's draws, inputs and outputs, the evidence
-/// inputs, and per particle log L and its items' slots ([`ITEM_SLOTS`] each; item-major
-/// columns of [`TILE`]: slot j of item k at (k · ITEM_SLOTS + j) · TILE).
-pub(crate) struct Buffers {
-    pub(crate) sc: Scratch,
-    pub(crate) aux: Tile,
-    pub(crate) az: LaneBuf,
-    pub(crate) au: LaneBuf,
-    pub(crate) ll: Vec<f64>,
-    pub(crate) slots: Vec<f64>,
-    /// a crush profile's depths and positions for one particle
-    pub(crate) points: (Vec<f64>, Vec<f64>),
-}
-
 impl Problem {
+    /// The items' evaluation ([`Evidence`]).
+    pub(crate) fn evidence(&self) -> Evidence<'_> {
+        Evidence { items: &self.items, accept: &self.accept, aux: &self.aux }
+    }
+
+    /// Each of the first `m` samples' log L and item slots ([`Evidence::evaluate_items`]).
+    pub(crate) fn evaluate_items(&self, m: usize, b: &mut Buffers, derived: bool) {
+        self.evidence().evaluate_items(m, b, derived)
+    }
+
     pub(crate) fn buffers(&self) -> Buffers {
         let (az, au) = self.aux.latent_buffers();
         Buffers {

@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use crate::infer::problem::Problem;
 use crate::infer::sweep::{Pool, Sweep};
-use crate::infer::temper::Schedule;
+use crate::infer::temper::{plan_stage, Schedule, TARGET_ESS};
 use crate::mc::rng::{fill_normals, fill_uniforms, splitmix64, LaneRng};
 use crate::mc::{StudyError, TILE};
 
@@ -137,7 +137,7 @@ impl Smc {
     }
 
     /// The particles' records with each residual slot turned into its predictive CDF value
-    /// ([`ITEM_SLOTS`]).
+    /// ([`crate::infer::ITEM_SLOTS`]).
     pub fn records(&self) -> Vec<f64> {
         let mut rec = self.rec.clone();
         self.problem.finish_records(&mut rec);
@@ -350,6 +350,34 @@ impl Smc {
             total += self.end_sweep(accepted);
         }
         total / k as f64
+    }
+
+    /// Starts the next stage of a run of about `n` model evaluations (the rules of
+    /// [`crate::infer::temper`]): the next β (one that keeps [`TARGET_ESS`], or 1 when the
+    /// budget cannot pay for the stage's sweeps), the reweighting, and below β = 1 the
+    /// resampling. Returns the sweeps the stage makes (0 once β = 1: the system is then a
+    /// posterior).
+    pub fn begin_stage(&mut self, n: u64) -> usize {
+        if self.beta >= 1.0 {
+            return 0;
+        }
+        let remaining = i128::from(n) - i128::from(self.evals);
+        let stage = plan_stage(self.next_beta(TARGET_ESS), self.schedule.last_acceptance(), remaining, self.particles as i128);
+        self.schedule.budget_exhausted |= stage.exhausted;
+        self.reweight(stage.beta);
+        self.schedule.betas.push(stage.beta);
+        if stage.beta >= 1.0 {
+            return 0;
+        }
+        self.resample();
+        stage.moves
+    }
+
+    /// Books a stage whose sweeps had acceptance rates `rates` (in order).
+    pub fn end_stage(&mut self, rates: &[f64]) {
+        let acc = rates.iter().fold(0.0, |s, r| s + r) / rates.len().max(1) as f64;
+        self.schedule.acceptance.push(acc);
+        self.schedule.moves.push(rates.len());
     }
 
     /// The next sweep's parameters: its random-stream key, β, the scale and the cloud's

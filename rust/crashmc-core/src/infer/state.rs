@@ -75,7 +75,17 @@ impl Smc {
         let moves = (0..n_stages).map(|_| r.count(usize::MAX)).collect::<Result<Vec<_>, _>>()?;
         let budget_exhausted = r.count(1)? == 1;
         r.finish()?;
-        if !(0.0..=1.0).contains(&beta) || betas.is_empty() || stages > u64::from(u32::MAX) {
+        let fraction = |x: &f64| (0.0..=1.0).contains(x);
+        let consistent = fraction(&beta)
+            && scale.is_finite()
+            && scale > 0.0
+            && stages <= u64::from(u32::MAX)
+            && betas.first() == Some(&0.0)
+            && betas.windows(2).all(|w| w[0] <= w[1])
+            && betas.iter().all(fraction)
+            && betas.last().is_some_and(|&b| b <= beta)
+            && acceptance.iter().all(fraction);
+        if !consistent {
             return Err(DecodeError::Damaged.into());
         }
         (self.evals, self.calls, self.stages, self.beta, self.scale) = (evals, calls, stages as u32, beta, scale);

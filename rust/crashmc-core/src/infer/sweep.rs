@@ -6,7 +6,8 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use crate::infer::problem::{Buffers, Problem};
+use crate::infer::evidence::Buffers;
+use crate::infer::problem::Problem;
 use crate::mc::rng::{fill_normals, fill_uniforms, splitmix64, LaneRng};
 use crate::mc::{StudyError, TILE};
 

@@ -1,11 +1,9 @@
 //! The tempering schedule (§13, docs/reconstruction.md): a stage chooses the next temperature
 //! within the budget, reweights and resamples, and says how many Metropolis sweeps to make;
 //! the sweeps run wherever the caller runs them (this machine or a cluster) and the stage is
-//! booked with their acceptance rates. The whole state machine lives here; a driver only
-//! runs sweeps between [`Smc::begin_stage`] and [`Smc::end_stage`], which lets it check for
-//! Ctrl-C and save a checkpoint between calls.
-
-use crate::infer::smc::Smc;
+//! booked with their acceptance rates. The rules are here and the system applies them
+//! (`Smc::begin_stage`, `Smc::end_stage`); a driver only runs sweeps between the two, which
+//! lets it check for Ctrl-C and save a checkpoint between calls.
 
 /// Target ESS fraction of each tempering step (of the incremental weights within an island).
 pub const TARGET_ESS: f64 = 0.5;
@@ -43,52 +41,40 @@ impl Schedule {
 pub fn moves_after(acc: f64) -> usize {
     if acc >= 0.9 {
         MIN_MOVES
-    } else if acc <= 0.0 {
-        // no move accepted (every proposal invalid): as many sweeps as allowed
-        MAX_MOVES
     } else {
-        let k = (0.1f64.ln() / (1.0 - acc).max(1e-9).ln()).ceil();
-        k.clamp(MIN_MOVES as f64, MAX_MOVES as f64) as usize
+        let stay = (1.0 - acc).max(1e-9).ln();
+        if acc <= 0.0 || stay == 0.0 {
+            // no move accepted (every proposal invalid), or so few that 1 - acc rounds to 1:
+            // as many sweeps as allowed
+            return MAX_MOVES;
+        }
+        ((0.1f64.ln() / stay).ceil()).clamp(MIN_MOVES as f64, MAX_MOVES as f64) as usize
     }
 }
 
-impl Smc {
-    /// Starts the next stage of a run of about `n` model evaluations: the next β (one that
-    /// keeps [`TARGET_ESS`], or 1 when the budget cannot pay for the stage's sweeps), the
-    /// reweighting, and below β = 1 the resampling. Returns the sweeps the stage makes (0 once
-    /// β = 1: the system is then a posterior).
-    pub fn begin_stage(&mut self, n: u64) -> usize {
-        if self.beta >= 1.0 {
-            return 0;
-        }
-        let mut beta = self.next_beta(TARGET_ESS);
-        let mut k = moves_after(self.schedule.last_acceptance());
-        let remaining = i128::from(n) - i128::from(self.evals);
-        let per_sweep = self.particles as i128;
-        if beta < 1.0 && remaining < k as i128 * per_sweep {
-            let afford = remaining.div_euclid(per_sweep);
-            if afford < 1 {
-                beta = 1.0;
-                self.schedule.budget_exhausted = true;
-            } else {
-                k = afford as usize;
-            }
-        }
-        self.reweight(beta);
-        self.schedule.betas.push(beta);
-        if beta >= 1.0 {
-            return 0;
-        }
-        self.resample();
-        k
-    }
+/// One stage's plan: the temperature it reaches and the sweeps it makes, from the temperature
+/// that keeps [`TARGET_ESS`] (`beta_ess`), the last stage's acceptance rate, and the budget
+/// (`remaining` model evaluations, `per_sweep` a sweep): when the budget cannot pay for one
+/// sweep below β = 1 the stage jumps to β = 1 (`exhausted`); when it pays for fewer sweeps
+/// than the rate asks, it makes as many as it can.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stage {
+    pub beta: f64,
+    pub moves: usize,
+    pub exhausted: bool,
+}
 
-    /// Books a stage whose sweeps had acceptance rates `rates` (in order).
-    pub fn end_stage(&mut self, rates: &[f64]) {
-        let acc = rates.iter().fold(0.0, |s, r| s + r) / rates.len().max(1) as f64;
-        self.schedule.acceptance.push(acc);
-        self.schedule.moves.push(rates.len());
+pub fn plan_stage(beta_ess: f64, last_acceptance: f64, remaining: i128, per_sweep: i128) -> Stage {
+    let mut stage = Stage { beta: beta_ess, moves: moves_after(last_acceptance), exhausted: false };
+    if stage.beta < 1.0 && remaining < stage.moves as i128 * per_sweep {
+        let afford = remaining.div_euclid(per_sweep.max(1));
+        if afford < 1 {
+            (stage.beta, stage.exhausted) = (1.0, true);
+        } else {
+            stage.moves = afford as usize;
+        }
     }
+    stage
 }
 
 #[cfg(test)]
@@ -100,8 +86,20 @@ mod tests {
         assert_eq!(moves_after(0.95), MIN_MOVES);
         assert_eq!(moves_after(0.0), MAX_MOVES);
         assert_eq!(moves_after(0.001), MAX_MOVES);
-        // 1 - 0.5^k >= 0.9 from k = 4
+        assert_eq!(moves_after(1e-17), MAX_MOVES); // 1 - acc rounds to 1
+                                                   // 1 - 0.5^k >= 0.9 from k = 4
         assert_eq!(moves_after(0.5), 4);
         assert_eq!(moves_after(0.3), 7);
+    }
+
+    #[test]
+    fn a_stage_within_the_budget() {
+        // the budget pays for all 7 sweeps, for 2 of them, or for none (then β jumps to 1)
+        assert_eq!(plan_stage(0.4, 0.3, 7_000, 1000), Stage { beta: 0.4, moves: 7, exhausted: false });
+        assert_eq!(plan_stage(0.4, 0.3, 2_500, 1000), Stage { beta: 0.4, moves: 2, exhausted: false });
+        assert_eq!(plan_stage(0.4, 0.3, 999, 1000), Stage { beta: 1.0, moves: 7, exhausted: true });
+        assert_eq!(plan_stage(0.4, 0.3, -5, 1000), Stage { beta: 1.0, moves: 7, exhausted: true });
+        // β = 1 is reached whatever the budget
+        assert_eq!(plan_stage(1.0, 0.3, 0, 1000), Stage { beta: 1.0, moves: 7, exhausted: false });
     }
 }

@@ -97,7 +97,7 @@ fn lane_evaluation_is_the_sample_by_sample_evaluation() {
         for i in 0..m {
             let mut total = if p.accept[b.sc.status[i] as usize] { 0.0 } else { f64::NEG_INFINITY };
             for (k, item) in p.items.iter().enumerate() {
-                let (l, r1, r2, x) = p.item(item, &b.sc, &b.aux, i, &mut (Vec::new(), Vec::new()));
+                let (l, r1, r2, x) = p.evidence().item(item, &b.sc, &b.aux, i, &mut (Vec::new(), Vec::new()));
                 let got: Vec<u64> = (0..ITEM_SLOTS).map(|j| b.slots[(k * ITEM_SLOTS + j) * TILE + i].to_bits()).collect();
                 let want = [l, r1, r2, x[0], x[1], x[2]];
                 let used = if derived || !matches!(item, Item::RunOut { .. }) { 6 } else { 3 };
@@ -154,6 +154,21 @@ fn a_restored_state_continues_bit_for_bit() {
     let beta_at = STATE_MAGIC.len() + 8 * 8;
     bad[beta_at..beta_at + 8].copy_from_slice(&2.0f64.to_le_bytes());
     assert!(b.restore(&bad).is_err());
+    // and so are a scale that is not positive and a schedule beyond the temperature
+    let mut bad = saved.clone();
+    bad[beta_at + 8..beta_at + 16].copy_from_slice(&(-1.0f64).to_le_bytes());
+    assert!(b.restore(&bad).is_err());
+    let mut run = Smc::new(problem(6.5, 0.25, false), 512, 4, 9).unwrap();
+    let k = run.begin_stage(1 << 20);
+    run.end_stage(&vec![0.5; k]);
+    let staged = run.state_bytes();
+    assert_eq!(run.schedule.betas.len(), 2);
+    let mut fresh = Smc::new(problem(6.5, 0.25, false), 512, 4, 9).unwrap();
+    fresh.restore(&staged).unwrap();
+    assert_eq!((fresh.schedule.clone(), fresh.state_bytes()), (run.schedule.clone(), staged.clone()));
+    let mut ahead = staged.clone();
+    ahead[beta_at..beta_at + 8].copy_from_slice(&0.0f64.to_le_bytes()); // β below the schedule's last
+    assert!(fresh.restore(&ahead).is_err());
 }
 
 #[test]

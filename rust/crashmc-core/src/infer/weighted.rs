@@ -17,8 +17,9 @@ use core::ops::Range;
 
 use rayon::prelude::*;
 
+use crate::infer::evidence::Buffers;
 use crate::infer::evidence::Item;
-use crate::infer::problem::{Buffers, Problem};
+use crate::infer::problem::Problem;
 use crate::mc::prior::draw_tile;
 use crate::mc::rng::{splitmix64, LaneRng};
 use crate::mc::run::per_worker;
@@ -85,13 +86,14 @@ impl WeightedRun {
             return Err(StudyError::option("keep", "must be in [1, n] with n >= 1"));
         }
         // the blocks store only the outputs the columns and the items read
-        let (ni, no) = (problem.n_inputs(), problem.n_outputs());
-        let read = columns.iter().filter(|&&c| c >= ni && c < ni + no).map(|&c| c - ni);
+        let layout = problem.layout();
+        let read = (0..layout.n_outputs).filter(|&k| columns.contains(&layout.output(k)));
         let stored = problem.prior.stored(read.chain(problem.items.iter().flat_map(Item::outputs)));
         let mut s =
             WeightedRun { problem, blocks, stored, columns, ll_ref: 0.0, kept: Vec::new(), shifts: Vec::new(), ranges: Vec::new(), bins };
         s.kept = s.first_records(keep);
-        let (r, at) = (s.problem.record_len(), s.problem.ll_at());
+        let layout = s.problem.layout();
+        let (r, at, status) = (layout.width(), layout.log_likelihood(), layout.status());
         // columns constant over the kept proposals are constants of the prior: not followed
         let varies = |c: usize| {
             let mut values = s.kept.chunks_exact(r).map(|row| row[c]).filter(|x| x.is_finite());
@@ -101,7 +103,7 @@ impl WeightedRun {
         let max_ll = s.kept.chunks_exact(r).map(|row| row[at]).filter(|l| l.is_finite()).fold(f64::NEG_INFINITY, f64::max);
         s.ll_ref = if max_ll.is_finite() { max_ll } else { 0.0 };
         // ranges and shifts from the prior values of the admitted kept proposals
-        let admitted = |row: &&[f64]| s.problem.accept.get(row[at + 1] as usize).copied().unwrap_or(false);
+        let admitted = |row: &&[f64]| s.problem.accept.get(row[status] as usize).copied().unwrap_or(false);
         let spans: Vec<(f64, f64)> = s
             .columns
             .iter()
