@@ -8,7 +8,7 @@
 #   bash benches/pair.sh 10 mc 3000000 /tmp/prof_A /tmp/prof_B
 #
 # A sixth argument gives B a workload of its own (two workloads of one build):
-#   bash benches/pair.sh 8 stream 10000000 target/release/examples/profile target/release/examples/profile forward
+#   bash benches/pair.sh 8 weighted 10000000 target/release/examples/profile target/release/examples/profile forward
 set -euo pipefail
 reps=$1 workload=$2 n=$3 a=$4 b=$5 workload_b=${6:-$2}
 out=$(mktemp)

@@ -6,9 +6,9 @@
 //!     callgrind_annotate callgrind.out.<pid> | head -30
 //!
 //! Kernels: momentum, energy, crash3 (batch driver, one thread), mc (the illustrative crash3
-//! study), normals (the Monte Carlo stream's standard normals), accum (its statistics), waccum
+//! study), normals (the random-number generator's standard normals), accum (its statistics), waccum
 //! (the weighted engine's statistics), infer (Metropolis sweeps of a reconstruction's
-//! particles), stream (the weighted engine on the same model with weak evidence) and forward
+//! particles), weighted (the weighted engine on the same model with weak evidence) and forward
 //! (the forward engine on its study).
 //! Prints a checksum so that the work cannot be optimized away.
 
@@ -131,7 +131,7 @@ fn main() {
             acc.mean(0)
         }
         "normals" => {
-            // the Monte Carlo stream's standard normals alone, a tile-sized buffer refilled
+            // the random-number generator's standard normals alone, a tile-sized buffer refilled
             let mut rng = LaneRng::new(1);
             let mut z = vec![0.0; 128];
             let mut sum = 0.0;
@@ -182,7 +182,7 @@ fn main() {
             acc.end_block(&mut sums);
             acc.mean(0)
         }
-        "stream" => {
+        "weighted" => {
             // the weighted engine on infer's problem with bench_infer.py's weak evidence (ΔV_1
             // ± 1 m/s, vehicle 2's run-out speed ± 1.5 m/s), following v1, v2, theta_n
             let mut problem = infer_problem(256).problem;
@@ -200,12 +200,12 @@ fn main() {
             let followed = ["delta_v1", "delta_v2", "energy_loss", "pdof_x", "v2x_after", "v2y_after"];
             let mut columns = inputs;
             columns.extend(followed.iter().map(|o| ni + MomentumOutput::NAMES.iter().position(|x| x == o).expect("an output")));
-            let s = WeightedRun::new(problem, columns, 7, n as u64, 4096, 8192, 256).expect("a stream");
+            let s = WeightedRun::new(problem, columns, 7, n as u64, 4096, 8192, 256).expect("a weighted run");
             let acc = s.run(0..s.n_blocks());
             acc.mean(0)
         }
         "forward" => {
-            // the forward engine on stream's study and outputs: what the weighted engine is
+            // the forward engine on the weighted workload's prior and outputs: what the weighted engine is
             // measured against
             let p = infer_problem(256).problem;
             let tracked = default_outputs();
@@ -221,7 +221,7 @@ fn main() {
             smc.moves(sweeps);
             smc.ll(0) + smc.ll(16383)
         }
-        other => panic!("unknown kernel {other}: momentum, energy, crash3, mc, normals, accum, waccum, infer, stream or forward"),
+        other => panic!("unknown kernel {other}: momentum, energy, crash3, mc, normals, accum, waccum, infer, weighted or forward"),
     })
     .expect("a thread pool");
     println!("{kernel} {n}: checksum {checksum}");

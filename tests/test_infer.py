@@ -72,7 +72,7 @@ def test_weak_evidence_runs_the_weighted_engine_on_the_whole_budget():
     n = 300_000
     post = infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", 6.0, 5.0)], n=n, seed=1)
     assert post.engine == "weighted" and post.weighted is not None
-    # every evaluation is accounted for: the pilot system, the kept proposals, the stream
+    # every evaluation is accounted for: the pilot system, the kept proposals, the weighted run
     assert post.evals == n and post.weighted.acc.n == post.info["proposals"] > 0.9 * n
     assert post.ess > 0.5 * post.weighted.acc.n and post.ok
     # the followed quantities: the uncertain inputs and the default outputs, not the constants
@@ -86,12 +86,12 @@ def test_weak_evidence_runs_the_weighted_engine_on_the_whole_budget():
         assert abs(post.mean(name) - kept_mean) < 4 * post.std(name) / math.sqrt(post.particles)
         q30 = post.quantile(name, 0.3)
         assert abs(post.cdf(name, q30) - 0.3) < 1e-6
-    # a quantity the stream does not follow comes from the kept draws, with their error
+    # a quantity the weighted run does not follow comes from the kept draws, with their error
     assert "closing_speed_before" not in post.weighted.columns
     x = post.samples(resample=False)["closing_speed_before"]
     assert post.quantile("closing_speed_before", 0.5) == weighted_quantile(x, post.weights, 0.5)
     assert 0 < post.mean_se("closing_speed_before") < post.std("closing_speed_before") / 50
-    # the followed quantities' errors are the stream's: smaller by about sqrt(M / K)
+    # the followed quantities' errors are the weighted run's: smaller by about sqrt(M / K)
     ratio = post.mean_se("v1") / (post.std("v1") / math.sqrt(post.ess))
     assert 0.5 < ratio < 2, ratio
     with pytest.raises(InputError, match="q"):
@@ -467,7 +467,7 @@ def test_the_core_refuses_malformed_evidence_items_by_name():
 def test_the_deprecated_names_still_work_and_warn():
     """engine= (a Dask client), Posterior.stream, StreamStats and MCResult.engine: the old names
     of client=, Posterior.weighted, WeightedStats and MCResult.runner."""
-    from crashmc.infer.posterior import StreamStats, WeightedStats
+    from crashmc.infer import posterior
 
     ev = [infer.Observe("delta_v1", 6.0, 5.0)]
     post = infer.run("momentum", momentum_inputs(), ev, n=100_000, seed=1)
@@ -476,7 +476,8 @@ def test_the_deprecated_names_still_work_and_warn():
     assert old.weighted.acc.to_bytes() == post.weighted.acc.to_bytes()
     with pytest.warns(DeprecationWarning, match="Posterior.weighted"):
         assert post.stream is post.weighted
-    assert StreamStats is WeightedStats
+    with pytest.warns(DeprecationWarning, match="WeightedStats"):
+        assert posterior.StreamStats is posterior.WeightedStats
     with pytest.raises(InputError, match="pass client= alone"):
         infer.run("momentum", momentum_inputs(), ev, n=100_000, seed=1, engine="local", client="local")
     with pytest.warns(DeprecationWarning, match="must be None|client="), pytest.raises(InputError, match="dask"):
@@ -489,3 +490,20 @@ def test_the_deprecated_names_still_work_and_warn():
         assert r.engine == r.runner == "local"
     with pytest.raises(InputError, match="pass client= alone"):
         mc.run("momentum", momentum_inputs(), n=10_000, seed=1, engine="local", client="local")
+
+
+def test_every_kind_of_evidence_is_exported():
+    """crashmc.infer exports each kind of evidence through evidence.__all__: a kind added to
+    KINDS without its name there would be missing from crashmc.infer."""
+    from crashmc.infer import evidence
+
+    assert set(evidence.__all__) == {k.__name__ for k in evidence.KINDS}
+    assert all(getattr(infer, k.__name__) is k for k in evidence.KINDS)
+
+
+def test_one_item_is_evidence_as_a_list_of_one():
+    """An item alone is a list of one (the plausibility screen ran on it as an iterable)."""
+    ev = infer.Observe("delta_v1", 6.0, 5.0)
+    one = infer.run("momentum", momentum_inputs(), ev, n=20_000, seed=3, warn=False)
+    listed = infer.run("momentum", momentum_inputs(), [ev], n=20_000, seed=3, warn=False)
+    assert one.mean("v1") == listed.mean("v1")

@@ -386,7 +386,7 @@ class TemperedRun:
     def set_rows(self, start: int, z: npt.NDArray[np.float64], rec: npt.NDArray[np.float64]) -> None: ...
 
 class WeightedAccumulator:
-    """Mergeable, exact statistics of a weighted stream's blocks (quantized weights, weighted
+    """Mergeable, exact statistics of a weighted run's blocks (quantized weights, weighted
     histograms, exact weighted sums)."""
 
     @property

@@ -63,9 +63,11 @@ def items_from_case(case) -> list:
                     label=e["label"],
                 )
             )
-        else:
+        elif e["kind"] == "runout":
             kw = {k: e[k] for k in ("direction", "direction_sd", "speed_sd") if k in e}
             out.append(infer.RunOut(e["vehicle"], distance=e["distance"], drag=e.get("drag"), label=e.get("label"), **kw))
+        else:  # the case loader produces no other kind
+            raise ValueError(f"evidence of kind {e['kind']!r} has no reconstruction item")
     return out
 
 

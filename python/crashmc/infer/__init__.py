@@ -37,8 +37,10 @@ from crashmc import _core, plausibility
 from crashmc._arrays import threads_arg
 from crashmc._drivers import client_arg
 from crashmc.errors import InputError
+from crashmc.infer import evidence as _evidence
 from crashmc.infer.draws import Draws, IslandDraws, WeightedDraws, WeightedStats
-from crashmc.infer.evidence import Bounds, CrushEnergy, Observe, RunOut, compile_evidence
+from crashmc.infer.evidence import *  # noqa: F403 (every kind of evidence: evidence.__all__)
+from crashmc.infer.evidence import compile_evidence, evidence_list
 from crashmc.infer.posterior import CHECK_TAIL, Check, Posterior, weighted_quantile
 from crashmc.infer.tempered import (
     MAX_PARTICLES,
@@ -59,13 +61,10 @@ from crashmc.infer.weighted import WEIGHTED_KEEP, WeightedPlan, run_weighted
 from crashmc.mc.plan import DEFAULT_ACCEPT, MODELS, RECONSTRUCTION_OUTPUTS, make_plan, status_codes
 
 __all__ = [
-    "Bounds",
+    *_evidence.__all__,
     "Check",
-    "CrushEnergy",
-    "Observe",
     "Posterior",
     "ReconstructionWarning",
-    "RunOut",
     "Tension",
     "run",
     "weighted_quantile",
@@ -133,6 +132,7 @@ def run(
         raise InputError("seed", "must be a whole number in [0, 2**64)", seed)
     threads = threads_arg(threads)
     plan = make_plan(model, inputs, n=1, seed=0, outputs="all", accept=accept)
+    evidence = evidence_list(evidence)
     doubtful = plausibility.screen_plan(plan) + plausibility.check_evidence(evidence)
     plausibility.warn_all(doubtful)
     input_names, output_names = list(plan.input_names), list(plan.outputs)
@@ -202,16 +202,15 @@ def _weighted(spec, problem, r, followed, *, n, seed, threads, client, progress,
     the statistics of the uncertain inputs, the ``followed`` outputs and those the evidence
     reads."""
     plan, compiled, _ = spec
-    ni, no, na = len(plan.input_names), len(plan.outputs), len(compiled.aux_names)
-    outputs = list(plan.outputs)
+    ni, outputs, layout = len(plan.input_names), list(plan.outputs), problem.layout
     read = set(problem.outputs_read) | {outputs.index(o) for o in followed}
-    columns = list(range(ni)) + [ni + k for k in sorted(read)]
+    columns = [layout.input(i) for i in range(ni)] + [layout.output(k) for k in sorted(read)]
     keep = int(min(WEIGHTED_KEEP, (n - r.evals) // 2))
     wp = WeightedPlan(spec, tuple(columns), n=n - r.evals - keep, seed=seed, keep=keep)
     weighted = wp.study(problem, threads)
     acc, resumed = run_weighted(wp, weighted, threads=threads, client=client, progress=progress, checkpoint=checkpoint)
     kept = weighted.kept()
-    ll = kept[:, ni + no + na]
+    ll = kept[:, layout.log_likelihood]
     w = np.where(np.isfinite(ll), np.exp(np.minimum(ll - weighted.ll_ref, 700.0)), 0.0)
     info = {"betas": [0.0, 1.0], "acceptance": [], "moves": [], "budget_exhausted": False}
     info.update(proposals=wp.n, kept=keep)

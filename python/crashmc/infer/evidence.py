@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import difflib
 import math
+import numbers
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, Optional, Union
 
 from crashmc import _core
@@ -22,7 +23,7 @@ from crashmc.mc.distributions import (
     as_distribution,
     outside,
 )
-from crashmc.mc.plan import MAX_OUTSIDE
+from crashmc.mc.plan import MAX_OUTSIDE, core_model
 
 Value = Union[float, Distribution]
 
@@ -30,13 +31,9 @@ Value = Union[float, Distribution]
 def known_names(model: str) -> list:
     """The outputs and inputs of ``model`` that evidence may name (Observe, Bounds, a case
     file's ``[evidence]`` keys)."""
-    from crashmc import _core
-
-    if model == "crash3":
-        return list(_core.CRASH3_OUTPUTS) + ["bes1", "bes2"] + list(_core.CRASH3_INPUTS)
-    if model == "energy":
-        return list(_core.ENERGY_OUTPUTS) + list(_core.ENERGY_INPUTS)
-    return list(_core.MOMENTUM_OUTPUTS) + list(_core.MOMENTUM_INPUTS)
+    # the output and input names do not depend on the ratio form, contact or faces
+    m = core_model(model, {"momentum": "mu_frac", "energy": "pinned"}.get(model, ""))
+    return list(m.output_names) + list(m.input_names)
 
 
 def unknown_name_rule(name: str, model: str, known) -> str:
@@ -191,7 +188,9 @@ class CrushEnergy:
 
 
 Item = Union[Observe, Bounds, RunOut, CrushEnergy]
+#: the kinds of evidence: crashmc.infer exports each of them (``__all__``)
 KINDS = (Observe, Bounds, RunOut, CrushEnergy)
+__all__ = ["Observe", "Bounds", "RunOut", "CrushEnergy"]
 
 
 def default_label(item, k: int) -> str:
@@ -234,19 +233,42 @@ class Compiled:
         return (compile_evidence, self.args)
 
 
+def _kind_names() -> str:
+    names = [f"infer.{k.__name__}" for k in KINDS]
+    return ", ".join(names[:-1]) + " or " + names[-1]
+
+
+def evidence_list(evidence) -> list:
+    """The items of ``evidence`` (one item or an iterable of them) as a list; InputError for
+    anything else or for no item."""
+    if isinstance(evidence, KINDS):
+        return [evidence]
+    try:
+        items = list(evidence)
+    except TypeError:
+        raise InputError("evidence", f"must be a list of {_kind_names()} items", evidence) from None
+    if not items:
+        raise InputError("evidence", "needs at least one item", show_value=False)
+    return items
+
+
+def _normalized(item):
+    """``item`` with its plain numbers as floats: what compiles to the same core items, so that
+    the problem's digest (a checkpoint's fingerprint) does not depend on writing 7 or 7.0."""
+    changes = {
+        f.name: float(v)
+        for f in fields(item)
+        if isinstance(v := getattr(item, f.name), numbers.Real) and not isinstance(v, bool) and f.name != "vehicle"
+    }
+    return replace(item, **changes) if changes else item
+
+
 def compile_evidence(model: str, input_names, output_names, evidence) -> Compiled:
     """Checks every item (InputError naming ``evidence[k]`` and the rule) and lays out the
     evidence inputs."""
-    if isinstance(evidence, KINDS):
-        evidence = [evidence]
-    try:
-        evidence = list(evidence)
-    except TypeError:
-        raise InputError("evidence", "must be a list of infer.Observe, Bounds, RunOut or CrushEnergy items", evidence) from None
-    if not evidence:
-        raise InputError("evidence", "needs at least one item", show_value=False)
+    evidence = evidence_list(evidence)
     input_names, output_names = list(input_names), list(output_names)
-    c = Compiled(args=(model, input_names, output_names, evidence))
+    c = Compiled(args=(model, input_names, output_names, [_normalized(e) if isinstance(e, KINDS) else e for e in evidence]))
     labels = set()
     # inputs and outputs come first in a record, so their columns do not depend on the rest
     base = _core.RecordLayout(len(input_names), len(output_names), 0, 0)
@@ -273,7 +295,7 @@ def compile_evidence(model: str, input_names, output_names, evidence) -> Compile
     for k, item in enumerate(evidence):
         name = f"evidence[{k}]"
         if not isinstance(item, KINDS):
-            raise InputError(name, "must be an infer.Observe, Bounds, RunOut or CrushEnergy", type(item).__name__)
+            raise InputError(name, f"must be an {_kind_names()}", type(item).__name__)
         label = default_label(item, k)
         if label in labels:
             label = f"{label} ({k})"

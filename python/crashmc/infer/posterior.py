@@ -16,7 +16,7 @@ from crashmc.errors import InputError
 from crashmc.infer.draws import Draws, WeightedStats, weighted_quantile
 from crashmc.infer.tension import Tension
 
-__all__ = ["CHECK_TAIL", "MAX_WEIGHT", "MIN_ESS", "Check", "Posterior", "StreamStats", "WeightedStats", "weighted_quantile"]
+__all__ = ["CHECK_TAIL", "MAX_WEIGHT", "MIN_ESS", "Check", "Posterior", "WeightedStats", "weighted_quantile"]
 
 #: A check is flagged when the observed value falls outside this central posterior
 #: predictive probability (two-sided 1 % each side).
@@ -39,10 +39,6 @@ class Check:
     quantile: float
     prior_quantile: float
     flagged: bool
-
-
-#: Deprecated name of :class:`WeightedStats`.
-StreamStats = WeightedStats
 
 
 class Posterior:
@@ -301,3 +297,13 @@ class Posterior:
         by = "" if self.pulling is None else f", pulled by {self.pulling}"
         flags = f", flagged: {', '.join(self.flags())}{by}" if self.flagged else ""
         return f"<Posterior {self.model}: ESS {self.ess:.0f}, log Z {self.log_evidence:.3f}, ok={self.ok}{flags}>"
+
+
+def __getattr__(name: str):
+    # deprecated names, kept working with a warning
+    if name == "StreamStats":
+        import warnings
+
+        warnings.warn("crashmc.infer.posterior.StreamStats is deprecated; use WeightedStats", DeprecationWarning, stacklevel=2)
+        return WeightedStats
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

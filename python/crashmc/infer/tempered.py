@@ -1,8 +1,9 @@
 """Driving the tempered engine a call at a time: the core's problem (shared with the weighted
 engine, crashmc.infer.weighted) and its particle system (``_core.TemperedRun``).
 
-Each call (the prior draw, a temperature, a resampling, one Metropolis sweep) is one core
-call with the GIL released; Ctrl-C is turned into a flag checked between calls, and the run
+Each step (the prior draw, a stage's temperature and resampling, one Metropolis sweep) is one
+core call, the sweeps and the prior draw with the GIL released; Ctrl-C is turned into a flag
+checked between calls, and the run
 then raises KeyboardInterrupt cleanly (a tempered system that has not reached β = 1 is not a
 posterior). The schedule depends only on the particles, so the same seed gives the same bits
 for any thread count. The sweeps can run on a Dask cluster (each task moves whole tiles of
