@@ -103,6 +103,9 @@ class Observe:
     #: the item's check is a predictive CDF value (Φ of a residual)
     check_kind = "cdf"
 
+    def default_label(self) -> str:
+        return f"observe {self.output}"
+
     def terms(self, k: int, rows, layout, read: int) -> list:
         """The item's Gaussian terms on records ``rows``: (values, mean, sd, is_angle)."""
         return [(rows[:, read], float(self.value), float(self.sd), False)]
@@ -119,6 +122,9 @@ class Bounds:
 
     #: the item's check is the prior's share inside the bounds
     check_kind = "inside"
+
+    def default_label(self) -> str:
+        return f"bounds {self.output}"
 
     def terms(self, k: int, rows, layout, read: int) -> list:
         """No Gaussian term: the bounds hold as they are in the replicates."""
@@ -144,6 +150,9 @@ class RunOut:
     label: Optional[str] = None
 
     check_kind = "cdf"
+
+    def default_label(self) -> str:
+        return f"runout{self.vehicle}"
 
     def terms(self, k: int, rows, layout, read: int) -> list:
         """The speed residual against 0 and, with a direction, the model direction."""
@@ -178,6 +187,9 @@ class CrushEnergy:
 
     check_kind = "cdf"
 
+    def default_label(self) -> str:
+        return "crush_energy"
+
     def terms(self, k: int, rows, layout, read: int) -> list:
         """(energy loss - crush energy) / crush energy against 0 with sd rel_sd."""
         import numpy as np
@@ -194,15 +206,8 @@ __all__ = ["Observe", "Bounds", "RunOut", "CrushEnergy"]
 
 
 def default_label(item, k: int) -> str:
-    if getattr(item, "label", None):
-        return item.label
-    if isinstance(item, Observe):
-        return f"observe {item.output}"
-    if isinstance(item, Bounds):
-        return f"bounds {item.output}"
-    if isinstance(item, RunOut):
-        return f"runout{item.vehicle}"
-    return "crush_energy"
+    """The item's own label, else its kind's (``default_label`` of each dataclass)."""
+    return item.label or item.default_label()
 
 
 @dataclass
@@ -253,12 +258,15 @@ def evidence_list(evidence) -> list:
 
 
 def _normalized(item):
-    """``item`` with its plain numbers as floats: what compiles to the same core items, so that
-    the problem's digest (a checkpoint's fingerprint) does not depend on writing 7 or 7.0."""
+    """``item`` with its top-level plain numbers as floats: what compiles to the same core
+    items, so that the problem's digest (a checkpoint's fingerprint) does not depend on
+    writing ``value=7`` or ``value=7.0``. Only crashmc's own kinds are rewritten."""
+    if type(item) not in KINDS:
+        return item
     changes = {
         f.name: float(v)
         for f in fields(item)
-        if isinstance(v := getattr(item, f.name), numbers.Real) and not isinstance(v, bool) and f.name != "vehicle"
+        if isinstance(v := getattr(item, f.name), numbers.Real) and not isinstance(v, bool) and f.name not in ("vehicle", "label")
     }
     return replace(item, **changes) if changes else item
 
@@ -268,7 +276,7 @@ def compile_evidence(model: str, input_names, output_names, evidence) -> Compile
     evidence inputs."""
     evidence = evidence_list(evidence)
     input_names, output_names = list(input_names), list(output_names)
-    c = Compiled(args=(model, input_names, output_names, [_normalized(e) if isinstance(e, KINDS) else e for e in evidence]))
+    c = Compiled(args=(model, input_names, output_names, [_normalized(e) for e in evidence]))
     labels = set()
     # inputs and outputs come first in a record, so their columns do not depend on the rest
     base = _core.RecordLayout(len(input_names), len(output_names), 0, 0)

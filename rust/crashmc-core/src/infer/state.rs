@@ -77,8 +77,9 @@ impl Smc {
         r.finish()?;
         let fraction = |x: &f64| (0.0..=1.0).contains(x);
         let consistent = fraction(&beta)
+            // sweeps that accept nothing shrink the scale, down to 0 after enough of them
             && scale.is_finite()
-            && scale > 0.0
+            && scale >= 0.0
             && stages <= u64::from(u32::MAX)
             && betas.first() == Some(&0.0)
             && betas.windows(2).all(|w| w[0] <= w[1])

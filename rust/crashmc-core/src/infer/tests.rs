@@ -154,7 +154,7 @@ fn a_restored_state_continues_bit_for_bit() {
     let beta_at = STATE_MAGIC.len() + 8 * 8;
     bad[beta_at..beta_at + 8].copy_from_slice(&2.0f64.to_le_bytes());
     assert!(b.restore(&bad).is_err());
-    // and so are a scale that is not positive and a schedule beyond the temperature
+    // and so are a negative scale and a schedule beyond the temperature
     let mut bad = saved.clone();
     bad[beta_at + 8..beta_at + 16].copy_from_slice(&(-1.0f64).to_le_bytes());
     assert!(b.restore(&bad).is_err());
