@@ -11,9 +11,12 @@ no cycle by itself; it is one when a submodule imports a name of the package bac
 (``import crashmc``, ``from crashmc.mc import Normal``), which then runs on a half-initialised
 package. Any strongly connected set of two or more modules is a cycle and fails.
 
-Layer rules: ``crashmc.cli`` is imported only by itself and ``crashmc.__main__``;
-``crashmc.reference`` (the pure-Python reference of docs/model.md) by no module of the package
-(tests and benches import it).
+Layer rules (``import_graph.CRASHMC_RULES``, all checked by the script's run below):
+``crashmc.cli`` is imported only by itself and ``crashmc.__main__``; ``crashmc.reference`` (the
+pure-Python reference of docs/model.md) by no module of the package (tests and benches import
+it); the figures only by the command line; the case files' modules and the workflow only by
+the command line, the NHTSA case export and each other; the reconstruction front only by the
+command line and the case files' evidence; the drivers only by the two engines' fronts.
 """
 
 from __future__ import annotations

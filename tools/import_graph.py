@@ -221,11 +221,32 @@ def forbidden(graph: Graph, rules: Iterable[tuple[str, Iterable[str]]]) -> list[
     return out
 
 
-#: crashmc's layer rules: the command line is imported by nothing but itself and
-#: ``__main__``; the pure-Python reference (for tests and benches) by nothing in the package
+#: crashmc's layer rules (docs/contributing.md), each (module, who may import it): the command
+#: line is imported by nothing but itself and ``__main__``; the pure-Python reference (for
+#: tests and benches) by nothing in the package; the figures by the command line (and their
+#: deprecated alias); the case files' modules and the workflow by the command line, the NHTSA
+#: case export and each other; the reconstruction front by the command line and the case
+#: files' evidence; the drivers by the two engines' fronts.
+_CASE_SIDE = (
+    "crashmc.cli",
+    "crashmc.nhtsa",
+    "crashmc.workflow",
+    "crashmc.case",
+    "crashmc.case_base",
+    "crashmc.case_checks",
+    "crashmc.case_evidence",
+)
 CRASHMC_RULES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("crashmc.cli", ("crashmc.__main__",)),
     ("crashmc.reference", ()),
+    ("crashmc.figures", ("crashmc.cli", "crashmc.plots")),
+    ("crashmc.workflow", ("crashmc.cli",)),
+    ("crashmc.case", _CASE_SIDE),
+    ("crashmc.case_base", _CASE_SIDE),
+    ("crashmc.case_checks", _CASE_SIDE),
+    ("crashmc.case_evidence", _CASE_SIDE),
+    ("crashmc.infer", ("crashmc.cli", "crashmc.case_evidence")),
+    ("crashmc._drivers", ("crashmc.mc", "crashmc.infer")),
 )
 
 
