@@ -377,17 +377,13 @@ impl Accumulator {
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut w = Writer::new(MAGIC);
         w.word(self.n).word(self.bins as u64).word(self.outputs.len() as u64);
-        self.status_counts.iter().for_each(|&c| {
-            w.word(c);
-        });
+        w.words(&self.status_counts);
         for (k, o) in self.outputs.iter().enumerate() {
             w.floats(&[self.shifts[k], self.ranges[k].0, self.ranges[k].1, o.min, o.max]);
             w.word(o.count).word(o.under()).word(o.over());
             o.sum1.to_bytes(&mut w);
             o.sum2.to_bytes(&mut w);
-            o.hist().iter().for_each(|&c| {
-                w.word(c);
-            });
+            w.words(o.hist());
         }
         w.0
     }
@@ -410,9 +406,7 @@ impl Accumulator {
         let mut acc = Accumulator::new(vec![0.0; k], vec![(0.0, 1.0); k], bins);
         acc.n = n;
         let mut ranges = vec![(0.0, 1.0); k];
-        for c in acc.status_counts.iter_mut() {
-            *c = r.word()?;
-        }
+        r.words_into(&mut acc.status_counts)?;
         for (i, range) in ranges.iter_mut().enumerate() {
             acc.shifts[i] = r.float()?;
             *range = (r.float()?, r.float()?);
@@ -425,9 +419,7 @@ impl Accumulator {
             o.sum2 = ExactSum::from_bytes(&mut r)?;
             let last = o.counts.len() - 1;
             (o.counts[0], o.counts[last]) = (under, over);
-            for c in o.counts[1..last].iter_mut() {
-                *c = r.word()?;
-            }
+            r.words_into(&mut o.counts[1..last])?;
         }
         r.finish()?;
         if !acc.consistent(&ranges) {

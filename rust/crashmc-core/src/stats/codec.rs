@@ -22,6 +22,18 @@ impl Writer {
         });
         self
     }
+    pub fn words(&mut self, ws: &[u64]) -> &mut Self {
+        ws.iter().for_each(|&w| {
+            self.word(w);
+        });
+        self
+    }
+    pub fn wides(&mut self, ws: &[u128]) -> &mut Self {
+        ws.iter().for_each(|&w| {
+            self.wide(w);
+        });
+        self
+    }
     pub fn signed(&mut self, v: i64) -> &mut Self {
         self.0.extend_from_slice(&v.to_le_bytes());
         self
@@ -80,6 +92,13 @@ impl<'a> Reader<'a> {
     }
     pub fn float(&mut self) -> Result<f64, DecodeError> {
         self.take().map(f64::from_le_bytes)
+    }
+    /// Fills `out` with the next words.
+    pub fn words_into(&mut self, out: &mut [u64]) -> Result<(), DecodeError> {
+        out.iter_mut().try_for_each(|w| {
+            *w = self.word()?;
+            Ok(())
+        })
     }
     pub fn floats(&mut self, n: usize) -> Result<Vec<f64>, DecodeError> {
         if self.rest.len() / 8 < n {

@@ -502,17 +502,13 @@ impl WeightedAccumulator {
             w.word(v);
         }
         w.wide(self.total);
-        self.status_counts.iter().for_each(|&c| {
-            w.word(c);
-        });
+        w.words(&self.status_counts);
         self.sum_w2.to_bytes(&mut w);
         for (k, c) in self.columns.iter().enumerate() {
             w.floats(&[self.shifts[k], self.ranges[k].0, self.ranges[k].1, c.min, c.max]);
             c.sum1.to_bytes(&mut w);
             c.sum2.to_bytes(&mut w);
-            c.slots().iter().for_each(|&x| {
-                w.wide(x);
-            });
+            w.wides(&c.slots());
         }
         w.0
     }
@@ -535,9 +531,7 @@ impl WeightedAccumulator {
         let mut acc = WeightedAccumulator::new(vec![0.0; k], vec![(0.0, 1.0); k], bins);
         (acc.n, acc.positive, acc.largest, acc.saturated) = (n, positive, largest, saturated);
         acc.total = r.wide()?;
-        for c in acc.status_counts.iter_mut() {
-            *c = r.word()?;
-        }
+        r.words_into(&mut acc.status_counts)?;
         acc.sum_w2 = ExactSum::from_bytes(&mut r)?;
         for i in 0..k {
             acc.shifts[i] = r.float()?;
