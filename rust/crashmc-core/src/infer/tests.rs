@@ -45,17 +45,22 @@ pub(crate) fn problem(dv1: f64, sd: f64, runout: bool) -> Problem {
     Problem::new(prior, aux, items, ok).unwrap()
 }
 
+/// Tempers `smc` to β = 1 at an ESS fraction of 0.5, `moves` sweeps a stage.
+fn temper(smc: &mut Smc, moves: usize) {
+    while smc.beta < 1.0 {
+        let beta = smc.next_beta(0.5);
+        smc.reweight(beta);
+        if beta < 1.0 {
+            smc.resample();
+            smc.moves(moves);
+        }
+    }
+}
+
 fn tempered(threads: usize) -> Smc {
     crate::batch::install(Some(threads), || {
         let mut smc = Smc::new(problem(6.5, 0.25, true), 2048, 8, 3).unwrap();
-        while smc.beta < 1.0 {
-            let beta = smc.next_beta(0.5);
-            smc.reweight(beta);
-            if beta < 1.0 {
-                smc.resample();
-                smc.moves(3);
-            }
-        }
+        temper(&mut smc, 3);
         smc
     })
     .unwrap()
@@ -178,14 +183,7 @@ fn log_evidence_of_an_observed_input_matches_the_closed_form() {
     let v1 = MomentumInput::NAMES.iter().position(|x| *x == "v1").unwrap();
     p.items = vec![Item::Observe { col: Column::Input(v1), value: 20.0, sd: 0.5 }];
     let mut smc = Smc::new(p, 8192, 16, 2).unwrap();
-    while smc.beta < 1.0 {
-        let beta = smc.next_beta(0.5);
-        smc.reweight(beta);
-        if beta < 1.0 {
-            smc.resample();
-            smc.moves(5);
-        }
-    }
+    temper(&mut smc, 5);
     let s2: f64 = 9.0 + 0.25;
     let exact = (0.5 / s2.sqrt()).ln() - 0.5 * 49.0 / s2;
     let z: Vec<f64> = smc.log_z.clone();
