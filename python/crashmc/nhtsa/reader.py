@@ -34,6 +34,7 @@ import numpy as np
 
 from crashmc import units
 from crashmc.errors import InputError
+from crashmc.nhtsa import records
 from crashmc.nhtsa.records import (
     _MODEL_FACE,
     NOT_RECORDED,
@@ -55,28 +56,9 @@ from crashmc.nhtsa.records import (
 )
 from crashmc.nhtsa.shipped import resolve
 
-__all__ = [
-    "NhtsaFormatError",
-    "ChannelUnavailableError",
-    "NhtsaWarning",
-    "FlaggedChannelWarning",
-    "CrushProfileWarning",
-    "CrashTestInfo",
-    "DamageCode",
-    "CrushProfile",
-    "VehicleRecord",
-    "BarrierRecord",
-    "ChannelRecord",
-    "ChannelData",
-    "CrashTest",
-    "read_test",
-    "parse_header",
-    "parse_channel",
-    "decode_damage_code",
-    "sae_to_model",
-    "NOT_RECORDED",
-    "UNIT_FACTORS",
-]
+# the records' names (crashmc.nhtsa.records) are importable from here too
+__all__ = ["CrashTest", "read_test", "parse_header", "parse_channel"]
+__all__ += records.__all__
 
 _SECTIONS = ("EV5", "TEST", "VEHICLE", "BARRIER", "OCCUPANT", "RESTRAINT", "INSTRUMENTATION", "END")
 _SECTION_RE = re.compile(r"^-{3,}\s*([A-Z0-9]+)\s*-{3,}\s*$")
