@@ -21,6 +21,7 @@ import subprocess
 import sys
 import warnings
 
+import infer_example  # tools/, beside this script: the both-methods reconstruction's prior
 import numpy as np
 
 import crashmc
@@ -149,23 +150,7 @@ def reconstructions() -> dict:
         {("A1", "B1"): ex[("A1", "B1")], ("A2", "B2"): ex[("A2", "B2")]},
         rel_sd=0.10,
     )
-    cprior = dict(
-        m1=ex["m1"],
-        m2=ex["m2"],
-        k1=ex["k1"],
-        k2=ex["k2"],
-        x1=0.0,
-        y1=1.6,
-        x2=0.1,
-        y2=1.5,
-        theta=ex["theta"],
-        v1=mc.Uniform(2.0, 30.0),
-        v2=mc.Uniform(2.0, 30.0),
-        theta_n=mc.Normal(0.4, 0.1),
-        e=ex["e"],
-        omega2=ex["omega2"],
-    )
-    out["crush_energy"] = posterior(infer.run("momentum", cprior, [crush], n=400_000, seed=24, warn=False))
+    out["crush_energy"] = posterior(infer.run("momentum", infer_example.prior(), [crush], n=400_000, seed=24, warn=False))
     return out
 
 
