@@ -12,6 +12,16 @@ import numpy as np
 import pytest
 
 from crashmc import units as u
+from crashmc import _core
+from crashmc.results import Crash3Result, EnergyResult, MomentumResult, NondimResult
+
+#: each result class and the core's output names its columns must be
+RESULT_OUTPUTS = [
+    (MomentumResult, _core.MOMENTUM_OUTPUTS),
+    (EnergyResult, _core.ENERGY_OUTPUTS),
+    (Crash3Result, _core.CRASH3_OUTPUTS),
+    (NondimResult, _core.NONDIM_OUTPUTS),
+]
 
 #: the repository's tools/: scripts kept outside the package (calibration, the both-methods
 #: example, the validation report) that tests import to check them

@@ -11,24 +11,16 @@ import pytest
 
 import crashmc
 from crashmc import _core, units as u
-from crashmc.results import Crash3Result, EnergyResult, MomentumResult, NondimResult
+from crashmc.results import MomentumResult
 
-from conftest import CRASH3_KW, PROFILE, random_momentum_inputs
+from conftest import CRASH3_KW, PROFILE, RESULT_OUTPUTS, random_momentum_inputs
 
 
 def _fields(cls):
     return [f.name for f in dataclasses.fields(cls) if f.name != "warnings"]
 
 
-@pytest.mark.parametrize(
-    "cls, names",
-    [
-        (MomentumResult, _core.MOMENTUM_OUTPUTS),
-        (EnergyResult, _core.ENERGY_OUTPUTS),
-        (Crash3Result, _core.CRASH3_OUTPUTS),
-        (NondimResult, _core.NONDIM_OUTPUTS),
-    ],
-)
+@pytest.mark.parametrize("cls, names", RESULT_OUTPUTS)
 def test_result_fields_equal_core_columns(cls, names):
     assert _fields(cls) == list(names) + ["status"]
 

@@ -9,20 +9,14 @@ from crashmc import _core
 from crashmc.cli.commands import SPEED_ROWS
 from crashmc.cli.report import FIELDS, SOLVE_ROWS
 from crashmc.mc.plan import DEFAULT_OUTPUTS, MODELS, RATIO_FORMS, RECONSTRUCTION_OUTPUTS, core_model
-from crashmc.results import Crash3Result, EnergyResult, MomentumResult, NondimResult, columns
+from crashmc.results import columns
+
+from conftest import RESULT_OUTPUTS
 
 MODES = {"crash3": ["front/front"], "energy": ["pinned", "sideswipe"], "momentum": list(RATIO_FORMS)}
 
 
-@pytest.mark.parametrize(
-    "cls, names",
-    [
-        (MomentumResult, _core.MOMENTUM_OUTPUTS),
-        (EnergyResult, _core.ENERGY_OUTPUTS),
-        (Crash3Result, _core.CRASH3_OUTPUTS),
-        (NondimResult, _core.NONDIM_OUTPUTS),
-    ],
-)
+@pytest.mark.parametrize("cls, names", RESULT_OUTPUTS)
 def test_result_columns_are_the_cores(cls, names):
     assert columns(cls) == [*names, "status"]
 
