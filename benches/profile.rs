@@ -13,7 +13,7 @@
 //! Prints a checksum so that the work cannot be optimized away.
 
 use crashmc_core::batch;
-use crashmc_core::infer::weighted::WeightedRun;
+use crashmc_core::infer::weighted::{Proposals, WeightedRun};
 use crashmc_core::infer::{Column, Item, Problem, Smc};
 use crashmc_core::kernel::status::Status;
 use crashmc_core::kernel::Col;
@@ -98,6 +98,17 @@ fn infer_problem(particles: usize) -> Smc {
     let mut smc = Smc::new(Problem::new(prior, aux, items, ok).expect("a problem"), particles, 16, 7).expect("particles");
     smc.reweight(1.0);
     smc
+}
+
+/// The record columns infer.run follows for bench_infer.py's problem: the uncertain inputs,
+/// the reconstruction's outputs and those the run-out reads.
+fn followed_columns(problem: &Problem) -> Vec<usize> {
+    let ni = problem.n_inputs();
+    let mut columns: Vec<usize> =
+        ["v1", "v2", "theta_n"].iter().map(|v| MomentumInput::NAMES.iter().position(|x| x == v).expect("an input")).collect();
+    let followed = ["delta_v1", "delta_v2", "energy_loss", "pdof_x", "v2x_after", "v2y_after"];
+    columns.extend(followed.iter().map(|o| ni + MomentumOutput::NAMES.iter().position(|x| x == o).expect("an output")));
+    columns
 }
 
 fn main() {
@@ -193,14 +204,19 @@ fn main() {
                     _ => {}
                 }
             }
-            let ni = problem.n_inputs();
-            let inputs: Vec<usize> =
-                ["v1", "v2", "theta_n"].iter().map(|v| MomentumInput::NAMES.iter().position(|x| x == v).expect("an input")).collect();
-            // as infer.run: the reconstruction's outputs and those the run-out reads
-            let followed = ["delta_v1", "delta_v2", "energy_loss", "pdof_x", "v2x_after", "v2y_after"];
-            let mut columns = inputs;
-            columns.extend(followed.iter().map(|o| ni + MomentumOutput::NAMES.iter().position(|x| x == o).expect("an output")));
-            let s = WeightedRun::new(problem, columns, 7, n as u64, 4096, 8192, 256).expect("a weighted run");
+            let columns = followed_columns(&problem);
+            let s = WeightedRun::new(problem, columns, 7, n as u64, 4096, 8192, 256, Proposals::Prior).expect("a weighted run");
+            let acc = s.run(0..s.n_blocks());
+            acc.mean(0)
+        }
+        "fitted" => {
+            // the weighted engine with proposals from a mixture fitted to the tight evidence's
+            // particles at β = 1 (the "infer" workload's), following the weighted workload's
+            // columns
+            let smc = infer_problem(16384);
+            let q = smc.fit_proposal().expect("a fit");
+            let columns = followed_columns(&smc.problem);
+            let s = WeightedRun::new(smc.problem, columns, 7, n as u64, 4096, 8192, 256, Proposals::Fitted(q)).expect("a fitted run");
             let acc = s.run(0..s.n_blocks());
             acc.mean(0)
         }
@@ -221,7 +237,7 @@ fn main() {
             smc.moves(sweeps);
             smc.ll(0) + smc.ll(16383)
         }
-        other => panic!("unknown kernel {other}: momentum, energy, crash3, mc, normals, accum, waccum, infer, weighted or forward"),
+        other => panic!("unknown kernel {other}: momentum, energy, crash3, mc, normals, accum, waccum, infer, weighted, fitted or forward"),
     })
     .expect("a thread pool");
     println!("{kernel} {n}: checksum {checksum}");

@@ -176,11 +176,13 @@ def test_summary_exports_and_samples():
 
 def test_contradicting_runout_is_flagged_and_collapses_the_prior_ess():
     # vehicle 2 sliding 90 m on dry asphalt needs ~35 m/s after impact: far beyond what the crush allows
+    # the latent distance absorbs part of it (pulled from 90 m to about 75 m), so the run is
+    # flagged by the simulated evidence, whatever the check shows
     ev = [infer.RunOut(2, distance=mc.Normal(90.0, 1.0), drag=mc.Normal(0.7, 0.03), speed_sd=0.5)]
-    with pytest.warns(infer.ReconstructionWarning, match="contradicts"):
+    with pytest.warns(infer.ReconstructionWarning, match="less likely than the model's own"):
         post = infer.run("crash3", example_inputs(), ev, n=200_000, seed=1)
-    assert post.contradiction and not post.ok
-    assert any(c.flagged for c in post.checks)
+    assert post.flagged and not post.ok and {"low_evidence", "prior_ess_collapse"} <= set(post.flags())
+    assert post.pulling == "runout2"
     assert post.prior_ess < 2.0
     ok = infer.run(
         "crash3",
@@ -291,7 +293,7 @@ def test_shipped_reconstruction_case_runs_from_the_command_line(tmp_path, capsys
     lo, mid, hi = doc["quantities"]["v1"]["posterior"]
     plo, _, phi = doc["quantities"]["v1"]["prior"]
     assert hi - lo < 0.5 * (phi - plo)
-    assert doc["engine"] == "tempered"
+    assert doc["engine"] == "fitted" and doc["evaluations"] == 100_000
 
 
 def test_weak_evidence_case_runs_the_weighted_engine_from_the_command_line(tmp_path, capsys):

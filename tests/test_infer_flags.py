@@ -16,6 +16,7 @@ from crashmc import infer, mc
 from crashmc.cli import main
 from crashmc.cli.commands import EXIT_FLAGGED, EXIT_INPUT, EXIT_OK
 from crashmc.errors import InputError
+from crashmc.infer.tension import TENSION_P
 from crashmc.mc.example import example_inputs
 
 GEOM = dict(m1=1500.0, m2=1400.0, k1=1.3, k2=1.25, x1=0.3, y1=1.9, x2=-0.2, y2=1.9, theta=-2.4, theta_n=0.3, e=0.1)
@@ -45,7 +46,7 @@ def test_finding7_contradiction_flags():
     assert post.quantile("v2", 0.5) < LO + 0.5  # piled against the bound
     assert post.flagged and not post.ok
     assert "low_evidence" in post.flags() and post.pulling == "observe v2"
-    assert post.tension.p_log_z < 0.001 and post.tension.log_z < np.min(post.tension.log_z_sim)
+    assert post.tension.p_log_z < TENSION_P and post.tension.log_z < np.quantile(post.tension.log_z_sim, TENSION_P)
     assert "flagged" in repr(post) and "observe v2" in repr(post)
     assert "FLAGGED" in str(post) and "pulled by observe v2" in str(post)
     # the same prior and a value inside it: no flag

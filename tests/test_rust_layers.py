@@ -6,7 +6,8 @@ code (``crate::x``, ``super::super::x``, groups ``crate::{x, y::z}`` expanded, r
 the root resolved: ``crate::Status`` is the kernel's) must name its own layer or one below;
 comments, doc comments and strings aside (rustdoc links may point anywhere). Inside ``infer``
 the modules are ordered too: ``evidence`` ← ``problem`` ← (``sweep``, ``weighted``) ← ``smc``
-← ``state``, and ``temper`` uses none of them; a name ``infer/mod.rs`` re-exports counts as a
+← ``state``, ``proposal`` below ``weighted`` and ``smc``, and ``temper`` and ``proposal`` use
+none of them; a name ``infer/mod.rs`` re-exports counts as a
 use of the module it comes from (an inline ``mod tests``'s ``super`` is its own file).
 """
 
@@ -27,11 +28,12 @@ INFER = {
     "problem": {"evidence"},
     "sweep": {"evidence", "problem"},
     "temper": set(),
-    "weighted": {"evidence", "problem", "tests"},  # its tests share infer/tests.rs's problem
-    "smc": {"evidence", "problem", "sweep", "temper"},
+    "proposal": set(),
+    "weighted": {"evidence", "problem", "proposal", "tests"},  # its tests share infer/tests.rs's problem
+    "smc": {"evidence", "problem", "sweep", "temper", "proposal"},
     "state": {"smc", "temper"},
-    "tests": {"evidence", "problem", "sweep", "temper", "smc", "state", "weighted", "*"},
-    "mod": {"evidence", "problem", "sweep", "temper", "smc", "state", "weighted", "tests"},
+    "tests": {"evidence", "problem", "sweep", "temper", "proposal", "smc", "state", "weighted", "*"},
+    "mod": {"evidence", "problem", "sweep", "temper", "proposal", "smc", "state", "weighted", "tests"},
 }
 _STRING = re.compile(r'"(?:\\.|[^"\\])*"')
 _COMMENT = re.compile(r"//[^\n]*")

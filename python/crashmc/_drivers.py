@@ -15,6 +15,7 @@ fingerprint the run it belongs to, the digest catches any damage before the body
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import signal
 import struct
@@ -228,12 +229,16 @@ def run_local(
     kind: CheckpointKind,
     desc: str,
     run_blocks: Optional[Callable[[int, int], Any]] = None,
+    until: Optional[Callable[[Any], bool]] = None,
 ):
     """Runs ``study``'s blocks a few at a time (see the module's docstring). ``plan`` gives n,
     block_size and fingerprint; ``decode`` reads the accumulator's bytes, ``kind`` is the
     checkpoint's, ``desc`` the progress bar's label; ``run_blocks(start, end)`` runs a call's
-    blocks (default: ``study.run`` on this machine). Returns the accumulator, whether every
-    block ran, and the block a checkpoint resumed the run at (None without one)."""
+    blocks (default: ``study.run`` on this machine). With ``until``, the run stops at the first
+    of :func:`stop_blocks`' boundaries where ``until(accumulator)`` is true: boundaries that
+    depend on the number of blocks alone, so where it stops does not depend on the threads or
+    the calls. Returns the accumulator, whether the run is complete (every block ran, or
+    ``until`` stopped it), and the block a checkpoint resumed the run at (None without one)."""
     if run_blocks is None:
 
         def run_blocks(start: int, end: int):
@@ -251,9 +256,11 @@ def run_local(
     # second.
     per_call = blocks_per_call or _core.thread_count(threads) * max(1, SAMPLES_PER_THREAD_CALL // plan.block_size)
     initial = acc.n if acc is not None else 0
+    stops = [b for b in stop_blocks(n_blocks) if b > start] if until is not None else []
+    stopped = False
     with progress_loop(progress, total=plan.n, initial=initial, unit="samples", desc=desc) as loop:
-        while start < n_blocks and not loop.interrupted:
-            end = min(start + per_call, n_blocks)
+        while start < n_blocks and not loop.interrupted and not stopped:
+            end = min(start + per_call, n_blocks, *stops[:1])
             part = run_blocks(start, end)
             if acc is None:
                 acc = part
@@ -263,7 +270,25 @@ def run_local(
             if path is not None:
                 kind.save(path, plan.fingerprint, struct.pack("<Q", start) + acc.to_bytes())
             loop.update(part.n)
-    return (acc if acc is not None else study.empty()), start >= n_blocks, resumed
+            if stops and end == stops[0]:
+                stops.pop(0)
+                stopped = until is not None and bool(until(acc))
+    return (acc if acc is not None else study.empty()), start >= n_blocks or stopped, resumed
+
+
+#: Growth between two blocks at which a run with a stopping rule checks it.
+STOP_GROWTH = 1.19
+
+
+def stop_blocks(n_blocks: int) -> list:
+    """The blocks after which a run with a stopping rule checks it: 1, 2, 3, … growing by
+    :data:`STOP_GROWTH` (so a run stops at most about 19 % beyond the first block count that
+    meets the rule), and the last."""
+    out, b = [], 1
+    while b < n_blocks:
+        out.append(b)
+        b = max(b + 1, math.ceil(b * STOP_GROWTH))
+    return out + [n_blocks]
 
 
 # ---- Dask ------------------------------------------------------------------------------------

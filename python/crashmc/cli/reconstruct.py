@@ -8,7 +8,7 @@ import argparse
 import json
 import re
 import sys
-from typing import Any
+from typing import Any, Optional
 
 try:
     import tomllib
@@ -34,8 +34,39 @@ def add_parser(subparsers, common_parent: argparse.ArgumentParser) -> argparse.A
         out="the figures (PNG and SVG)",
         report=False,
     )
+    p.add_argument(
+        "--precision",
+        nargs="+",
+        metavar="NAME=SE",
+        help="stop once the standard errors of each named quantity's 5/50/95 %% quantiles and mean are at most SE, "
+        "a value with its unit as in a case file (e.g. --precision 'v1=0.1 mph' 'v2=0.1 mph'); "
+        "at most the samples are spent",
+    )
     p.set_defaults(func=cmd_reconstruct)
     return p
+
+
+def precision_arg(items) -> Optional[dict[str, float]]:
+    """``--precision NAME=SE ...`` in SI: each SE a quantity with its unit (a bare number
+    for dimensionless quantities), as a case file writes it."""
+    from crashmc.case_base import parse_quantity
+    from crashmc.cli import report
+    from crashmc.errors import InputError
+
+    if not items:
+        return None
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        name, value = name.strip(), value.strip()
+        if not sep or not name or not value:
+            raise InputError("--precision", "takes NAME=SE items, e.g. 'v1=0.1 mph'", item)
+        kind = report.kind_of(name)
+        try:
+            out[name] = parse_quantity(value if kind != "dimensionless" else float(value), kind, f"--precision {name}")
+        except ValueError as exc:
+            raise InputError(f"--precision {name}", str(exc), value, show_value=False) from None
+    return out
 
 
 def items_from_case(case) -> list:
@@ -159,10 +190,19 @@ def cmd_reconstruct(args) -> int:
     from crashmc.plausibility import screened
 
     kw = run_kwargs(args)
+    precision = precision_arg(getattr(args, "precision", None))
     try:
         # the case's fields were screened by their case-file names when it was loaded
         post = screened(infer.run)(
-            model, inputs, items_from_case(case), n=n, seed=seed, threads=getattr(args, "threads", None), warn=False, **kw
+            model,
+            inputs,
+            items_from_case(case),
+            n=n,
+            seed=seed,
+            threads=getattr(args, "threads", None),
+            warn=False,
+            precision=precision,
+            **kw,
         )
     except InputError as exc:
         raise case_error(case, exc) from None
@@ -186,6 +226,7 @@ def cmd_reconstruct(args) -> int:
             "units": system,
             "evaluations": post.evals,
             "engine": post.engine,
+            "precision_reached": post.info.get("precision_reached"),
             "ess": post.ess,
             "prior_ess": post.prior_ess,
             "log_evidence": post.log_evidence,

@@ -25,6 +25,7 @@ simulates, a posterior pressed against a bound of its prior) is a warning and a 
 
 from __future__ import annotations
 
+import math
 import os
 import warnings
 from collections.abc import Mapping
@@ -44,7 +45,6 @@ from crashmc.infer.evidence import compile_evidence, evidence_list
 from crashmc.infer.posterior import CHECK_TAIL, Check, Posterior, weighted_quantile
 from crashmc.infer.tempered import (
     MAX_PARTICLES,
-    TARGET_ESS,
     build,
     core_problem,
     dask_sweeps,
@@ -56,7 +56,7 @@ from crashmc.infer.tempered import (
     rejuvenate,
     temper,
 )
-from crashmc.infer.tension import Tension, assess
+from crashmc.infer.tension import TEST_ROWS, Tension, assess
 from crashmc.infer.weighted import WEIGHTED_KEEP, WeightedPlan, run_weighted
 from crashmc.mc.plan import DEFAULT_ACCEPT, MODELS, RECONSTRUCTION_OUTPUTS, make_plan, status_codes
 
@@ -93,6 +93,8 @@ def run(
     islands: Optional[int] = None,
     accept=DEFAULT_ACCEPT,
     outputs=None,
+    precision: Optional[Mapping[str, float]] = None,
+    proposals: str = "auto",
     warn: bool = True,
     engine: Any = None,
 ) -> Posterior:
@@ -109,11 +111,21 @@ def run(
     * ``checkpoint``: a file that receives the particle system after every tempering stage
       (the weighted engine: its statistics after every call, or round of Dask tasks); a run
       that finds one (of the same reconstruction) continues from it to the same bits.
-    * ``particles``: the size of the particle system (default n/64 in [512, 65536], a multiple
-      of 256); ``islands``: independent particle systems it is split into (default 16), whose
-      spread gives every Monte Carlo error. With weak evidence (the prior proposals keep half
-      their ESS at the posterior) the rest of the budget goes to the weighted engine
-      (``Posterior.weighted``); fixing ``particles`` keeps the tempered engine.
+    * ``particles``: the size of the tempered particle system (default n/512 in [1024, 16384],
+      n/64 in [512, 65536] for ``proposals="moves"``; a multiple of 256); ``islands``:
+      independent particle systems it is split into (default 16), whose spread gives the
+      tempered engine's Monte Carlo errors.
+    * ``proposals``: what the budget left at β = 1 is spent on: ``"prior"`` (the forward
+      engine's proposals weighted in place, without tempering), ``"fitted"`` (importance
+      sampling from a defensive Gaussian mixture fitted to the tempered particles),
+      ``"moves"`` (Metropolis sweeps of the tempered system) or ``"auto"`` (default: the one of
+      the largest predicted effective samples per second, docs/reconstruction.md). The
+      weighted engines' statistics are ``Posterior.weighted``.
+    * ``precision``: ``{name: se}`` (SI, as every value here) stops the run once the standard
+      errors of each named quantity's 5, 50 and 95 % quantiles and mean are at most ``se``
+      (checked at block counts fixed in advance, so the bits do not depend on the threads);
+      a run that spends ``n`` first warns. ``Posterior.evals`` says what was spent, and
+      ``info["precision_reached"]`` whether it was reached. Without it, a run spends ``n``.
     * ``accept``: statuses admitted to the posterior (default as mc.run: ok, ill_conditioned).
     * ``outputs``: the outputs the weighted engine follows over every proposal, besides the
       uncertain inputs and the outputs the evidence reads (default
@@ -152,9 +164,12 @@ def run(
                 "outputs", f"{unknown[0]!r} is not an output of {model} ({', '.join(output_names)})", show_value=False
             )
     codes = status_codes(accept)
-    fixed = particles is not None
+    if proposals not in PROPOSALS:
+        raise InputError("proposals", f"must be one of {', '.join(PROPOSALS)}", proposals)
+    targets = precision_targets(precision, input_names + output_names + list(compiled.aux_names))
+    followed = tuple(followed) + tuple(k for k in targets if k in output_names and k not in followed)
     if particles is None:
-        particles = default_particles(int(n))
+        particles = default_particles(int(n), moves=proposals == "moves")
     if isinstance(particles, bool) or not isinstance(particles, (int, np.integer)) or not 64 <= particles <= MAX_PARTICLES:
         raise InputError("particles", f"must be a whole number in [64, {MAX_PARTICLES}]", particles)
     islands = default_islands(int(particles)) if islands is None else islands
@@ -165,13 +180,25 @@ def run(
     problem = core_problem(*spec)
     r = build(problem, particles=particles, islands=islands, seed=seed, threads=threads)
     path = None if checkpoint is None else Path(checkpoint)
-    if not fixed and r.ess_fraction_at(1.0) >= TARGET_ESS and n >= 4 * particles:
-        # weak evidence: the forward engine's proposals weighted in place carry it
-        post = _weighted(
-            spec, problem, r, followed, n=n, seed=seed, threads=threads, client=client, progress=progress, checkpoint=path
-        )
+    ctx = _Context(spec, problem, followed, targets, n=n, seed=seed, threads=threads, client=client, progress=progress)
+    # the prior draw's effective fraction at β = 1 (over all its particles: an island's ESS
+    # of 1 would be a fraction of 1/island size, not an efficiency)
+    prior_fraction = _ess_of_log(r.records()[:, problem.layout.log_likelihood]) / particles
+    # the fitted proposals' best case: every proposal but the defensive share effective
+    best_fitted = _core.predicted_rates(prior_fraction, 1.0 - _core.DEFENSIVE, r.dim, 0.0)
+    weighted_room = n >= 4 * particles
+    if weighted_room and (proposals == "prior" or (proposals == "auto" and best_fitted["prior"] >= best_fitted["fitted"])):
+        post = _weighted(ctx, r, checkpoint=path, choice={"choice": "prior", "prior_fraction": prior_fraction})
     else:
-        post = _tempered(spec, r, n=n, seed=seed, client=client, threads=threads, progress=progress, checkpoint=path)
+        post = _tempered(ctx, r, proposals=proposals, prior_fraction=prior_fraction, checkpoint=path)
+    if targets:
+        post.info["precision_reached"] = reached = all(_errors_below(post, k, v) for k, v in targets.items())
+        if not reached:
+            worst = max(targets, key=lambda k: _worst_error(post, k) / targets[k])
+            post.warnings.append(
+                f"the precision asked for was not reached within n = {n:,} evaluations: {worst}'s largest "
+                f"standard error is {_worst_error(post, worst):.4g} against {targets[worst]:.4g}; increase n"
+            )
     post.plausibility_warnings = list(doubtful)
     if warn:
         for w in post.warnings:
@@ -179,68 +206,241 @@ def run(
     return post
 
 
-def _tempered(spec, r, *, n, seed, client, threads, progress, checkpoint) -> Posterior:
+#: What the budget left at β = 1 can be spent on (``run``'s ``proposals``).
+PROPOSALS = ("auto", "prior", "fitted", "moves")
+#: The quantiles whose standard errors ``precision`` bounds (with the mean's).
+PRECISION_QUANTILES = (0.05, 0.5, 0.95)
+#: A fitted proposal whose kept proposals' effective fraction is below this is not used, as a
+#: fit that poor (under 1 effective proposal in 10^4) is not a reliable measure of itself.
+MIN_FITTED_FRACTION = 1e-4
+
+
+def precision_targets(precision, names: list) -> dict:
+    """``precision`` checked: a mapping of quantity names to positive finite standard errors."""
+    if precision is None:
+        return {}
+    if not isinstance(precision, Mapping) or not precision:
+        raise InputError("precision", "must be a mapping of quantity names to standard errors, e.g. {'v1': 0.05}", precision)
+    out = {}
+    for k, v in precision.items():
+        if k not in names:
+            raise InputError(
+                f"precision[{k!r}]", f"is not an input, output or evidence input ({', '.join(names)})", show_value=False
+            )
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not (math.isfinite(v) and v > 0):
+            raise InputError(f"precision[{k!r}]", "must be a finite standard error > 0 (SI units)", v)
+        out[k] = float(v)
+    return out
+
+
+def _errors(post, name: str) -> list:
+    return [float(post.mean_se(name)), *np.atleast_1d(post.quantile_se(name, PRECISION_QUANTILES)).tolist()]
+
+
+def _worst_error(post, name: str) -> float:
+    e = _errors(post, name)
+    return math.inf if any(not math.isfinite(x) for x in e) else max(e)
+
+
+def _errors_below(post, name: str, target: float) -> bool:
+    return _worst_error(post, name) <= target
+
+
+class _Context:
+    """What every engine of one run shares: the problem (``spec`` = plan, compiled evidence,
+    admitted codes; ``problem`` the core's), the followed outputs, the precision targets, the
+    budget, seed and how to run."""
+
+    def __init__(self, spec, problem, followed, targets, *, n, seed, threads, client, progress):
+        self.spec, self.problem, self.followed, self.targets = spec, problem, followed, targets
+        self.n, self.seed, self.threads, self.client, self.progress = n, seed, threads, client, progress
+
+
+def _tempered(ctx: _Context, r, *, proposals: str, prior_fraction: float, checkpoint) -> Posterior:
     """Tempers the particle system ``r`` to the posterior, then spends what is left of ``n`` on
-    kept sweeps at β = 1."""
+    fitted proposals or kept sweeps at β = 1, whichever ``proposals`` names or (auto) is
+    predicted to give the more effective samples per second."""
+    spec, n, seed = ctx.spec, ctx.n, ctx.seed
     prior = r.records()
-    sweep = local_sweeps(threads) if client is None else dask_sweeps(client, spec)
+    sweep = local_sweeps(ctx.threads) if ctx.client is None else dask_sweeps(ctx.client, spec)
     fp = "" if checkpoint is None else fingerprint(spec, n=n, particles=r.particles, islands=r.islands, seed=seed)
-    info = temper(r, n=n, sweep=sweep, progress=progress, checkpoint=checkpoint, fp=fp)
+    info = temper(r, n=n, sweep=sweep, progress=ctx.progress, checkpoint=checkpoint, fp=fp)
+    acceptance = info["acceptance"][-1] if info["acceptance"] else 0.0
+    choice: dict[str, Any] = {"prior_fraction": prior_fraction}
+    extra = max(0, TEST_ROWS - r.particles)  # the simulated-evidence test's prior draw
+    left = n - r.evals - extra
+    if not info["budget_exhausted"] and proposals in ("auto", "fitted") and left >= 4 * MIN_KEEP:
+        q = r.fit_proposal(ctx.threads)
+        if q is not None:
+            fitted = _fitted_run(ctx, q, left)
+            kept_lw = fitted[1].kept_log_weights()
+            fraction = _ess_of_log(kept_lw) / len(kept_lw)
+            rates = _core.predicted_rates(prior_fraction, fraction, r.dim, acceptance)
+            choice.update(rates=rates, fitted_fraction=fraction, components=len(q.weights))
+            best = max(rates, key=rates.__getitem__)
+            if proposals == "fitted" or (best == "fitted" and fraction >= MIN_FITTED_FRACTION):
+                choice["choice"] = "fitted"
+                if extra:
+                    more = build(ctx.problem, particles=extra, islands=1, seed=_prior_seed(seed), threads=ctx.threads)
+                    prior = np.concatenate([prior, more.records()])
+                wpath = None if checkpoint is None else checkpoint.with_name(checkpoint.name + ".fitted")
+                return _weighted_posterior(ctx, fitted, info, choice, prior=prior, r=r, checkpoint=wpath, extra=extra)
     if info["moves"] and not info["budget_exhausted"]:
-        k = kept_sweeps(r, n=n)
-        if k > 0:
+        sweeps, thin = kept_sweeps(r, n=n)
+        if sweeps >= thin:
+            choice["choice"] = "moves"
             system_w = r.weights()
-            rec, w, island_w = rejuvenate(r, sweeps=k, sweep=sweep, progress=progress)
-            info["kept_sweeps"] = k
+            rec, w, island_w = rejuvenate(r, sweeps=sweeps, thin=thin, sweep=sweep, progress=ctx.progress)
+            info.update(kept_sweeps=sweeps // thin, sweeps_at_posterior=sweeps, thin=thin, **choice)
             return _posterior(spec, rec, w, island_w, prior, info, seed=seed, r=r, system_w=system_w)
+    info.update(choice)
     return _posterior(spec, r.records(), r.weights(), np.exp(r.island_log_weights()), prior, info, seed=seed, r=r)
 
 
-def _weighted(spec, problem, r, followed, *, n, seed, threads, client, progress, checkpoint) -> Posterior:
-    """The weighted engine on the rest of the budget: the first proposals kept whole (the
-    draws, the checks, the prior sample and every other quantity), every proposal folded into
-    the statistics of the uncertain inputs, the ``followed`` outputs and those the evidence
-    reads."""
-    plan, compiled, _ = spec
-    ni, outputs, layout = len(plan.input_names), list(plan.outputs), problem.layout
-    read = set(problem.outputs_read) | {outputs.index(o) for o in followed}
-    columns = [layout.input(i) for i in range(ni)] + [layout.output(k) for k in sorted(read)]
-    keep = int(min(WEIGHTED_KEEP, (n - r.evals) // 2))
-    wp = WeightedPlan(spec, tuple(columns), n=n - r.evals - keep, seed=seed, keep=keep)
-    weighted = wp.study(problem, threads)
-    acc, resumed = run_weighted(wp, weighted, threads=threads, client=client, progress=progress, checkpoint=checkpoint)
-    kept = weighted.kept()
-    ll = kept[:, layout.log_likelihood]
-    w = np.where(np.isfinite(ll), np.exp(np.minimum(ll - weighted.ll_ref, 700.0)), 0.0)
+#: Fewest proposals a weighted run keeps whole.
+MIN_KEEP = 1024
+
+
+def _prior_seed(seed: int) -> int:
+    """The seed of the prior draw that completes a small tempered system's to
+    :data:`TEST_ROWS` crashes (a stream of its own, whatever the system's size)."""
+    return (seed * 0x9E37_79B9_7F4A_7C15 + 0xA24B_AED4_963E_E407) % 2**64
+
+
+def _ess_of_log(lw: np.ndarray) -> float:
+    ok = np.isfinite(lw)
+    if not ok.any():
+        return 0.0
+    w = np.exp(lw[ok] - lw[ok].max())
+    return float(w.sum() ** 2 / (w**2).sum())
+
+
+def _columns(ctx: _Context) -> tuple:
+    """The record columns a weighted run follows: the inputs, the followed outputs and those
+    the evidence reads."""
+    plan = ctx.spec[0]
+    ni, outputs, layout = len(plan.input_names), list(plan.outputs), ctx.problem.layout
+    read = set(ctx.problem.outputs_read) | {outputs.index(o) for o in ctx.followed}
+    return tuple([layout.input(i) for i in range(ni)] + [layout.output(k) for k in sorted(read)])
+
+
+def _fitted_run(ctx: _Context, q, left: int):
+    """The plan and core run of ``left`` evaluations of fitted proposals from ``q``: the first
+    ``keep`` kept whole (evaluated here, the fit's pilot), the rest in blocks."""
+    keep = int(min(WEIGHTED_KEEP, left // 2))
+    wp = WeightedPlan(ctx.spec, _columns(ctx), n=left - keep, seed=ctx.seed, keep=keep, proposal=bytes(q.to_bytes()))
+    return wp, wp.study(ctx.problem, ctx.threads)
+
+
+def _weighted(ctx: _Context, r, *, checkpoint, choice) -> Posterior:
+    """The weighted engine on the forward engine's proposals for the rest of the budget."""
+    keep = int(min(WEIGHTED_KEEP, (ctx.n - r.evals) // 2))
+    wp = WeightedPlan(ctx.spec, _columns(ctx), n=ctx.n - r.evals - keep, seed=ctx.seed, keep=keep)
     info = {"betas": [0.0, 1.0], "acceptance": [], "moves": [], "budget_exhausted": False}
-    info.update(proposals=wp.n, kept=keep)
+    return _weighted_posterior(
+        ctx, (wp, wp.study(ctx.problem, ctx.threads)), info, choice, prior=None, r=r, checkpoint=checkpoint
+    )
+
+
+def _weighted_posterior(ctx: _Context, planned, info, choice, *, prior, r, checkpoint, extra=0) -> Posterior:
+    """Runs a weighted run (``planned`` = plan, core run) and makes its Posterior: the kept
+    proposals are the draws (the checks, and every quantity it does not follow), every
+    proposal folds into the statistics of the followed ones. ``prior`` is the prior draw's
+    records (None: the kept proposals are the prior's own), ``extra`` evaluations beside
+    ``r``'s that drew them."""
+    wp, weighted = planned
+    plan, compiled, _ = ctx.spec
+    outputs = list(plan.outputs)
+    kept = weighted.kept()
+    lw = weighted.kept_log_weights()
+    w = np.where(np.isfinite(lw), np.exp(np.minimum(lw - weighted.ll_ref, 700.0)), 0.0)
+    names = list(plan.input_names) + outputs + list(compiled.aux_names)
+    columns = {names[c]: k for k, c in enumerate(weighted.columns)}
+    engine = "fitted" if weighted.fitted else "weighted"
+    at = _record_columns(ctx.problem.layout, len(plan.input_names), len(outputs), len(compiled.aux_names))
+    draws_of = _draws_factory(names, kept, w, columns, weighted.ll_ref, at, engine=engine)
+    until = None
+    if ctx.targets:
+
+        def until(acc) -> bool:
+            d = draws_of(acc)
+            return all(_errors_below(d, k, v) for k, v in ctx.targets.items())
+
+    acc, resumed = run_weighted(
+        wp, weighted, threads=ctx.threads, client=ctx.client, progress=ctx.progress, checkpoint=checkpoint, until=until
+    )
+    info = dict(info, proposals=int(acc.n), kept=wp.keep, **choice)
     if resumed is not None:
         info["resumed_at_block"] = resumed
-    names = list(plan.input_names) + outputs + list(compiled.aux_names)
-    stats = WeightedStats(acc, {names[c]: k for k, c in enumerate(weighted.columns)}, weighted.ll_ref)
-    evals = r.evals + keep + wp.n
-    return _posterior(spec, kept, w, w, kept, info, seed=seed, weighted=stats, evals=evals)
+    evals = r.evals + extra + wp.keep + int(acc.n)
+    stats = WeightedStats(acc, columns, weighted.ll_ref)
+    return _posterior(
+        ctx.spec,
+        kept,
+        w,
+        w,
+        kept if prior is None else prior,
+        info,
+        seed=ctx.seed,
+        weighted=stats,
+        evals=evals,
+        engine=engine,
+        prior_is_kept=prior is None,
+    )
 
 
-def _posterior(spec, rec, w, island_w, prior, info, *, seed, r=None, system_w=None, weighted=None, evals=None) -> Posterior:
+def _draws_factory(names, kept, w, columns, ll_ref, values_at, *, engine):
+    """The draws a stopping rule reads: the kept proposals' values (record columns
+    ``values_at``) and weights, and the statistics so far."""
+    values = kept[:, values_at]
+
+    def draws_of(acc):
+        return WeightedDraws(names, values, w, stats=WeightedStats(acc, columns, ll_ref), engine=engine)
+
+    return draws_of
+
+
+def _record_columns(layout, ni: int, no: int, na: int) -> list:
+    """The record columns of the ``ni`` inputs, ``no`` outputs and ``na`` evidence inputs, in
+    that order."""
+    return [layout.input(i) for i in range(ni)] + [layout.output(i) for i in range(no)] + [layout.aux(i) for i in range(na)]
+
+
+def _posterior(
+    spec,
+    rec,
+    w,
+    island_w,
+    prior,
+    info,
+    *,
+    seed,
+    r=None,
+    system_w=None,
+    weighted=None,
+    evals=None,
+    engine="weighted",
+    prior_is_kept=False,
+) -> Posterior:
     """The Posterior of records ``rec`` with weights ``w``, ``prior`` the prior sample's
     records: the tempered engine's (``island_w`` the weights within each of ``r``'s islands,
     ``system_w`` the system's at β = 1 when ``rec`` holds kept sweeps) or, with ``weighted``
-    (its statistics), the weighted engine's kept proposals."""
+    (its statistics), a weighted engine's kept proposals (``engine`` "prior" or "fitted";
+    ``prior_is_kept`` when they are the prior's own draws)."""
     plan, compiled, codes = spec
     model, input_names, output_names = plan.model, list(plan.input_names), list(plan.outputs)
     ni, no, na = len(input_names), len(output_names), len(compiled.aux_names)
     k_items = len(compiled.items)
     layout = _core.RecordLayout(ni, no, na, k_items)
     names = input_names + output_names + list(compiled.aux_names)
-    cols = [layout.input(i) for i in range(ni)] + [layout.output(i) for i in range(no)] + [layout.aux(i) for i in range(na)]
+    cols = _record_columns(layout, ni, no, na)
     for k, derived in enumerate(compiled.derived):
         for j, name in enumerate(derived):
             names.append(name)
             cols.append(layout.item_derived(k, j))
     values = rec[:, cols]
     admitted = np.isin(prior[:, layout.status].astype(int), codes) & np.isfinite(prior[:, layout.log_likelihood])
-    if weighted is not None:
+    if prior_is_kept:
         # the weighted engine's kept proposals are prior and posterior draws at once: the
         # rows not admitted weigh 0 in the posterior, so one array serves both
         values[~admitted] = np.nan
@@ -277,12 +477,13 @@ def _posterior(spec, rec, w, island_w, prior, info, *, seed, r=None, system_w=No
             names, values, w, island_weights=island_w, islands=r.islands, log_z=np.asarray(r.log_z), system_weights=system_w
         )
     else:
-        draws = WeightedDraws(names, values, w, stats=weighted)
-        prior_ess = draws.ess  # the proposals are the prior's: their ESS is the run's
+        draws = WeightedDraws(names, values, w, stats=weighted, engine=engine)
+        if prior_is_kept:
+            prior_ess = draws.ess  # the proposals are the prior's: their ESS is the run's
     post = Posterior(
         model=model,
         draws=draws,
-        particles=len(w) if r is None else r.particles,
+        particles=len(w) if r is None or weighted is not None else r.particles,
         prior_values=prior_values,
         prior_ess=prior_ess,
         checks=checks,

@@ -193,14 +193,15 @@ class IslandDraws(_KeptDraws):
 
 
 class WeightedDraws(_KeptDraws):
-    """The weighted engine's draws: the exact statistics ``stats`` of every proposal for the
-    quantities it follows, the kept proposals (``values``, ``weights``) for the others."""
+    """A weighted engine's draws: the exact statistics ``stats`` of every proposal for the
+    quantities it follows, the kept proposals (``values``, ``weights``) for the others;
+    ``engine`` "weighted" (the forward engine's proposals) or "fitted" (a fitted mixture's)."""
 
-    engine = "weighted"
     islands = 1
 
-    def __init__(self, names, values, weights, *, stats: WeightedStats):
+    def __init__(self, names, values, weights, *, stats: WeightedStats, engine: str = "weighted"):
         super().__init__(names, values, weights)
+        self.engine = engine
         self.weighted = stats
         acc = stats.acc
         self.ess = float(acc.ess)
@@ -275,8 +276,8 @@ class WeightedDraws(_KeptDraws):
         if not saturated:
             return []
         return [
-            f"{saturated:,} proposals' likelihood exceeded the reference (the best of the kept "
-            "proposals) by more than a factor of 1024 (e^6.9) and their weights were clamped"
+            f"{saturated:,} proposals' weight exceeded the reference (the best of the kept "
+            "proposals') by more than a factor of 1024 (e^6.9) and their weights were clamped"
         ]
 
     def degenerate(self) -> bool:
@@ -284,6 +285,13 @@ class WeightedDraws(_KeptDraws):
 
     def describe(self, particles: int, prior_ess: float, info: Mapping) -> tuple[str, str, str]:
         n = self._acc.n
+        if self.engine == "fitted":
+            k = info.get("components", 1)
+            return (
+                f"{n:,} proposals from a {k}-component mixture fitted after tempering, {particles:,} kept as draws",
+                f"ESS {self.ess:,.0f} of {n:,} proposals (prior proposals alone: {prior_ess:,.1f})",
+                f"; tempering stages {len(info.get('betas', [])) - 1}",
+            )
         return (
             f"weighted engine: {n:,} proposals weighted in place, {particles:,} kept as draws",
             f"ESS {self.ess:,.0f} of {n:,} proposals",

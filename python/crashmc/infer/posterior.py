@@ -145,8 +145,9 @@ class Posterior:
 
     @property
     def engine(self) -> str:
-        """ "tempered" (sequential Monte Carlo) or "weighted" (the forward engine's proposals
-        weighted in place)."""
+        """ "tempered" (sequential Monte Carlo, with kept sweeps at β = 1), "weighted" (the
+        forward engine's proposals weighted in place) or "fitted" (proposals from a mixture
+        fitted to the tempered posterior)."""
         return self._draws.engine
 
     @property

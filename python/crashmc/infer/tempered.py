@@ -33,11 +33,14 @@ MAX_PARTICLES = 1 << 16
 MIN_PARTICLES = 512
 
 
-def default_particles(n: int) -> int:
-    """n / 64 model evaluations' worth of particles (a tight-evidence reconstruction spends
-    40–60 evaluations a particle), a multiple of 256, in [512, 2^16]."""
-    p = max(MIN_PARTICLES, min(MAX_PARTICLES, n // 64))
-    return max(MIN_PARTICLES, p // 256 * 256)
+def default_particles(n: int, *, moves: bool = False) -> int:
+    """The tempered system's particles, a multiple of 256: n / 512 in [1024, 2^14] when the
+    budget after tempering goes to importance sampling (tempering then costs about a tenth of
+    n or less, and 2^14 particles fit the proposal well); n / 64 in [512, 2^16] when it goes to
+    Metropolis moves (a tight-evidence reconstruction spends 40–60 evaluations a particle)."""
+    lo, hi, per = (MIN_PARTICLES, MAX_PARTICLES, 64) if moves else (2 * MIN_PARTICLES, MAX_PARTICLES // 4, 512)
+    p = max(lo, min(hi, n // per))
+    return max(lo, p // 256 * 256)
 
 
 def default_islands(particles: int) -> int:
@@ -131,34 +134,38 @@ def dask_sweeps(client, spec: tuple, *, tasks_per_worker: int = 2) -> Callable[[
 # ---- draws at β = 1 ---------------------------------------------------------------------------
 
 
-def kept_sweeps(run, *, n: int) -> int:
-    """Sweeps at β = 1 that the rest of the budget ``n`` pays for, with at most
-    :data:`MAX_PARTICLES` records kept in all."""
-    return int(max(0, min((n - run.evals) // run.particles, MAX_PARTICLES // run.particles)))
+def kept_sweeps(run, *, n: int) -> tuple[int, int]:
+    """Sweeps at β = 1 that the rest of the budget ``n`` pays for, and the thinning that keeps
+    at most :data:`MAX_PARTICLES` records in all (every ``thin``-th sweep's)."""
+    sweeps = int(max(0, (n - run.evals) // run.particles))
+    room = max(1, MAX_PARTICLES // run.particles)
+    return sweeps, max(1, -(-sweeps // room))
 
 
 def rejuvenate(
-    run, *, sweeps: int, sweep: Callable[[Any], float], progress: bool = False
+    run, *, sweeps: int, thin: int = 1, sweep: Callable[[Any], float], progress: bool = False
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Resamples the tempered system at β = 1 and keeps the particles after each of
-    ``sweeps`` Metropolis sweeps: every state is a draw of the posterior, so the budget left
+    """Resamples the tempered system at β = 1 and keeps the particles after every ``thin``-th
+    of ``sweeps`` Metropolis sweeps: every state is a draw of the posterior, so the budget left
     after tempering becomes more draws. Returns (records, combined weights, within-island
-    weights), island-major (island g's draws of every sweep together, as the islands'
+    weights), island-major (island g's draws of every kept sweep together, as the islands'
     standard errors need)."""
     g, per = run.islands, run.particles // run.islands
+    kept = sweeps // thin
     run.resample()  # equal weights within each island; islands keep theirs (∝ Ẑ_g)
     w, within_w = run.weights(), np.exp(run.island_log_weights())
-    out = np.empty((g, sweeps, per, run.record_len))  # island-major, filled in place
+    out = np.empty((g, kept, per, run.record_len))  # island-major, filled in place
     with progress_loop(progress, total=sweeps * run.particles, unit="draws", desc="crashmc infer, draws at β = 1") as loop:
         for s in range(sweeps):
             loop.check()
             sweep(run)
-            out[:, s] = run.records().reshape(g, per, -1)
+            if (s + 1) % thin == 0 and (s + 1) // thin <= kept:
+                out[:, (s + 1) // thin - 1] = run.records().reshape(g, per, -1)
             loop.update(run.particles)
-    rec = out.reshape(g * sweeps * per, -1)
+    rec = out.reshape(g * kept * per, -1)
 
-    def per_draw(x):  # a particle's weight shared by its island's draws of every sweep
-        return np.broadcast_to(x.reshape(g, 1, per), (g, sweeps, per)).ravel() / sweeps
+    def per_draw(x):  # a particle's weight shared by its island's draws of every kept sweep
+        return np.broadcast_to(x.reshape(g, 1, per), (g, kept, per)).ravel() / kept
 
     return rec, per_draw(w), per_draw(within_w)
 

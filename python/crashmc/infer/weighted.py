@@ -1,7 +1,7 @@
-"""Driving the weighted engine (``_core.WeightedRun``): for weak evidence, the forward engine's
-own proposals weighted in place, run by the shared drivers (crashmc._drivers) a few blocks a
-call on this machine or as Dask tasks, with the same progress, checkpoints and Ctrl-C as
-mc.run."""
+"""Driving the weighted engine (``_core.WeightedRun``): importance sampling with the forward
+engine's own proposals (weak evidence) or with a mixture fitted to the tempered posterior
+(``_core.Proposal``), run by the shared drivers (crashmc._drivers) a few blocks a call on this
+machine or as Dask tasks, with the same progress, checkpoints and Ctrl-C as mc.run."""
 
 from __future__ import annotations
 
@@ -36,8 +36,9 @@ DASK_ROUNDS = 16
 @dataclass(frozen=True)
 class WeightedPlan:
     """What fixes a weighted run's bits: the problem (``spec`` = plan, compiled evidence,
-    admitted codes), the record columns it follows, its proposals, seed, block size, bins
-    and kept proposals. Picklable: a Dask worker builds the run from it."""
+    admitted codes), the record columns it follows, its proposals (n of them, from the prior
+    or from the fitted mixture ``proposal``, its bytes), seed, block size, bins and kept
+    proposals. Picklable: a Dask worker builds the run from it."""
 
     spec: tuple
     columns: tuple
@@ -46,10 +47,13 @@ class WeightedPlan:
     keep: int
     block_size: int = DEFAULT_BLOCK_SIZE
     bins: int = WEIGHTED_BINS
+    proposal: Optional[bytes] = None
 
     @cached_property
     def fingerprint(self) -> str:
-        fields = (problem_digest(self.spec), self.columns, self.n, self.seed, self.keep, self.block_size, self.bins)
+        fields: tuple = (problem_digest(self.spec), self.columns, self.n, self.seed, self.keep, self.block_size, self.bins)
+        if self.proposal is not None:
+            fields += (self.proposal,)
         return hashlib.sha256(pickle.dumps(fields)).hexdigest()
 
     def study(self, problem: Optional[_core.InferProblem] = None, threads: Optional[int] = None) -> _core.WeightedRun:
@@ -62,17 +66,20 @@ class WeightedPlan:
             block_size=self.block_size,
             bins=self.bins,
             keep=self.keep,
+            proposal=None if self.proposal is None else _core.Proposal.from_bytes(self.proposal),
             threads=threads,
         )
 
 
-def run_weighted(plan: WeightedPlan, weighted, *, threads, client=None, progress: bool = False, checkpoint=None):
+def run_weighted(plan: WeightedPlan, weighted, *, threads, client=None, progress: bool = False, checkpoint=None, until=None):
     """All of ``weighted``'s proposals, locally (a few blocks a call) or on ``client``'s workers;
     with ``checkpoint``, the statistics are saved after every call (locally) or round of
-    tasks (on Dask) and a run that finds them continues from them. Returns the accumulator
-    and the block a checkpoint resumed at (None); KeyboardInterrupt if Ctrl-C stopped it."""
+    tasks (on Dask) and a run that finds them continues from them; with ``until`` (a function
+    of the statistics so far), the run stops at the first of the drivers' fixed block counts
+    where it is true. Returns the accumulator and the block a checkpoint resumed at (None);
+    KeyboardInterrupt if Ctrl-C stopped it."""
     decode = _core.WeightedAccumulator.from_bytes
-    if client is not None and checkpoint is None:
+    if client is not None and checkpoint is None and until is None:
         return run_dask(plan, weighted, client, decode=decode), None
     run_blocks, per_call = None, None
     if client is not None:  # rounds of Dask tasks, a checkpoint after each
@@ -92,6 +99,7 @@ def run_weighted(plan: WeightedPlan, weighted, *, threads, client=None, progress
         kind=WEIGHTED_CHECKPOINT,
         desc="crashmc infer",
         run_blocks=run_blocks,
+        until=until,
     )
     if not complete:
         raise KeyboardInterrupt

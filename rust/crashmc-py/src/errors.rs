@@ -105,6 +105,12 @@ impl ToPyErr for StatsError {
     }
 }
 
+impl ToPyErr for crashmc_core::stats::codec::DecodeError {
+    fn to_py_err(self, _py: Python<'_>) -> PyErr {
+        PyValueError::new_err(format!("the bytes are {self}"))
+    }
+}
+
 impl ToPyErr for StateError {
     fn to_py_err(self, _py: Python<'_>) -> PyErr {
         PyValueError::new_err(self.to_string())

@@ -5,7 +5,6 @@
 
 use std::collections::HashMap;
 
-use crashmc_core::infer::weighted::WeightedRun as CoreWeightedRun;
 use crashmc_core::infer::{Column, Item, Mover, Problem, RecordLayout as CoreLayout, Smc, Sweep as CoreSweep};
 use crashmc_core::mc::{Prior, ProfileSpec, Sampler, StudyError};
 use numpy::ndarray::Array2;
@@ -16,7 +15,6 @@ use pyo3::prelude::*;
 use crate::errors::ToPyErr;
 use crate::mc::{sampled, status_table, Face, PyDist, PyModel, PyPair, PyProfileSpec};
 use crate::run_detached;
-use crate::stats::WeightedAccumulator;
 
 fn rows<'py>(py: Python<'py>, data: &[f64], width: usize, start: usize, end: usize, n: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
     if start > end || end > n {
@@ -200,7 +198,7 @@ fn within(k: usize, n: usize, what: &str) -> PyResult<()> {
 /// is built on, and what a worker of a distributed sweep moves particles with.
 #[pyclass(module = "crashmc._core")]
 pub struct InferProblem {
-    inner: Mover,
+    pub(crate) inner: Mover,
 }
 
 #[pymethods]
@@ -503,6 +501,14 @@ impl TemperedRun {
         run_detached(py, threads, move || smc.moves(k))
     }
 
+    /// A defensive Gaussian mixture fitted to the weighted particles (None when they hold no
+    /// weight), GIL released.
+    #[pyo3(signature = (threads=None))]
+    fn fit_proposal(&self, py: Python<'_>, threads: Option<usize>) -> PyResult<Option<crate::weighted::Proposal>> {
+        let smc = &self.inner;
+        Ok(run_detached(py, threads, || smc.fit_proposal())?.map(|inner| crate::weighted::Proposal { inner }))
+    }
+
     /// Normalized weights of all particles (islands weighted by their Z).
     fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         self.inner.weights().into_pyarray(py)
@@ -522,78 +528,28 @@ impl TemperedRun {
     }
 }
 
-/// The weighted engine on one problem (see `crashmc_core::infer::weighted`): `n` of the forward
-/// engine's proposals in blocks of `block_size`, weighted by the evidence, the record columns
-/// of `columns` that vary followed in histograms of `bins`; the first `keep` proposals kept
-/// whole.
-#[pyclass(module = "crashmc._core", frozen)]
-pub struct WeightedRun {
-    inner: CoreWeightedRun,
-}
-
-#[pymethods]
-impl WeightedRun {
-    /// Draws and evaluates the kept proposals (GIL released); errors are crashmc.InputError.
-    #[new]
-    #[pyo3(signature = (problem, columns, *, seed, n, block_size, bins, keep, threads=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        py: Python<'_>,
-        problem: &InferProblem,
-        columns: Vec<usize>,
-        seed: u64,
-        n: u64,
-        block_size: usize,
-        bins: usize,
-        keep: usize,
-        threads: Option<usize>,
-    ) -> PyResult<Self> {
-        let problem = problem.inner.problem.clone();
-        let built = run_detached(py, threads, move || CoreWeightedRun::new(problem, columns, seed, n, block_size, bins, keep))?;
-        Ok(WeightedRun { inner: built.map_err(|e| e.to_py_err(py))? })
+/// Predicted effective samples per unit time of the ways to spend the budget left at β = 1
+/// (`crashmc_core::infer::temper::predicted_rates`): a dict of "prior", "fitted" (when
+/// `fitted_fraction` is given) and "moves", from the prior draw's effective fraction at β = 1,
+/// the fitted proposal's, and the tempered system's latent dimensions and last acceptance rate.
+#[pyfunction]
+#[pyo3(signature = (prior_fraction, fitted_fraction, dim, acceptance))]
+fn predicted_rates(
+    py: Python<'_>,
+    prior_fraction: f64,
+    fitted_fraction: Option<f64>,
+    dim: usize,
+    acceptance: f64,
+) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
+    use crashmc_core::infer::temper;
+    let (prior, fitted, moves) = temper::predicted_rates(prior_fraction, fitted_fraction, temper::moves_efficiency(dim, acceptance));
+    let d = pyo3::types::PyDict::new(py);
+    d.set_item("prior", prior)?;
+    if let Some(f) = fitted {
+        d.set_item("fitted", f)?;
     }
-
-    #[getter]
-    fn n_blocks(&self) -> u64 {
-        self.inner.n_blocks()
-    }
-
-    #[getter]
-    fn n(&self) -> u64 {
-        self.inner.n()
-    }
-
-    /// The record columns followed (those asked for that vary over the kept proposals).
-    #[getter]
-    fn columns(&self) -> Vec<usize> {
-        self.inner.columns.clone()
-    }
-
-    /// log L of the reference the weights are relative to.
-    #[getter]
-    fn ll_ref(&self) -> f64 {
-        self.inner.ll_ref
-    }
-
-    /// Runs blocks [start, end) with the GIL released; returns their statistics.
-    #[pyo3(signature = (start, end, threads=None))]
-    fn run(&self, py: Python<'_>, start: u64, end: u64, threads: Option<usize>) -> PyResult<WeightedAccumulator> {
-        let run = &self.inner;
-        Ok(WeightedAccumulator { inner: run_detached(py, threads, || run.run(start..end))? })
-    }
-
-    fn empty(&self) -> WeightedAccumulator {
-        WeightedAccumulator { inner: self.inner.empty() }
-    }
-
-    /// The kept proposals' records, (keep, record_len), with the predictive CDF values in
-    /// place of the residuals.
-    fn kept<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let r = self.inner.problem.record_len();
-        let mut rec = self.inner.kept().to_vec();
-        self.inner.problem.finish_records(&mut rec);
-        Array2::from_shape_vec((rec.len() / r, r), rec).map(|a| a.into_pyarray(py)).map_err(|e| PyValueError::new_err(e.to_string()))
-    }
+    d.set_item("moves", moves)?;
+    Ok(d)
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -602,8 +558,9 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRecordLayout>()?;
     m.add("TILE", crashmc_core::mc::TILE)?;
     m.add("TARGET_ESS", crashmc_core::infer::temper::TARGET_ESS)?;
+    m.add_function(wrap_pyfunction!(predicted_rates, m)?)?;
     m.add_class::<InferProblem>()?;
     m.add_class::<Sweep>()?;
     m.add_class::<TemperedRun>()?;
-    m.add_class::<WeightedRun>()
+    crate::weighted::register(m)
 }

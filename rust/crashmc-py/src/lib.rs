@@ -10,6 +10,7 @@ mod errors;
 mod infer;
 mod mc;
 mod stats;
+mod weighted;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 

@@ -26,14 +26,17 @@
 //! * [`sweep`]: Metropolis sweeps ([`Sweep`], [`Mover`]);
 //! * [`smc`]: the tempered system [`Smc`]; [`temper`]: its schedule (stages, sweeps, budget);
 //!   [`state`]: its bytes;
-//! * [`weighted`]: the weighted engine (proposals from the prior, folded into weighted
-//!   statistics).
+//! * [`proposal`]: defensive Gaussian-mixture proposals fitted to a particle cloud;
+//! * [`weighted`]: the weighted engine (proposals from the prior or a fitted mixture, folded
+//!   into weighted statistics).
 //!
-//! Dependencies point down: `state` → `smc` → (`sweep`, `temper`) and `weighted` → `problem` →
-//! `evidence`; `temper` imports none of them.
+//! Dependencies point down: `state` → `smc` → (`sweep`, `temper`, `proposal`) and
+//! `weighted` → (`problem` → `evidence`, `proposal`); `temper` and `proposal` import none of
+//! them.
 
 pub mod evidence;
 pub mod problem;
+pub mod proposal;
 pub mod smc;
 pub mod state;
 pub mod sweep;
@@ -46,6 +49,7 @@ mod tests;
 pub use evidence::ITEM_SLOTS;
 pub use evidence::{Column, Item};
 pub use problem::{Problem, RecordLayout};
+pub use proposal::Mixture;
 pub use smc::{ess_of_log, log_sum_exp, Smc};
 pub use sweep::{Mover, Sweep};
 pub use temper::Schedule;

@@ -157,13 +157,20 @@ impl Problem {
     /// outputs, and each particle's log L and item slots, into `b`.
     pub(crate) fn evaluate_tile(&self, z: &[f64], m: usize, b: &mut Buffers) {
         let d = self.dim();
+        // lanes past m: z = 0 (the median)
+        self.set_latent(b, |c, i| if i < m { z[i * d + c] } else { 0.0 });
+        self.solve_latent(m, b, None, true);
+    }
+
+    /// Sets a tile's latent columns from `z(c, i)` (coordinate c of lane i): the study's
+    /// normals, its uniforms as Φ(z), the evidence inputs' normals and uniforms.
+    pub(crate) fn set_latent(&self, b: &mut Buffers, z: impl Fn(usize, usize) -> f64) {
         let s = &self.prior.sampler;
         let (nz, nu, anz, anu) = (s.normals(), s.uniforms(), self.aux.normals(), self.aux.uniforms());
-        // transpose into the samplers' latent columns; lanes past m: z = 0 (the median)
         let col = |buf: &mut [f64], c: usize, off: usize, uniform: bool| {
             let out = &mut buf[c * TILE..(c + 1) * TILE];
             for (i, x) in out.iter_mut().enumerate() {
-                let v = if i < m { z[i * d + off] } else { 0.0 };
+                let v = z(off, i);
                 *x = if uniform { phi(v) } else { v };
             }
         };
@@ -179,10 +186,16 @@ impl Problem {
         for c in 0..anu {
             col(&mut b.au, c, nz + nu + anz + c, true);
         }
-        s.fill(&b.sc.z, &b.sc.u, &mut b.sc.tile);
-        self.prior.solve_tile(m, &mut b.sc, |_| true);
+    }
+
+    /// Maps a tile's latent columns to inputs, solves its first `m` samples (the outputs
+    /// `stored` picks, all for None) and evaluates the items (their derived values when
+    /// `derived`).
+    pub(crate) fn solve_latent(&self, m: usize, b: &mut Buffers, stored: Option<&[bool]>, derived: bool) {
+        self.prior.sampler.fill(&b.sc.z, &b.sc.u, &mut b.sc.tile);
+        self.prior.solve_tile(m, &mut b.sc, |k| stored.is_none_or(|s| s[k]));
         self.aux.fill(&b.az, &b.au, &mut b.aux);
-        self.evaluate_items(m, b, true);
+        self.evaluate_items(m, b, derived);
     }
 
     /// Writes particle `i` of the evaluated tile in `b` as a record.

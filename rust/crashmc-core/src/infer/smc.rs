@@ -5,10 +5,14 @@
 use rayon::prelude::*;
 
 use crate::infer::problem::Problem;
+use crate::infer::proposal::{cholesky_lower, Mixture};
 use crate::infer::sweep::{Pool, Sweep};
 use crate::infer::temper::{plan_stage, Schedule, TARGET_ESS};
 use crate::mc::rng::{fill_normals, fill_uniforms, splitmix64, LaneRng};
 use crate::mc::{StudyError, TILE};
+
+/// Salt of the proposal fit's generator.
+const FIT_SALT: u64 = 0x0F17_0F17_5A17_0003;
 
 /// A sum over one island's (weights, latent rows) into an accumulator.
 type IslandSum<'a> = dyn Fn(&[f64], &[f64], &mut [f64]) + Sync + 'a;
@@ -303,22 +307,14 @@ impl Smc {
         for a in 0..d {
             cov[a * d + a] += 1e-10 + 1e-6 * cov[a * d + a];
         }
-        // Cholesky (lower)
-        let mut l = vec![0.0; d * d];
-        for a in 0..d {
-            for b in 0..=a {
-                let mut s = cov[a * d + b];
-                for k in 0..b {
-                    s -= l[a * d + k] * l[b * d + k];
-                }
-                if a == b {
-                    l[a * d + a] = s.max(1e-300).sqrt();
-                } else {
-                    l[a * d + b] = s / l[b * d + b];
-                }
-            }
-        }
-        l
+        cholesky_lower(&cov, d)
+    }
+
+    /// A defensive mixture ([`Mixture::fit`]) fitted to the weighted particles; None when
+    /// they hold no weight or there is no latent coordinate. Its k-means++ start draws from a
+    /// generator keyed by the seed alone, so fitting changes no later draw.
+    pub fn fit_proposal(&self) -> Option<Mixture> {
+        Mixture::fit(&self.z, &self.weights(), self.problem.dim(), splitmix64(splitmix64(self.seed) ^ FIT_SALT))
     }
 
     /// Normalized weights over all particles: island weights ∝ Z_island.

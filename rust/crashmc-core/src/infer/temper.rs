@@ -103,3 +103,28 @@ mod tests {
         assert_eq!(plan_stage(1.0, 0.3, 0, 1000), Stage { beta: 1.0, moves: 7, exhausted: false });
     }
 }
+
+/// Model evaluations per second of the three ways to spend the budget left at β = 1,
+/// relative to the forward engine's proposals (the weighted engine on the prior's draws),
+/// measured with `benches/bench_infer.py --speeds` (docs/reconstruction.md): fitted
+/// proposals (a mixture's draws and density, and the latent map Φ), and Metropolis sweeps of
+/// the tempered system (whole records, the accept step).
+pub const SPEED_PRIOR: f64 = 1.0;
+pub const SPEED_FITTED: f64 = 0.6;
+pub const SPEED_MOVES: f64 = 0.1;
+
+/// The effective samples per evaluation of Metropolis sweeps in `dim` latent dimensions at
+/// acceptance rate `acceptance`: 0.33 / dim at the optimal rate 0.234 of random-walk
+/// Metropolis on a Gaussian target (Roberts, Gelman & Gilks 1997; integrated autocorrelation
+/// time about 3 dim), in proportion to the rate below it.
+pub fn moves_efficiency(dim: usize, acceptance: f64) -> f64 {
+    0.33 / dim.max(1) as f64 * (acceptance / 0.234).clamp(0.0, 1.0)
+}
+
+/// Predicted effective samples per unit time of each way to spend the rest of the budget:
+/// (prior proposals, fitted proposals, Metropolis sweeps), from the effective fraction of the
+/// prior draw at β = 1, that of the fitted proposal's kept proposals (None before a fit) and
+/// the sweeps' efficiency ([`moves_efficiency`]).
+pub fn predicted_rates(prior_fraction: f64, fitted_fraction: Option<f64>, moves: f64) -> (f64, Option<f64>, f64) {
+    (prior_fraction * SPEED_PRIOR, fitted_fraction.map(|f| f * SPEED_FITTED), moves * SPEED_MOVES)
+}

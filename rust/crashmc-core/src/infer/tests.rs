@@ -46,7 +46,7 @@ pub(crate) fn problem(dv1: f64, sd: f64, runout: bool) -> Problem {
 }
 
 /// Tempers `smc` to β = 1 at an ESS fraction of 0.5, `moves` sweeps a stage.
-fn temper(smc: &mut Smc, moves: usize) {
+pub(crate) fn temper(smc: &mut Smc, moves: usize) {
     while smc.beta < 1.0 {
         let beta = smc.next_beta(0.5);
         smc.reweight(beta);

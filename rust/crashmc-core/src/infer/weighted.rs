@@ -1,10 +1,13 @@
-//! The weighted engine (§13, docs/reconstruction.md): the forward engine's proposals weighted
-//! in place by the evidence, for evidence weak enough that the prior's own draws carry it.
+//! The weighted engine (§13, docs/reconstruction.md): importance sampling whose proposals are
+//! the forward engine's own ([`Proposals::Prior`], for evidence weak enough that the prior's
+//! draws carry it) or a mixture fitted to the posterior ([`Proposals::Fitted`]).
 //!
-//! Block `b` of a weighted run with seed `s` draws the study's samples exactly as block `b` of the
-//! forward engine (`mc.run` with seed `s` and the same block size), tile by tile; the
-//! evidence inputs come from a second stream keyed by (s, b). Each sample's likelihood
-//! relative to the largest among the first `keep` proposals is its weight ([`crate::stats::weighted::quantize`]), and
+//! With the prior's proposals, block `b` of a weighted run with seed `s` draws the study's
+//! samples exactly as block `b` of the forward engine (`mc.run` with seed `s` and the same
+//! block size), tile by tile; the evidence inputs come from a second stream keyed by (s, b).
+//! With a fitted mixture q, block b's latent vectors z come from a stream keyed by (s, b) and
+//! weigh L(z) N(z; 0, I) / q(z). Each proposal's weight relative to the largest among the
+//! first `keep` proposals is quantized ([`crate::stats::weighted::quantize`]), and
 //! the tracked columns fold into a [`WeightedAccumulator`]: memory is one accumulator per
 //! worker, whatever n. The first `keep` proposals are also kept whole, a weighted sample for
 //! what the statistics do not cover (other quantities, joint draws, the evidence checks).
@@ -20,6 +23,7 @@ use rayon::prelude::*;
 use crate::infer::evidence::Buffers;
 use crate::infer::evidence::Item;
 use crate::infer::problem::Problem;
+use crate::infer::proposal::{Mixture, ProposalWork};
 use crate::mc::prior::draw_tile;
 use crate::mc::rng::{splitmix64, LaneRng};
 use crate::mc::run::per_worker;
@@ -29,6 +33,20 @@ use crate::stats::weighted::{quantize_all, WeightedAccumulator, WeightedBlockSum
 
 /// Salt of the evidence inputs' stream (distinct from every study block's).
 const AUX_STREAM: u64 = 0xA0C5_5EED_0000_0001;
+/// Salt of a fitted proposal's stream.
+const FITTED_STREAM: u64 = 0xF17E_D5EE_D000_0002;
+/// With a fitted proposal, the histogram ranges span the kept proposals whose weight is at
+/// least e^-23 (10⁻¹⁰) of the reference: the posterior, not the defensive prior draws.
+const FITTED_SPAN_LOG: f64 = 23.0;
+
+/// Where a weighted run's proposals come from.
+#[derive(Clone, Debug)]
+pub enum Proposals {
+    /// the forward engine's samples (weights: the likelihood)
+    Prior,
+    /// a defensive mixture in the latent space (weights: L N(z; 0, I) / q(z))
+    Fitted(Mixture),
+}
 
 /// A validated weighted run: the problem, the record columns it follows, its size, and
 /// what its first `keep` proposals fixed (the reference likelihood, histogram ranges, shifts).
@@ -43,10 +61,13 @@ pub struct WeightedRun {
     /// record columns ([`Problem::record_len`] layout: inputs, outputs, evidence inputs)
     /// followed: those asked for that vary over the kept proposals
     pub columns: Vec<usize>,
-    /// log L of the reference: the largest among the kept proposals (0 when none is finite)
+    pub proposals: Proposals,
+    /// log weight of the reference: the largest among the kept proposals (0 when none is
+    /// finite)
     pub ll_ref: f64,
-    /// raw records of the first `keep` proposals
+    /// raw records of the first `keep` proposals, and their log weights
     kept: Vec<f64>,
+    kept_lw: Vec<f64>,
     shifts: Vec<f64>,
     ranges: Vec<(f64, f64)>,
     bins: usize,
@@ -54,17 +75,27 @@ pub struct WeightedRun {
 
 /// Per-thread buffers of a run's blocks.
 pub struct WeightedScratch {
-    b: Buffers,
+    b: TileWork,
     sums: WeightedBlockSums,
     wq: Vec<u64>,
     wf: Vec<f64>,
+}
+
+/// A tile's buffers: the evaluation's, a fitted proposal's, the latent draws and log weights.
+pub struct TileWork {
+    b: Buffers,
+    q: Option<ProposalWork>,
+    z: Vec<f64>,
+    lr: Vec<f64>,
+    lw: Vec<f64>,
 }
 
 impl WeightedRun {
     /// `n` proposals of `problem` with `seed` in blocks of `block_size`, following those of
     /// record columns `columns` that vary, in histograms of `bins`; the first `keep` (at most
     /// n) are kept whole and fix the reference likelihood, the followed columns and the
-    /// histogram ranges.
+    /// histogram ranges. A fitted proposal must have the problem's latent dimension.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         problem: Problem,
         columns: Vec<usize>,
@@ -73,7 +104,13 @@ impl WeightedRun {
         block_size: usize,
         bins: usize,
         keep: usize,
+        proposals: Proposals,
     ) -> Result<WeightedRun, StudyError> {
+        if let Proposals::Fitted(q) = &proposals {
+            if q.dim != problem.dim() {
+                return Err(StudyError::option("proposal", format!("has {} dimensions; the problem has {}", q.dim, problem.dim())));
+            }
+        }
         let width = problem.ll_at();
         if let Some(c) = columns.iter().find(|&&c| c >= width) {
             return Err(StudyError::option("columns", format!("column {c} is not an input, output or evidence input")));
@@ -89,29 +126,48 @@ impl WeightedRun {
         let layout = problem.layout();
         let read = (0..layout.n_outputs).filter(|&k| columns.contains(&layout.output(k)));
         let stored = problem.prior.stored(read.chain(problem.items.iter().flat_map(Item::outputs)));
-        let mut s =
-            WeightedRun { problem, blocks, stored, columns, ll_ref: 0.0, kept: Vec::new(), shifts: Vec::new(), ranges: Vec::new(), bins };
-        s.kept = s.first_records(keep);
+        let mut s = WeightedRun {
+            problem,
+            blocks,
+            stored,
+            columns,
+            proposals,
+            ll_ref: 0.0,
+            kept: Vec::new(),
+            kept_lw: Vec::new(),
+            shifts: Vec::new(),
+            ranges: Vec::new(),
+            bins,
+        };
+        (s.kept, s.kept_lw) = s.first_records(keep);
         let layout = s.problem.layout();
-        let (r, at, status) = (layout.width(), layout.log_likelihood(), layout.status());
+        let (r, status) = (layout.width(), layout.status());
         // columns constant over the kept proposals are constants of the prior: not followed
         let varies = |c: usize| {
             let mut values = s.kept.chunks_exact(r).map(|row| row[c]).filter(|x| x.is_finite());
             values.next().is_some_and(|first| values.any(|x| x != first))
         };
         s.columns.retain(|&c| varies(c));
-        let max_ll = s.kept.chunks_exact(r).map(|row| row[at]).filter(|l| l.is_finite()).fold(f64::NEG_INFINITY, f64::max);
-        s.ll_ref = if max_ll.is_finite() { max_ll } else { 0.0 };
-        // ranges and shifts from the prior values of the admitted kept proposals
-        let admitted = |row: &&[f64]| s.problem.accept.get(row[status] as usize).copied().unwrap_or(false);
+        let max_lw = s.kept_lw.iter().copied().filter(|l| l.is_finite()).fold(f64::NEG_INFINITY, f64::max);
+        s.ll_ref = if max_lw.is_finite() { max_lw } else { 0.0 };
+        // ranges and shifts from the values of the admitted kept proposals (with a fitted
+        // proposal, those of non-negligible weight)
+        let floor = match s.proposals {
+            Proposals::Prior => f64::NEG_INFINITY,
+            Proposals::Fitted(_) => s.ll_ref - FITTED_SPAN_LOG,
+        };
+        let admitted = |(row, lw): &(&[f64], &f64)| {
+            s.problem.accept.get(row[status] as usize).copied().unwrap_or(false) && (floor == f64::NEG_INFINITY || **lw >= floor)
+        };
         let spans: Vec<(f64, f64)> = s
             .columns
             .iter()
             .map(|&c| {
                 s.kept
                     .chunks_exact(r)
+                    .zip(&s.kept_lw)
                     .filter(admitted)
-                    .map(|row| row[c])
+                    .map(|(row, _)| row[c])
                     .filter(|x| x.is_finite())
                     .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)))
             })
@@ -138,53 +194,88 @@ impl WeightedRun {
         &self.kept
     }
 
+    /// Log weights of the first `keep` proposals: log L, less ln q(z) / N(z; 0, I) with a
+    /// fitted proposal.
+    pub fn kept_log_weights(&self) -> &[f64] {
+        &self.kept_lw
+    }
+
+    fn tile_work(&self) -> TileWork {
+        let d = self.problem.dim();
+        let q = match &self.proposals {
+            Proposals::Prior => None,
+            Proposals::Fitted(q) => Some(q.work()),
+        };
+        TileWork { b: self.problem.buffers(), q, z: vec![0.0; d * TILE], lr: vec![0.0; TILE], lw: vec![0.0; TILE] }
+    }
+
     fn scratch(&self) -> WeightedScratch {
-        WeightedScratch {
-            b: self.problem.buffers(),
-            sums: WeightedBlockSums::new(self.columns.len()),
-            wq: vec![0; TILE],
-            wf: vec![0.0; TILE],
-        }
+        WeightedScratch { b: self.tile_work(), sums: WeightedBlockSums::new(self.columns.len()), wq: vec![0; TILE], wf: vec![0.0; TILE] }
     }
 
     /// Draws, solves and evaluates block `b` a tile at a time, handing each tile (its first
-    /// `m` proposals in `buf`) to `f`: the one place a run's proposals come from.
-    /// With `all` false only the outputs the run reads are stored (the records need all).
-    fn tiles(&self, b: u64, buf: &mut Buffers, all: bool, mut f: impl FnMut(&Buffers, usize)) {
-        let mut rng = self.blocks.stream(b);
-        let mut aux_rng = LaneRng::new(splitmix64(splitmix64(splitmix64(splitmix64(self.blocks.seed) ^ b) ^ AUX_STREAM)));
+    /// `m` proposals in `buf`, their log weights) to `f`: the one place a run's proposals
+    /// come from. With `all` false only the outputs the run reads are stored (the records
+    /// need all).
+    fn tiles(&self, b: u64, work: &mut TileWork, all: bool, mut f: impl FnMut(&Buffers, &[f64], usize)) {
+        let seed = self.blocks.seed;
         let len = self.blocks.block_len(b);
+        let stored = (!all).then_some(&self.stored[..]);
         let mut start = 0;
-        while start < len {
-            let m = TILE.min(len - start);
-            self.problem.prior.sample_tile(&mut rng, &mut buf.sc);
-            draw_tile(&self.problem.aux, &mut aux_rng, &mut buf.az, &mut buf.au, &mut buf.aux);
-            let stored = &self.stored;
-            self.problem.prior.solve_tile(m, &mut buf.sc, |k| all || stored[k]);
-            self.problem.evaluate_items(m, buf, all);
-            f(buf, m);
-            start += m;
+        match &self.proposals {
+            Proposals::Prior => {
+                let mut rng = self.blocks.stream(b);
+                let mut aux_rng = LaneRng::new(splitmix64(splitmix64(splitmix64(splitmix64(seed) ^ b) ^ AUX_STREAM)));
+                let buf = &mut work.b;
+                while start < len {
+                    let m = TILE.min(len - start);
+                    self.problem.prior.sample_tile(&mut rng, &mut buf.sc);
+                    draw_tile(&self.problem.aux, &mut aux_rng, &mut buf.az, &mut buf.au, &mut buf.aux);
+                    self.problem.prior.solve_tile(m, &mut buf.sc, |k| stored.is_none_or(|s| s[k]));
+                    self.problem.evaluate_items(m, buf, all);
+                    f(buf, &buf.ll, m);
+                    start += m;
+                }
+            }
+            Proposals::Fitted(q) => {
+                let mut rng = LaneRng::new(splitmix64(splitmix64(splitmix64(splitmix64(seed) ^ b) ^ FITTED_STREAM)));
+                let TileWork { b: buf, q: qw, z, lr, lw } = work;
+                let qw = qw.as_mut().expect("a fitted run's tiles have its proposal's buffers");
+                while start < len {
+                    let m = TILE.min(len - start);
+                    q.draw_tile(&mut rng, qw, z, lr);
+                    self.problem.set_latent(buf, |c, i| z[c * TILE + i]);
+                    self.problem.solve_latent(m, buf, stored, all);
+                    for ((w, l), r) in lw.iter_mut().zip(&buf.ll).zip(lr.iter()).take(m) {
+                        *w = l + r;
+                    }
+                    f(buf, lw, m);
+                    start += m;
+                }
+            }
         }
     }
 
-    /// Raw records of the first `k` proposals (blocks in parallel).
-    fn first_records(&self, k: usize) -> Vec<f64> {
+    /// Raw records and log weights of the first `k` proposals (blocks in parallel).
+    fn first_records(&self, k: usize) -> (Vec<f64>, Vec<f64>) {
         let (r, bs) = (self.problem.record_len(), self.blocks.block_size);
         let mut out = vec![f64::NAN; k * r];
-        out.par_chunks_mut(bs * r).enumerate().for_each_init(
-            || self.problem.buffers(),
-            |buf, (b, chunk)| {
+        let mut lws = vec![f64::NEG_INFINITY; k];
+        out.par_chunks_mut(bs * r).zip(lws.par_chunks_mut(bs)).enumerate().for_each_init(
+            || self.tile_work(),
+            |work, (b, (chunk, lwc))| {
                 let mut done = 0;
-                self.tiles(b as u64, buf, true, |buf, m| {
+                self.tiles(b as u64, work, true, |buf, lw, m| {
                     let m = m.min(chunk.len() / r - done);
                     for i in 0..m {
                         self.problem.write_record(buf, i, &mut chunk[(done + i) * r..(done + i + 1) * r]);
+                        lwc[done + i] = lw[i];
                     }
                     done += m;
                 });
             },
         );
-        out
+        (out, lws)
     }
 
     /// Values of record column `c` of the first `m` proposals of the evaluated tile.
@@ -202,9 +293,9 @@ impl WeightedRun {
 
     fn run_block(&self, b: u64, acc: &mut WeightedAccumulator, sc: &mut WeightedScratch) {
         let WeightedScratch { b: buf, sums, wq, wf } = sc;
-        self.tiles(b, buf, false, |buf, m| {
+        self.tiles(b, buf, false, |buf, lw, m| {
             acc.count_statuses(&buf.sc.status[..m]);
-            let saturated = quantize_all(&buf.ll[..m], self.ll_ref, &mut wq[..m], &mut wf[..m]);
+            let saturated = quantize_all(&lw[..m], self.ll_ref, &mut wq[..m], &mut wf[..m]);
             acc.push_weights(&wq[..m], &wf[..m], saturated, sums);
             for (k, &c) in self.columns.iter().enumerate() {
                 acc.push_column(k, self.column(buf, c, m), &wq[..m], &wf[..m], sums);
@@ -232,7 +323,8 @@ impl WeightedRun {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::infer::tests::problem;
+    use crate::infer::tests::{problem, temper};
+    use crate::infer::Smc;
     use crate::infer::{Column, Item};
     use crate::kernel::status::Status;
     use crate::mc::Accumulator;
@@ -241,7 +333,7 @@ mod tests {
     use crate::stats::weighted::quantize;
 
     fn weighted_run(p: Problem, columns: Vec<usize>, n: u64, keep: usize) -> WeightedRun {
-        WeightedRun::new(p, columns, 7, n, 1000, 512, keep).unwrap()
+        WeightedRun::new(p, columns, 7, n, 1000, 512, keep, Proposals::Prior).unwrap()
     }
 
     /// The proposals are the forward engine's samples: the kept records' inputs and outputs
@@ -318,5 +410,37 @@ mod tests {
         let sd = fwd.std(0) * ((n - 1.0) / n).sqrt(); // the weighted std is the population one
         assert!((whole.std(1) - sd).abs() < 1e-10 * sd);
         assert!((whole.ess() - ok as f64).abs() < 1e-9 * ok as f64);
+    }
+
+    /// Proposals from a mixture fitted to the tempered cloud: the weighted mean of v1 is the
+    /// prior proposals' within their errors, far more of each proposal is effective, and any
+    /// split over threads and calls gives the same bits.
+    #[test]
+    fn fitted_proposals_agree_with_the_priors_and_are_efficient() {
+        let p = problem(6.5, 0.5, true);
+        let v1 = MomentumInput::NAMES.iter().position(|x| *x == "v1").unwrap();
+        let mut smc = Smc::new(p.clone(), 4096, 8, 3).unwrap();
+        temper(&mut smc, 5);
+        let q = smc.fit_proposal().unwrap();
+        let fitted = WeightedRun::new(p.clone(), vec![v1], 7, 100_000, 1000, 2048, 4000, Proposals::Fitted(q)).unwrap();
+        let run = |threads: usize, splits: &[u64]| {
+            crate::batch::install(Some(threads), || {
+                let mut acc = fitted.empty();
+                for w in splits.windows(2) {
+                    acc.merge(&fitted.run(w[0]..w[1])).unwrap();
+                }
+                acc
+            })
+            .unwrap()
+        };
+        let a = run(1, &[0, 100]);
+        assert_eq!(a.to_bytes(), run(2, &[0, 7, 50, 100]).to_bytes());
+        let prior = WeightedRun::new(p, vec![v1], 7, 1_000_000, 10_000, 2048, 4000, Proposals::Prior).unwrap();
+        let b = prior.run(0..prior.n_blocks());
+        let (fa, fb) = (a.ess() / a.n as f64, b.ess() / b.n as f64);
+        assert!(fa > 0.5 && fa > 5.0 * fb, "effective fraction {fa} fitted against {fb} from the prior");
+        let se = (a.std(0).powi(2) / a.ess() + b.std(0).powi(2) / b.ess()).sqrt();
+        assert!((a.mean(0) - b.mean(0)).abs() < 4.0 * se, "{} against {} (se {se})", a.mean(0), b.mean(0));
+        assert_eq!(a.saturated, 0);
     }
 }
