@@ -57,7 +57,8 @@ def test_the_run_options_are_the_same_in_every_sampling_command():
     mc, demo, rec = options("mc"), options("demo"), options("reconstruct")
     assert demo == mc
     assert set(mc) - set(rec) == {"--force", "--yes"}  # reconstruct writes figures only and never asks
-    assert {k: v for k, v in mc.items() if k in rec} == rec
+    assert set(rec) - set(mc) == {"--precision"}  # a reconstruction's stopping rule
+    assert {k: v for k, v in mc.items() if k in rec} == {k: v for k, v in rec.items() if k in mc}
     assert mc["--scheduler"][0] is None and mc["--samples"][0] is None and mc["--seed"][0] is None
 
 

@@ -296,6 +296,22 @@ def test_shipped_reconstruction_case_runs_from_the_command_line(tmp_path, capsys
     assert doc["engine"] == "fitted" and doc["evaluations"] == 100_000
 
 
+def test_reconstruct_stops_at_a_precision_given_with_its_units(capsys):
+    import json
+
+    from crashmc.cli import main
+    from crashmc.cli.commands import EXIT_INPUT
+
+    code = main(["reconstruct", str(CASE), "--samples", "4e6", "--precision", "v1=0.3 mph", "v2=0.3 mph", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 0 and doc["precision_reached"] is True and doc["evaluations"] < 4_000_000
+    code = main(["reconstruct", str(CASE), "--precision", "v1=0.3", "--json"])
+    err = capsys.readouterr().err
+    assert code == EXIT_INPUT and "--precision v1 '0.3'" in err and "m/s" in err
+    code = main(["reconstruct", str(CASE), "--precision", "v1", "--json"])
+    assert code == EXIT_INPUT and "NAME=SE" in capsys.readouterr().err
+
+
 def test_weak_evidence_case_runs_the_weighted_engine_from_the_command_line(tmp_path, capsys):
     import json
 

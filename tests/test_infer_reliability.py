@@ -18,6 +18,7 @@ import pytest
 from crashmc import infer, mc
 from crashmc.errors import InputError
 from crashmc.infer.tempered import TEMPERED_CHECKPOINT
+from crashmc.infer.weighted import WEIGHTED_CHECKPOINT
 from crashmc.mc.example import example_inputs
 from test_mc import _fingerprint
 from test_reliability import _spawn, _wait_for_line
@@ -121,14 +122,16 @@ except KeyboardInterrupt:
 """
 
 
-def _interrupt_after_first_stage(ck, sig, script=CHECKPOINTED):
+def _interrupt_after_first_stage(ck, sig, script=CHECKPOINTED, wait_for=None):
     """Runs ``script`` with checkpoint ``ck`` in a subprocess and sends it ``sig`` once the
-    checkpoint exists (after the first stage or call); (return code, stdout, stderr)."""
+    checkpoint (or the file ``wait_for``) exists (after the first stage or call);
+    (return code, stdout, stderr)."""
     proc = _spawn(script, str(ck))
+    wait_for = ck if wait_for is None else wait_for
     try:
         _wait_for_line(proc, "start")
         deadline = time.monotonic() + 120
-        while not ck.exists() and time.monotonic() < deadline and proc.poll() is None:
+        while not wait_for.exists() and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.005)
         proc.send_signal(sig)
         out, err = proc.communicate(timeout=60)
@@ -153,6 +156,31 @@ def test_a_checkpointed_reconstruction_killed_with_sigkill_resumes_to_the_same_b
     # a finished run's checkpoint holds its last stage: running again gives the same bits
     again = infer.run("crash3", example_inputs(), evidence(), n=4_000_000, seed=8, checkpoint=ck, warn=False)
     assert bits(again) == bits(uninterrupted)
+
+
+def test_a_run_killed_in_its_fitted_proposals_resumes_to_the_same_bits(tmp_path, uninterrupted):
+    """The fitted proposals' statistics are checkpointed beside the tempering's (PATH.fitted):
+    a run killed among them resumes from the tempered system's last stage and its last
+    blocks."""
+    assert uninterrupted.engine == "fitted"
+    ck = tmp_path / "rec.ckpt"
+    fitted = tmp_path / "rec.ckpt.fitted"
+    code, out, err = _interrupt_after_first_stage(ck, signal.SIGKILL, wait_for=fitted)
+    assert code == -signal.SIGKILL, ("the run ended before it could be killed", out, err)
+    assert fitted.read_bytes().startswith(WEIGHTED_CHECKPOINT.magic)
+    resumed = infer.run("crash3", example_inputs(), evidence(), n=4_000_000, seed=8, checkpoint=ck, warn=False)
+    assert resumed.info["resumed_at_block"] >= 1 and "resumed_at_block" not in uninterrupted.info
+    assert bits(resumed) == bits(uninterrupted)
+
+
+def test_a_run_to_a_precision_stops_at_the_same_bits_for_any_thread_count():
+    """Where a run with ``precision`` stops depends on the blocks alone."""
+    runs = [
+        infer.run("crash3", example_inputs(), evidence(), n=4_000_000, seed=3, threads=t, precision={"v1": 0.02}, warn=False)
+        for t in (1, 2)
+    ]
+    assert runs[0].info["precision_reached"] and runs[0].evals < 4_000_000
+    assert bits(runs[0]) == bits(runs[1])
 
 
 def test_ctrl_c_stops_a_reconstruction_and_its_checkpoint_resumes_it(tmp_path, uninterrupted):

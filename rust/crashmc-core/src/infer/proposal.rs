@@ -14,6 +14,7 @@ use rayon::prelude::*;
 use crate::mc::rng::{fill_normals, fill_uniforms, LaneRng};
 use crate::mc::TILE;
 use crate::simd::fastmath::{exp_clamped, ln_positive};
+use crate::simd::{isa, with_isa};
 use crate::stats::codec::{DecodeError, Reader, Writer};
 
 /// Share of proposals drawn from the prior N(0, I).
@@ -67,6 +68,7 @@ pub struct ProposalWork {
     u: Vec<f64>,
     y: Vec<f64>,
     terms: Vec<f64>,
+    pick: Vec<u8>,
 }
 
 /// Lower Cholesky factor of a symmetric d × d matrix (row-major, lower triangle read),
@@ -318,47 +320,69 @@ impl Mixture {
 
     pub fn work(&self) -> ProposalWork {
         let (d, k) = (self.dim, self.components.len());
-        ProposalWork { eps: vec![0.0; d * TILE], u: vec![0.0; TILE], y: vec![0.0; d * TILE], terms: vec![0.0; (k + 1) * TILE] }
+        ProposalWork {
+            eps: vec![0.0; d * TILE],
+            u: vec![0.0; TILE],
+            y: vec![0.0; d * TILE],
+            terms: vec![0.0; (k + 1) * TILE],
+            pick: vec![0; TILE],
+        }
     }
 
     /// Draws a tile: `z` receives [`TILE`] proposals column-major (`z[j·TILE + i]`,
     /// coordinate j of proposal i), `log_ratio` each one's ln N(z; 0, I) − ln q(z). All its
     /// normals are drawn first, then one uniform a proposal that picks the prior (below
-    /// [`DEFENSIVE`]) or a component.
+    /// [`DEFENSIVE`]) or a component. Lanes in step, compiled for the CPU's instruction set
+    /// (every set gives the same bits).
     pub fn draw_tile(&self, rng: &mut LaneRng, w: &mut ProposalWork, z: &mut [f64], log_ratio: &mut [f64]) {
-        let d = self.dim;
         fill_normals(rng, &mut w.eps);
         fill_uniforms(rng, &mut w.u);
-        for i in 0..TILE {
-            let u = w.u[i];
-            let pick = if u < DEFENSIVE {
-                None
-            } else {
-                let mut v = (u - DEFENSIVE) / (1.0 - DEFENSIVE);
-                let mut c = self.components.len() - 1;
-                for (k, comp) in self.components.iter().enumerate() {
-                    if v < comp.weight {
-                        c = k;
-                        break;
-                    }
-                    v -= comp.weight;
+        with_isa!(isa(); q: &Mixture = self, w: &mut ProposalWork = w, z: &mut [f64] = z, out: &mut [f64] = log_ratio => {
+            q.place(w, z);
+            q.log_ratio(z, w, out)
+        })
+    }
+
+    /// The tile's proposals from its normals: ε for the lanes that pick the prior, μ_c + L_c ε
+    /// for those that pick component c (each component computed for every lane, then
+    /// selected).
+    #[inline(always)]
+    fn place(&self, w: &mut ProposalWork, z: &mut [f64]) {
+        let d = self.dim;
+        let ProposalWork { eps, u, y, pick, .. } = w;
+        for (p, &u) in pick.iter_mut().zip(u.iter()) {
+            let mut v = (u - DEFENSIVE) / (1.0 - DEFENSIVE);
+            let mut c = self.components.len();
+            for (k, comp) in self.components.iter().enumerate() {
+                if v < comp.weight {
+                    c = k + 1;
+                    break;
                 }
-                Some(&self.components[c])
-            };
+                v -= comp.weight;
+            }
+            // 0: the prior; c ≥ 1: component c − 1 (rounding past the last weight: the last)
+            *p = if u < DEFENSIVE { 0 } else { c as u8 };
+        }
+        z[..d * TILE].copy_from_slice(&eps[..d * TILE]);
+        let t = &mut y[..TILE];
+        for (c, comp) in self.components.iter().enumerate() {
+            let label = (c + 1) as u8;
             for a in 0..d {
-                z[a * TILE + i] = match pick {
-                    None => w.eps[a * TILE + i],
-                    Some(c) => {
-                        let row = &c.chol[a * d..a * d + a + 1];
-                        c.mean[a] + row.iter().enumerate().map(|(k, l)| l * w.eps[k * TILE + i]).sum::<f64>()
-                    }
-                };
+                t.fill(comp.mean[a]);
+                for k in 0..=a {
+                    let l = comp.chol[a * d + k];
+                    t.iter_mut().zip(&eps[k * TILE..(k + 1) * TILE]).for_each(|(t, e)| *t += l * e);
+                }
+                let out = &mut z[a * TILE..(a + 1) * TILE];
+                for ((o, &t), &p) in out.iter_mut().zip(t.iter()).zip(pick.iter()) {
+                    *o = if p == label { t } else { *o };
+                }
             }
         }
-        self.log_ratio(z, w, log_ratio);
     }
 
     /// ln N(z; 0, I) − ln q(z) of a tile of proposals `z` (column-major), lanes in step.
+    #[inline(always)]
     fn log_ratio(&self, z: &[f64], w: &mut ProposalWork, out: &mut [f64]) {
         let d = self.dim;
         let ProposalWork { y, terms, .. } = w;
@@ -387,14 +411,19 @@ impl Mixture {
                 });
             }
         }
-        // −ln(DEFENSIVE + Σ_c exp(t_c)), as a log-sum-exp
+        // −ln(DEFENSIVE + Σ_c exp(t_c)), as a log-sum-exp, lanes in step
         let ln_def = DEFENSIVE.ln();
-        let k = self.components.len();
-        for (i, o) in out.iter_mut().enumerate().take(TILE) {
-            let mx = (0..k).map(|c| rest[c * TILE + i]).fold(ln_def, f64::max);
-            let s = exp_clamped(ln_def - mx) + (0..k).map(|c| exp_clamped(rest[c * TILE + i] - mx)).sum::<f64>();
-            *o = -(mx + ln_positive(s));
+        let out = &mut out[..TILE];
+        let mx = &mut first[..TILE];
+        mx.fill(ln_def);
+        for t in rest.chunks_exact(TILE) {
+            mx.iter_mut().zip(t).for_each(|(m, &t)| *m = m.max(t));
         }
+        out.iter_mut().zip(mx.iter()).for_each(|(o, &m)| *o = exp_clamped(ln_def - m));
+        for t in rest.chunks_exact(TILE) {
+            out.iter_mut().zip(t).zip(mx.iter()).for_each(|((o, &t), &m)| *o += exp_clamped(t - m));
+        }
+        out.iter_mut().zip(mx.iter()).for_each(|(o, &m)| *o = -(m + ln_positive(*o)));
     }
 
     /// The mixture as bytes ([`Self::from_bytes`] reads them back).

@@ -46,7 +46,7 @@ pub(crate) fn problem(dv1: f64, sd: f64, runout: bool) -> Problem {
 }
 
 /// Tempers `smc` to β = 1 at an ESS fraction of 0.5, `moves` sweeps a stage.
-pub(crate) fn temper(smc: &mut Smc, moves: usize) {
+fn temper(smc: &mut Smc, moves: usize) {
     while smc.beta < 1.0 {
         let beta = smc.next_beta(0.5);
         smc.reweight(beta);
@@ -190,4 +190,36 @@ fn log_evidence_of_an_observed_input_matches_the_closed_form() {
     let mean = log_sum_exp(z.iter().copied()) - (z.len() as f64).ln();
     let sd = (z.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (z.len() - 1) as f64).sqrt() / (z.len() as f64).sqrt();
     assert!((mean - exact).abs() < 4.0 * sd + 0.02, "log Z {mean} ± {sd}, exact {exact}");
+}
+
+/// Proposals from a mixture fitted to the tempered cloud: the weighted mean of v1 is the
+/// prior proposals' within their errors, far more of each proposal is effective, and any
+/// split over threads and calls gives the same bits.
+#[test]
+fn fitted_proposals_agree_with_the_priors_and_are_efficient() {
+    let p = problem(6.5, 0.5, true);
+    let v1 = MomentumInput::NAMES.iter().position(|x| *x == "v1").unwrap();
+    let mut smc = Smc::new(p.clone(), 4096, 8, 3).unwrap();
+    temper(&mut smc, 5);
+    let q = smc.fit_proposal().unwrap();
+    let fitted = weighted::WeightedRun::new(p.clone(), vec![v1], 7, 100_000, 1000, 2048, 4000, weighted::Proposals::Fitted(q)).unwrap();
+    let run = |threads: usize, splits: &[u64]| {
+        crate::batch::install(Some(threads), || {
+            let mut acc = fitted.empty();
+            for w in splits.windows(2) {
+                acc.merge(&fitted.run(w[0]..w[1])).unwrap();
+            }
+            acc
+        })
+        .unwrap()
+    };
+    let a = run(1, &[0, 100]);
+    assert_eq!(a.to_bytes(), run(2, &[0, 7, 50, 100]).to_bytes());
+    let prior = weighted::WeightedRun::new(p, vec![v1], 7, 1_000_000, 10_000, 2048, 4000, weighted::Proposals::Prior).unwrap();
+    let b = prior.run(0..prior.n_blocks());
+    let (fa, fb) = (a.ess() / a.n as f64, b.ess() / b.n as f64);
+    assert!(fa > 0.5 && fa > 5.0 * fb, "effective fraction {fa} fitted against {fb} from the prior");
+    let se = (a.std(0).powi(2) / a.ess() + b.std(0).powi(2) / b.ess()).sqrt();
+    assert!((a.mean(0) - b.mean(0)).abs() < 4.0 * se, "{} against {} (se {se})", a.mean(0), b.mean(0));
+    assert_eq!(a.saturated, 0);
 }
