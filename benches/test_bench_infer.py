@@ -1,13 +1,13 @@
 """The reconstruction engines (crashmc.infer: tempered SMC in the core on the tight-evidence
-momentum reconstruction of bench_infer.py, a recorder's ΔV and a run-out; the weighted engine
+momentum reconstruction of infer_problems.py, a recorder's ΔV and a run-out; the weighted engine
 on its weak evidence), beside the forward Monte Carlo engine on the same prior: one table per
 budget. bench_infer.py compares it with
 emcee and pyabc at equal accuracy.
 
     python -m pytest benches/test_bench_infer.py --benchmark-only
 
-The smoke tests run bench_infer.py's scaling, numpy sampler and time-to-precision sections
-(``--scaling``) at a tiny scale and check their numbers and tables, never their speed:
+The smoke tests run bench_infer_scaling.py's scaling, numpy sampler, time-to-precision and
+speeds sections at a tiny scale and check their numbers and tables, never their speed:
 
     python -m pytest benches/test_bench_infer.py --benchmark-disable
 """
@@ -20,10 +20,11 @@ import math
 import numpy as np
 import pytest
 
-import bench_infer as bi
-from bench_infer import items, prior, weak_items
+import bench_infer
+import bench_infer_scaling as bi
 from crashmc import infer, mc
 from crashmc.units import MPH
+from infer_problems import PROBLEMS, items, prior, weak_items
 
 from conftest import bench_param, record_rate, size_label
 
@@ -54,7 +55,7 @@ def _positive(*values):
     return all(math.isfinite(v) and v > 0 for v in values)
 
 
-@pytest.mark.parametrize("problem", bi.PROBLEMS, ids=lambda p: p.key)
+@pytest.mark.parametrize("problem", PROBLEMS, ids=lambda p: p.key)
 def test_problem_in_numpy(problem):
     """The numpy prior and likelihood are those of the crashmc problem: the evidence is likely
     at the truth, and the numpy sampler's posterior median of v1 agrees with crashmc's."""
@@ -69,12 +70,12 @@ def test_problem_in_numpy(problem):
 
 
 def test_scaling_and_numpy_sections():
-    a = bi.scaling(bi.PROBLEMS, TINY)
+    a = bi.scaling(PROBLEMS, TINY)
     assert [r["problem"] for r in a] == ["tight", "tight", "velocities", "velocities"]
     for r in a:
         assert r["n"] in (20_000, 80_000)
         assert _positive(r["evals"], r["time"], r["ess"], r["ess_per_s"], r["forward_per_s"], r["ess_per_s_over_forward"])
-    b, runs = bi.numpy_section(bi.PROBLEMS, a, 0.0, chunk=1 << 12)
+    b, runs = bi.numpy_section(PROBLEMS, a, 0.0, chunk=1 << 12)
     assert set(runs) == {"tight", "velocities"}
     for r in b:
         assert _positive(r["samples"], r["time"], r["ess"], r["ess_per_s"], *r["crashmc_over_numpy"].values())
@@ -88,11 +89,13 @@ def test_scaling_suite(tmp_path, capsys):
     )
     text = capsys.readouterr().out
     assert (
-        sum(line.startswith("|---|") for line in text.splitlines()) == 3
+        sum(line.startswith("|---|") for line in text.splitlines()) == 4
         and "crashmc ESS/s ÷ numpy ESS/s" in text
         and "time ÷ crashmc's" in text
+        and "SPEED_MOVES" in text
     )
-    assert json.loads(path.read_text())["scale"] == TINY
+    saved = json.loads(path.read_text())
+    assert saved["scale"] == TINY and [r["proposals"] for r in saved["speeds"]] == list(bi.SPEED_PROPOSALS)
     timed = [r for r in out["precision"] if "time" in r]
     assert {r["method"] for r in timed} >= {"crashmc.infer", "numpy importance sampler"}
     for r in timed:
@@ -100,3 +103,21 @@ def test_scaling_suite(tmp_path, capsys):
     for r in out["precision"]:
         if r["method"] == "crashmc.infer":
             assert r["se"] <= 0.5 * MPH or "budget" in r["how"]
+
+
+def test_speeds(capsys):
+    rows = bi.speeds(n=200_000, rounds=1)
+    assert [r["proposals"] for r in rows] == ["prior", "fitted", "moves"]
+    for r in rows:
+        assert len(r["rates"]) == 1 and r["evals"] > 0 and _positive(r["best"], r["relative"], r["constant"])
+    assert rows[0]["relative"] == 1.0 and rows[0]["constant"] == 1.0
+    text = bi.speeds_table(rows)
+    print(text)
+    assert text.count("\n| ") == 4 and "SPEED_FITTED" in text
+
+
+def test_scaling_delegation(capsys):
+    """bench_infer.py --scaling runs bench_infer_scaling.py with the other arguments."""
+    with pytest.raises(SystemExit):
+        bench_infer.main(["--scaling", "--help"])
+    assert "--speeds" in capsys.readouterr().out
