@@ -92,7 +92,7 @@ def throughput(rounds: int, quick: bool = False) -> None:
         tw, tf, evals = [], [], 0
         for _ in range(rounds):
             t = time.perf_counter()
-            post = infer.run("momentum", prior(), weak_items(), n=n, seed=1, warn=False)
+            post = infer.run("momentum", prior(), weak_items(), n=n, seed=1, proposals="prior", warn=False)
             tw.append(time.perf_counter() - t)
             t = time.perf_counter()
             mc.run("momentum", prior(), n=n, seed=1)

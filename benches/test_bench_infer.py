@@ -43,7 +43,7 @@ def test_reconstruction(benchmark, n, impl):
         result = benchmark(mc.run, "momentum", prior(), n=n, seed=1)
         assert result.n == n
     elif impl.endswith("weighted engine)"):
-        post = benchmark(infer.run, "momentum", prior(), weak_items(), n=n, seed=1, warn=False)
+        post = benchmark(infer.run, "momentum", prior(), weak_items(), n=n, seed=1, proposals="prior", warn=False)
         assert post.engine == "weighted" and post.evals == n
     else:
         post = benchmark(infer.run, "momentum", prior(), items(), n=n, seed=1, warn=False)

@@ -336,3 +336,28 @@ def test_a_checkpointed_weighted_run_stopped_midway_resumes_to_the_same_bits(tmp
     # a tempered reconstruction's checkpoint is not a weighted one
     with pytest.raises(InputError, match="checkpoint"):
         infer.run("crash3", example_inputs(), evidence(), n=300_000, seed=4, checkpoint=ck, warn=False)
+
+
+def test_a_fitted_proposal_pickles_and_damaged_or_foreign_ones_are_refused():
+    import pickle
+
+    from crashmc import _core
+    from crashmc.infer.evidence import compile_evidence
+    from crashmc.infer.tempered import core_problem
+    from crashmc.mc.plan import make_plan
+
+    plan = make_plan("crash3", example_inputs(), n=1, seed=0, outputs="all")
+    compiled = compile_evidence("crash3", plan.input_names, plan.outputs, evidence())
+    problem = core_problem(plan, compiled, (0,))
+    run = _core.TemperedRun(problem, particles=2048, islands=4, seed=1)
+    run.reweight(1.0)
+    q = run.fit_proposal()
+    assert q.dim == problem.dim and abs(sum(q.weights) - 1.0) < 1e-12 and q.means().shape == (len(q.weights), q.dim)
+    assert pickle.loads(pickle.dumps(q)).to_bytes() == q.to_bytes()
+    good = bytes(q.to_bytes())
+    for bad in (good[:-8], good[:20] + bytes([good[20] ^ 0x01]) + good[21:], b"not a proposal"):
+        with pytest.raises(ValueError, match="the bytes are"):
+            _core.Proposal.from_bytes(bad)
+    other = core_problem(make_plan("crash3", {**example_inputs(), "theta_e": 0.2}, n=1, seed=0, outputs="all"), compiled, (0,))
+    with pytest.raises(InputError, match="proposal"):
+        _core.WeightedRun(other, [0], seed=1, n=1000, block_size=256, bins=64, keep=100, proposal=q)

@@ -105,13 +105,14 @@ mod tests {
 }
 
 /// Model evaluations per second of the three ways to spend the budget left at β = 1,
-/// relative to the forward engine's proposals (the weighted engine on the prior's draws),
-/// measured with `benches/bench_infer.py --speeds` (docs/reconstruction.md): fitted
-/// proposals (a mixture's draws and density, and the latent map Φ), and Metropolis sweeps of
-/// the tempered system (whole records, the accept step).
+/// relative to the weighted engine on the prior's own draws: fitted proposals (a mixture's
+/// draws and density, the latent map) and Metropolis sweeps of the tempered system (whole
+/// records, the accept step, the kept draws' copies). Whole `infer.run` calls at n = 8·10⁶ on
+/// bench_infer's tight-evidence problem measured 0.70 and 0.46 (docs/reconstruction.md,
+/// `benches/bench_infer_scaling.py --speeds`).
 pub const SPEED_PRIOR: f64 = 1.0;
-pub const SPEED_FITTED: f64 = 0.6;
-pub const SPEED_MOVES: f64 = 0.1;
+pub const SPEED_FITTED: f64 = 0.7;
+pub const SPEED_MOVES: f64 = 0.45;
 
 /// The effective samples per evaluation of Metropolis sweeps in `dim` latent dimensions at
 /// acceptance rate `acceptance`: 0.33 / dim at the optimal rate 0.234 of random-walk
