@@ -11,9 +11,9 @@ The problem (infer_problems.py, ``TIGHT``): the momentum model (benches/numpy_ba
 the same kernel in numpy) with v1 ~ N(13, 3), v2 ~ N(11, 3) m/s, theta_n ~ N(0.3, 0.1) rad
 uncertain, and vehicle 2's run-out distance ~ N(d, 0.3) m truncated at 0 and drag ~ N(0.7, 0.05)
 (5 latent normals); evidence: a recorder's ΔV_1 ± 0.25 m/s and vehicle 2's run-out (speed
-± 0.3 m/s, direction ± 0.05 rad), simulated from a true crash. The reference posterior pools 8
-independent crashmc.infer runs of 65536 particles (an independent check of the same code, not
-of its bias: the exactness tests cover that).
+± 0.3 m/s, direction ± 0.05 rad), simulated from a true crash. The reference posterior averages 8
+independent crashmc.infer runs of n = 2·10⁷ (an independent check of the same code, not of its
+bias: the exactness tests cover that).
 
 Accuracy: the RMS error of the posterior 5/50/95 % quantiles of v1 and v2 against the reference
 over ``reps`` seeds. Effective samples: n_eff = mean over (v1, v2) of posterior variance /
@@ -35,7 +35,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
 from crashmc import infer, mc  # noqa: E402
-from infer_problems import EV, TRUE, error, items, prior, run_crashmc, run_emcee, run_pyabc, stats_from, weak_items  # noqa: E402
+from infer_problems import EV, TRUE, error, items, posterior_stats, prior, run_crashmc, run_emcee, run_pyabc, weak_items  # noqa: E402
 
 
 def throughput(rounds: int, quick: bool = False) -> None:
@@ -139,22 +139,18 @@ def main(argv=None) -> int:
         f"direction {EV['phi']:.3f} ± 0.05 rad (truth v1 = {TRUE['v1']}, v2 = {TRUE['v2']})"
     )
     t = time.perf_counter()
-    # the reference: independent runs of 65536 particles pooled (each run's weights sum to 1)
+    # the reference: independent runs averaged (their means and quantiles, from every draw)
     runs = [
-        infer.run(
-            "momentum", prior(), items(), n=4 * 10**6 if a.quick else 2 * 10**7, seed=12345 + k, particles=1 << 16, warn=False
-        )
+        infer.run("momentum", prior(), items(), n=4 * 10**6 if a.quick else 2 * 10**7, seed=12345 + k, warn=False)
         for k in range(2 if a.quick else 8)
     ]
-    pooled = [r.samples(resample=False) for r in runs]
-    v1, v2 = (np.concatenate([s[v] for s in pooled]) for v in ("v1", "v2"))
-    w = np.concatenate([s["weight"] / s["weight"].sum() for s in pooled])
-    ref = stats_from(v1, v2, w)
-    var = {n: float(np.sum(w * (x - ref[n][0]) ** 2) / np.sum(w)) for n, x in (("v1", v1), ("v2", v2))}
-    ref_ess = float(w.sum() ** 2 / np.sum(w**2))
+    each = [posterior_stats(r) for r in runs]
+    ref = {v: (float(np.mean([e[v][0] for e in each])), np.mean([e[v][1] for e in each], axis=0)) for v in ("v1", "v2")}
+    var = {v: float(np.mean([r.std(v) ** 2 for r in runs])) for v in ("v1", "v2")}
+    ref_ess = float(sum(r.ess for r in runs))
     print(
         f"reference: {len(runs)} runs, {sum(r.evals for r in runs):,} evaluations in {time.perf_counter() - t:.1f} s, "
-        f"pooled ESS {ref_ess:.0f}; v1 5/50/95 % = {np.round(ref['v1'][1], 3)}, v2 = {np.round(ref['v2'][1], 3)}"
+        f"ESS {ref_ess:.0f} in all; v1 5/50/95 % = {np.round(ref['v1'][1], 3)}, v2 = {np.round(ref['v2'][1], 3)}"
     )
     configs = [("crashmc.infer", run_crashmc, [2 * 10**5, 10**6]), ("emcee", run_emcee, [2 * 10**5, 10**6])]
     try:

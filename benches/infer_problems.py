@@ -107,12 +107,17 @@ def stats_from(v1, v2, w=None):
     return {n: (np.sum(w * x) / np.sum(w), infer.weighted_quantile(x, w, Q)) for n, x in (("v1", v1), ("v2", v2))}
 
 
+def posterior_stats(p):
+    """A posterior's means and 5/50/95 % quantiles of both speeds, from every draw it holds
+    (the weighted engines' statistics of all proposals, not only their kept ones)."""
+    return {v: (p.mean(v), np.asarray(p.quantile(v, Q))) for v in ("v1", "v2")}
+
+
 def run_crashmc(n, seed):
     t = time.perf_counter()
     p = infer.run("momentum", prior(), items(), n=n, seed=seed, warn=False)
     dt = time.perf_counter() - t
-    s = p.samples(resample=False)
-    return stats_from(s["v1"], s["v2"], s["weight"]), dt, p.evals
+    return posterior_stats(p), dt, p.evals
 
 
 def emcee_chain(problem, n, seed):

@@ -73,7 +73,7 @@ def test_weak_evidence_runs_the_weighted_engine_on_the_whole_budget():
     post = infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", 6.0, 5.0)], n=n, seed=1)
     assert post.engine == "weighted" and post.weighted is not None
     # every evaluation is accounted for: the pilot system, the kept proposals, the weighted run
-    assert post.evals == n and post.weighted.acc.n == post.info["proposals"] > 0.9 * n
+    assert post.evals == n and post.weighted.acc.n == post.info["n_proposals"] > 0.9 * n
     assert post.ess > 0.5 * post.weighted.acc.n and post.ok
     # the followed quantities: the uncertain inputs and the default outputs, not the constants
     assert {"v1", "v2", "delta_v1", "pdof_x"} <= set(post.weighted.columns) and "m1" not in post.weighted.columns
@@ -293,7 +293,15 @@ def test_shipped_reconstruction_case_runs_from_the_command_line(tmp_path, capsys
     lo, mid, hi = doc["quantities"]["v1"]["posterior"]
     plo, _, phi = doc["quantities"]["v1"]["prior"]
     assert hi - lo < 0.5 * (phi - plo)
-    assert doc["engine"] == "fitted" and doc["evaluations"] == 100_000
+    assert doc["engine"] in ("fitted", "weighted") and doc["evaluations"] == 100_000
+
+
+def test_a_precision_on_an_evidence_input_is_followed_over_every_proposal():
+    ev = [infer.RunOut(2, distance=mc.Normal(12.0, 1.0), drag=mc.Normal(0.7, 0.03), speed_sd=0.5)]
+    post = infer.run("crash3", example_inputs(), ev, n=4_000_000, seed=2, precision={"runout2.distance": 0.01}, warn=False)
+    assert post.info["precision_reached"] and post.evals < 4_000_000
+    assert "runout2.distance" in post.weighted.columns
+    assert max(post.mean_se("runout2.distance"), *post.quantile_se("runout2.distance", [0.05, 0.5, 0.95])) <= 0.01
 
 
 def test_reconstruct_stops_at_a_precision_given_with_its_units(capsys):

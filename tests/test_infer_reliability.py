@@ -183,6 +183,18 @@ def test_a_run_to_a_precision_stops_at_the_same_bits_for_any_thread_count():
     assert bits(runs[0]) == bits(runs[1])
 
 
+def test_a_run_stopped_at_its_precision_resumes_to_the_same_stop(tmp_path):
+    """Running again with the checkpoint of a run that stopped at its precision stops at the
+    same block: the same bits."""
+    ck = tmp_path / "rec.ckpt"
+    kw = dict(n=4_000_000, seed=3, precision={"v1": 0.02}, warn=False)
+    first = infer.run("crash3", example_inputs(), evidence(), checkpoint=ck, **kw)
+    assert first.info["precision_reached"] and first.evals < 4_000_000
+    again = infer.run("crash3", example_inputs(), evidence(), checkpoint=ck, **kw)
+    assert again.info["resumed_at_block"] >= 16
+    assert bits(again) == bits(first) == bits(infer.run("crash3", example_inputs(), evidence(), **kw))
+
+
 def test_ctrl_c_stops_a_reconstruction_and_its_checkpoint_resumes_it(tmp_path, uninterrupted):
     ck = tmp_path / "rec.ckpt"
     code, out, err = _interrupt_after_first_stage(ck, signal.SIGINT)

@@ -256,8 +256,11 @@ def run_local(
     # second.
     per_call = blocks_per_call or _core.thread_count(threads) * max(1, SAMPLES_PER_THREAD_CALL // plan.block_size)
     initial = acc.n if acc is not None else 0
-    stops = [b for b in stop_blocks(n_blocks) if b > start] if until is not None else []
-    stopped = False
+    stops = [b for b in stop_blocks(n_blocks) if b >= start] if until is not None else []
+    # a run resumed at a boundary (it may have stopped there) checks the rule before going on
+    stopped = bool(stops) and stops[0] == start and acc is not None and bool(until(acc))
+    if stops and stops[0] == start:
+        stops.pop(0)
     with progress_loop(progress, total=plan.n, initial=initial, unit="samples", desc=desc) as loop:
         while start < n_blocks and not loop.interrupted and not stopped:
             end = min(start + per_call, n_blocks, *stops[:1])
@@ -276,15 +279,16 @@ def run_local(
     return (acc if acc is not None else study.empty()), start >= n_blocks or stopped, resumed
 
 
-#: Growth between two blocks at which a run with a stopping rule checks it.
+#: Growth between two blocks at which a run with a stopping rule checks it, and the first.
 STOP_GROWTH = 1.19
+STOP_FIRST = 16
 
 
 def stop_blocks(n_blocks: int) -> list:
-    """The blocks after which a run with a stopping rule checks it: 1, 2, 3, … growing by
-    :data:`STOP_GROWTH` (so a run stops at most about 19 % beyond the first block count that
-    meets the rule), and the last."""
-    out, b = [], 1
+    """The blocks after which a run with a stopping rule checks it: :data:`STOP_FIRST`, then
+    growing by :data:`STOP_GROWTH` (so a run stops at most about 19 % beyond the first block
+    count that meets the rule), and the last."""
+    out, b = [], STOP_FIRST
     while b < n_blocks:
         out.append(b)
         b = max(b + 1, math.ceil(b * STOP_GROWTH))

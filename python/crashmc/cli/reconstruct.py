@@ -30,7 +30,7 @@ def add_parser(subparsers, common_parent: argparse.ArgumentParser) -> argparse.A
         samples_default="the case's [mc] samples, else 1e6",
         seed="the case's [mc] seed, else 1",
         runs="the Metropolis sweeps",
-        checkpoint="tempering stage",
+        checkpoint="tempering stage (and FILE.fitted or FILE.weighted after every call of the proposals that follow)",
         out="the figures (PNG and SVG)",
         report=False,
     )
@@ -52,6 +52,7 @@ def precision_arg(items) -> Optional[dict[str, float]]:
     from crashmc.case_base import parse_quantity
     from crashmc.cli import report
     from crashmc.errors import InputError
+    from crashmc.fields import observable_kind
 
     if not items:
         return None
@@ -61,7 +62,9 @@ def precision_arg(items) -> Optional[dict[str, float]]:
         name, value = name.strip(), value.strip()
         if not sep or not name or not value:
             raise InputError("--precision", "takes NAME=SE items, e.g. 'v1=0.1 mph'", item)
-        kind = report.kind_of(name)
+        # an input's kind from its field, an output's or evidence input's by what it is
+        kind = observable_kind(name)
+        kind = report.kind_of(name) if kind == "dimensionless" else kind
         try:
             out[name] = parse_quantity(value if kind != "dimensionless" else float(value), kind, f"--precision {name}")
         except ValueError as exc:

@@ -15,9 +15,10 @@ every other input and output) given what was found at the scene.
 of :class:`Observe`, :class:`Bounds`, :class:`RunOut` and :class:`CrushEnergy` items. The
 Rust engine runs sequential Monte Carlo with likelihood tempering over the latent standard
 normals of every uncertain input (docs/reconstruction.md): tight evidence is reached through
-adaptive temperatures with resampling and Metropolis moves; weak evidence goes to the weighted
-engine, the forward engine's own proposals weighted in place (all of the budget, memory flat
-in n). Failure (few effective samples, a dominant weight, evidence
+adaptive temperatures with resampling and Metropolis moves, and the rest of the budget buys
+importance samples from a mixture fitted to the tempered particles; weak evidence goes to the
+forward engine's own proposals weighted in place. Either way every evaluation of ``n`` is
+spent (or a ``precision`` stops the run), in memory flat in n. Failure (few effective samples, a dominant weight, evidence
 that contradicts the model in a check, evidence less likely than any the model itself
 simulates, a posterior pressed against a bound of its prior) is a warning and a flag on the
 :class:`Posterior` naming the item that pulls.
@@ -111,7 +112,7 @@ def run(
     * ``checkpoint``: a file that receives the particle system after every tempering stage
       (the weighted engine: its statistics after every call, or round of Dask tasks); a run
       that finds one (of the same reconstruction) continues from it to the same bits.
-    * ``particles``: the size of the tempered particle system (default n/512 in [1024, 16384],
+    * ``particles``: the size of the tempered particle system (default n/512 in [512, 16384],
       n/64 in [512, 65536] for ``proposals="moves"``; a multiple of 256); ``islands``:
       independent particle systems it is split into (default 16), whose spread gives the
       tempered engine's Monte Carlo errors.
@@ -121,10 +122,11 @@ def run(
       ``"moves"`` (Metropolis sweeps of the tempered system) or ``"auto"`` (default: the one of
       the largest predicted effective samples per second, docs/reconstruction.md). The
       weighted engines' statistics are ``Posterior.weighted``.
-    * ``precision``: ``{name: se}`` (SI, as every value here) stops the run once the standard
-      errors of each named quantity's 5, 50 and 95 % quantiles and mean are at most ``se``
-      (checked at block counts fixed in advance, so the bits do not depend on the threads);
-      a run that spends ``n`` first warns. ``Posterior.evals`` says what was spent, and
+    * ``precision``: ``{name: se}`` (SI, as every value here) stops a weighted run (fitted or
+      prior proposals) once the standard errors of each named quantity's 5, 50 and 95 %
+      quantiles and mean are at most ``se`` (checked at block counts fixed in advance, so the
+      bits do not depend on the threads); kept sweeps spend ``n`` and are judged at the end.
+      A run that does not reach it warns. ``Posterior.evals`` says what was spent, and
       ``info["precision_reached"]`` whether it was reached. Without it, a run spends ``n``.
     * ``accept``: statuses admitted to the posterior (default as mc.run: ok, ill_conditioned).
     * ``outputs``: the outputs the weighted engine follows over every proposal, besides the
@@ -258,8 +260,9 @@ class _Context:
 
 def _tempered(ctx: _Context, r, *, proposals: str, prior_fraction: float, checkpoint) -> Posterior:
     """Tempers the particle system ``r`` to the posterior, then spends what is left of ``n`` on
-    fitted proposals or kept sweeps at β = 1, whichever ``proposals`` names or (auto) is
-    predicted to give the more effective samples per second."""
+    fitted proposals, the prior's proposals or kept sweeps at β = 1: the one ``proposals``
+    names or (auto) the one predicted to give the most effective samples per second. The fit's
+    kept proposals are evaluated before the choice and count against ``n`` whatever it is."""
     spec, n, seed = ctx.spec, ctx.n, ctx.seed
     prior = r.records()
     sweep = local_sweeps(ctx.threads) if ctx.client is None else dask_sweeps(ctx.client, spec)
@@ -267,34 +270,54 @@ def _tempered(ctx: _Context, r, *, proposals: str, prior_fraction: float, checkp
     info = temper(r, n=n, sweep=sweep, progress=ctx.progress, checkpoint=checkpoint, fp=fp)
     acceptance = info["acceptance"][-1] if info["acceptance"] else 0.0
     choice: dict[str, Any] = {"prior_fraction": prior_fraction}
-    extra = max(0, TEST_ROWS - r.particles)  # the simulated-evidence test's prior draw
+    # the simulated-evidence test's prior draw, completed to TEST_ROWS within an eighth of the rest
+    extra = max(0, min(TEST_ROWS - r.particles, (n - r.evals) // 8))
     left = n - r.evals - extra
-    if not info["budget_exhausted"] and proposals in ("auto", "fitted") and left >= 4 * MIN_KEEP:
-        q = r.fit_proposal(ctx.threads)
+    pilot = 0  # the fit's kept proposals, evaluated whatever is chosen
+    best = "moves"
+    if info["budget_exhausted"]:
+        best = "tempered"
+    elif proposals in ("auto", "fitted", "prior") and left >= 4 * MIN_KEEP:
+        q = None if proposals == "prior" else r.fit_proposal(ctx.threads)
+        fraction = None
         if q is not None:
             fitted = _fitted_run(ctx, q, left)
             kept_lw = fitted[1].kept_log_weights()
-            fraction = _ess_of_log(kept_lw) / len(kept_lw)
-            rates = _core.predicted_rates(prior_fraction, fraction, r.dim, acceptance)
-            choice.update(rates=rates, fitted_fraction=fraction, components=len(q.weights))
-            best = max(rates, key=rates.__getitem__)
-            if proposals == "fitted" or (best == "fitted" and fraction >= MIN_FITTED_FRACTION):
-                choice["choice"] = "fitted"
-                if extra:
-                    more = build(ctx.problem, particles=extra, islands=1, seed=_prior_seed(seed), threads=ctx.threads)
-                    prior = np.concatenate([prior, more.records()])
-                wpath = None if checkpoint is None else checkpoint.with_name(checkpoint.name + ".fitted")
-                return _weighted_posterior(ctx, fitted, info, choice, prior=prior, r=r, checkpoint=wpath, extra=extra)
-    if info["moves"] and not info["budget_exhausted"]:
-        sweeps, thin = kept_sweeps(r, n=n)
+            pilot, fraction = len(kept_lw), _ess_of_log(kept_lw) / len(kept_lw)
+            choice.update(fitted_fraction=fraction, components=len(q.weights))
+        rates = _core.predicted_rates(prior_fraction, fraction, r.dim, acceptance)
+        choice["rates"] = rates
+        best = proposals if proposals != "auto" else max(rates, key=rates.__getitem__)
+        if best == "fitted" and not (fraction is not None and (proposals == "fitted" or fraction >= MIN_FITTED_FRACTION)):
+            best = "moves"
+        if best == "fitted":
+            choice["choice"] = "fitted"
+            if extra:
+                more = build(ctx.problem, particles=extra, islands=1, seed=_prior_seed(seed), threads=ctx.threads)
+                prior = np.concatenate([prior, more.records()])
+            wpath = None if checkpoint is None else checkpoint.with_name(checkpoint.name + ".fitted")
+            return _weighted_posterior(ctx, fitted, info, choice, prior=prior, r=r, checkpoint=wpath, extra=extra)
+        if best == "prior":
+            choice["choice"] = "prior"
+            wpath = None if checkpoint is None else checkpoint.with_name(checkpoint.name + ".weighted")
+            return _weighted(ctx, r, checkpoint=wpath, choice=choice, info=info, spent=pilot)
+    if best == "moves":
+        sweeps, thin = kept_sweeps(r, n=n - pilot)
         if sweeps >= thin:
             choice["choice"] = "moves"
             system_w = r.weights()
             rec, w, island_w = rejuvenate(r, sweeps=sweeps, thin=thin, sweep=sweep, progress=ctx.progress)
             info.update(kept_sweeps=sweeps // thin, sweeps_at_posterior=sweeps, thin=thin, **choice)
-            return _posterior(spec, rec, w, island_w, prior, info, seed=seed, r=r, system_w=system_w)
+            post = _posterior(spec, rec, w, island_w, prior, info, seed=seed, r=r, system_w=system_w, evals=r.evals + pilot)
+            if proposals not in ("auto", "moves"):
+                post.warnings.append(f'proposals="{proposals}" could not be used here; the budget went to Metropolis sweeps')
+            return post
+    # the budget ran out in tempering (or cannot pay for a sweep): the tempered system as it is
+    choice["choice"] = "tempered"
     info.update(choice)
-    return _posterior(spec, r.records(), r.weights(), np.exp(r.island_log_weights()), prior, info, seed=seed, r=r)
+    return _posterior(
+        spec, r.records(), r.weights(), np.exp(r.island_log_weights()), prior, info, seed=seed, r=r, evals=r.evals + pilot
+    )
 
 
 #: Fewest proposals a weighted run keeps whole.
@@ -316,12 +339,13 @@ def _ess_of_log(lw: np.ndarray) -> float:
 
 
 def _columns(ctx: _Context) -> tuple:
-    """The record columns a weighted run follows: the inputs, the followed outputs and those
-    the evidence reads."""
-    plan = ctx.spec[0]
+    """The record columns a weighted run follows: the inputs, the followed outputs, those the
+    evidence reads, and the evidence inputs a precision names."""
+    plan, compiled, _ = ctx.spec
     ni, outputs, layout = len(plan.input_names), list(plan.outputs), ctx.problem.layout
     read = set(ctx.problem.outputs_read) | {outputs.index(o) for o in ctx.followed}
-    return tuple([layout.input(i) for i in range(ni)] + [layout.output(k) for k in sorted(read)])
+    aux = [layout.aux(k) for k, name in enumerate(compiled.aux_names) if name in ctx.targets]
+    return tuple([layout.input(i) for i in range(ni)] + [layout.output(k) for k in sorted(read)] + aux)
 
 
 def _fitted_run(ctx: _Context, q, left: int):
@@ -332,14 +356,15 @@ def _fitted_run(ctx: _Context, q, left: int):
     return wp, wp.study(ctx.problem, ctx.threads)
 
 
-def _weighted(ctx: _Context, r, *, checkpoint, choice) -> Posterior:
-    """The weighted engine on the forward engine's proposals for the rest of the budget."""
-    keep = int(min(WEIGHTED_KEEP, (ctx.n - r.evals) // 2))
-    wp = WeightedPlan(ctx.spec, _columns(ctx), n=ctx.n - r.evals - keep, seed=ctx.seed, keep=keep)
-    info = {"betas": [0.0, 1.0], "acceptance": [], "moves": [], "budget_exhausted": False}
-    return _weighted_posterior(
-        ctx, (wp, wp.study(ctx.problem, ctx.threads)), info, choice, prior=None, r=r, checkpoint=checkpoint
-    )
+def _weighted(ctx: _Context, r, *, checkpoint, choice, info=None, spent: int = 0) -> Posterior:
+    """The weighted engine on the forward engine's proposals for the rest of the budget
+    (``spent`` evaluations beside ``r``'s already made)."""
+    keep = int(min(WEIGHTED_KEEP, (ctx.n - r.evals - spent) // 2))
+    wp = WeightedPlan(ctx.spec, _columns(ctx), n=ctx.n - r.evals - spent - keep, seed=ctx.seed, keep=keep)
+    if info is None:
+        info = {"betas": [0.0, 1.0], "acceptance": [], "moves": [], "budget_exhausted": False}
+    planned = (wp, wp.study(ctx.problem, ctx.threads))
+    return _weighted_posterior(ctx, planned, info, choice, prior=None, r=r, checkpoint=checkpoint, extra=spent)
 
 
 def _weighted_posterior(ctx: _Context, planned, info, choice, *, prior, r, checkpoint, extra=0) -> Posterior:
@@ -369,7 +394,7 @@ def _weighted_posterior(ctx: _Context, planned, info, choice, *, prior, r, check
     acc, resumed = run_weighted(
         wp, weighted, threads=ctx.threads, client=ctx.client, progress=ctx.progress, checkpoint=checkpoint, until=until
     )
-    info = dict(info, proposals=int(acc.n), kept=wp.keep, **choice)
+    info = dict(info, n_proposals=int(acc.n), kept=wp.keep, **choice)
     if resumed is not None:
         info["resumed_at_block"] = resumed
     evals = r.evals + extra + wp.keep + int(acc.n)

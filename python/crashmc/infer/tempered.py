@@ -34,11 +34,11 @@ MIN_PARTICLES = 512
 
 
 def default_particles(n: int, *, moves: bool = False) -> int:
-    """The tempered system's particles, a multiple of 256: n / 512 in [1024, 2^14] when the
+    """The tempered system's particles, a multiple of 256: n / 512 in [512, 2^14] when the
     budget after tempering goes to importance sampling (tempering then costs about a tenth of
     n or less, and 2^14 particles fit the proposal well); n / 64 in [512, 2^16] when it goes to
     Metropolis moves (a tight-evidence reconstruction spends 40–60 evaluations a particle)."""
-    lo, hi, per = (MIN_PARTICLES, MAX_PARTICLES, 64) if moves else (2 * MIN_PARTICLES, MAX_PARTICLES // 4, 512)
+    lo, hi, per = (MIN_PARTICLES, MAX_PARTICLES, 64) if moves else (MIN_PARTICLES, MAX_PARTICLES // 4, 512)
     p = max(lo, min(hi, n // per))
     return max(lo, p // 256 * 256)
 

@@ -27,7 +27,7 @@ WEIGHTED_CHECKPOINT = CheckpointKind(
     magic=b"CRASHMC-INFER-WEIGHTED-2\n",
     older=(b"CRASHMC-INFER-STREAM-1\n",),
     run="reconstruction",
-    covers="model, inputs, evidence, seed or n",
+    covers="model, inputs, evidence, seed, n, outputs followed or fitted proposal",
 )
 #: Rounds of tasks a checkpointed run on Dask is split into (a checkpoint after each).
 DASK_ROUNDS = 16

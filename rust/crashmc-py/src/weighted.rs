@@ -37,19 +37,19 @@ impl Proposal {
     /// Latent dimensions.
     #[getter]
     fn dim(&self) -> usize {
-        self.inner.dim
+        self.inner.dim()
     }
 
     /// The components' weights (of the non-defensive share).
     #[getter]
     fn weights(&self) -> Vec<f64> {
-        self.inner.components.iter().map(|c| c.weight).collect()
+        self.inner.components().iter().map(|c| c.weight()).collect()
     }
 
     /// The components' means in the latent space, (components, dim).
     fn means<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let (k, d) = (self.inner.components.len(), self.inner.dim);
-        let flat = self.inner.components.iter().flat_map(|c| c.mean.iter().copied()).collect();
+        let (k, d) = (self.inner.components().len(), self.inner.dim());
+        let flat = self.inner.components().iter().flat_map(|c| c.mean().iter().copied()).collect();
         Array2::from_shape_vec((k, d), flat).map(|a| a.into_pyarray(py)).map_err(|e| PyValueError::new_err(e.to_string()))
     }
 
@@ -60,7 +60,7 @@ impl Proposal {
     }
 
     fn __repr__(&self) -> String {
-        format!("Proposal(dim={}, components={}, defensive={DEFENSIVE})", self.inner.dim, self.inner.components.len())
+        format!("Proposal(dim={}, components={}, defensive={DEFENSIVE})", self.inner.dim(), self.inner.components().len())
     }
 }
 

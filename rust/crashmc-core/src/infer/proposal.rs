@@ -35,31 +35,54 @@ const EM_TOL: f64 = 1e-6;
 /// Effective particles a fitted parameter needs at least.
 const ROWS_PER_PARAMETER: f64 = 10.0;
 const MAGIC: &[u8] = b"CRASHMC-PROPOSAL-1\n";
+/// The largest mean or factor entry a mixture read from bytes may have (latent coordinates
+/// are standard normals: a fitted one is within a few tens).
+pub const LATENT_BOUND: f64 = 1e6;
 
 /// One Gaussian component of a mixture.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Component {
-    pub weight: f64,
-    pub mean: Vec<f64>,
+    weight: f64,
+    mean: Vec<f64>,
     /// lower Cholesky factor of the (widened) covariance, row-major d × d
-    pub chol: Vec<f64>,
+    chol: Vec<f64>,
     /// −Σ ln L_ii (the density's normalization, less −d/2 ln 2π)
     log_norm: f64,
 }
 
+/// −Σ ln L_ii of a lower factor `chol` (row-major d × d).
+fn log_norm(chol: &[f64], d: usize) -> f64 {
+    -(0..d).map(|a| chol[a * d + a].ln()).sum::<f64>()
+}
+
 impl Component {
     fn new(weight: f64, mean: Vec<f64>, chol: Vec<f64>) -> Component {
-        let d = mean.len();
-        let log_norm = -(0..d).map(|a| chol[a * d + a].ln()).sum::<f64>();
+        let log_norm = log_norm(&chol, mean.len());
         Component { weight, mean, chol, log_norm }
+    }
+
+    /// The component's share of the non-defensive proposals.
+    pub fn weight(&self) -> f64 {
+        self.weight
+    }
+
+    pub fn mean(&self) -> &[f64] {
+        &self.mean
+    }
+
+    /// Lower Cholesky factor of its (widened) covariance, row-major d × d.
+    pub fn chol(&self) -> &[f64] {
+        &self.chol
     }
 }
 
-/// A defensive Gaussian-mixture proposal in d latent dimensions.
+/// A defensive Gaussian-mixture proposal in d latent dimensions. Built by [`Mixture::fit`]
+/// or read by [`Mixture::from_bytes`] (its fields stay consistent with the cached
+/// normalizations).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mixture {
-    pub dim: usize,
-    pub components: Vec<Component>,
+    dim: usize,
+    components: Vec<Component>,
 }
 
 /// Buffers of a tile's draws.
@@ -107,7 +130,7 @@ impl Gauss {
             cov[a * d + a] += 1e-10 + 1e-6 * cov[a * d + a];
         }
         let chol = cholesky_lower(&cov, d);
-        let log_norm = -(0..d).map(|a| chol[a * d + a].ln()).sum::<f64>();
+        let log_norm = log_norm(&chol, d);
         Gauss { weight, mean, chol, log_norm }
     }
 
@@ -248,10 +271,10 @@ impl Cloud<'_> {
     }
 
     /// Expectation–maximization of a k-component mixture from k-means++ seeds; None when a
-    /// component loses its particles. Returns the mixture and its log likelihood.
-    fn em(&self, k: usize, rng: &mut LaneRng) -> Option<(Vec<Gauss>, f64)> {
-        let (_, _, cov) = self.moments(|_| 1.0);
-        let mut g: Vec<Gauss> = self.seeds(k, rng).into_iter().map(|m| Gauss::from_moments(1.0 / k as f64, m, cov.clone())).collect();
+    /// component loses its particles. Each starts with the cloud's covariance `cov`. Returns
+    /// the mixture and its log likelihood.
+    fn em(&self, k: usize, cov: &[f64], rng: &mut LaneRng) -> Option<(Vec<Gauss>, f64)> {
+        let mut g: Vec<Gauss> = self.seeds(k, rng).into_iter().map(|m| Gauss::from_moments(1.0 / k as f64, m, cov.to_vec())).collect();
         let mut last = f64::NEG_INFINITY;
         for _ in 0..EM_STEPS {
             let (resp, ll) = self.expect(&g);
@@ -287,8 +310,11 @@ impl Mixture {
         if d == 0 || z.len() != n * d {
             return None;
         }
-        let stride = n.div_ceil(FIT_ROWS).max(1);
-        let rows: Vec<usize> = (0..n).step_by(stride).filter(|&i| w[i] > 0.0 && w[i].is_finite()).collect();
+        // the rows that carry weight (finite, positive, at a finite z), then every k-th of them
+        let carry: Vec<usize> =
+            (0..n).filter(|&i| w[i] > 0.0 && w[i].is_finite() && z[i * d..(i + 1) * d].iter().all(|v| v.is_finite())).collect();
+        let stride = carry.len().div_ceil(FIT_ROWS).max(1);
+        let rows: Vec<usize> = carry.into_iter().step_by(stride).collect();
         let total: f64 = rows.iter().map(|&i| w[i]).sum();
         if rows.is_empty() || !(total > 0.0) {
             return None;
@@ -300,7 +326,7 @@ impl Mixture {
         let params = |k: usize| (k - 1) as f64 + k as f64 * (d + d * (d + 1) / 2) as f64;
         let bic = |ll: f64, k: usize| -2.0 * ess * ll + params(k) * ess.ln();
         let (_, mean, cov) = cloud.moments(|_| 1.0);
-        let one = vec![Gauss::from_moments(1.0, mean, cov)];
+        let one = vec![Gauss::from_moments(1.0, mean, cov.clone())];
         let (_, ll1) = cloud.expect(&one);
         let mut best = (bic(ll1, 1), one);
         let mut rng = LaneRng::new(key);
@@ -308,7 +334,7 @@ impl Mixture {
             if ess < ROWS_PER_PARAMETER * params(k) {
                 break;
             }
-            match cloud.em(k, &mut rng) {
+            match cloud.em(k, &cov, &mut rng) {
                 Some((g, ll)) if bic(ll, k) < best.0 => best = (bic(ll, k), g),
                 _ => break,
             }
@@ -316,6 +342,15 @@ impl Mixture {
         let widen = WIDEN.sqrt();
         let components = best.1.into_iter().map(|g| Component::new(g.weight, g.mean, g.chol.iter().map(|v| v * widen).collect())).collect();
         Some(Mixture { dim: d, components })
+    }
+
+    /// Latent dimensions.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    pub fn components(&self) -> &[Component] {
+        &self.components
     }
 
     pub fn work(&self) -> ProposalWork {
@@ -437,7 +472,8 @@ impl Mixture {
     }
 
     /// Reads [`Self::to_bytes`]; refuses a mixture whose weights are not positive and summing
-    /// to 1, or whose factors are not finite lower-triangular with a positive diagonal.
+    /// to 1, whose means and factors are not within ±[`LATENT_BOUND`], or whose factors are not
+    /// lower-triangular with a diagonal of at least 10⁻¹⁰⁰.
     pub fn from_bytes(bytes: &[u8]) -> Result<Mixture, DecodeError> {
         let mut r = Reader::new(bytes, MAGIC)?;
         let d = r.count(1 << 12)?;
@@ -446,8 +482,8 @@ impl Mixture {
         for _ in 0..k {
             let weight = r.float()?;
             let (mean, chol) = (r.floats(d)?, r.floats(d * d)?);
-            let lower = (0..d).all(|a| chol[a * d + a] > 0.0 && (a + 1..d).all(|b| chol[a * d + b] == 0.0));
-            if !(weight > 0.0 && lower && mean.iter().chain(&chol).all(|v| v.is_finite())) {
+            let lower = (0..d).all(|a| chol[a * d + a] >= 1e-100 && (a + 1..d).all(|b| chol[a * d + b] == 0.0));
+            if !(weight > 0.0 && lower && mean.iter().chain(&chol).all(|v| v.abs() <= LATENT_BOUND)) {
                 return Err(DecodeError::Damaged);
             }
             components.push(Component::new(weight, mean, chol));
@@ -533,9 +569,11 @@ mod tests {
         let (a, b) = (fit(1), fit(2));
         assert_eq!(a.to_bytes(), b.to_bytes());
         assert_eq!(Mixture::from_bytes(&a.to_bytes()).unwrap(), a);
+        // an entry above the first component's diagonal (row 0, column 1) made non-zero
         let mut bad = a.to_bytes();
-        let n = bad.len();
-        bad[n - 1] ^= 0x40; // the last factor entry, an upper zero... or the diagonal: refused or changed
-        assert_ne!(Mixture::from_bytes(&bad).ok(), Some(a));
+        let at = MAGIC.len() + 8 * (2 + 1 + 2 + 1);
+        bad[at..at + 8].copy_from_slice(&0.5f64.to_le_bytes());
+        assert_eq!(Mixture::from_bytes(&bad), Err(DecodeError::Damaged));
+        assert_eq!(Mixture::from_bytes(&a.to_bytes()[..at]), Err(DecodeError::Truncated));
     }
 }

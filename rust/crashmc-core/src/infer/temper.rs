@@ -3,7 +3,8 @@
 //! the sweeps run wherever the caller runs them (this machine or a cluster) and the stage is
 //! booked with their acceptance rates. The rules are here and the system applies them
 //! (`Smc::begin_stage`, `Smc::end_stage`); a driver only runs sweeps between the two, which
-//! lets it check for Ctrl-C and save a checkpoint between calls.
+//! lets it check for Ctrl-C and save a checkpoint between calls. Also here: the predicted
+//! rates that choose how the budget left at β = 1 is spent ([`predicted_rates`]).
 
 /// Target ESS fraction of each tempering step (of the incremental weights within an island).
 pub const TARGET_ESS: f64 = 0.5;
@@ -108,11 +109,11 @@ mod tests {
 /// relative to the weighted engine on the prior's own draws: fitted proposals (a mixture's
 /// draws and density, the latent map) and Metropolis sweeps of the tempered system (whole
 /// records, the accept step, the kept draws' copies). Whole `infer.run` calls at n = 8·10⁶ on
-/// bench_infer's tight-evidence problem measured 0.70 and 0.46 (docs/reconstruction.md,
+/// bench_infer's tight-evidence problem measured 0.69 and 0.47 (docs/reconstruction.md,
 /// `benches/bench_infer_scaling.py --speeds`).
 pub const SPEED_PRIOR: f64 = 1.0;
 pub const SPEED_FITTED: f64 = 0.7;
-pub const SPEED_MOVES: f64 = 0.45;
+pub const SPEED_MOVES: f64 = 0.47;
 
 /// The effective samples per evaluation of Metropolis sweeps in `dim` latent dimensions at
 /// acceptance rate `acceptance`: 0.33 / dim at the optimal rate 0.234 of random-walk

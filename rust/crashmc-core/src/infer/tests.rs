@@ -215,11 +215,19 @@ fn fitted_proposals_agree_with_the_priors_and_are_efficient() {
     };
     let a = run(1, &[0, 100]);
     assert_eq!(a.to_bytes(), run(2, &[0, 7, 50, 100]).to_bytes());
-    let prior = weighted::WeightedRun::new(p, vec![v1], 7, 1_000_000, 10_000, 2048, 4000, weighted::Proposals::Prior).unwrap();
+    let prior = weighted::WeightedRun::new(p.clone(), vec![v1], 7, 1_000_000, 10_000, 2048, 4000, weighted::Proposals::Prior).unwrap();
     let b = prior.run(0..prior.n_blocks());
     let (fa, fb) = (a.ess() / a.n as f64, b.ess() / b.n as f64);
     assert!(fa > 0.5 && fa > 5.0 * fb, "effective fraction {fa} fitted against {fb} from the prior");
     let se = (a.std(0).powi(2) / a.ess() + b.std(0).powi(2) / b.ess()).sqrt();
     assert!((a.mean(0) - b.mean(0)).abs() < 4.0 * se, "{} against {} (se {se})", a.mean(0), b.mean(0));
     assert_eq!(a.saturated, 0);
+    // the blocks weigh as the kept proposals do: with every proposal kept, the weight total is
+    // the kept log weights' quantized exactly
+    let q = smc.fit_proposal().unwrap();
+    let all = weighted::WeightedRun::new(p.clone(), vec![v1], 7, 3000, 1000, 512, 3000, weighted::Proposals::Fitted(q)).unwrap();
+    let acc = all.run(0..all.n_blocks());
+    let total: u128 = all.kept_log_weights().iter().map(|&lw| u128::from(crate::stats::weighted::quantize(lw - all.ll_ref).0)).sum();
+    assert_eq!(acc.total, total);
+    assert!(all.kept_log_weights().iter().all(|&lw| lw <= all.ll_ref));
 }

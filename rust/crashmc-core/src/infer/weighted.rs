@@ -107,8 +107,8 @@ impl WeightedRun {
         proposals: Proposals,
     ) -> Result<WeightedRun, StudyError> {
         if let Proposals::Fitted(q) = &proposals {
-            if q.dim != problem.dim() {
-                return Err(StudyError::option("proposal", format!("has {} dimensions; the problem has {}", q.dim, problem.dim())));
+            if q.dim() != problem.dim() {
+                return Err(StudyError::option("proposal", format!("has {} dimensions; the problem has {}", q.dim(), problem.dim())));
             }
         }
         let width = problem.ll_at();
