@@ -258,7 +258,7 @@ def run_local(
     initial = acc.n if acc is not None else 0
     stops = [b for b in stop_blocks(n_blocks) if b >= start] if until is not None else []
     # a run resumed at a boundary (it may have stopped there) checks the rule before going on
-    stopped = bool(stops) and stops[0] == start and acc is not None and bool(until(acc))
+    stopped = until is not None and bool(stops) and stops[0] == start and acc is not None and bool(until(acc))
     if stops and stops[0] == start:
         stops.pop(0)
     with progress_loop(progress, total=plan.n, initial=initial, unit="samples", desc=desc) as loop:

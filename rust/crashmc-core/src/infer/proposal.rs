@@ -139,10 +139,8 @@ impl Gauss {
         let d = self.mean.len();
         let mut q = 0.0;
         for a in 0..d {
-            let mut s = x[a] - self.mean[a];
-            for k in 0..a {
-                s -= self.chol[a * d + k] * y[k];
-            }
+            let row = &self.chol[a * d..a * d + a];
+            let s = row.iter().zip(&y[..a]).fold(x[a] - self.mean[a], |s, (l, y)| s - l * y);
             y[a] = s / self.chol[a * d + a];
             q += y[a] * y[a];
         }

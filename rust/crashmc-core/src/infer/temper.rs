@@ -78,6 +78,32 @@ pub fn plan_stage(beta_ess: f64, last_acceptance: f64, remaining: i128, per_swee
     stage
 }
 
+/// Model evaluations per second of the three ways to spend the budget left at β = 1,
+/// relative to the weighted engine on the prior's own draws: fitted proposals (a mixture's
+/// draws and density, the latent map) and Metropolis sweeps of the tempered system (whole
+/// records, the accept step, the kept draws' copies). Whole `infer.run` calls at n = 8·10⁶ on
+/// bench_infer's tight-evidence problem measured 0.69 and 0.47 (docs/reconstruction.md,
+/// `benches/bench_infer_scaling.py --speeds`).
+pub const SPEED_PRIOR: f64 = 1.0;
+pub const SPEED_FITTED: f64 = 0.7;
+pub const SPEED_MOVES: f64 = 0.47;
+
+/// The effective samples per evaluation of Metropolis sweeps in `dim` latent dimensions at
+/// acceptance rate `acceptance`: 0.33 / dim at the optimal rate 0.234 of random-walk
+/// Metropolis on a Gaussian target (Roberts, Gelman & Gilks 1997; integrated autocorrelation
+/// time about 3 dim), in proportion to the rate below it.
+pub fn moves_efficiency(dim: usize, acceptance: f64) -> f64 {
+    0.33 / dim.max(1) as f64 * (acceptance / 0.234).clamp(0.0, 1.0)
+}
+
+/// Predicted effective samples per unit time of each way to spend the rest of the budget:
+/// (prior proposals, fitted proposals, Metropolis sweeps), from the effective fraction of the
+/// prior draw at β = 1, that of the fitted proposal's kept proposals (None before a fit) and
+/// the sweeps' efficiency ([`moves_efficiency`]).
+pub fn predicted_rates(prior_fraction: f64, fitted_fraction: Option<f64>, moves: f64) -> (f64, Option<f64>, f64) {
+    (prior_fraction * SPEED_PRIOR, fitted_fraction.map(|f| f * SPEED_FITTED), moves * SPEED_MOVES)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -103,30 +129,4 @@ mod tests {
         // β = 1 is reached whatever the budget
         assert_eq!(plan_stage(1.0, 0.3, 0, 1000), Stage { beta: 1.0, moves: 7, exhausted: false });
     }
-}
-
-/// Model evaluations per second of the three ways to spend the budget left at β = 1,
-/// relative to the weighted engine on the prior's own draws: fitted proposals (a mixture's
-/// draws and density, the latent map) and Metropolis sweeps of the tempered system (whole
-/// records, the accept step, the kept draws' copies). Whole `infer.run` calls at n = 8·10⁶ on
-/// bench_infer's tight-evidence problem measured 0.69 and 0.47 (docs/reconstruction.md,
-/// `benches/bench_infer_scaling.py --speeds`).
-pub const SPEED_PRIOR: f64 = 1.0;
-pub const SPEED_FITTED: f64 = 0.7;
-pub const SPEED_MOVES: f64 = 0.47;
-
-/// The effective samples per evaluation of Metropolis sweeps in `dim` latent dimensions at
-/// acceptance rate `acceptance`: 0.33 / dim at the optimal rate 0.234 of random-walk
-/// Metropolis on a Gaussian target (Roberts, Gelman & Gilks 1997; integrated autocorrelation
-/// time about 3 dim), in proportion to the rate below it.
-pub fn moves_efficiency(dim: usize, acceptance: f64) -> f64 {
-    0.33 / dim.max(1) as f64 * (acceptance / 0.234).clamp(0.0, 1.0)
-}
-
-/// Predicted effective samples per unit time of each way to spend the rest of the budget:
-/// (prior proposals, fitted proposals, Metropolis sweeps), from the effective fraction of the
-/// prior draw at β = 1, that of the fitted proposal's kept proposals (None before a fit) and
-/// the sweeps' efficiency ([`moves_efficiency`]).
-pub fn predicted_rates(prior_fraction: f64, fitted_fraction: Option<f64>, moves: f64) -> (f64, Option<f64>, f64) {
-    (prior_fraction * SPEED_PRIOR, fitted_fraction.map(|f| f * SPEED_FITTED), moves * SPEED_MOVES)
 }
