@@ -202,6 +202,23 @@ def installed(module: str) -> bool:
     return importlib.util.find_spec(module) is not None
 
 
+def extrapolated(p, method: str, se: float, target: float, evals: int, dt: float, how: str, **more) -> dict:
+    """A row of the time-to-precision table for a run of ``evals`` in ``dt`` s whose largest
+    error was ``se``: evaluations and time scaled by (se / target)² (se ∝ 1/√time)."""
+    k = (se / target) ** 2
+    return dict(
+        problem=p.key,
+        method=method,
+        evals=int(evals * k),
+        time=dt * k,
+        se=se,
+        measured_evals=evals,
+        measured_time=dt,
+        how=how,
+        **more,
+    )
+
+
 def precision_section(problems, numpy_runs, *, target, cap, emcee_budget, pyabc_budget, use_emcee=True, use_pyabc=True, seed=3):
     """Section C: the time until the standard errors of the 5/50/95 % quantiles and mean of v1
     and v2 are all below ``target`` (m/s). crashmc.infer runs to it (``precision=``, budget at
@@ -245,40 +262,17 @@ def precision_section(problems, numpy_runs, *, target, cap, emcee_budget, pyabc_
             v1, v2, tau, dt, evals = emcee_chain(p, emcee_budget, seed)
             # the chain's ESS is its length over tau: the iid errors times sqrt(tau)
             se = worst_se(v1, v2, np.ones_like(v1), np.sqrt(tau))
-            k = (se / target) ** 2
-            rows.append(
-                dict(
-                    problem=p.key,
-                    method="emcee",
-                    evals=int(evals * k),
-                    time=dt * k,
-                    se=se,
-                    measured_evals=evals,
-                    measured_time=dt,
-                    tau=[float(x) for x in tau],
-                    how=f"extrapolated from {sci(evals)} evaluations in {dt:.1f} s (64 walkers, integrated autocorrelation "
-                    f"time {max(tau):.0f} steps): se ∝ 1/√time",
-                )
-            )
+            how = f"extrapolated from {sci(evals)} evaluations in {dt:.1f} s (64 walkers, integrated autocorrelation "
+            how += f"time {max(tau):.0f} steps): se ∝ 1/√time"
+            rows.append(extrapolated(p, "emcee", se, target, evals, dt, how, tau=[float(x) for x in tau]))
         if not use_pyabc or not installed("pyabc"):
             rows.append(dict(problem=p.key, method="pyabc", how="skipped" if installed("pyabc") else "not installed"))
         else:
             v1, v2, w, dt, evals = pyabc_population(p, pyabc_budget, seed)
             se = worst_se(v1, v2, w)
-            k = (se / target) ** 2
-            rows.append(
-                dict(
-                    problem=p.key,
-                    method="pyabc",
-                    evals=int(evals * k),
-                    time=dt * k,
-                    se=se,
-                    measured_evals=evals,
-                    measured_time=dt,
-                    how=f"extrapolated from {sci(evals)} simulations in {dt:.1f} s (last population's weights, ESS "
-                    f"{w.sum() ** 2 / np.sum(w * w):,.0f}, delta method): se ∝ 1/√time; the ABC tolerance's bias not counted",
-                )
-            )
+            how = f"extrapolated from {sci(evals)} simulations in {dt:.1f} s (last population's weights, ESS "
+            how += f"{w.sum() ** 2 / np.sum(w * w):,.0f}, delta method): se ∝ 1/√time; the ABC tolerance's bias not counted"
+            rows.append(extrapolated(p, "pyabc", se, target, evals, dt, how))
     return rows
 
 

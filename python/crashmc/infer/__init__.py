@@ -450,7 +450,7 @@ def _posterior(
     """The Posterior of records ``rec`` with weights ``w``, ``prior`` the prior sample's
     records: the tempered engine's (``island_w`` the weights within each of ``r``'s islands,
     ``system_w`` the system's at β = 1 when ``rec`` holds kept sweeps) or, with ``weighted``
-    (its statistics), a weighted engine's kept proposals (``engine`` "prior" or "fitted";
+    (its statistics), a weighted engine's kept proposals (``engine`` "weighted" or "fitted";
     ``prior_is_kept`` when they are the prior's own draws)."""
     plan, compiled, codes = spec
     model, input_names, output_names = plan.model, list(plan.input_names), list(plan.outputs)

@@ -203,16 +203,7 @@ fn fitted_proposals_agree_with_the_priors_and_are_efficient() {
     temper(&mut smc, 5);
     let q = smc.fit_proposal().unwrap();
     let fitted = weighted::WeightedRun::new(p.clone(), vec![v1], 7, 100_000, 1000, 2048, 4000, weighted::Proposals::Fitted(q)).unwrap();
-    let run = |threads: usize, splits: &[u64]| {
-        crate::batch::install(Some(threads), || {
-            let mut acc = fitted.empty();
-            for w in splits.windows(2) {
-                acc.merge(&fitted.run(w[0]..w[1])).unwrap();
-            }
-            acc
-        })
-        .unwrap()
-    };
+    let run = |threads: usize, splits: &[u64]| fitted.run_in_calls(threads, splits);
     let a = run(1, &[0, 100]);
     assert_eq!(a.to_bytes(), run(2, &[0, 7, 50, 100]).to_bytes());
     let prior = weighted::WeightedRun::new(p.clone(), vec![v1], 7, 1_000_000, 10_000, 2048, 4000, weighted::Proposals::Prior).unwrap();

@@ -305,6 +305,20 @@ impl WeightedRun {
         acc.end_block(sums);
     }
 
+    /// The run's blocks in calls from `splits[k]` to `splits[k + 1]`, merged, on `threads`
+    /// threads: what any split over calls and threads must give bit for bit.
+    #[cfg(test)]
+    pub(crate) fn run_in_calls(&self, threads: usize, splits: &[u64]) -> WeightedAccumulator {
+        crate::batch::install(Some(threads), || {
+            let mut acc = self.empty();
+            for w in splits.windows(2) {
+                acc.merge(&self.run(w[0]..w[1])).unwrap();
+            }
+            acc
+        })
+        .unwrap()
+    }
+
     /// Runs blocks `blocks` (clipped to the run) on the current rayon pool.
     pub fn run(&self, blocks: Range<u64>) -> WeightedAccumulator {
         let blocks = blocks.start.min(self.n_blocks())..blocks.end.min(self.n_blocks());
@@ -385,16 +399,7 @@ mod tests {
         p.items = vec![Item::Bounds { col: Column::Input(v1), lo: -1e9, hi: 1e9 }];
         let ni = p.n_inputs();
         let s = weighted_run(p.clone(), vec![v1, ni + dv1], 20_000, 3000);
-        let run = |threads: usize, splits: &[u64]| {
-            crate::batch::install(Some(threads), || {
-                let mut acc = s.empty();
-                for w in splits.windows(2) {
-                    acc.merge(&s.run(w[0]..w[1])).unwrap();
-                }
-                acc
-            })
-            .unwrap()
-        };
+        let run = |threads: usize, splits: &[u64]| s.run_in_calls(threads, splits);
         let whole = run(1, &[0, 20]);
         assert_eq!(whole.to_bytes(), run(2, &[0, 20]).to_bytes());
         assert_eq!(whole.to_bytes(), run(2, &[0, 3, 4, 11, 20]).to_bytes());
