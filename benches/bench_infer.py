@@ -109,7 +109,7 @@ def throughput(rounds: int, quick: bool = False) -> None:
     mc.run("momentum", prior(), n=n, seed=1)
     fwd = n / (time.perf_counter() - t)
     print(
-        f"tempered engine (tight evidence, {p2.evals:,} evaluations): {p2.evals / dt_t / 1e6:.2f} M/s "
+        f"tight evidence ({p2.engine} engine, {p2.evals:,} evaluations): {p2.evals / dt_t / 1e6:.2f} M/s "
         f"({p2.evals / dt_t / fwd:.2f}x forward mc.run, {fwd / 1e6:.1f} M samples/s)"
     )
 

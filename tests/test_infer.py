@@ -39,11 +39,16 @@ def quadrature(value, sd, m=801, span=7.0):
     return v1, v2, w
 
 
-def test_posterior_matches_quadrature_within_monte_carlo_error():
+@pytest.mark.parametrize("proposals, engine", [("auto", "fitted"), ("moves", "tempered"), ("prior", "weighted")])
+def test_posterior_matches_quadrature_within_monte_carlo_error(proposals, engine):
+    """Every way of spending the budget at β = 1 gives the quadrature posterior within its own
+    errors."""
     value, sd = 6.5, 0.25
-    post = infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", value, sd)], n=400_000, seed=3)
+    ev = [infer.Observe("delta_v1", value, sd)]
+    post = infer.run("momentum", momentum_inputs(), ev, n=400_000, seed=3, proposals=proposals)
     v1, v2, w = quadrature(value, sd)
     assert post.ok, post.warnings
+    assert post.engine == engine and abs(post.evals - 400_000) <= 0.05 * 400_000
     for name, x in (("v1", v1), ("v2", v2)):
         exact_mean = np.sum(w * x) / np.sum(w)
         err = abs(post.mean(name) - exact_mean)
