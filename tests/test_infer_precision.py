@@ -224,8 +224,19 @@ def test_precision_stops_when_the_errors_are_below_the_targets():
 
 @pytest.mark.parametrize(
     "precision",
-    [{"v9": 0.1}, {"v1": 0.0}, {"v1": -0.1}, {"v1": math.nan}, {"v1": math.inf}, {"v1": 0.1, "delta_v9": 0.1}],
-    ids=["unknown", "zero", "negative", "nan", "inf", "unknown-second"],
+    [
+        {"v9": 0.1},
+        {"v1": 0.0},
+        {"v1": -0.1},
+        {"v1": math.nan},
+        {"v1": math.inf},
+        {"v1": 0.1, "delta_v9": 0.1},
+        {"v1": "0.1 mph"},
+        {"v1": True},
+        {},
+        [("v1", 0.1)],
+    ],
+    ids=["unknown", "zero", "negative", "nan", "inf", "unknown-second", "string", "bool", "empty", "not-a-mapping"],
 )
 def test_precision_is_refused_for_unknown_names_or_bad_values(precision):
     """A target for a quantity the reconstruction does not have, or one that is not a finite
@@ -233,3 +244,9 @@ def test_precision_is_refused_for_unknown_names_or_bad_values(precision):
     with pytest.raises(InputError) as exc:
         infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", *TIGHT)], n=10_000, seed=1, precision=precision)
     assert "precision" in exc.value.arg, (exc.value.arg, exc.value.rule)
+
+
+def test_an_unknown_way_to_spend_the_budget_is_refused():
+    with pytest.raises(InputError, match="proposals") as exc:
+        infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", *TIGHT)], n=10_000, seed=1, proposals="fast")
+    assert "auto" in exc.value.rule and exc.value.arg == "proposals"
