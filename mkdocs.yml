@@ -39,6 +39,12 @@ nav:
   - Validation: validation.md
   - Performance: performance.md
   - API reference: api.md
+  - Gallery:
+      - examples/index.md
+      - An intersection by both methods: examples/01_intersection_both_methods.ipynb
+      - A Monte Carlo ΔV study and its sensitivity: examples/02_mc_sensitivity.ipynb
+      - Reconstruction from evidence: examples/03_reconstruction_from_evidence.ipynb
+      - NHTSA stiffness in a study: examples/04_nhtsa_stiffness_study.ipynb
   - Contributing: contributing.md
 
 validation:
@@ -76,6 +82,12 @@ extra_javascript:
 
 plugins:
   - search
+  # the gallery: examples/ (docs/examples links to it), rendered with the outputs it is stored
+  # with; .ci/run executes every notebook (pytest --nbmake) before the site is built
+  - mkdocs-jupyter:
+      execute: false
+      include: ["examples/*.ipynb"]
+      include_source: true
   - mkdocstrings:
       default_handler: python
       handlers:

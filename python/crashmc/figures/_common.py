@@ -14,9 +14,16 @@ COLORS = ("tab:blue", "tab:orange")
 
 
 def _plt():
+    """pyplot, on the file-only Agg backend unless a backend was already chosen (pyplot
+    imported, as in a notebook's inline backend, or MPLBACKEND set): figures are written to
+    files by default and still show inline in Jupyter."""
+    import os
+    import sys
+
     import matplotlib
 
-    matplotlib.use("Agg", force=False)
+    if "matplotlib.pyplot" not in sys.modules and not os.environ.get("MPLBACKEND"):
+        matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
     return plt
