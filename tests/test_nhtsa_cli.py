@@ -200,3 +200,18 @@ def test_finding12_delta_v_text_of_the_python_api_names_its_frame():
     assert "ground frame: vehicle 1's axes at contact, x right, y forward (crashmc, §1)" in str(dv)
     assert "body frame" in str(body) and "x right" in str(body)
     assert f"y forward {dv.y:+.2f} m/s" in str(dv) and dv.y < 0  # a frontal barrier test: ΔV backwards
+
+
+@pytest.mark.parametrize(
+    "system, width, max_crush",
+    [
+        ("si", "width 1.260 m", "max dynamic crush 0.677 m"),
+        ("metric", "width 1260 mm", "max dynamic crush 677 mm"),
+        ("us", "width 49.6 in", "max dynamic crush 26.6 in"),
+    ],
+)
+def test_lengths_print_to_the_systems_precision(capsys, system, width, max_crush):
+    """A crush width, average and dynamic crush print with as many decimals as the system's
+    crush depths (in SI, not rounded to whole metres)."""
+    code, out, _ = _run(capsys, "nhtsa", "10146", "--units", system)
+    assert code == 0 and width in out and max_crush in out

@@ -110,7 +110,7 @@ def _print(res: dict, system: str, out=None) -> None:
         w(
             f"  crush C1-C6 ({c['comment'] or 'residual'}): "
             + ", ".join("n/a" if d is None else f"{d / DISPLAY[system]['length'][0]:.{_LD[system]}f}" for d in c["depths"])
-            + f" {DISPLAY[system]['length'][1]}; width {_fmt(c['width'], 'length', system, 0)}, average {_fmt(c['average'], 'length', system, 0)}"
+            + f" {DISPLAY[system]['length'][1]}; width {_fmt(c['width'], 'length', system, _LD[system])}, average {_fmt(c['average'], 'length', system, _LD[system])}"
         )
         d = v["delta_v"]
         w(f"  measured ΔV, CFC 180, {d['frame_text']}:")
@@ -152,7 +152,7 @@ def _print(res: dict, system: str, out=None) -> None:
             f"peak force {_fmt(b['peak_force'], 'force', system, 1)} at {b['peak_force_time'] * 1e3:.0f} ms"
         )
         w(
-            f"  max dynamic crush {_fmt(b['max_dynamic_crush'], 'length', system, 0)} at {b['time_of_max_crush'] * 1e3:.0f} ms; "
+            f"  max dynamic crush {_fmt(b['max_dynamic_crush'], 'length', system, _LD[system])} at {b['time_of_max_crush'] * 1e3:.0f} ms; "
             f"absorbed energy {_fmt(b['absorbed_energy'], 'energy', system, 1)} (kinetic {_fmt(b['kinetic_energy'], 'energy', system, 1)}); "
             f"rebound {_fmt(b['rebound_speed'], 'speed', system)}, e = {b['restitution']:.3f} (load cells)"
         )
