@@ -14,6 +14,7 @@ import pytest
 import crashmc
 from crashmc import mc
 from crashmc._arrays import KNOWN_SPEED_ARGS
+from crashmc.errors import InputError
 from crashmc.mc.example import example_inputs
 from crashmc.status import UNDEFINED_OUTPUTS
 
@@ -428,3 +429,10 @@ def test_uniform_designs_go_through_the_cores_map_in_the_documented_order():
     with pytest.raises(crashmc.InputError) as exc:
         study.run_uniforms(np.full((2, len(dims) + 1), 0.5))
     assert exc.value.arg == "u"
+
+
+def test_a_joint_key_with_fixed_values_says_where_they_go():
+    inputs = example_inputs()
+    inputs[("A1", "B1")] = (50_000.0, 1e6)
+    with pytest.raises(InputError, match="fixed values go under their own keys, 'A1' and 'B1'"):
+        mc.run("crash3", inputs, n=1000, seed=1)

@@ -230,7 +230,12 @@ def make_plan(
         if len(key) != 2 or not all(isinstance(k, str) for k in key):
             raise InputError(str(key), "a joint input is keyed by a pair of input names", show_value=False)
         if not isinstance(value, Correlated):
-            raise InputError(str(key), "must be a Correlated, BarrierLine or EnergyLine", type(value).__name__)
+            a, b = key
+            raise InputError(
+                str(key),
+                f"must be a Correlated, BarrierLine or EnergyLine (fixed values go under their own keys, {a!r} and {b!r})",
+                type(value).__name__,
+            )
         for k in key:
             if k not in names:
                 raise InputError(k, f"is not an input of the {model} model", show_value=False)
