@@ -141,15 +141,7 @@ def reconstructions() -> dict:
         "weighted": posterior(infer.run("momentum", prior, weak, n=2_000_000, seed=22, warn=False)),
         "bounds": posterior(infer.run("momentum", prior, bounded, n=400_000, seed=23, warn=False)),
     }
-    ex = example_inputs()
-    crush = infer.CrushEnergy(
-        ex["depths1"],
-        ex["positions1"],
-        ex["depths2"],
-        ex["positions2"],
-        {("A1", "B1"): ex[("A1", "B1")], ("A2", "B2"): ex[("A2", "B2")]},
-        rel_sd=0.10,
-    )
+    crush = infer_example.crush_evidence(label=None)
     out["crush_energy"] = posterior(infer.run("momentum", infer_example.prior(), [crush], n=400_000, seed=24, warn=False))
     return out
 

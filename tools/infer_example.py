@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 
@@ -105,17 +105,25 @@ def truth() -> dict:
     return out
 
 
-def evidence(t: dict) -> dict:
+def crush_evidence(label: Optional[str] = "crush profiles"):
+    """Both illustrative profiles' crush energy with their barrier-test stiffness lines and a
+    10 % model error (``label`` None: the item's default label)."""
+    from crashmc import infer
+
     ex = example_inputs()
-    crush = crashmc.infer.CrushEnergy(
+    return infer.CrushEnergy(
         ex["depths1"],
         ex["positions1"],
         ex["depths2"],
         ex["positions2"],
         {("A1", "B1"): ex[("A1", "B1")], ("A2", "B2"): ex[("A2", "B2")]},
         rel_sd=0.10,
-        label="crush profiles",
+        label=label,
     )
+
+
+def evidence(t: dict) -> dict:
+    crush = crush_evidence()
     runouts = [
         crashmc.infer.RunOut(
             i,

@@ -185,21 +185,23 @@ def run(
     ctx = _Context(spec, problem, followed, targets, n=n, seed=seed, threads=threads, client=client, progress=progress)
     # the prior draw's effective fraction at β = 1 (over all its particles: an island's ESS
     # of 1 would be a fraction of 1/island size, not an efficiency)
-    prior_fraction = _ess_of_log(r.records()[:, problem.layout.log_likelihood]) / particles
+    prior_draw = r.records()
+    prior_fraction = _ess_of_log(prior_draw[:, problem.layout.log_likelihood]) / particles
     # the fitted proposals' best case: every proposal but the defensive share effective
     best_fitted = _core.predicted_rates(prior_fraction, 1.0 - _core.DEFENSIVE, r.dim, 0.0)
     weighted_room = n >= 4 * particles
     if weighted_room and (proposals == "prior" or (proposals == "auto" and best_fitted["prior"] >= best_fitted["fitted"])):
         post = _weighted(ctx, r, checkpoint=path, choice={"choice": "prior", "prior_fraction": prior_fraction})
     else:
-        post = _tempered(ctx, r, proposals=proposals, prior_fraction=prior_fraction, checkpoint=path)
+        post = _tempered(ctx, r, prior_draw, proposals=proposals, prior_fraction=prior_fraction, checkpoint=path)
     if targets:
-        post.info["precision_reached"] = reached = all(_errors_below(post, k, v) for k, v in targets.items())
+        errors = {k: _worst_error(post, k) for k in targets}
+        post.info["precision_reached"] = reached = all(errors[k] <= v for k, v in targets.items())
         if not reached:
-            worst = max(targets, key=lambda k: _worst_error(post, k) / targets[k])
+            worst = max(targets, key=lambda k: errors[k] / targets[k])
             post.warnings.append(
                 f"the precision asked for was not reached within n = {n:,} evaluations: {worst}'s largest "
-                f"standard error is {_worst_error(post, worst):.4g} against {targets[worst]:.4g}; increase n"
+                f"standard error is {errors[worst]:.4g} against {targets[worst]:.4g}; increase n"
             )
     post.plausibility_warnings = list(doubtful)
     if warn:
@@ -225,27 +227,20 @@ def precision_targets(precision, names: list) -> dict:
         raise InputError("precision", "must be a mapping of quantity names to standard errors, e.g. {'v1': 0.05}", precision)
     out = {}
     for k, v in precision.items():
+        arg = f"precision[{k!r}]"
         if k not in names:
-            raise InputError(
-                f"precision[{k!r}]", f"is not an input, output or evidence input ({', '.join(names)})", show_value=False
-            )
+            raise InputError(arg, f"is not an input, output or evidence input ({', '.join(names)})", show_value=False)
         if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not (math.isfinite(v) and v > 0):
-            raise InputError(f"precision[{k!r}]", "must be a finite standard error > 0 (SI units)", v)
+            raise InputError(arg, "must be a finite standard error > 0 (SI units)", v)
         out[k] = float(v)
     return out
 
 
-def _errors(post, name: str) -> list:
-    return [float(post.mean_se(name)), *np.atleast_1d(post.quantile_se(name, PRECISION_QUANTILES)).tolist()]
-
-
 def _worst_error(post, name: str) -> float:
-    e = _errors(post, name)
+    """The largest standard error of ``name``'s mean and :data:`PRECISION_QUANTILES` (inf when
+    one is not finite)."""
+    e = [float(post.mean_se(name)), *np.atleast_1d(post.quantile_se(name, PRECISION_QUANTILES)).tolist()]
     return math.inf if any(not math.isfinite(x) for x in e) else max(e)
-
-
-def _errors_below(post, name: str, target: float) -> bool:
-    return _worst_error(post, name) <= target
 
 
 class _Context:
@@ -258,13 +253,13 @@ class _Context:
         self.n, self.seed, self.threads, self.client, self.progress = n, seed, threads, client, progress
 
 
-def _tempered(ctx: _Context, r, *, proposals: str, prior_fraction: float, checkpoint) -> Posterior:
+def _tempered(ctx: _Context, r, prior, *, proposals: str, prior_fraction: float, checkpoint) -> Posterior:
     """Tempers the particle system ``r`` to the posterior, then spends what is left of ``n`` on
     fitted proposals, the prior's proposals or kept sweeps at β = 1: the one ``proposals``
     names or (auto) the one predicted to give the most effective samples per second. The fit's
-    kept proposals are evaluated before the choice and count against ``n`` whatever it is."""
+    kept proposals are evaluated before the choice and count against ``n`` whatever it is.
+    ``prior``: the records of ``r``'s prior draw."""
     spec, n, seed = ctx.spec, ctx.n, ctx.seed
-    prior = r.records()
     sweep = local_sweeps(ctx.threads) if ctx.client is None else dask_sweeps(ctx.client, spec)
     fp = "" if checkpoint is None else fingerprint(spec, n=n, particles=r.particles, islands=r.islands, seed=seed)
     info = temper(r, n=n, sweep=sweep, progress=ctx.progress, checkpoint=checkpoint, fp=fp)
@@ -331,10 +326,11 @@ def _prior_seed(seed: int) -> int:
 
 
 def _ess_of_log(lw: np.ndarray) -> float:
-    ok = np.isfinite(lw)
-    if not ok.any():
+    """(Σw)²/Σw² of weights given as logs (a value that is not finite weighs 0; 0 for none)."""
+    lw = np.where(np.isfinite(lw), lw, -np.inf)
+    if not np.isfinite(lw).any():
         return 0.0
-    w = np.exp(lw[ok] - lw[ok].max())
+    w = np.exp(lw - lw.max())
     return float(w.sum() ** 2 / (w**2).sum())
 
 
@@ -389,7 +385,7 @@ def _weighted_posterior(ctx: _Context, planned, info, choice, *, prior, r, check
 
         def until(acc) -> bool:
             d = draws_of(acc)
-            return all(_errors_below(d, k, v) for k, v in ctx.targets.items())
+            return all(_worst_error(d, k) <= v for k, v in ctx.targets.items())
 
     acc, resumed = run_weighted(
         wp, weighted, threads=ctx.threads, client=ctx.client, progress=ctx.progress, checkpoint=checkpoint, until=until
@@ -473,13 +469,7 @@ def _posterior(
     else:
         prior_values = prior[:, cols]
         prior_values[~admitted] = np.nan
-    ll0 = prior[:, layout.log_likelihood]
-    lw = np.where(np.isfinite(ll0), ll0, -np.inf)
-    if np.isfinite(lw).any():
-        e = np.exp(lw - lw.max())
-        prior_ess = float(e.sum() ** 2 / (e**2).sum())
-    else:
-        prior_ess = 0.0
+    prior_ess = _ess_of_log(prior[:, layout.log_likelihood])
     checks = []
     n_admit = max(1, int(admitted.sum()))
     for k in range(k_items):
