@@ -250,3 +250,17 @@ def test_an_unknown_way_to_spend_the_budget_is_refused():
     with pytest.raises(InputError, match="proposals") as exc:
         infer.run("momentum", momentum_inputs(), [infer.Observe("delta_v1", *TIGHT)], n=10_000, seed=1, proposals="fast")
     assert "auto" in exc.value.rule and exc.value.arg == "proposals"
+
+
+def test_precision_takes_quantities_and_warns_of_a_target_no_run_can_miss():
+    """A pint quantity converts by the quantity's kind (another dimension is refused by name);
+    a target as large as the posterior sd (a value meant in other units, say) warns."""
+    pint = pytest.importorskip("pint")
+    u = pint.UnitRegistry()
+    ev = [infer.Observe("delta_v1", *TIGHT)]
+    post = infer.run("momentum", momentum_inputs(), ev, n=200_000, seed=5, precision={"v1": 0.05 * u.mph}, warn=False)
+    assert post.info["precision_reached"] and post.quantile_se("v1", 0.5) <= 0.05 * 0.44704
+    with pytest.raises(InputError, match=r"precision\['v1'\] must be a speed"):
+        infer.run("momentum", momentum_inputs(), ev, n=10_000, seed=1, precision={"v1": 0.02 * u.meter})
+    with pytest.warns(infer.ReconstructionWarning, match=r"precision\['v1'\] = 500 is not below v1's posterior sd"):
+        infer.run("momentum", momentum_inputs(), ev, n=200_000, seed=5, precision={"v1": 500.0})

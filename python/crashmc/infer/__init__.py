@@ -36,9 +36,10 @@ from typing import Any, Optional, Union
 import numpy as np
 
 from crashmc import _core, plausibility
-from crashmc._arrays import threads_arg
+from crashmc._arrays import _from_quantity, threads_arg
 from crashmc._drivers import client_arg
 from crashmc.errors import InputError
+from crashmc.fields import observable_kind
 from crashmc.infer import evidence as _evidence
 from crashmc.infer.draws import Draws, IslandDraws, WeightedDraws, WeightedStats
 from crashmc.infer.evidence import *  # noqa: F403 (every kind of evidence: evidence.__all__)
@@ -126,7 +127,9 @@ def run(
       prior proposals) once the standard errors of each named quantity's 5, 50 and 95 %
       quantiles and mean are at most ``se`` (checked at block counts fixed in advance, so the
       bits do not depend on the threads); kept sweeps spend ``n`` and are judged at the end.
-      A run that does not reach it warns. ``Posterior.evals`` says what was spent, and
+      A run that does not reach it warns. A value may be a pint quantity (converted by the
+      quantity's kind; another dimension is refused); a target not below the quantity's
+      posterior sd (any run meets it: a value in other units?) warns. ``Posterior.evals`` says what was spent, and
       ``info["precision_reached"]`` whether it was reached. Without it, a run spends ``n``.
     * ``accept``: statuses admitted to the posterior (default as mc.run: ok, ill_conditioned).
     * ``outputs``: the outputs the weighted engine follows over every proposal, besides the
@@ -195,6 +198,7 @@ def run(
     else:
         post = _tempered(ctx, r, prior_draw, proposals=proposals, prior_fraction=prior_fraction, checkpoint=path)
     if targets:
+        post.warnings.extend(_precision_warnings(post, targets))
         errors = {k: _worst_error(post, k) for k in targets}
         post.info["precision_reached"] = reached = all(errors[k] <= v for k, v in targets.items())
         if not reached:
@@ -230,9 +234,28 @@ def precision_targets(precision, names: list) -> dict:
         arg = f"precision[{k!r}]"
         if k not in names:
             raise InputError(arg, f"is not an input, output or evidence input ({', '.join(names)})", show_value=False)
+        if hasattr(v, "magnitude") and hasattr(v, "units") and hasattr(v, "to"):
+            # a pint quantity, in the SI unit of the quantity's kind (an evidence input's parts
+            # have no field: they take plain SI numbers)
+            kind = observable_kind(k)
+            v = _from_quantity(arg, v, None if kind == "dimensionless" and "." in k else kind)
         if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not (math.isfinite(v) and v > 0):
             raise InputError(arg, "must be a finite standard error > 0 (SI units)", v)
         out[k] = float(v)
+    return out
+
+
+def _precision_warnings(post, targets: dict) -> list:
+    """A target at least as large as its quantity's posterior sd is met by a handful of
+    effective samples: most likely a value in other units than SI."""
+    out = []
+    for k, v in targets.items():
+        sd = float(post.std(k))
+        if math.isfinite(sd) and sd > 0 and v >= sd:
+            out.append(
+                f"precision[{k!r}] = {v:.4g} is not below {k}'s posterior sd ({sd:.4g}): any run meets it; "
+                "precision values are standard errors in SI units (m/s for a speed)"
+            )
     return out
 
 
