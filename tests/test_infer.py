@@ -323,6 +323,16 @@ def test_reconstruct_stops_at_a_precision_given_with_its_units(capsys):
     assert code == EXIT_INPUT and "--precision v1 '0.3'" in err and "m/s" in err
     code = main(["reconstruct", str(CASE), "--precision", "v1", "--json"])
     assert code == EXIT_INPUT and "NAME=SE" in capsys.readouterr().err
+    # refusals after parsing name the option and show the value as written, in its unit
+    for value, rule in (
+        ("v1=0 mph", "must be a finite standard error > 0, got '0 mph'"),
+        ("v1=-1 mph", "got '-1 mph'"),
+        ("v1=nan mph", "got 'nan mph'"),
+        ("v9=1 mph", "is not an input, output or evidence input"),
+    ):
+        code = main(["reconstruct", str(CASE), "--samples", "2e5", "--precision", value, "--json"])
+        err = capsys.readouterr().err
+        assert code == EXIT_INPUT and f"--precision {value.split('=')[0]} " in err and rule in err, err
 
 
 def test_weak_evidence_case_runs_the_weighted_engine_from_the_command_line(tmp_path, capsys):

@@ -262,5 +262,5 @@ def test_precision_takes_quantities_and_warns_of_a_target_no_run_can_miss():
     assert post.info["precision_reached"] and post.quantile_se("v1", 0.5) <= 0.05 * 0.44704
     with pytest.raises(InputError, match=r"precision\['v1'\] must be a speed"):
         infer.run("momentum", momentum_inputs(), ev, n=10_000, seed=1, precision={"v1": 0.02 * u.meter})
-    with pytest.warns(infer.ReconstructionWarning, match=r"precision\['v1'\] = 500 is not below v1's posterior sd"):
+    with pytest.warns(infer.ReconstructionWarning, match=r"precision\['v1'\] = 500 \(SI\) is not below v1's posterior sd"):
         infer.run("momentum", momentum_inputs(), ev, n=200_000, seed=5, precision={"v1": 500.0})

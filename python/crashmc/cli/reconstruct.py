@@ -46,30 +46,43 @@ def add_parser(subparsers, common_parent: argparse.ArgumentParser) -> argparse.A
     return p
 
 
-def precision_arg(items) -> Optional[dict[str, float]]:
-    """``--precision NAME=SE ...`` in SI: each SE a quantity with its unit (a bare number
-    for dimensionless quantities), as a case file writes it."""
+def precision_arg(items) -> tuple[Optional[dict], dict]:
+    """``--precision NAME=SE ...``: each SE in SI (a quantity with its unit, or a bare number
+    for dimensionless quantities, as a case file writes it), and each as written. A value
+    for a quantity without a unit kind (a name the reconstruction may not have) is passed on
+    as written, for crashmc.infer to refuse by name."""
     from crashmc.case_base import parse_quantity
     from crashmc.cli import report
     from crashmc.errors import InputError
     from crashmc.fields import observable_kind
 
     if not items:
-        return None
-    out = {}
+        return None, {}
+    out, written = {}, {}
     for item in items:
         name, sep, value = item.partition("=")
         name, value = name.strip(), value.strip()
         if not sep or not name or not value:
             raise InputError("--precision", "takes NAME=SE items, e.g. 'v1=0.1 mph'", item)
+        written[name] = value
         # an input's kind from its field, an output's or evidence input's by what it is
         kind = observable_kind(name)
         kind = report.kind_of(name) if kind == "dimensionless" else kind
+        if kind == "dimensionless":
+            try:
+                out[name] = float(value)
+            except ValueError:
+                out[name] = value
+            continue
         try:
-            out[name] = parse_quantity(value if kind != "dimensionless" else float(value), kind, f"--precision {name}")
+            out[name] = parse_quantity(value, kind, f"--precision {name}")
         except ValueError as exc:
             raise InputError(f"--precision {name}", str(exc), value, show_value=False) from None
-    return out
+    return out, written
+
+
+#: An InputError of crashmc.infer about a precision target: ``precision['v1']``.
+PRECISION_ARG = re.compile(r"^precision\['(.+)'\]$")
 
 
 def items_from_case(case) -> list:
@@ -134,12 +147,17 @@ def _written(v) -> str:
     return json.dumps(v) if isinstance(v, str) else str(v)
 
 
-def case_error(case, exc):
+def case_error(case, exc, written=None):
     """crashmc.infer's InputError about ``evidence[k] (label).field`` as the case file's field
-    (``evidence.runout2.distance``) with the value as written there (its units); other errors
-    unchanged."""
+    (``evidence.runout2.distance``) with the value as written there (its units), and one about
+    ``precision['v1']`` as ``--precision v1`` with the value as written (``written``: name ->
+    text); other errors unchanged."""
+    written = written or {}
     from crashmc.errors import InputError
 
+    p = PRECISION_ARG.match(getattr(exc, "arg", "") or "")
+    if p is not None and p.group(1) in written:
+        return InputError(f"--precision {p.group(1)}", exc.rule.replace(" (SI units)", ""), written[p.group(1)])
     m = ITEM_ARG.match(getattr(exc, "arg", "") or "")
     if m is None or int(m.group(1)) >= len(case.evidence):
         return exc
@@ -193,7 +211,7 @@ def cmd_reconstruct(args) -> int:
     from crashmc.plausibility import screened
 
     kw = run_kwargs(args)
-    precision = precision_arg(getattr(args, "precision", None))
+    precision, written = precision_arg(getattr(args, "precision", None))
     try:
         # the case's fields were screened by their case-file names when it was loaded
         post = screened(infer.run)(
@@ -208,7 +226,7 @@ def cmd_reconstruct(args) -> int:
             **kw,
         )
     except InputError as exc:
-        raise case_error(case, exc) from None
+        raise case_error(case, exc, written) from None
     system = getattr(args, "units", None) or "us"
     display = displayer(system)
     if getattr(args, "json", False):

@@ -253,8 +253,8 @@ def _precision_warnings(post, targets: dict) -> list:
         sd = float(post.std(k))
         if math.isfinite(sd) and sd > 0 and v >= sd:
             out.append(
-                f"precision[{k!r}] = {v:.4g} is not below {k}'s posterior sd ({sd:.4g}): any run meets it; "
-                "precision values are standard errors in SI units (m/s for a speed)"
+                f"precision[{k!r}] = {v:.4g} (SI) is not below {k}'s posterior sd ({sd:.4g}): any run meets "
+                "it; was it meant in other units?"
             )
     return out
 
