@@ -338,7 +338,8 @@ def _tempered(ctx: _Context, r, prior, *, proposals: str, prior_fraction: float,
     )
 
 
-#: Fewest proposals a weighted run keeps whole.
+#: Proposals after tempering need a budget of at least 4 × this left: they keep at least
+#: 2 × this whole (half the budget, at most WEIGHTED_KEEP) and run as many more.
 MIN_KEEP = 1024
 
 
